@@ -28,7 +28,11 @@ pub struct TrajectoryRow {
 impl TrajectoryRow {
     /// Write as one CSV line (no header).
     pub fn write_csv<W: Write>(&self, w: &mut W) -> io::Result<()> {
-        writeln!(w, "{},{},{},{},{}", self.t, self.y_r, self.y, self.u, self.du)
+        writeln!(
+            w,
+            "{},{},{},{},{}",
+            self.t, self.y_r, self.y, self.u, self.du
+        )
     }
 }
 
@@ -46,7 +50,11 @@ pub fn read_csv(text: &str) -> Result<Vec<TrajectoryRow>, String> {
     let mut lines = text.lines();
     match lines.next() {
         Some(h) if h.trim() == HEADER => {}
-        other => return Err(format!("line 1: expected header `{HEADER}`, found {other:?}")),
+        other => {
+            return Err(format!(
+                "line 1: expected header `{HEADER}`, found {other:?}"
+            ));
+        }
     }
     let mut rows = Vec::new();
     for (i, line) in lines.enumerate() {
@@ -62,7 +70,12 @@ pub fn read_csv(text: &str) -> Result<Vec<TrajectoryRow>, String> {
                 u: v[3],
                 du: v[4],
             }),
-            _ => return Err(format!("line {}: expected 5 numbers, found `{line}`", i + 2)),
+            _ => {
+                return Err(format!(
+                    "line {}: expected 5 numbers, found `{line}`",
+                    i + 2
+                ));
+            }
         }
     }
     Ok(rows)
@@ -74,7 +87,13 @@ mod tests {
 
     #[test]
     fn round_trips_bit_for_bit() {
-        let rows = vec![TrajectoryRow { t: 0.3, y_r: 1.0, y: 0.1 + 0.2, u: -1e-17, du: 1.0 / 3.0 }];
+        let rows = vec![TrajectoryRow {
+            t: 0.3,
+            y_r: 1.0,
+            y: 0.1 + 0.2,
+            u: -1e-17,
+            du: 1.0 / 3.0,
+        }];
         let mut buf = Vec::new();
         write_csv(&mut buf, &rows).unwrap();
         let back = read_csv(std::str::from_utf8(&buf).unwrap()).unwrap();

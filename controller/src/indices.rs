@@ -58,7 +58,11 @@ impl Welford {
         self.m2 += d * (x - self.mean);
     }
     fn variance(&self) -> f64 {
-        if self.n == 0 { 0.0 } else { self.m2 / self.n as f64 }
+        if self.n == 0 {
+            0.0
+        } else {
+            self.m2 / self.n as f64
+        }
     }
 }
 
@@ -150,12 +154,22 @@ mod tests {
     use super::*;
 
     fn row(k: u64, y_r: f64, y: f64, u: f64, du: f64) -> TrajectoryRow {
-        TrajectoryRow { t: k as f64 * 0.3, y_r, y, u, du }
+        TrajectoryRow {
+            t: k as f64 * 0.3,
+            y_r,
+            y,
+            u,
+            du,
+        }
     }
 
     #[test]
     fn sums_follow_eqs_33_to_36() {
-        let rows = [row(0, 1.0, 0.0, 0.5, 0.5), row(1, 1.0, 2.0, -0.5, -1.0), row(2, 1.0, 1.5, 1.0, 1.5)];
+        let rows = [
+            row(0, 1.0, 0.0, 0.5, 0.5),
+            row(1, 1.0, 2.0, -0.5, -1.0),
+            row(2, 1.0, 1.5, 1.0, 1.5),
+        ];
         let ix = IndexAccumulator::over(&rows, 0.0, 1, 1);
         assert_eq!(ix.ise, 1.0 + 1.0 + 0.25);
         assert_eq!(ix.iae, 1.0 + 1.0 + 0.5);

@@ -1,0 +1,158 @@
+//! The samples exchanged between the processes of one stack.
+//!
+//! Plain `#[repr(C)]` data: zero-copy over iceoryx2 shared memory ([`ZeroCopySend`]) and
+//! serializable with serde (bincode for `samples.bin`, later a multi-host link). Every
+//! sample carries the publisher's sequence number (0, 1, 2, ... per publisher; a gap is a
+//! lost sample) and timestamps from one clock, CLOCK_MONOTONIC in nanoseconds
+//! (see [`crate::clock`]). The type names are pinned so that the crate path never enters
+//! the iceoryx2 type check.
+
+use iceoryx2::prelude::ZeroCopySend;
+use serde::{Deserialize, Serialize};
+
+/// Quality flags of a sensor sample (bit set).
+pub mod quality {
+    /// The measurement is valid.
+    pub const GOOD: u32 = 0;
+    /// The read failed or timed out; `y` repeats the last good value and must not be acted on.
+    pub const BAD_READ: u32 = 1 << 0;
+    /// The value was outside its configured physical bounds or not finite.
+    pub const OUT_OF_RANGE: u32 = 1 << 1;
+    /// The plant state diverged; the run stops.
+    pub const DIVERGED: u32 = 1 << 2;
+}
+
+/// Flags of a sensor sample about the loop (bit set).
+pub mod sensor_flags {
+    /// The command for tick k−1 did not arrive by t_k − guard: the last command was held.
+    pub const DEADLINE_MISSED: u32 = 1 << 0;
+    /// Last sample of the scenario: processes finish after it.
+    pub const END_OF_RUN: u32 = 1 << 1;
+    /// The watchdog holds the actuator in its safe state.
+    pub const SAFE_STATE: u32 = 1 << 2;
+}
+
+/// y(k), published by the plant at tick k (timing contract, plant step 3).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("hil::SensorSample")]
+pub struct SensorSample {
+    /// Publisher sequence number.
+    pub seq: u64,
+    /// Tick k.
+    pub k: u64,
+    /// Scheduled tick time t_k = t_0 + k·T, ns (0 in lockstep).
+    pub t_sched_ns: u64,
+    /// Actual publish time, ns.
+    pub t_pub_ns: u64,
+    /// Arrival time at the plant of the command applied over [t_{k−1}, t_k], ns (0 if none).
+    pub cmd_arrival_ns: u64,
+    /// Measured output y(k), units of y.
+    pub y: f64,
+    /// u(k−1), the input applied over the last period.
+    pub u_applied: f64,
+    /// [`quality`] bits.
+    pub quality: u32,
+    /// [`sensor_flags`] bits.
+    pub flags: u32,
+}
+
+/// Flags of an actuator command (bit set).
+pub mod command_flags {
+    /// The controller held its output (bad-quality input or re-entry).
+    pub const HELD: u32 = 1 << 0;
+    /// The output was clamped by the actuator limits.
+    pub const SATURATED: u32 = 1 << 1;
+}
+
+/// u(k), published by the controller in answer to sensor sample k; applied at t_{k+1}.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("hil::ActuatorCommand")]
+pub struct ActuatorCommand {
+    /// Publisher sequence number.
+    pub seq: u64,
+    /// The tick k this command answers.
+    pub k: u64,
+    /// When the controller took sensor sample k, ns.
+    pub t_recv_ns: u64,
+    /// Cost of the control-law iteration, ns (a duration, not a time stamp).
+    pub compute_ns: u64,
+    /// When the command was published, ns.
+    pub t_send_ns: u64,
+    /// Control u(k).
+    pub u: f64,
+    /// Increment Δu(k) = u(k) − u(k−1).
+    pub du: f64,
+    /// Reference y_r(k) the law tracked at this tick (for the record).
+    pub y_r: f64,
+    /// [`command_flags`] bits.
+    pub flags: u32,
+    /// Padding to a multiple of 8 bytes.
+    pub _pad: u32,
+}
+
+/// A setpoint change: from the controller's next iteration on, y_r holds `value`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("hil::Setpoint")]
+pub struct Setpoint {
+    /// Publisher sequence number.
+    pub seq: u64,
+    /// When it was sent, ns.
+    pub t_ns: u64,
+    /// New reference, units of y.
+    pub value: f64,
+}
+
+/// Which process a [`Stats`] sample comes from.
+pub mod stats_source {
+    /// The plant process.
+    pub const PLANT: u32 = 1;
+    /// The controller process.
+    pub const CONTROLLER: u32 = 2;
+}
+
+/// Periodic counters of one process (about once a second, and once at exit).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[type_name("hil::Stats")]
+pub struct Stats {
+    /// Publisher sequence number.
+    pub seq: u64,
+    /// When it was sent, ns.
+    pub t_ns: u64,
+    /// Last tick handled.
+    pub k: u64,
+    /// Ticks (plant) or iterations (controller) so far.
+    pub iterations: u64,
+    /// Commands that missed their deadline (plant).
+    pub deadline_misses: u64,
+    /// Commands that arrived too late and were discarded (plant).
+    pub stale_commands: u64,
+    /// Input samples rejected (NaN, out of range, bad quality).
+    pub rejected_inputs: u64,
+    /// Sequence gaps seen on the input service.
+    pub lost_inputs: u64,
+    /// Largest control-law cost so far, ns (controller).
+    pub compute_ns_max: u64,
+    /// Time of the last deadline miss, ns (0 if none).
+    pub last_miss_ns: u64,
+    /// [`stats_source`].
+    pub source: u32,
+    /// 1 at the final stats sample of the process.
+    pub final_sample: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_are_plain_data_of_fixed_size() {
+        assert_eq!(std::mem::size_of::<SensorSample>(), 64);
+        assert_eq!(std::mem::size_of::<ActuatorCommand>(), 72);
+        assert_eq!(std::mem::size_of::<Setpoint>(), 24);
+        assert_eq!(std::mem::size_of::<Stats>(), 88);
+    }
+}
