@@ -1,7 +1,13 @@
 //! The controller as the processes and the simulator run it: design from a scenario, then one
-//! RST iteration per tick. (Interface fixed; the body lands with the control engine.)
+//! RST iteration per tick against the reference source.
 
-use hil_common::Scenario;
+use crate::DesignError;
+use crate::design::design;
+use crate::model::Carma;
+use crate::rst::RstLaw;
+use crate::rst_runtime::RstRuntime;
+use hil_common::scenario::LawKind;
+use hil_common::{ReferenceSchedule, Scenario};
 
 /// What one iteration produced.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -16,31 +22,123 @@ pub struct ControlOutput {
     pub saturated: bool,
 }
 
-/// A designed controller with its RST memory.
+/// The reference the law reads: the scenario's schedule (known future, for GPC's preview
+/// and UHPC's y_r(k+d)), overridden from a tick on by a live setpoint, which then holds
+/// (its future is unknown).
 #[derive(Debug, Clone)]
-pub struct Controller {}
+pub struct ReferenceSource {
+    schedule: ReferenceSchedule,
+    override_from: Option<(i64, f64)>,
+}
 
-/// A design that cannot be made (names the field and the value).
-#[derive(Debug, Clone, thiserror::Error)]
-#[error("{0}")]
-pub struct DesignError(pub String);
+impl ReferenceSource {
+    /// From a schedule.
+    pub fn new(schedule: ReferenceSchedule) -> Self {
+        Self {
+            schedule,
+            override_from: None,
+        }
+    }
 
-impl Controller {
-    /// Design the scenario's law on its model.
-    pub fn from_scenario(_sc: &Scenario) -> Result<Self, DesignError> {
-        todo!("control engine")
+    /// y_r(k).
+    #[inline]
+    pub fn at(&self, k: i64) -> f64 {
+        match self.override_from {
+            Some((k0, v)) if k >= k0 => v,
+            _ => self.schedule.at(k),
+        }
     }
-    /// One iteration at tick k with the measured y(k).
-    pub fn step(&mut self, _k: u64, _y: f64) -> ControlOutput {
-        todo!("control engine")
-    }
-    /// Live setpoint override: from the next step on the reference holds `value`.
-    pub fn set_setpoint(&mut self, _value: f64) {
-        todo!("control engine")
+
+    /// From tick `k0` on, y_r holds `value`.
+    pub fn set_from(&mut self, k0: i64, value: f64) {
+        self.override_from = Some((k0, value));
     }
 }
 
-/// (λ, Ny, d) that define the generalized output φ of the scenario's law (see [`crate::indices`]).
-pub fn phi_params(_sc: &Scenario) -> (f64, usize, usize) {
-    todo!("control engine")
+/// A designed controller with its RST memory.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    law: RstLaw,
+    rst: RstRuntime,
+    reference: ReferenceSource,
+    pending_setpoint: Option<f64>,
+}
+
+impl Controller {
+    /// Design the scenario's law on its model; start from u(−1) = plant.u0.
+    pub fn from_scenario(sc: &Scenario) -> Result<Self, DesignError> {
+        let model = Carma::from_spec(&sc.model)?;
+        let law = design(&model, &sc.controller, sc.ts)?;
+        Ok(Self::new(
+            law,
+            sc.controller.limits,
+            sc.plant.u0,
+            sc.reference_schedule(),
+        ))
+    }
+
+    /// From an already designed law.
+    pub fn new(
+        law: RstLaw,
+        limits: hil_common::scenario::Limits,
+        u0: f64,
+        schedule: ReferenceSchedule,
+    ) -> Self {
+        let rst = RstRuntime::new(&law, limits, u0);
+        Self {
+            law,
+            rst,
+            reference: ReferenceSource::new(schedule),
+            pending_setpoint: None,
+        }
+    }
+
+    /// The law in use.
+    pub fn law(&self) -> &RstLaw {
+        &self.law
+    }
+
+    /// One iteration at tick k with the measured y(k).
+    #[inline]
+    pub fn step(&mut self, k: u64, y: f64) -> ControlOutput {
+        if let Some(v) = self.pending_setpoint.take() {
+            self.reference.set_from(k as i64, v);
+        }
+        let reference = &self.reference;
+        let it = self.rst.step(k, y, |j| reference.at(j));
+        ControlOutput {
+            u: it.u,
+            du: it.du,
+            y_r: self.reference.at(k as i64),
+            saturated: it.saturated,
+        }
+    }
+
+    /// Hold the last output at tick k (bad-quality input): u(k) = u(k−1).
+    pub fn hold(&mut self, k: u64) -> ControlOutput {
+        let it = self.rst.hold();
+        ControlOutput {
+            u: it.u,
+            du: it.du,
+            y_r: self.reference.at(k as i64),
+            saturated: false,
+        }
+    }
+
+    /// Live setpoint override: from the next step on the reference holds `value`.
+    pub fn set_setpoint(&mut self, value: f64) {
+        self.pending_setpoint = Some(value);
+    }
+}
+
+/// (λ, Ny, d) that define the generalized output φ of the scenario's law (see
+/// [`crate::indices`]): UHPC and GPC use their own, GMV/MV Ny = d, PID λ = 0 and Ny = d.
+pub fn phi_params(sc: &Scenario) -> (f64, usize, usize) {
+    let d = sc.model.d;
+    let c = &sc.controller;
+    match c.law {
+        LawKind::Uhpc | LawKind::Gpc => (c.lambda, c.ny.unwrap_or(d).max(d), d),
+        LawKind::Gmv | LawKind::Mv => (c.lambda, d, d),
+        LawKind::Pid => (0.0, d, d),
+    }
 }

@@ -1,1 +1,34 @@
-pub fn placeholder() {}
+//! The plant side of the HIL stack: the CSTR of the paper's section 5 (eq 37), its static
+//! characteristic (Fig 2), scenario events and output noise, and the emulator behind the
+//! [`PlantBackend`] interface that every backend (emulator, hardware bridge) implements.
+//!
+//! - [`cstr`]: eq (37) as x(k) = f(x(k-1), u(k-1)), the continuous model, RK4;
+//! - [`jacobian`]: linearisation and closed-form 2x2 eigenvalues;
+//! - [`static_curve`](mod@static_curve): equilibria, the S-shaped static curve and its unstable branch;
+//! - [`events`]: loads, noise variance and parameter changes per tick;
+//! - [`noise`]: seeded Gaussian output noise;
+//! - [`backend`]: the [`PlantBackend`] trait, [`Measurement`], [`PlantError`];
+//! - [`emulator`]: the software CSTR.
+
+pub mod backend;
+pub mod cstr;
+pub mod emulator;
+pub mod events;
+pub mod jacobian;
+pub mod noise;
+pub mod static_curve;
+
+pub use backend::{Measurement, PlantBackend, PlantError};
+pub use cstr::{CstrState, arrhenius, derivative, reaction_rate, step_discrete, step_rk4};
+pub use emulator::Emulator;
+pub use events::EventSchedule;
+pub use jacobian::{
+    Eigenvalue, Mat2, continuous_jacobian, discrete_jacobian, eigenvalues, spectral_abscissa,
+    spectral_radius,
+};
+pub use noise::OutputNoise;
+pub use static_curve::{
+    BOUNDARY_TOLERANCE, Equilibrium, StaticPoint, equilibria_for_input, equilibrium,
+    euler_stability_limit, instability_scan_range, slope_du_dy, static_curve, static_point,
+    unstable_branch,
+};

@@ -1,0 +1,129 @@
+//! Control design: from a CARMA/CARIMA model and a tuning to an [`RstLaw`].
+//!
+//! - [`uhpc`]: UHPC through state space (eqs 15-21); GMV (Ny = d) and MV (Ny = d, λ = 0)
+//!   are its special cases;
+//! - [`diophantine`]: the same polynomials from eqs (6) and (8) by division (cross-check);
+//! - [`gpc`]: GPC (C = 1) for comparison;
+//! - [`pid`]: incremental PID.
+
+pub mod diophantine;
+pub mod gpc;
+pub mod pid;
+pub mod statespace;
+pub mod uhpc;
+
+use crate::DesignError;
+use crate::model::Carma;
+use crate::rst::{PidGains, ReferenceForm, RstLaw, TRIM_REL_TOL};
+use hil_common::scenario::{ControllerSpec, LawKind};
+
+/// UHPC (eqs 12/14) for horizon `ny >= d` and weighting `lambda >= 0`, designed through the
+/// state space (eqs 15-21); `law` labels the result (Uhpc, Gmv or Mv).
+pub fn design_uhpc(
+    model: &Carma,
+    ny: usize,
+    lambda: f64,
+    law: LawKind,
+) -> Result<RstLaw, DesignError> {
+    check_lambda(lambda)?;
+    let p = uhpc::predictor_state_space(model, ny)?;
+    let r_full = uhpc::r_polynomial(&p, &model.c, lambda, model.d);
+    let r = r_full.trimmed(TRIM_REL_TOL);
+    if r.coeff(0).abs() < 1e-300 {
+        return Err(DesignError::field(
+            "controller.lambda",
+            lambda,
+            "the law has r0 = h0 + λ = 0 and cannot be solved for Δu(k); use λ > 0",
+        ));
+    }
+    Ok(RstLaw {
+        law,
+        ny,
+        nu: ny,
+        lambda,
+        d: model.d,
+        incremental: model.incremental,
+        r,
+        r_full,
+        s: p.f,
+        t: model.c.clone(),
+        reference: ReferenceForm::Filter { lead: model.d },
+        pid: None,
+    })
+}
+
+fn check_lambda(lambda: f64) -> Result<(), DesignError> {
+    if !(lambda.is_finite() && lambda >= 0.0) {
+        return Err(DesignError::field(
+            "controller.lambda",
+            lambda,
+            "must be a finite number >= 0",
+        ));
+    }
+    Ok(())
+}
+
+/// Design the law a scenario's controller table asks for; `ts` is the period (s, for PID).
+pub fn design(model: &Carma, spec: &ControllerSpec, ts: f64) -> Result<RstLaw, DesignError> {
+    let need_ny = |name: &str| {
+        spec.ny.ok_or_else(|| {
+            DesignError::field(
+                "controller.ny",
+                "missing",
+                format!("{name} needs a horizon Ny >= d = {}", model.d),
+            )
+        })
+    };
+    match spec.law {
+        LawKind::Uhpc => design_uhpc(model, need_ny("uhpc")?, spec.lambda, LawKind::Uhpc),
+        LawKind::Gmv | LawKind::Mv => {
+            if let Some(ny) = spec.ny {
+                if ny != model.d {
+                    return Err(DesignError::field(
+                        "controller.ny",
+                        ny,
+                        format!(
+                            "{} fixes Ny = d = {}; use uhpc for longer horizons",
+                            spec.law.as_str(),
+                            model.d
+                        ),
+                    ));
+                }
+            }
+            if spec.law == LawKind::Mv && spec.lambda != 0.0 {
+                return Err(DesignError::field(
+                    "controller.lambda",
+                    spec.lambda,
+                    "mv fixes λ = 0; use gmv for λ > 0",
+                ));
+            }
+            design_uhpc(model, model.d, spec.lambda, spec.law)
+        }
+        LawKind::Gpc => {
+            check_lambda(spec.lambda)?;
+            let ny = need_ny("gpc")?;
+            gpc::design_gpc(model, ny, spec.nu.unwrap_or(ny), spec.lambda)
+        }
+        LawKind::Pid => {
+            let gains = match (spec.kp, spec.ki, spec.kd) {
+                (None, None, None) => {
+                    let lambda = if spec.lambda > 0.0 {
+                        spec.lambda
+                    } else {
+                        pid::DEFAULT_PID_GMV_LAMBDA
+                    };
+                    let mut g = pid::gmv_derived_gains(model, lambda, ts)?;
+                    g.tf = spec.tf;
+                    g
+                }
+                (kp, ki, kd) => PidGains {
+                    kp: kp.unwrap_or(0.0),
+                    ki: ki.unwrap_or(0.0),
+                    kd: kd.unwrap_or(0.0),
+                    tf: spec.tf,
+                },
+            };
+            pid::design_pid(gains, ts, model.d)
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! One iteration of an RST law per tick (paper eq 22/23), with actuator limits,
+//! anti-windup and a bumpless start.
+//!
+//! Iteration at tick k with measured y(k):
+//!
+//! v = ( Σ_i t_i y_r(k + o_i) − Σ_i s_i y(k−i) − Σ_{i>=1} r_i w(k−i) ) / r_0
+//!
+//! where w is Δu (incremental, eq 23) or u (positional, eq 22). The output is clamped to the
+//! rate limit |Δu| <= du_max and to [u_min, u_max]. Anti-windup: the memory w(k−i) holds
+//! the increments (or inputs) that were actually applied after clamping, never the law's
+//! unclamped wish, so the integrator u = u(k−1) + Δu(k) cannot run away while the actuator
+//! is saturated, and the law resumes as soon as its output is back inside the limits.
+//!
+//! Bumpless start from an operating point (u0, y0): u(−1) = u0, y(k<0) = y0 (by default
+//! the first measured y(0)), w(k<0) = Δu(k<0) = 0 (or u0 in the positional form). The
+//! reference before the start comes from the reference source (which returns y_r(0) for
+//! k < 0), so a loop started at rest on its setpoint issues Δu(0) = 0.
+
+use crate::rst::RstLaw;
+use hil_common::scenario::Limits;
+
+/// The result of one iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iteration {
+    /// u(k) after limits.
+    pub u: f64,
+    /// Δu(k) = u(k) − u(k−1) after limits.
+    pub du: f64,
+    /// The limits changed the law's output.
+    pub saturated: bool,
+}
+
+/// The RST law's coefficients and memory.
+#[derive(Debug, Clone)]
+pub struct RstRuntime {
+    incremental: bool,
+    /// r_1 … r_nr divided by r_0.
+    r: Vec<f64>,
+    /// s_0 … s_ns divided by r_0.
+    s: Vec<f64>,
+    /// (offset, t / r_0) reference taps.
+    taps: Vec<(i64, f64)>,
+    limits: Limits,
+    /// y(k−1), y(k−2), … (len = len(s) − 1); filled at the first iteration.
+    y_hist: Vec<f64>,
+    /// w(k−1), w(k−2), … (len = len(r)).
+    w_hist: Vec<f64>,
+    u_prev: f64,
+    y0: Option<f64>,
+    started: bool,
+}
+
+impl RstRuntime {
+    /// A runtime for `law` with actuator `limits`, starting from u(−1) = `u0`.
+    pub fn new(law: &RstLaw, limits: Limits, u0: f64) -> Self {
+        let r0 = law.r.coeff(0);
+        let r: Vec<f64> = law.r.coeffs().iter().skip(1).map(|v| v / r0).collect();
+        let s: Vec<f64> = law.s.coeffs().iter().map(|v| v / r0).collect();
+        let taps = law
+            .reference_taps()
+            .into_iter()
+            .map(|(o, t)| (o, t / r0))
+            .collect();
+        let nr = r.len();
+        let ns = s.len().saturating_sub(1);
+        Self {
+            incremental: law.incremental,
+            r,
+            s,
+            taps,
+            limits,
+            y_hist: vec![0.0; ns],
+            w_hist: vec![if law.incremental { 0.0 } else { u0 }; nr],
+            u_prev: u0,
+            y0: None,
+            started: false,
+        }
+    }
+
+    /// Start bumplessly from the operating point y(k<0) = `y0` (instead of y(0)).
+    pub fn with_initial_output(mut self, y0: f64) -> Self {
+        self.y0 = Some(y0);
+        self
+    }
+
+    /// u(k−1), the last output.
+    pub fn last_u(&self) -> f64 {
+        self.u_prev
+    }
+
+    /// One iteration with the measured `y` = y(k); `reference(j)` returns y_r(j).
+    #[inline]
+    pub fn step(&mut self, k: u64, y: f64, reference: impl Fn(i64) -> f64) -> Iteration {
+        if !self.started {
+            let y0 = self.y0.unwrap_or(y);
+            self.y_hist.iter_mut().for_each(|v| *v = y0);
+            self.started = true;
+        }
+        let k = k as i64;
+        let mut acc = 0.0;
+        for &(o, t) in &self.taps {
+            acc += t * reference(k + o);
+        }
+        acc -= self.s[0] * y;
+        for (s, yh) in self.s[1..].iter().zip(&self.y_hist) {
+            acc -= s * yh;
+        }
+        for (r, w) in self.r.iter().zip(&self.w_hist) {
+            acc -= r * w;
+        }
+        let (u, du, saturated) = if self.incremental {
+            self.limit(self.u_prev + acc, acc)
+        } else {
+            self.limit(acc, acc - self.u_prev)
+        };
+        let w = if self.incremental { du } else { u };
+        shift_in(&mut self.w_hist, w);
+        shift_in(&mut self.y_hist, y);
+        self.u_prev = u;
+        Iteration { u, du, saturated }
+    }
+
+    /// Apply the rate limit, then the range limit, to the law's (u, Δu).
+    #[inline]
+    fn limit(&self, u_law: f64, du_law: f64) -> (f64, f64, bool) {
+        let mut u = u_law;
+        let mut du = du_law;
+        let mut sat = false;
+        if let Some(m) = self.limits.du_max {
+            if du.abs() > m {
+                du = du.signum() * m;
+                u = self.u_prev + du;
+                sat = true;
+            }
+        }
+        if let Some(hi) = self.limits.u_max {
+            if u > hi {
+                u = hi;
+                sat = true;
+            }
+        }
+        if let Some(lo) = self.limits.u_min {
+            if u < lo {
+                u = lo;
+                sat = true;
+            }
+        }
+        if sat {
+            du = u - self.u_prev;
+        }
+        (u, du, sat)
+    }
+
+    /// Hold the output (bad input): u(k) = u(k−1), Δu(k) = 0, memory advanced with the held
+    /// values so the law re-enters without a kick when good samples return.
+    pub fn hold(&mut self) -> Iteration {
+        let w = if self.incremental { 0.0 } else { self.u_prev };
+        shift_in(&mut self.w_hist, w);
+        Iteration {
+            u: self.u_prev,
+            du: 0.0,
+            saturated: false,
+        }
+    }
+}
+
+#[inline]
+fn shift_in(hist: &mut [f64], v: f64) {
+    if hist.is_empty() {
+        return;
+    }
+    hist.copy_within(0..hist.len() - 1, 1);
+    hist[0] = v;
+}
