@@ -8,6 +8,7 @@
 //! - [`indices`]: ISE, IAE, ISU, TVC and variances (eqs 33-36);
 //! - [`runtime`]: the controller as processes and simulator run it.
 
+pub mod analysis;
 pub mod design;
 pub mod error;
 pub mod indices;
