@@ -433,6 +433,12 @@ impl Scenario {
         Self::from_toml_str(&text, &origin)
     }
 
+    /// Time of sample k, seconds: k·Ts rounded to the nanosecond (so that 814 · 0.3 prints
+    /// as 244.2). The simulator and the monitor both use it for the `t` column.
+    pub fn time_of(&self, k: u64) -> f64 {
+        (k as f64 * self.ts * 1e9).round() / 1e9
+    }
+
     /// The reference schedule in ticks.
     pub fn reference_schedule(&self) -> ReferenceSchedule {
         ReferenceSchedule::new(&self.reference, self.ts)

@@ -1,12 +1,276 @@
-//! `hil design`.
+//! `hil design`: design a law on a model and print R, S, T with the section-4 analysis.
 
+use anyhow::{Context, Result};
+use hil_common::scenario::{ControllerSpec, LawKind, Limits, ModelSpec, PAPER_TS};
+use hil_controller::analysis::{Analysis, analyze};
+use hil_controller::design::design;
+use hil_controller::{Carma, RstLaw};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Arguments of `hil design`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Control law.
+    #[arg(long, value_parser = parse_law)]
+    pub law: LawKind,
+    /// Output prediction horizon Ny >= d (uhpc, gpc), samples.
+    #[arg(long)]
+    pub ny: Option<usize>,
+    /// Control horizon Nu <= Ny (gpc; default Ny), samples.
+    #[arg(long)]
+    pub nu: Option<usize>,
+    /// Control weighting λ >= 0.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub lambda: f64,
+    /// PID proportional gain.
+    #[arg(long, allow_negative_numbers = true)]
+    pub kp: Option<f64>,
+    /// PID integral gain, 1/s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub ki: Option<f64>,
+    /// PID derivative gain, s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub kd: Option<f64>,
+    /// PID derivative filter time constant, s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub tf: Option<f64>,
+    /// Design model: a TOML file with a, b, c, d, incremental (top level or in a [model]
+    /// table, so a scenario or an identified model file both work). Default: the paper's.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Sampling period, s (used by the PID discretization).
+    #[arg(long, default_value_t = PAPER_TS)]
+    pub ts: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub(crate) fn parse_law(s: &str) -> Result<LawKind, String> {
+    s.parse()
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum ModelFile {
+    Wrapped { model: ModelSpec },
+    Bare(ModelSpec),
+}
+
+/// Load a model file (bare or `[model]` table); errors name the file.
+pub fn load_model(path: &std::path::Path) -> Result<ModelSpec> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let table: toml::Table =
+        toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?;
+    let file: ModelFile = if table.contains_key("model") {
+        let m = table["model"].clone();
+        ModelFile::Wrapped {
+            model: m
+                .try_into()
+                .with_context(|| format!("{}: [model]", path.display()))?,
+        }
+    } else {
+        ModelFile::Bare(
+            toml::Value::Table(table)
+                .try_into()
+                .with_context(|| format!("{}: expected a, b, c, d, incremental", path.display()))?,
+        )
+    };
+    let spec = match file {
+        ModelFile::Wrapped { model } | ModelFile::Bare(model) => model,
+    };
+    spec.validate(&path.display().to_string())?;
+    Ok(spec)
+}
+
+/// The JSON object `hil design --json` prints.
+#[derive(Debug, Serialize)]
+pub struct DesignReport {
+    /// Law name.
+    pub law: &'static str,
+    /// Ny, samples.
+    pub ny: usize,
+    /// Nu, samples.
+    pub nu: usize,
+    /// λ.
+    pub lambda: f64,
+    /// Delay d, samples.
+    pub d: usize,
+    /// R as applied (trimmed), q^0 first.
+    pub r: Vec<f64>,
+    /// R as written (untrimmed).
+    pub r_full: Vec<f64>,
+    /// S, q^0 first.
+    pub s: Vec<f64>,
+    /// T, q^0 first; for GPC the gains on y_r(k+1) … y_r(k+Ny).
+    pub t: Vec<f64>,
+    /// Table 4 count: R·Δ + S + T as written.
+    pub parameters: usize,
+    /// The same with R's analytically-zero tail trimmed.
+    pub parameters_effective: usize,
+    /// M_S (eq 27), true sensitivity peak of the loop with its delay.
+    pub ms: f64,
+    /// M_T (eq 29).
+    pub mt: f64,
+    /// The paper's Table 3 convention: eq (26) without q^-d in B·S.
+    pub ms_without_delay: f64,
+    /// Gain margin, dB (null: no phase crossover).
+    pub gain_margin_db: Option<f64>,
+    /// Phase margin, degrees (null: no gain crossover).
+    pub phase_margin_deg: Option<f64>,
+    /// Bounds of eqs (31)-(32): [GM_ms dB, PM_ms deg, GM_mt dB, PM_mt deg].
+    pub margin_bounds: [f64; 4],
+    /// Closed-loop poles [re, im].
+    pub closed_loop_poles: Vec<[f64; 2]>,
+    /// All poles strictly inside the unit circle.
+    pub stable: bool,
+    /// PID gains [kp, ki, kd] when law = pid.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pid_gains: Option<[f64; 3]>,
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+impl DesignReport {
+    /// Collect the report of a law and its analysis.
+    pub fn new(law: &RstLaw, a: &Analysis) -> Self {
+        Self {
+            law: law.law.as_str(),
+            ny: law.ny,
+            nu: law.nu,
+            lambda: law.lambda,
+            d: law.d,
+            r: law.r.coeffs().to_vec(),
+            r_full: law.r_full.coeffs().to_vec(),
+            s: law.s.coeffs().to_vec(),
+            t: law.t.coeffs().to_vec(),
+            parameters: law.parameters(),
+            parameters_effective: law.parameters_effective(),
+            ms: a.ms,
+            mt: a.mt,
+            ms_without_delay: a.ms_without_delay,
+            gain_margin_db: finite(a.gain_margin_db),
+            phase_margin_deg: finite(a.phase_margin_deg),
+            margin_bounds: [
+                a.bounds.gm_from_ms_db,
+                a.bounds.pm_from_ms_deg,
+                a.bounds.gm_from_mt_db,
+                a.bounds.pm_from_mt_deg,
+            ],
+            closed_loop_poles: a.closed_loop_poles.iter().map(|p| [p.re, p.im]).collect(),
+            stable: a.stable,
+            pid_gains: law.pid.map(|g| [g.kp, g.ki, g.kd]),
+        }
+    }
+}
 
 /// Entry point of `hil design`.
-pub fn main(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`hil design` is being built")
+pub fn main(args: Args) -> Result<ExitCode> {
+    if !(args.ts.is_finite() && args.ts > 0.0) {
+        anyhow::bail!(
+            "command line: field `--ts` = {}: must be a positive number of seconds",
+            args.ts
+        );
+    }
+    let spec = match &args.model {
+        Some(p) => load_model(p)?,
+        None => ModelSpec::default(),
+    };
+    let model = Carma::from_spec(&spec).map_err(|e| anyhow::anyhow!("model: {e}"))?;
+    let cspec = ControllerSpec {
+        law: args.law,
+        ny: args.ny,
+        nu: args.nu,
+        lambda: args.lambda,
+        kp: args.kp,
+        ki: args.ki,
+        kd: args.kd,
+        tf: args.tf,
+        limits: Limits::default(),
+    };
+    let law = design(&model, &cspec, args.ts).map_err(|e| anyhow::anyhow!("command line: {e}"))?;
+    let analysis = analyze(&model, &law);
+    let report = DesignReport::new(&law, &analysis);
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print_table(&report);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn fmt_poly(c: &[f64]) -> String {
+    c.iter()
+        .map(|v| format!("{v:+.6}"))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+fn print_table(r: &DesignReport) {
+    let opt = |v: Option<f64>, unit: &str| {
+        v.map_or("none (no crossover)".to_string(), |v| {
+            format!("{v:.2} {unit}")
+        })
+    };
+    println!(
+        "law            {} (Ny = {}, Nu = {}, λ = {}, d = {})",
+        r.law, r.ny, r.nu, r.lambda, r.d
+    );
+    if let Some([kp, ki, kd]) = r.pid_gains {
+        println!("PID gains      Kp = {kp:.6}, Ki = {ki:.6} 1/s, Kd = {kd:.6} s");
+    }
+    println!("R (applied)    {}", fmt_poly(&r.r));
+    println!("S              {}", fmt_poly(&r.s));
+    let tname = if r.law == "gpc" {
+        "T (y_r(k+1..))"
+    } else {
+        "T"
+    };
+    println!("{tname:<15}{}", fmt_poly(&r.t));
+    println!(
+        "parameters     {} as written (Table 4), {} effective",
+        r.parameters, r.parameters_effective
+    );
+    println!(
+        "M_S            {:.4}   (Table 3 convention, no delay in B·S: {:.4})",
+        r.ms, r.ms_without_delay
+    );
+    println!("M_T            {:.4}", r.mt);
+    println!(
+        "gain margin    {}   (>= {:.2} dB from M_S, >= {:.2} dB from M_T)",
+        opt(r.gain_margin_db, "dB"),
+        r.margin_bounds[0],
+        r.margin_bounds[2]
+    );
+    println!(
+        "phase margin   {}   (>= {:.2}° from M_S, >= {:.2}° from M_T)",
+        opt(r.phase_margin_deg, "°"),
+        r.margin_bounds[1],
+        r.margin_bounds[3]
+    );
+    let poles: Vec<String> = r
+        .closed_loop_poles
+        .iter()
+        .map(|[re, im]| {
+            if *im == 0.0 {
+                format!("{re:.4}")
+            } else {
+                format!("{re:.4}{im:+.4}j")
+            }
+        })
+        .collect();
+    println!("poles          {}", poles.join(", "));
+    println!(
+        "stable         {}",
+        if r.stable {
+            "yes"
+        } else {
+            "NO: a closed-loop pole is on or outside the unit circle"
+        }
+    );
 }

@@ -1,0 +1,4 @@
+//! Library side of the `hil` command: the offline simulator shared by `hil simulate` and the
+//! end-to-end tests.
+
+pub mod sim;

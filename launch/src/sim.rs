@@ -1,0 +1,115 @@
+//! The offline simulator: the same controller and plant code the live processes run, in one
+//! process, deterministic, in the order fixed by the timing contract:
+//!
+//! ```text
+//! u_prev = u(−1) = plant.u0
+//! for k in 0 .. N:
+//!     y(k)  = plant.tick(k, u_prev)      // x(k) = f(x(k−1), u(k−1)), then measure
+//!     u(k)  = controller.step(k, y(k))   // one RST iteration
+//!     u_prev = u(k)
+//! ```
+//!
+//! A lockstep run of the live stack performs exactly these calls in the same order, so its
+//! trajectory equals this one bit for bit.
+
+use hil_common::Scenario;
+use hil_common::trajectory::TrajectoryRow;
+use hil_controller::indices::{IndexAccumulator, PerformanceIndices};
+use hil_controller::{Controller, DesignError, phi_params};
+use hil_plant::{Emulator, PlantBackend, PlantError};
+use serde::Serialize;
+
+/// The outcome of one offline run.
+#[derive(Debug, Clone)]
+pub struct SimResult {
+    /// One row per completed sample.
+    pub rows: Vec<TrajectoryRow>,
+    /// Indices over the completed samples.
+    pub indices: PerformanceIndices,
+    /// Time of divergence, seconds (None if the run completed).
+    pub diverged_at_s: Option<f64>,
+    /// Why the plant diverged.
+    pub diverged_reason: Option<String>,
+}
+
+/// `indices.json`: the indices and the divergence time.
+#[derive(Debug, Clone, Serialize)]
+pub struct IndicesFile {
+    /// ISE (eq 33).
+    pub ise: f64,
+    /// IAE (eq 34).
+    pub iae: f64,
+    /// ISU (eq 35).
+    pub isu: f64,
+    /// TVC (eq 36).
+    pub tvc: f64,
+    /// Variance of Δu.
+    pub var_du: f64,
+    /// Variance of u.
+    pub var_u: f64,
+    /// Variance of y.
+    pub var_y: f64,
+    /// Variance of φ.
+    pub var_phi: f64,
+    /// Samples counted.
+    pub samples: u64,
+    /// Divergence time, seconds, or null.
+    pub diverged_at_s: Option<f64>,
+}
+
+impl SimResult {
+    /// The content of `indices.json`.
+    pub fn indices_file(&self) -> IndicesFile {
+        let i = &self.indices;
+        IndicesFile {
+            ise: i.ise,
+            iae: i.iae,
+            isu: i.isu,
+            tvc: i.tvc,
+            var_du: i.var_du,
+            var_u: i.var_u,
+            var_y: i.var_y,
+            var_phi: i.var_phi,
+            samples: i.samples,
+            diverged_at_s: self.diverged_at_s,
+        }
+    }
+}
+
+/// Run a validated scenario.
+pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
+    let mut controller = Controller::from_scenario(sc)?;
+    let mut plant = Emulator::from_scenario(sc);
+    let (lambda, ny, d) = phi_params(sc);
+    let mut acc = IndexAccumulator::new(lambda, ny, d);
+    let mut rows = Vec::with_capacity(sc.samples as usize);
+    let mut u_prev = sc.plant.u0;
+    let mut diverged = None;
+    for k in 0..sc.samples {
+        let m = match plant.tick(k, u_prev) {
+            Ok(m) => m,
+            Err(PlantError::Diverged { t_s, reason, .. }) => {
+                diverged = Some((t_s, reason));
+                break;
+            }
+            Err(e) => unreachable!("ticks are issued in order: {e}"),
+        };
+        let out = controller.step(k, m.y);
+        let row = TrajectoryRow {
+            t: sc.time_of(k),
+            y_r: out.y_r,
+            y: m.y,
+            u: out.u,
+            du: out.du,
+        };
+        acc.push(&row);
+        rows.push(row);
+        u_prev = out.u;
+    }
+    Ok(SimResult {
+        rows,
+        indices: acc.finish(),
+        diverged_at_s: diverged.as_ref().map(|d| d.0),
+        diverged_reason: diverged.map(|d| d.1),
+    })
+}
