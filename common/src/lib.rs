@@ -3,12 +3,22 @@
 //! - [`scenario`]: scenario files (model, law, tuning, plant, reference, events);
 //! - [`error`]: configuration errors naming file, field and value;
 //! - [`trajectory`]: the `trajectory.csv` record shared by simulator and monitor;
-//! - [`samples`]: the zero-copy sample types exchanged between processes.
+//! - [`samples`]: the zero-copy sample types exchanged between processes;
+//! - [`histogram`]: saturating HDR latency histograms (ns) and their percentile summaries;
+//! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps and tick deadlines;
+//! - [`services`]: service names and the iceoryx2 domain of one stack;
+//! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
+//! - [`launchfile`]: launch files of `hil run`.
 
+pub mod clock;
 pub mod error;
+pub mod histogram;
+pub mod launchfile;
 pub mod samples;
 pub mod scenario;
+pub mod services;
 pub mod trajectory;
+pub mod transport;
 
 pub use error::ConfigError;
 pub use scenario::{ReferenceSchedule, Scenario};

@@ -1,1 +1,31 @@
+//! The monitor of the HIL stack: it subscribes to every service of a stack, records every
+//! sample, and writes the run's files. Everything but the subscription is plain code,
+//! testable without iceoryx2.
+//!
+//! - [`seq`]: lost samples from publisher sequence numbers (restarts are not gaps);
+//! - [`recorder`]: pairs sensor k with command k into trajectory rows, latency histograms,
+//!   flag counts, per-process stats, live performance indices;
+//! - [`record`]: `samples.bin`, length-delimited bincode records, writer and reader;
+//! - [`csv`]: `trajectory.csv`, row by row;
+//! - [`report`]: `report.json` / `report.md`;
+//! - [`plot`]: `trajectory.svg` and `latency.svg` (also for the offline simulator);
+//! - [`session`]: a run directory with all of the above;
+//! - [`pump`]: the wait / drain / record / stop loop over any [`pump::SampleSource`];
+//! - [`error`]: [`MonitorError`].
 
+pub mod csv;
+pub mod error;
+pub mod plot;
+pub mod pump;
+pub mod record;
+pub mod recorder;
+pub mod report;
+pub mod seq;
+pub mod session;
+
+pub use error::MonitorError;
+pub use plot::{PlotError, plot_latency, plot_trajectory};
+pub use record::{Record, RecordReader, RecordWriter, Sample};
+pub use recorder::{Recorder, RecorderConfig};
+pub use report::{EndReason, Report, RunMeta, TimeMode};
+pub use session::Session;
