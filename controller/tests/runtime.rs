@@ -2,19 +2,32 @@
 
 use hil_common::ReferenceSchedule;
 use hil_common::scenario::{LawKind, Limits, ModelSpec, ReferenceSpec, Step};
-use hil_controller::design::gpc::design_gpc;
 use hil_controller::design::design_uhpc;
+use hil_controller::design::gpc::design_gpc;
 use hil_controller::poly::Poly;
 use hil_controller::rst_runtime::RstRuntime;
 use hil_controller::{Carma, Controller, RstLaw};
 
 /// First-order plant y(k) = 0.9 y(k−1) + 0.1 u(k−1): static gain 1.
 fn first_order() -> Carma {
-    Carma::from_spec(&ModelSpec { a: vec![1.0, -0.9], b: vec![0.1], c: vec![1.0], d: 1, incremental: true }).unwrap()
+    Carma::from_spec(&ModelSpec {
+        a: vec![1.0, -0.9],
+        b: vec![0.1],
+        c: vec![1.0],
+        d: 1,
+        incremental: true,
+    })
+    .unwrap()
 }
 
 /// Closed loop of `law` on the linear model's plant; returns (y, u) per tick.
-fn run(model: &Carma, law: &RstLaw, limits: Limits, refs: &dyn Fn(i64) -> f64, n: u64) -> Vec<(f64, f64)> {
+fn run(
+    model: &Carma,
+    law: &RstLaw,
+    limits: Limits,
+    refs: &dyn Fn(i64) -> f64,
+    n: u64,
+) -> Vec<(f64, f64)> {
     let mut rt = RstRuntime::new(law, limits, 0.0);
     let mut y_hist = vec![0.0; 4];
     let mut u_hist = vec![0.0; 4];
@@ -47,9 +60,25 @@ fn every_law_tracks_offset_free_on_its_design_model() {
         design_gpc(&m, 10, 10, 0.1).unwrap(),
     ];
     for law in &laws {
-        let tr = run(&m, law, Limits::default(), &|k| if k < 100 { 1.0 } else { -0.5 }, 300);
-        assert!((tr[85].0 - 1.0).abs() < 1e-3, "{:?}: y(85) = {}", law.law, tr[85].0);
-        assert!((tr[299].0 + 0.5).abs() < 1e-6, "{:?}: y(299) = {}", law.law, tr[299].0);
+        let tr = run(
+            &m,
+            law,
+            Limits::default(),
+            &|k| if k < 100 { 1.0 } else { -0.5 },
+            300,
+        );
+        assert!(
+            (tr[85].0 - 1.0).abs() < 1e-3,
+            "{:?}: y(85) = {}",
+            law.law,
+            tr[85].0
+        );
+        assert!(
+            (tr[299].0 + 0.5).abs() < 1e-6,
+            "{:?}: y(299) = {}",
+            law.law,
+            tr[299].0
+        );
     }
 }
 
@@ -57,12 +86,19 @@ fn every_law_tracks_offset_free_on_its_design_model() {
 fn saturation_never_winds_up_the_integrator() {
     let m = first_order();
     let law = design_uhpc(&m, 3, 0.2, LawKind::Uhpc).unwrap();
-    let limits = Limits { u_min: Some(-0.5), u_max: Some(0.5), du_max: None };
+    let limits = Limits {
+        u_min: Some(-0.5),
+        u_max: Some(0.5),
+        du_max: None,
+    };
     // y_r = 1 needs u = 1: unreachable for 200 ticks; then y_r = 0.2 (u = 0.2) is reachable.
     let refs = |k: i64| if k < 200 { 1.0 } else { 0.2 };
     let tr = run(&m, &law, limits, &refs, 400);
     assert!(tr.iter().all(|&(_, u)| (-0.5..=0.5).contains(&u)));
-    assert_eq!(tr[150].1, 0.5, "saturated while the reference is out of reach");
+    assert_eq!(
+        tr[150].1, 0.5,
+        "saturated while the reference is out of reach"
+    );
     // With anti-windup the output leaves the limit as soon as the reference comes back in reach.
     let release = (199..400usize).find(|&k| tr[k].1 < 0.5).unwrap() as i64;
     assert!(release <= 201, "left saturation at k = {release}");
@@ -75,7 +111,13 @@ fn saturation_never_winds_up_the_integrator() {
     let mut naive_release = None;
     for k in 0..400i64 {
         y = 0.9 * y + 0.1 * u;
-        let t: f64 = law.t.coeffs().iter().enumerate().map(|(i, c)| c * refs(k + 1 - i as i64)).sum();
+        let t: f64 = law
+            .t
+            .coeffs()
+            .iter()
+            .enumerate()
+            .map(|(i, c)| c * refs(k + 1 - i as i64))
+            .sum();
         let s = law.s.coeff(0) * y + law.s.coeff(1) * y1;
         let du = (t - s - r1 * du_mem) / r0;
         du_mem = du;
@@ -86,26 +128,40 @@ fn saturation_never_winds_up_the_integrator() {
             naive_release = Some(k);
         }
     }
-    assert!(naive_release.unwrap_or(400) > release + 20, "naive {naive_release:?} vs {release}");
+    assert!(
+        naive_release.unwrap_or(400) > release + 20,
+        "naive {naive_release:?} vs {release}"
+    );
 }
 
 #[test]
 fn rate_limit_bounds_every_increment() {
     let m = first_order();
     let law = design_uhpc(&m, 2, 0.05, LawKind::Uhpc).unwrap();
-    let limits = Limits { u_min: None, u_max: None, du_max: Some(0.05) };
+    let limits = Limits {
+        u_min: None,
+        u_max: None,
+        du_max: Some(0.05),
+    };
     let tr = run(&m, &law, limits, &|k| if k < 100 { 1.0 } else { -1.0 }, 400);
     for w in tr.windows(2) {
         assert!((w[1].1 - w[0].1).abs() <= 0.05 + 1e-15);
     }
-    assert!((tr[399].0 + 1.0).abs() < 1e-3, "still tracks: {}", tr[399].0);
+    assert!(
+        (tr[399].0 + 1.0).abs() < 1e-3,
+        "still tracks: {}",
+        tr[399].0
+    );
 }
 
 #[test]
 fn bumpless_start_from_an_operating_point() {
     // At rest on the setpoint: y0 = y_r = 2 with the steady input u0 = 2 (gain 1).
     let m = first_order();
-    for law in [design_uhpc(&m, 8, 1.0, LawKind::Uhpc).unwrap(), design_gpc(&m, 8, 8, 1.0).unwrap()] {
+    for law in [
+        design_uhpc(&m, 8, 1.0, LawKind::Uhpc).unwrap(),
+        design_gpc(&m, 8, 8, 1.0).unwrap(),
+    ] {
         let mut rt = RstRuntime::new(&law, Limits::default(), 2.0).with_initial_output(2.0);
         let it = rt.step(0, 2.0, |_| 2.0);
         assert!(it.du.abs() < 1e-12, "{:?}: Δu(0) = {}", law.law, it.du);
@@ -114,7 +170,18 @@ fn bumpless_start_from_an_operating_point() {
 }
 
 fn schedule(step_at: f64, ts: f64) -> ReferenceSchedule {
-    ReferenceSchedule::new(&ReferenceSpec { steps: vec![Step { t: 0.0, value: 0.0 }, Step { t: step_at, value: 1.0 }] }, ts)
+    ReferenceSchedule::new(
+        &ReferenceSpec {
+            steps: vec![
+                Step { t: 0.0, value: 0.0 },
+                Step {
+                    t: step_at,
+                    value: 1.0,
+                },
+            ],
+        },
+        ts,
+    )
 }
 
 #[test]
@@ -122,18 +189,34 @@ fn uhpc_previews_d_samples_and_gpc_ny_samples() {
     let m = Carma::paper();
     let step_k = 100u64;
     let first_move = |law: RstLaw| {
-        let mut c = Controller::new(law, Limits::default(), 0.0, schedule(step_k as f64 * 0.3, 0.3));
+        let mut c = Controller::new(
+            law,
+            Limits::default(),
+            0.0,
+            schedule(step_k as f64 * 0.3, 0.3),
+        );
         (0..200).find(|&k| c.step(k, 0.0).du.abs() > 1e-12).unwrap()
     };
-    assert_eq!(first_move(design_uhpc(&m, 18, 10.0, LawKind::Uhpc).unwrap()), step_k - 1);
-    assert_eq!(first_move(design_gpc(&m.with_unit_c(), 18, 18, 10.0).unwrap()), step_k - 18);
+    assert_eq!(
+        first_move(design_uhpc(&m, 18, 10.0, LawKind::Uhpc).unwrap()),
+        step_k - 1
+    );
+    assert_eq!(
+        first_move(design_gpc(&m.with_unit_c(), 18, 18, 10.0).unwrap()),
+        step_k - 18
+    );
 }
 
 #[test]
 fn a_live_setpoint_holds_from_the_next_iteration() {
     let m = first_order();
     let law = design_uhpc(&m, 4, 0.5, LawKind::Uhpc).unwrap();
-    let mut c = Controller::new(law, Limits::default(), 0.0, ReferenceSchedule::constant(1.0));
+    let mut c = Controller::new(
+        law,
+        Limits::default(),
+        0.0,
+        ReferenceSchedule::constant(1.0),
+    );
     assert_eq!(c.step(0, 0.0).y_r, 1.0);
     c.set_setpoint(3.5);
     for k in 1..5 {
@@ -145,7 +228,12 @@ fn a_live_setpoint_holds_from_the_next_iteration() {
 fn hold_keeps_the_output_and_re_enters_without_a_kick() {
     let m = first_order();
     let law = design_uhpc(&m, 4, 0.5, LawKind::Uhpc).unwrap();
-    let mut c = Controller::new(law, Limits::default(), 0.0, ReferenceSchedule::constant(1.0));
+    let mut c = Controller::new(
+        law,
+        Limits::default(),
+        0.0,
+        ReferenceSchedule::constant(1.0),
+    );
     let mut last = 0.0;
     for k in 0..50 {
         last = c.step(k, 0.5).u;

@@ -86,5 +86,11 @@ pub fn check_horizon(model: &Carma, ny: usize) -> Result<(), DesignError> {
 pub fn r_polynomial(p: &Predictor, c: &Poly, lambda: f64, d: usize) -> Poly {
     let he = &p.h * &p.e;
     let fj = (&p.f * &p.j).shifted(d);
-    &(&he + &c.scaled(lambda)) - &fj
+    // With λ = 0 (MV) the λC term is absent, not a run of zeros.
+    let lc = if lambda == 0.0 {
+        Poly::zero()
+    } else {
+        c.scaled(lambda)
+    };
+    &(&he + &lc) - &fj
 }

@@ -1,0 +1,266 @@
+//! `hil-controller`: the controller process. Answers every sensor sample k of its stack with
+//! the actuator command u(k) of the scenario's law.
+//!
+//! ```text
+//! hil-controller --scenario FILE --stack NAME [--wake event|busy]
+//! ```
+//!
+//! `--wake event` (default) sleeps in a WaitSet on the sensor event; `--wake busy` polls the
+//! sensor service (lowest latency, takes one core). On each sample: t_recv = now,
+//! `controller.step(k, y)` timed with `now_ns()` around it, publish the command, notify.
+//! A sample with a bad quality or a non-finite y is not fed to the law: the last command is
+//! held (`Controller::hold`, flag `HELD`) and the input counted as rejected. Setpoints from
+//! the setpoint service apply from the next iteration on.
+//!
+//! A restarted controller receives the sensor service's history (up to 16 samples) first
+//! and runs them through the law in order, which rebuilds its memory of y; the commands it
+//! publishes for those old ticks are stale at the plant and never applied.
+//!
+//! Exits 0 after answering the `END_OF_RUN` sample, or on SIGINT/SIGTERM after the sample
+//! in hand; publishes stats about once a second and a final one at exit.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::{Parser, ValueEnum};
+use hil_common::Scenario;
+use hil_common::clock::{NS_PER_S, now_ns};
+use hil_common::samples::{
+    ActuatorCommand, SensorSample, Setpoint, Stats, command_flags, quality, sensor_flags,
+    stats_source,
+};
+use hil_common::services::StackNames;
+use hil_common::transport::{Receiver, Sender, ShutdownFlag, Transport, Waiter};
+use hil_controller::{ControlOutput, Controller};
+
+/// How the controller waits for sensor samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Wake {
+    /// Sleep on the sensor event (no CPU while idle).
+    Event,
+    /// Poll the sensor service in a loop (one core busy).
+    Busy,
+}
+
+/// Command-line arguments.
+#[derive(Debug, Parser)]
+#[command(
+    name = "hil-controller",
+    version,
+    about = "The controller process of a HIL stack"
+)]
+struct Args {
+    /// Scenario file (TOML).
+    #[arg(long)]
+    scenario: PathBuf,
+    /// Stack name (services hil/NAME/*).
+    #[arg(long)]
+    stack: String,
+    /// How to wait for sensor samples.
+    #[arg(long, value_enum, default_value_t = Wake::Event)]
+    wake: Wake,
+}
+
+/// Longest sleep on the sensor event, so that the shutdown flag and setpoints are seen.
+const WAIT_SLICE: Duration = Duration::from_millis(100);
+
+#[derive(Debug, Default, Clone, Copy)]
+struct Counters {
+    k: u64,
+    iterations: u64,
+    rejected_inputs: u64,
+    lost_inputs: u64,
+    compute_ns_max: u64,
+}
+
+struct ControlLoop {
+    controller: Controller,
+    wake: Wake,
+    shutdown: ShutdownFlag,
+    sensor: Receiver<SensorSample>,
+    setpoints: Receiver<Setpoint>,
+    commands: Sender<ActuatorCommand>,
+    stats: Sender<Stats>,
+    waiter: Waiter,
+    counters: Counters,
+    next_seq: Option<u64>,
+    last_stats_ns: u64,
+    inbox: Vec<SensorSample>,
+    setpoint_inbox: Vec<Setpoint>,
+}
+
+impl ControlLoop {
+    /// Until END_OF_RUN or a signal. Returns whether END_OF_RUN was seen.
+    fn run(&mut self) -> anyhow::Result<bool> {
+        loop {
+            if self.shutdown.is_raised() {
+                return Ok(false);
+            }
+            if self.wake == Wake::Event {
+                let listener = self
+                    .sensor
+                    .listener()
+                    .expect("the sensor receiver has a listener");
+                self.waiter.wait(&[listener], WAIT_SLICE)?;
+            } else {
+                std::hint::spin_loop();
+            }
+            self.apply_setpoints()?;
+            self.inbox.clear();
+            self.sensor.drain_into(&mut self.inbox)?;
+            let mut end = false;
+            for i in 0..self.inbox.len() {
+                let s = self.inbox[i];
+                self.answer(&s)?;
+                end |= s.flags & sensor_flags::END_OF_RUN != 0;
+            }
+            self.maybe_publish_stats(false)?;
+            if end {
+                return Ok(true);
+            }
+        }
+    }
+
+    fn apply_setpoints(&mut self) -> anyhow::Result<()> {
+        self.setpoint_inbox.clear();
+        self.setpoints.drain_into(&mut self.setpoint_inbox)?;
+        for sp in &self.setpoint_inbox {
+            if sp.value.is_finite() {
+                self.controller.set_setpoint(sp.value);
+            } else {
+                self.counters.rejected_inputs += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// One iteration for sensor sample `s`.
+    fn answer(&mut self, s: &SensorSample) -> anyhow::Result<()> {
+        let t_recv_ns = now_ns();
+        match self.next_seq {
+            Some(next) if s.seq > next => self.counters.lost_inputs += s.seq - next,
+            _ => {}
+        }
+        self.next_seq = Some(s.seq + 1);
+        let usable = s.quality == quality::GOOD && s.y.is_finite();
+        let (out, compute_ns, mut flags): (ControlOutput, u64, u32) = if usable {
+            let t0 = now_ns();
+            let out = self.controller.step(s.k, s.y);
+            let compute_ns = now_ns() - t0;
+            (out, compute_ns, 0)
+        } else {
+            self.counters.rejected_inputs += 1;
+            (self.controller.hold(s.k), 0, command_flags::HELD)
+        };
+        if out.saturated {
+            flags |= command_flags::SATURATED;
+        }
+        self.counters.compute_ns_max = self.counters.compute_ns_max.max(compute_ns);
+        self.commands.send(ActuatorCommand {
+            k: s.k,
+            t_recv_ns,
+            compute_ns,
+            t_send_ns: now_ns(),
+            u: out.u,
+            du: out.du,
+            y_r: out.y_r,
+            flags,
+            ..Default::default()
+        })?;
+        self.counters.k = s.k;
+        self.counters.iterations += 1;
+        Ok(())
+    }
+
+    fn maybe_publish_stats(&mut self, final_sample: bool) -> anyhow::Result<()> {
+        let now = now_ns();
+        if !final_sample && now - self.last_stats_ns < NS_PER_S {
+            return Ok(());
+        }
+        self.last_stats_ns = now;
+        let c = self.counters;
+        self.stats.send(Stats {
+            t_ns: now,
+            k: c.k,
+            iterations: c.iterations,
+            rejected_inputs: c.rejected_inputs,
+            lost_inputs: c.lost_inputs,
+            compute_ns_max: c.compute_ns_max,
+            source: stats_source::CONTROLLER,
+            final_sample: u32::from(final_sample),
+            ..Default::default()
+        })?;
+        Ok(())
+    }
+}
+
+fn run(args: Args) -> anyhow::Result<ExitCode> {
+    let shutdown = ShutdownFlag::install()?;
+    let sc = Scenario::from_file(&args.scenario)?;
+    let names = StackNames::new(&args.stack)?;
+    let controller = Controller::from_scenario(&sc)
+        .with_context(|| format!("{}: design", args.scenario.display()))?;
+    let transport = Transport::open(&names, "controller")?;
+    let sensor = transport.sensor_receiver()?;
+    let setpoints = transport.setpoint_receiver()?;
+    let commands = transport.command_sender()?;
+    let stats = transport.stats_sender()?;
+    let waiter = transport.waiter()?;
+    let ready = transport.announce_ready()?;
+    println!(
+        "hil-controller: stack `{}`, law {}, wake {:?}",
+        names.stack(),
+        sc.controller.law.as_str(),
+        args.wake
+    );
+    let mut lp = ControlLoop {
+        controller,
+        wake: args.wake,
+        shutdown: shutdown.clone(),
+        sensor,
+        setpoints,
+        commands,
+        stats,
+        waiter,
+        counters: Counters::default(),
+        next_seq: None,
+        last_stats_ns: now_ns(),
+        inbox: Vec::with_capacity(64),
+        setpoint_inbox: Vec::new(),
+    };
+    let outcome = lp.run();
+    let stats_result = lp.maybe_publish_stats(true);
+    let c = lp.counters;
+    // Release every port before the node (a clean drop leaves no dead node behind).
+    drop(lp);
+    drop(ready);
+    drop(transport);
+    let end_of_run = outcome?;
+    stats_result?;
+    println!(
+        "hil-controller: {} iterations, {} rejected, {} lost, max law cost {} ns ({})",
+        c.iterations,
+        c.rejected_inputs,
+        c.lost_inputs,
+        c.compute_ns_max,
+        if end_of_run {
+            "end of run".to_string()
+        } else {
+            format!("stopped by signal {}", shutdown.signal())
+        }
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(args).context("hil-controller") {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("{e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,298 @@
+//! The `hil design` and `hil simulate` command-line contract, run as a user would.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn hil(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hil"))
+        .args(args)
+        .output()
+        .expect("run hil")
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hil-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn json(args: &[&str]) -> serde_json::Value {
+    let out = hil(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        text.trim().lines().count(),
+        1,
+        "exactly one JSON object: {text}"
+    );
+    serde_json::from_str(&text).unwrap()
+}
+
+#[test]
+fn design_json_carries_the_contract_fields_and_table_4_counts() {
+    for (args, params, eff) in [
+        (
+            vec!["--law", "uhpc", "--ny", "18", "--lambda", "10"],
+            27,
+            10,
+        ),
+        (vec!["--law", "gpc", "--ny", "18", "--lambda", "10"], 24, 24),
+        (vec!["--law", "gmv", "--lambda", "15"], 10, 10),
+        (vec!["--law", "mv"], 10, 9), // R = HE = B, written with deg H = na; its last coefficient is 0
+        (vec!["--law", "pid"], 8, 8),
+        (
+            vec![
+                "--law", "pid", "--kp", "0.1", "--ki", "0.2", "--kd", "0.01", "--tf", "0.05",
+            ],
+            9,
+            9,
+        ),
+    ] {
+        let mut a = vec!["design", "--json"];
+        a.extend(args.iter());
+        let v = json(&a);
+        for key in [
+            "law",
+            "ny",
+            "lambda",
+            "r",
+            "s",
+            "t",
+            "parameters",
+            "parameters_effective",
+            "ms",
+            "mt",
+            "gain_margin_db",
+            "phase_margin_deg",
+            "closed_loop_poles",
+            "stable",
+        ] {
+            assert!(v.get(key).is_some(), "{args:?}: missing {key}");
+        }
+        assert_eq!(v["parameters"], params, "{args:?}");
+        assert_eq!(v["parameters_effective"], eff, "{args:?}");
+        assert_eq!(v["stable"], true, "{args:?}");
+        assert!(v["ms"].as_f64().unwrap() >= 1.0);
+    }
+    // GPC's t lists Ny preview gains; UHPC's r is trimmed to 3 coefficients.
+    let g = json(&[
+        "design", "--json", "--law", "gpc", "--ny", "18", "--lambda", "10",
+    ]);
+    assert_eq!(g["t"].as_array().unwrap().len(), 18);
+    let u = json(&[
+        "design", "--json", "--law", "uhpc", "--ny", "18", "--lambda", "10",
+    ]);
+    assert_eq!(u["r"].as_array().unwrap().len(), 3);
+    assert_eq!(u["r_full"].as_array().unwrap().len(), 20);
+    // The readable table names the same things.
+    let t = hil(&["design", "--law", "uhpc", "--ny", "6", "--lambda", "4"]);
+    let text = String::from_utf8(t.stdout).unwrap();
+    assert!(
+        text.contains("M_S") && text.contains("parameters") && text.contains("stable"),
+        "{text}"
+    );
+}
+
+#[test]
+fn design_reads_a_model_file() {
+    let d = tmp("model");
+    std::fs::create_dir_all(&d).unwrap();
+    let f = d.join("model.toml");
+    std::fs::write(&f, "a = [1.0, -0.9]\nb = [0.1]\nc = [1.0]\nd = 2\n").unwrap();
+    let v = json(&[
+        "design",
+        "--json",
+        "--law",
+        "uhpc",
+        "--ny",
+        "4",
+        "--lambda",
+        "1",
+        "--model",
+        f.to_str().unwrap(),
+    ]);
+    assert_eq!(v["d"], 2);
+    assert_eq!(v["stable"], true);
+}
+
+fn refused(args: &[&str], needles: &[&str]) {
+    let out = hil(args);
+    assert!(!out.status.success(), "{args:?} was accepted");
+    let err = String::from_utf8_lossy(&out.stderr);
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");
+    }
+}
+
+#[test]
+fn bad_arguments_and_files_are_refused_naming_field_and_value() {
+    refused(
+        &["design", "--law", "uhpc", "--ny", "0"],
+        &["controller.ny", "0"],
+    );
+    refused(
+        &["design", "--law", "uhpc", "--ny", "5", "--lambda", "-3"],
+        &["controller.lambda", "-3"],
+    );
+    refused(
+        &["design", "--law", "gpc", "--ny", "5", "--nu", "9"],
+        &["controller.nu", "9"],
+    );
+    refused(&["design", "--law", "banana"], &["banana"]);
+    let d = tmp("bad");
+    std::fs::create_dir_all(&d).unwrap();
+    let c = d.join("c.toml");
+    std::fs::write(&c, "a = [1.0, -0.9]\nb = [0.1]\nc = [1.0, -2.5]\n").unwrap();
+    refused(
+        &["design", "--law", "gmv", "--model", c.to_str().unwrap()],
+        &["model.c", "2.5"],
+    );
+    let s = d.join("s.toml");
+    std::fs::write(
+        &s,
+        "samples = 10\n[controller]\nlaw = \"uhpc\"\nny = 5\nlambda = 1\nhorizon = 3\n",
+    )
+    .unwrap();
+    refused(
+        &[
+            "simulate",
+            s.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &["s.toml", "horizon"],
+    );
+    std::fs::write(&s, "samples = 10\n[controller]\nlaw = \"uhpc\"\nny = 5\nlambda = 1\n[[events]]\nkind = \"noise\"\nt = 1\nvariance = -1\n").unwrap();
+    refused(
+        &[
+            "simulate",
+            s.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &["events[0].variance", "-1"],
+    );
+    let fig4 = root().join("scenarios/fig4.toml");
+    refused(
+        &[
+            "simulate",
+            fig4.to_str().unwrap(),
+            "--ny",
+            "0",
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &["controller.ny"],
+    );
+}
+
+#[test]
+fn every_shipped_scenario_simulates_deterministically() {
+    let dir = root().join("scenarios");
+    let mut n = 0;
+    for e in std::fs::read_dir(&dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let name = p.file_stem().unwrap().to_string_lossy().to_string();
+        let (a, b) = (tmp(&format!("{name}-a")), tmp(&format!("{name}-b")));
+        for out in [&a, &b] {
+            let o = hil(&[
+                "simulate",
+                p.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            assert!(
+                o.status.success(),
+                "{name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let line = String::from_utf8(o.stdout).unwrap();
+            assert!(line.contains("completed"), "{name}: {line}");
+        }
+        let ta = std::fs::read_to_string(a.join("trajectory.csv")).unwrap();
+        assert_eq!(
+            ta,
+            std::fs::read_to_string(b.join("trajectory.csv")).unwrap(),
+            "{name}"
+        );
+        assert!(ta.starts_with("t,y_r,y,u,du\n"));
+        assert_eq!(ta.lines().count(), 2001, "{name}");
+        let ix: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(a.join("indices.json")).unwrap())
+                .unwrap();
+        for k in [
+            "ise", "iae", "isu", "tvc", "var_du", "var_u", "var_y", "var_phi",
+        ] {
+            assert!(ix[k].as_f64().unwrap().is_finite(), "{name}: {k}");
+        }
+        n += 1;
+    }
+    assert!(n >= 15, "found {n} scenarios");
+}
+
+#[test]
+fn fig4_tracks_all_three_operating_points_and_rejects_the_load() {
+    let out = tmp("fig4");
+    let o = hil(&[
+        "simulate",
+        root().join("scenarios/fig4.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let rows = hil_common::trajectory::read_csv(
+        &std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
+    )
+    .unwrap();
+    // Settled before each step and before the end: 1.0 at 149.7 s, 3.0 at 243.9 s (load
+    // at 244.2 s), 3.0 again at 399.9 s (load rejected), 5.0 at 599.7 s.
+    for (k, want) in [(499usize, 1.0), (813, 3.0), (1333, 3.0), (1999, 5.0)] {
+        assert!((rows[k].y - want).abs() < 1e-3, "y({k}) = {}", rows[k].y);
+    }
+    assert!(
+        (rows[814].y - 3.6).abs() < 1e-3,
+        "load +0.6 at k = 814: {}",
+        rows[814].y
+    );
+}
+
+#[test]
+fn a_diverging_run_says_so_and_writes_no_nan() {
+    let d = tmp("div");
+    std::fs::create_dir_all(&d).unwrap();
+    let s = d.join("div.toml");
+    // A PID with an absurd gain on the CSTR drives the state out of its range.
+    std::fs::write(
+        &s,
+        "samples = 400\n[controller]\nlaw = \"pid\"\nkp = -400.0\nki = 0.0\nkd = 0.0\n",
+    )
+    .unwrap();
+    let o = hil(&[
+        "simulate",
+        s.to_str().unwrap(),
+        "--out",
+        d.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let line = String::from_utf8(o.stdout).unwrap();
+    assert!(line.contains("diverged at t = "), "{line}");
+    let ix: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("indices.json")).unwrap()).unwrap();
+    assert!(ix["diverged_at_s"].as_f64().unwrap() > 0.0);
+    let traj = std::fs::read_to_string(d.join("trajectory.csv")).unwrap();
+    assert!(!traj.contains("NaN") && !traj.contains("inf"));
+}
