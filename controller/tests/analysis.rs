@@ -64,6 +64,7 @@ fn bode_integral_holds_and_ms_is_never_below_one() {
             a.gm_omega
         );
     }
+    println!("stable loops checked: {checked} of {}", laws.len());
     assert!(checked > 50, "only {checked} stable loops checked");
 }
 
