@@ -11,8 +11,11 @@
 //! - [`plot`]: `trajectory.svg` and `latency.svg` (also for the offline simulator);
 //! - [`session`]: a run directory with all of the above;
 //! - [`pump`]: the wait / drain / record / stop loop over any [`pump::SampleSource`];
-//! - [`error`]: [`MonitorError`].
+//! - [`source`]: the iceoryx2 subscriptions through `hil_common::transport`;
+//! - [`cli`]: the command line of `hil-monitor`;
+//! - [`error`]: the error type of the crate, [`MonitorError`].
 
+pub mod cli;
 pub mod csv;
 pub mod error;
 pub mod plot;
@@ -22,6 +25,7 @@ pub mod recorder;
 pub mod report;
 pub mod seq;
 pub mod session;
+pub mod source;
 
 pub use error::MonitorError;
 pub use plot::{PlotError, plot_latency, plot_trajectory};

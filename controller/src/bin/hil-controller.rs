@@ -32,7 +32,7 @@ use hil_common::samples::{
     stats_source,
 };
 use hil_common::services::StackNames;
-use hil_common::transport::{Receiver, Sender, ShutdownFlag, Transport, Waiter};
+use hil_common::transport::{Armed, Receiver, Sender, ShutdownFlag, Transport};
 use hil_controller::{ControlOutput, Controller};
 
 /// How the controller waits for sensor samples.
@@ -79,11 +79,8 @@ struct ControlLoop {
     controller: Controller,
     wake: Wake,
     shutdown: ShutdownFlag,
-    sensor: Receiver<SensorSample>,
-    setpoints: Receiver<Setpoint>,
     commands: Sender<ActuatorCommand>,
     stats: Sender<Stats>,
-    waiter: Waiter,
     counters: Counters,
     next_seq: Option<u64>,
     last_stats_ns: u64,
@@ -91,25 +88,28 @@ struct ControlLoop {
     setpoint_inbox: Vec<Setpoint>,
 }
 
+/// The inputs: sensor samples (their listener attached to a WaitSet once) and setpoints.
+struct Inputs<'a> {
+    sensor: &'a Receiver<SensorSample>,
+    setpoints: &'a Receiver<Setpoint>,
+    armed: Armed<'a, 'a>,
+}
+
 impl ControlLoop {
     /// Until END_OF_RUN or a signal. Returns whether END_OF_RUN was seen.
-    fn run(&mut self) -> anyhow::Result<bool> {
+    fn run(&mut self, io: &Inputs) -> anyhow::Result<bool> {
         loop {
             if self.shutdown.is_raised() {
                 return Ok(false);
             }
             if self.wake == Wake::Event {
-                let listener = self
-                    .sensor
-                    .listener()
-                    .expect("the sensor receiver has a listener");
-                self.waiter.wait(&[listener], WAIT_SLICE)?;
+                io.armed.wait(WAIT_SLICE)?;
             } else {
                 std::hint::spin_loop();
             }
-            self.apply_setpoints()?;
+            self.apply_setpoints(io)?;
             self.inbox.clear();
-            self.sensor.drain_into(&mut self.inbox)?;
+            io.sensor.drain_into(&mut self.inbox)?;
             let mut end = false;
             for i in 0..self.inbox.len() {
                 let s = self.inbox[i];
@@ -123,9 +123,9 @@ impl ControlLoop {
         }
     }
 
-    fn apply_setpoints(&mut self) -> anyhow::Result<()> {
+    fn apply_setpoints(&mut self, io: &Inputs) -> anyhow::Result<()> {
         self.setpoint_inbox.clear();
-        self.setpoints.drain_into(&mut self.setpoint_inbox)?;
+        io.setpoints.drain_into(&mut self.setpoint_inbox)?;
         for sp in &self.setpoint_inbox {
             if sp.value.is_finite() {
                 self.controller.set_setpoint(sp.value);
@@ -219,22 +219,29 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         controller,
         wake: args.wake,
         shutdown: shutdown.clone(),
-        sensor,
-        setpoints,
         commands,
         stats,
-        waiter,
         counters: Counters::default(),
         next_seq: None,
         last_stats_ns: now_ns(),
         inbox: Vec::with_capacity(64),
         setpoint_inbox: Vec::new(),
     };
-    let outcome = lp.run();
+    let listener = sensor
+        .listener()
+        .expect("the sensor receiver has a listener");
+    let io = Inputs {
+        sensor: &sensor,
+        setpoints: &setpoints,
+        armed: waiter.arm(&[listener])?,
+    };
+    let outcome = lp.run(&io);
     let stats_result = lp.maybe_publish_stats(true);
     let c = lp.counters;
     // Release every port before the node (a clean drop leaves no dead node behind).
+    drop(io);
     drop(lp);
+    drop((sensor, setpoints, waiter));
     drop(ready);
     drop(transport);
     let end_of_run = outcome?;

@@ -1,0 +1,566 @@
+//! Launch files of `hil run`: one file names a whole stack.
+//!
+//! ```toml
+//! stack = "demo"                    # stack name: services hil/demo/*, own iceoryx2 domain
+//! scenario = "scenarios/fig4.toml"  # path, relative to this launch file
+//! ready_timeout_s = 10              # optional: how long each process may take to be ready
+//!
+//! [time]                            # optional: realtime by default
+//! mode = "scaled"                   # "realtime" | "scaled" | "lockstep"
+//! scale = 300                       # scaled only: the period is ts / scale (0.3 s -> 1 ms)
+//!
+//! [[process]]                       # optional: the three standard processes by default
+//! name = "controller"               # "monitor", "controller" or "plant", each at most once
+//! binary = "hil-controller"         # bare name: next to the `hil` executable;
+//!                                   # with a `/`: relative to this launch file (or absolute)
+//! args = ["--wake", "busy"]         # appended after the standard arguments (see below)
+//! ready_services = ["ready/controller"]   # optional, relative service names
+//! ```
+//!
+//! The scenario is referenced by path only (not inline), so that `hil simulate` and
+//! `hil run` read the very same file. The launcher always passes the standard arguments
+//! first: `--scenario FILE --stack NAME` to every process, the time flags
+//! (`--time-scale N` or `--lockstep`) to the monitor and the plant, and `--out DIR` to the
+//! monitor; `args` comes after them. Processes start in the order monitor, controller,
+//! plant, whatever the order in the file.
+//!
+//! Readiness: a process is ready when all its `ready_services` exist. The defaults are the
+//! services only that process creates at that point of the start: for the monitor (first
+//! to start) `sensor`, `command` and `stats`; for controller and plant their readiness
+//! marks `ready/controller` and `ready/plant` (see `Transport::announce_ready`).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+use crate::services::{ServiceId, validate_stack_name};
+
+/// Default time a process may take to become ready, seconds.
+pub const DEFAULT_READY_TIMEOUT_S: f64 = 10.0;
+
+/// How the stack keeps time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TimeMode {
+    /// Ticks every `ts` seconds of wall-clock time.
+    Realtime,
+    /// Ticks every `ts / scale` seconds.
+    Scaled(f64),
+    /// No clock: the plant ticks as soon as the command of the previous tick arrived.
+    Lockstep,
+}
+
+impl TimeMode {
+    /// The command-line flags that select this mode in the monitor and the plant.
+    pub fn flags(&self) -> Vec<String> {
+        match *self {
+            TimeMode::Realtime => vec![],
+            TimeMode::Scaled(n) => vec!["--time-scale".into(), n.to_string()],
+            TimeMode::Lockstep => vec!["--lockstep".into()],
+        }
+    }
+
+    /// Check a time scale: finite and > 0.
+    pub fn scaled(scale: f64, origin: &str, field: &str) -> Result<Self, ConfigError> {
+        if scale.is_finite() && scale > 0.0 {
+            Ok(TimeMode::Scaled(scale))
+        } else {
+            Err(ConfigError::invalid(
+                origin,
+                field,
+                scale.to_string(),
+                "the time scale must be a finite number > 0",
+            ))
+        }
+    }
+}
+
+/// The three processes of a stack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    /// Records everything and writes the report.
+    Monitor,
+    /// Runs the control law.
+    Controller,
+    /// Emulates the CSTR on the clock.
+    Plant,
+}
+
+impl Role {
+    /// Start order.
+    pub const ALL: [Role; 3] = [Role::Monitor, Role::Controller, Role::Plant];
+
+    /// `monitor`, `controller` or `plant`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Monitor => "monitor",
+            Role::Controller => "controller",
+            Role::Plant => "plant",
+        }
+    }
+
+    /// The standard binary, found next to `hil`.
+    pub fn default_binary(self) -> &'static str {
+        match self {
+            Role::Monitor => "hil-monitor",
+            Role::Controller => "hil-controller",
+            Role::Plant => "hil-plant",
+        }
+    }
+
+    /// Services whose existence shows that the process is ready (see the module docs).
+    pub fn default_ready_services(self) -> Vec<ServiceId> {
+        match self {
+            Role::Monitor => vec![ServiceId::Sensor, ServiceId::Command, ServiceId::Stats],
+            Role::Controller | Role::Plant => vec![ServiceId::Ready(self.as_str().into())],
+        }
+    }
+}
+
+/// Where a process's binary is.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Binary {
+    /// A bare file name, looked up next to the running `hil` executable.
+    BesideHil(String),
+    /// A path (resolved against the launch file's directory).
+    Path(PathBuf),
+}
+
+impl Binary {
+    /// The path to execute, given the directory of the running `hil`.
+    pub fn resolve(&self, hil_dir: &Path) -> PathBuf {
+        match self {
+            Binary::BesideHil(name) => hil_dir.join(name),
+            Binary::Path(p) => p.clone(),
+        }
+    }
+}
+
+/// One process of the stack.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProcessSpec {
+    /// Which process.
+    pub role: Role,
+    /// Its executable.
+    pub binary: Binary,
+    /// Extra arguments after the standard ones.
+    pub args: Vec<String>,
+    /// Services that must exist before the next process starts.
+    pub ready_services: Vec<ServiceId>,
+}
+
+impl ProcessSpec {
+    /// The standard process of `role`.
+    pub fn standard(role: Role) -> Self {
+        Self {
+            role,
+            binary: Binary::BesideHil(role.default_binary().into()),
+            args: vec![],
+            ready_services: role.default_ready_services(),
+        }
+    }
+}
+
+/// A validated launch file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaunchFile {
+    /// Stack name (validated).
+    pub stack: String,
+    /// The scenario file, resolved against the launch file's directory.
+    pub scenario: PathBuf,
+    /// Time mode.
+    pub time: TimeMode,
+    /// How long each process may take to become ready, seconds.
+    pub ready_timeout_s: f64,
+    /// Monitor, controller, plant, in start order.
+    pub processes: Vec<ProcessSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLaunch {
+    stack: String,
+    scenario: String,
+    #[serde(default)]
+    time: Option<RawTime>,
+    #[serde(default)]
+    ready_timeout_s: Option<f64>,
+    #[serde(default)]
+    process: Vec<RawProcess>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTime {
+    mode: String,
+    #[serde(default)]
+    scale: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawProcess {
+    name: String,
+    #[serde(default)]
+    binary: Option<String>,
+    #[serde(default)]
+    args: Vec<String>,
+    #[serde(default)]
+    ready_services: Option<Vec<String>>,
+}
+
+impl LaunchFile {
+    /// Read, parse and validate a launch file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(&origin, &e))?;
+        let base = path.parent().unwrap_or_else(|| Path::new("."));
+        Self::from_toml_str(&text, &origin, base)
+    }
+
+    /// Parse and validate launch-file text; `origin` names the file in errors and relative
+    /// paths are resolved against `base_dir`.
+    pub fn from_toml_str(text: &str, origin: &str, base_dir: &Path) -> Result<Self, ConfigError> {
+        let raw: RawLaunch = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        validate_stack_name(&raw.stack).map_err(|e| {
+            ConfigError::invalid(origin, "stack", raw.stack.clone(), &e.to_string())
+        })?;
+        if raw.scenario.trim().is_empty() {
+            return Err(ConfigError::invalid(
+                origin,
+                "scenario",
+                format!("{:?}", raw.scenario),
+                "must name a scenario file",
+            ));
+        }
+        let scenario = base_dir.join(&raw.scenario);
+        let time = match &raw.time {
+            None => TimeMode::Realtime,
+            Some(t) => match (t.mode.as_str(), t.scale) {
+                ("realtime", None) => TimeMode::Realtime,
+                ("lockstep", None) => TimeMode::Lockstep,
+                ("scaled", Some(s)) => TimeMode::scaled(s, origin, "time.scale")?,
+                ("scaled", None) => {
+                    return Err(ConfigError::invalid(
+                        origin,
+                        "time.scale",
+                        "(missing)".into(),
+                        "mode \"scaled\" needs a scale, e.g. 300",
+                    ));
+                }
+                ("realtime" | "lockstep", Some(s)) => {
+                    return Err(ConfigError::invalid(
+                        origin,
+                        "time.scale",
+                        s.to_string(),
+                        "only mode \"scaled\" takes a scale",
+                    ));
+                }
+                (other, _) => {
+                    return Err(ConfigError::invalid(
+                        origin,
+                        "time.mode",
+                        format!("{other:?}"),
+                        "expected \"realtime\", \"scaled\" or \"lockstep\"",
+                    ));
+                }
+            },
+        };
+        let ready_timeout_s = raw.ready_timeout_s.unwrap_or(DEFAULT_READY_TIMEOUT_S);
+        if !(ready_timeout_s.is_finite() && ready_timeout_s > 0.0) {
+            return Err(ConfigError::invalid(
+                origin,
+                "ready_timeout_s",
+                ready_timeout_s.to_string(),
+                "must be a positive number of seconds",
+            ));
+        }
+        let mut given: Vec<Option<ProcessSpec>> = vec![None, None, None];
+        for (i, p) in raw.process.iter().enumerate() {
+            let field = |f: &str| format!("process[{i}].{f}");
+            let role = match p.name.as_str() {
+                "monitor" => Role::Monitor,
+                "controller" => Role::Controller,
+                "plant" => Role::Plant,
+                other => {
+                    return Err(ConfigError::invalid(
+                        origin,
+                        &field("name"),
+                        format!("{other:?}"),
+                        "expected \"monitor\", \"controller\" or \"plant\"",
+                    ));
+                }
+            };
+            let slot = &mut given[Role::ALL.iter().position(|r| *r == role).unwrap_or(0)];
+            if slot.is_some() {
+                return Err(ConfigError::invalid(
+                    origin,
+                    &field("name"),
+                    format!("{:?}", p.name),
+                    "each process may appear only once",
+                ));
+            }
+            let binary = match p.binary.as_deref() {
+                None => Binary::BesideHil(role.default_binary().into()),
+                Some("") => {
+                    return Err(ConfigError::invalid(
+                        origin,
+                        &field("binary"),
+                        "\"\"".into(),
+                        "must name an executable",
+                    ));
+                }
+                Some(b) if b.contains('/') => Binary::Path(base_dir.join(b)),
+                Some(b) => Binary::BesideHil(b.into()),
+            };
+            let ready_services = match &p.ready_services {
+                None => role.default_ready_services(),
+                Some(list) => {
+                    let mut out = Vec::with_capacity(list.len());
+                    for (j, s) in list.iter().enumerate() {
+                        out.push(ServiceId::parse(s).ok_or_else(|| {
+                            ConfigError::invalid(
+                                origin,
+                                &field(&format!("ready_services[{j}]")),
+                                format!("{s:?}"),
+                                "expected sensor, sensor_event, command, command_event, \
+                                 setpoint, stats or ready/<role>",
+                            )
+                        })?);
+                    }
+                    out
+                }
+            };
+            *slot = Some(ProcessSpec {
+                role,
+                binary,
+                args: p.args.clone(),
+                ready_services,
+            });
+        }
+        let processes = Role::ALL
+            .iter()
+            .zip(given)
+            .map(|(role, p)| p.unwrap_or_else(|| ProcessSpec::standard(*role)))
+            .collect();
+        Ok(Self {
+            stack: raw.stack,
+            scenario,
+            time,
+            ready_timeout_s,
+            processes,
+        })
+    }
+
+    /// The default launch of a bare scenario: the three standard binaries, realtime.
+    pub fn for_scenario(scenario: &Path, stack: &str) -> Result<Self, ConfigError> {
+        validate_stack_name(stack).map_err(|e| {
+            ConfigError::invalid("command line", "--stack", stack.into(), &e.to_string())
+        })?;
+        Ok(Self {
+            stack: stack.into(),
+            scenario: scenario.to_path_buf(),
+            time: TimeMode::Realtime,
+            ready_timeout_s: DEFAULT_READY_TIMEOUT_S,
+            processes: Role::ALL
+                .iter()
+                .map(|r| ProcessSpec::standard(*r))
+                .collect(),
+        })
+    }
+
+    /// This launch as TOML, with `scenario` written as given (e.g. the run directory's own
+    /// copy). Parsing the text back gives the same launch (paths made absolute).
+    pub fn to_toml(&self, scenario: &str) -> String {
+        use toml::{Table, Value};
+        let mut t = Table::new();
+        t.insert("stack".into(), Value::from(self.stack.as_str()));
+        t.insert("scenario".into(), Value::from(scenario));
+        t.insert("ready_timeout_s".into(), Value::from(self.ready_timeout_s));
+        let mut time = Table::new();
+        let mode = match self.time {
+            TimeMode::Realtime => "realtime",
+            TimeMode::Scaled(n) => {
+                time.insert("scale".into(), Value::from(n));
+                "scaled"
+            }
+            TimeMode::Lockstep => "lockstep",
+        };
+        time.insert("mode".into(), Value::from(mode));
+        t.insert("time".into(), Value::Table(time));
+        let procs = self
+            .processes
+            .iter()
+            .map(|p| {
+                let mut pt = Table::new();
+                pt.insert("name".into(), Value::from(p.role.as_str()));
+                let binary = match &p.binary {
+                    Binary::BesideHil(b) => b.clone(),
+                    Binary::Path(path) => path.display().to_string(),
+                };
+                pt.insert("binary".into(), Value::from(binary));
+                pt.insert(
+                    "args".into(),
+                    Value::Array(p.args.iter().map(|a| Value::from(a.as_str())).collect()),
+                );
+                pt.insert(
+                    "ready_services".into(),
+                    Value::Array(
+                        p.ready_services
+                            .iter()
+                            .map(|s| Value::from(s.relative_name()))
+                            .collect(),
+                    ),
+                );
+                Value::Table(pt)
+            })
+            .collect();
+        t.insert("process".into(), Value::Array(procs));
+        toml::to_string(&t).expect("a table of strings and numbers serializes")
+    }
+
+    /// The spec of one process.
+    pub fn process(&self, role: Role) -> &ProcessSpec {
+        self.processes
+            .iter()
+            .find(|p| p.role == role)
+            .expect("a validated launch file has all three processes")
+    }
+}
+
+/// Whether TOML text is a launch file (it has a top-level `stack`) rather than a scenario
+/// (which has a `[controller]` table and never a `stack` key).
+pub fn looks_like_launch_file(text: &str) -> bool {
+    match toml::from_str::<toml::Table>(text) {
+        Ok(t) => t.contains_key("stack") && !t.contains_key("controller"),
+        Err(_) => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<LaunchFile, ConfigError> {
+        LaunchFile::from_toml_str(text, "l.toml", Path::new("/base"))
+    }
+
+    #[test]
+    fn minimal_launch_takes_the_standard_processes() {
+        let l = parse("stack = \"demo\"\nscenario = \"sc/fig4.toml\"\n").unwrap();
+        assert_eq!(l.stack, "demo");
+        assert_eq!(l.scenario, PathBuf::from("/base/sc/fig4.toml"));
+        assert_eq!(l.time, TimeMode::Realtime);
+        let roles: Vec<Role> = l.processes.iter().map(|p| p.role).collect();
+        assert_eq!(roles, Role::ALL.to_vec());
+        assert_eq!(
+            l.process(Role::Plant).binary,
+            Binary::BesideHil("hil-plant".into())
+        );
+        assert_eq!(
+            l.process(Role::Controller).ready_services,
+            vec![ServiceId::Ready("controller".into())]
+        );
+    }
+
+    #[test]
+    fn processes_time_and_paths_are_read() {
+        let l = parse(
+            r#"
+stack = "s1"
+scenario = "/abs/x.toml"
+ready_timeout_s = 3
+[time]
+mode = "scaled"
+scale = 300
+[[process]]
+name = "plant"
+binary = "./bin/my-plant"
+args = ["--guard-us", "100"]
+ready_services = ["sensor"]
+[[process]]
+name = "controller"
+args = ["--wake", "busy"]
+"#,
+        )
+        .unwrap();
+        assert_eq!(l.scenario, PathBuf::from("/abs/x.toml"));
+        assert_eq!(l.time, TimeMode::Scaled(300.0));
+        assert_eq!(l.time.flags(), vec!["--time-scale", "300"]);
+        assert_eq!(l.ready_timeout_s, 3.0);
+        // Start order is fixed whatever the file order.
+        assert_eq!(l.processes[2].role, Role::Plant);
+        assert_eq!(
+            l.processes[2].binary,
+            Binary::Path(PathBuf::from("/base/./bin/my-plant"))
+        );
+        assert_eq!(l.processes[2].ready_services, vec![ServiceId::Sensor]);
+        assert_eq!(l.processes[1].args, vec!["--wake", "busy"]);
+        assert_eq!(l.processes[0], ProcessSpec::standard(Role::Monitor));
+    }
+
+    #[test]
+    fn errors_name_file_field_and_value() {
+        let cases = [
+            ("stack = \"a b\"\nscenario = \"x\"\n", "stack", "a b"),
+            (
+                "stack = \"a\"\nscenario = \"x\"\n[time]\nmode = \"fast\"\n",
+                "time.mode",
+                "fast",
+            ),
+            (
+                "stack = \"a\"\nscenario = \"x\"\n[time]\nmode = \"scaled\"\nscale = -2\n",
+                "time.scale",
+                "-2",
+            ),
+            (
+                "stack = \"a\"\nscenario = \"x\"\n[[process]]\nname = \"logger\"\n",
+                "process[0].name",
+                "logger",
+            ),
+            (
+                "stack = \"a\"\nscenario = \"x\"\n[[process]]\nname = \"plant\"\n[[process]]\nname = \"plant\"\n",
+                "process[1].name",
+                "plant",
+            ),
+            (
+                "stack = \"a\"\nscenario = \"x\"\n[[process]]\nname = \"plant\"\nready_services = [\"sensorz\"]\n",
+                "process[0].ready_services[0]",
+                "sensorz",
+            ),
+        ];
+        for (text, field, value) in cases {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(
+                e.contains("l.toml") && e.contains(field) && e.contains(value),
+                "{e}"
+            );
+        }
+        let e = parse("stack = \"a\"\nscenario = \"x\"\ntypo = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("typo"), "{e}");
+    }
+
+    #[test]
+    fn written_launch_reads_back() {
+        let l = parse(
+            "stack = \"w\"\nscenario = \"a.toml\"\n[time]\nmode = \"scaled\"\nscale = 2.5\n\
+             [[process]]\nname = \"plant\"\nbinary = \"/opt/p\"\nargs = [\"--guard-us\", \"7\"]\n",
+        )
+        .unwrap();
+        let text = l.to_toml("/base/a.toml");
+        let back = parse(&text).unwrap();
+        assert_eq!(back, l, "{text}");
+        let l = parse("stack = \"w\"\nscenario = \"a.toml\"\n[time]\nmode = \"lockstep\"\n").unwrap();
+        assert_eq!(parse(&l.to_toml("a.toml")).unwrap(), l);
+    }
+
+    #[test]
+    fn launch_files_and_scenarios_are_told_apart() {
+        assert!(looks_like_launch_file("stack = \"a\"\nscenario = \"x\"\n"));
+        assert!(!looks_like_launch_file("[controller]\nlaw = \"uhpc\"\n"));
+        assert!(!looks_like_launch_file("not toml ["));
+    }
+}

@@ -1,0 +1,334 @@
+//! Service names and the iceoryx2 isolation of one stack.
+//!
+//! Every name derives from one stack name: `StackNames::new("demo")` gives
+//! `hil/demo/sensor`, `hil/demo/sensor_event`, `hil/demo/command`, `hil/demo/command_event`,
+//! `hil/demo/setpoint`, `hil/demo/stats` and one readiness mark per process,
+//! `hil/demo/ready/<role>`. On top of the names, each stack gets its own iceoryx2 domain
+//! ([`StackNames::iceoryx_config`]): the `global.prefix` (all files in /dev/shm and the
+//! root path) and the root path are derived from the stack name, so two stacks on one
+//! host never see each other, even with identical service names.
+//!
+//! The QoS of every service is fixed here ([`Qos`]) and used by every process, because
+//! opening a service with other values than it was created with fails.
+
+use iceoryx2::config::Config;
+use iceoryx2::prelude::{FileName, Path, SemanticString};
+use thiserror::Error;
+
+/// Longest accepted stack name, characters.
+pub const MAX_STACK_NAME_LEN: usize = 48;
+
+/// Root under which each stack's iceoryx2 root path lives (`<ROOT>/<stack>/`).
+pub const IOX_ROOT: &str = "/tmp/hil-iox";
+
+/// A stack name that cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum StackNameError {
+    /// Empty name.
+    #[error("stack name `{0}` is empty")]
+    Empty(String),
+    /// Longer than [`MAX_STACK_NAME_LEN`].
+    #[error(
+        "stack name `{value}` is {len} characters long; at most {MAX_STACK_NAME_LEN} are allowed"
+    )]
+    TooLong {
+        /// The rejected name.
+        value: String,
+        /// Its length.
+        len: usize,
+    },
+    /// A character outside `[A-Za-z0-9_-]`.
+    #[error(
+        "stack name `{value}` contains `{ch}`; only ASCII letters, digits, `_` and `-` are allowed"
+    )]
+    BadChar {
+        /// The rejected name.
+        value: String,
+        /// The first offending character.
+        ch: char,
+    },
+}
+
+/// The messaging pattern of a service (iceoryx2 keeps both kinds apart under one name).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pattern {
+    /// Publish-subscribe: typed samples.
+    PublishSubscribe,
+    /// Event: wake-ups only.
+    Event,
+}
+
+/// One service of a stack, named relative to the stack.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum ServiceId {
+    /// [`crate::samples::SensorSample`] from the plant.
+    Sensor,
+    /// "A sensor sample was sent" (plant → controller, monitor).
+    SensorEvent,
+    /// [`crate::samples::ActuatorCommand`] from the controller.
+    Command,
+    /// "A command was sent" (controller → plant, monitor).
+    CommandEvent,
+    /// [`crate::samples::Setpoint`] from `hil setpoint`.
+    Setpoint,
+    /// [`crate::samples::Stats`] from plant and controller.
+    Stats,
+    /// Readiness mark of one process (an event service that lives as long as the process
+    /// holds it): `ready/<role>`.
+    Ready(String),
+}
+
+impl ServiceId {
+    /// Name relative to the stack, as written in launch files (`sensor`, `ready/plant`).
+    pub fn relative_name(&self) -> String {
+        match self {
+            ServiceId::Sensor => "sensor".into(),
+            ServiceId::SensorEvent => "sensor_event".into(),
+            ServiceId::Command => "command".into(),
+            ServiceId::CommandEvent => "command_event".into(),
+            ServiceId::Setpoint => "setpoint".into(),
+            ServiceId::Stats => "stats".into(),
+            ServiceId::Ready(role) => format!("ready/{role}"),
+        }
+    }
+
+    /// Parse a relative name; `None` if it names no service of a stack.
+    pub fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "sensor" => ServiceId::Sensor,
+            "sensor_event" => ServiceId::SensorEvent,
+            "command" => ServiceId::Command,
+            "command_event" => ServiceId::CommandEvent,
+            "setpoint" => ServiceId::Setpoint,
+            "stats" => ServiceId::Stats,
+            other => {
+                let role = other.strip_prefix("ready/")?;
+                validate_stack_name(role).ok()?;
+                ServiceId::Ready(role.into())
+            }
+        })
+    }
+
+    /// Publish-subscribe or event.
+    pub fn pattern(&self) -> Pattern {
+        match self {
+            ServiceId::SensorEvent | ServiceId::CommandEvent | ServiceId::Ready(_) => {
+                Pattern::Event
+            }
+            _ => Pattern::PublishSubscribe,
+        }
+    }
+
+    /// The QoS of a publish-subscribe service (`None` for events).
+    pub fn qos(&self) -> Option<Qos> {
+        match self {
+            ServiceId::Sensor => Some(Qos::SENSOR),
+            ServiceId::Command => Some(Qos::COMMAND),
+            ServiceId::Setpoint => Some(Qos::SETPOINT),
+            ServiceId::Stats => Some(Qos::STATS),
+            _ => None,
+        }
+    }
+}
+
+/// Publish-subscribe QoS of one service, fixed for every process of every stack.
+///
+/// Safe overflow stays on (iceoryx2's default) everywhere: a publisher never blocks on a
+/// slow subscriber; a subscriber that falls further behind than its buffer loses the
+/// oldest samples, which shows as a sequence gap.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Publishers admitted at once.
+    pub max_publishers: usize,
+    /// Subscribers admitted at once.
+    pub max_subscribers: usize,
+    /// Samples kept for late subscribers (a restarted controller rebuilds its memory).
+    pub history_size: usize,
+    /// Per-subscriber queue, samples.
+    pub subscriber_buffer: usize,
+}
+
+impl Qos {
+    /// Sensor samples: one plant; a 16-sample history; 4096 samples of queue, i.e. 4 s of
+    /// stall at a 1 ms period before the monitor would lose a sample.
+    pub const SENSOR: Qos = Qos {
+        max_publishers: 1,
+        max_subscribers: 4,
+        history_size: 16,
+        subscriber_buffer: 4096,
+    };
+    /// Commands: exactly one controller may drive the plant (a second publisher is refused).
+    pub const COMMAND: Qos = Qos {
+        max_publishers: 1,
+        max_subscribers: 4,
+        history_size: 0,
+        subscriber_buffer: 4096,
+    };
+    /// Setpoints: a few short-lived `hil setpoint` processes at a time.
+    pub const SETPOINT: Qos = Qos {
+        max_publishers: 4,
+        max_subscribers: 4,
+        history_size: 0,
+        subscriber_buffer: 64,
+    };
+    /// Stats: plant and controller (and spares), about one sample per second each.
+    pub const STATS: Qos = Qos {
+        max_publishers: 4,
+        max_subscribers: 4,
+        history_size: 0,
+        subscriber_buffer: 256,
+    };
+}
+
+/// Check a stack name: non-empty, at most [`MAX_STACK_NAME_LEN`] characters of `[A-Za-z0-9_-]`.
+pub fn validate_stack_name(name: &str) -> Result<(), StackNameError> {
+    if name.is_empty() {
+        return Err(StackNameError::Empty(name.into()));
+    }
+    let len = name.chars().count();
+    if len > MAX_STACK_NAME_LEN {
+        return Err(StackNameError::TooLong {
+            value: name.into(),
+            len,
+        });
+    }
+    if let Some(ch) = name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-'))
+    {
+        return Err(StackNameError::BadChar {
+            value: name.into(),
+            ch,
+        });
+    }
+    Ok(())
+}
+
+/// All names of one stack.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StackNames {
+    stack: String,
+}
+
+impl StackNames {
+    /// Names of stack `stack` (validated, see [`validate_stack_name`]).
+    pub fn new(stack: &str) -> Result<Self, StackNameError> {
+        validate_stack_name(stack)?;
+        Ok(Self {
+            stack: stack.into(),
+        })
+    }
+
+    /// The stack name.
+    pub fn stack(&self) -> &str {
+        &self.stack
+    }
+
+    /// Full service name, e.g. `hil/demo/sensor`.
+    pub fn service(&self, id: &ServiceId) -> String {
+        format!("hil/{}/{}", self.stack, id.relative_name())
+    }
+
+    /// `hil/<stack>/sensor`.
+    pub fn sensor(&self) -> String {
+        self.service(&ServiceId::Sensor)
+    }
+    /// `hil/<stack>/sensor_event`.
+    pub fn sensor_event(&self) -> String {
+        self.service(&ServiceId::SensorEvent)
+    }
+    /// `hil/<stack>/command`.
+    pub fn command(&self) -> String {
+        self.service(&ServiceId::Command)
+    }
+    /// `hil/<stack>/command_event`.
+    pub fn command_event(&self) -> String {
+        self.service(&ServiceId::CommandEvent)
+    }
+    /// `hil/<stack>/setpoint`.
+    pub fn setpoint(&self) -> String {
+        self.service(&ServiceId::Setpoint)
+    }
+    /// `hil/<stack>/stats`.
+    pub fn stats(&self) -> String {
+        self.service(&ServiceId::Stats)
+    }
+
+    /// iceoryx2 file prefix of this stack: `hil_<stack>_`. Every file the stack leaves in
+    /// /dev/shm starts with it (CI and tests may delete `/dev/shm/<prefix>*` afterwards).
+    pub fn iox_prefix(&self) -> String {
+        format!("hil_{}_", self.stack)
+    }
+
+    /// iceoryx2 root path of this stack: `/tmp/hil-iox/<stack>/`.
+    pub fn iox_root_path(&self) -> String {
+        format!("{IOX_ROOT}/{}/", self.stack)
+    }
+
+    /// The iceoryx2 configuration of this stack: defaults (no config file lookup) with the
+    /// stack's own prefix and root path. Every process and every helper of the stack uses it.
+    pub fn iceoryx_config(&self) -> Config {
+        let mut c = Config::default();
+        // The stack name is validated ([A-Za-z0-9_-], <= 48 chars), so both are valid names.
+        c.global.prefix = FileName::new(self.iox_prefix().as_bytes())
+            .expect("a validated stack name gives a valid iceoryx2 prefix");
+        c.global.set_root_path(
+            &Path::new(self.iox_root_path().as_bytes())
+                .expect("a validated stack name gives a valid iceoryx2 root path"),
+        );
+        c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_derive_from_the_stack() {
+        let n = StackNames::new("demo").unwrap();
+        assert_eq!(n.sensor(), "hil/demo/sensor");
+        assert_eq!(n.sensor_event(), "hil/demo/sensor_event");
+        assert_eq!(n.command(), "hil/demo/command");
+        assert_eq!(n.command_event(), "hil/demo/command_event");
+        assert_eq!(n.setpoint(), "hil/demo/setpoint");
+        assert_eq!(n.stats(), "hil/demo/stats");
+        assert_eq!(
+            n.service(&ServiceId::Ready("plant".into())),
+            "hil/demo/ready/plant"
+        );
+        let c = n.iceoryx_config();
+        assert_eq!(c.global.prefix.as_bytes(), b"hil_demo_");
+        assert_eq!(c.global.root_path().as_bytes(), b"/tmp/hil-iox/demo/");
+    }
+
+    #[test]
+    fn bad_stack_names_are_named_in_the_error() {
+        assert!(matches!(StackNames::new(""), Err(StackNameError::Empty(_))));
+        let e = StackNames::new("a/b").unwrap_err().to_string();
+        assert!(e.contains("`a/b`") && e.contains("`/`"), "{e}");
+        let long = "x".repeat(MAX_STACK_NAME_LEN + 1);
+        let e = StackNames::new(&long).unwrap_err().to_string();
+        assert!(e.contains(&long) && e.contains("49"), "{e}");
+        assert!(StackNames::new("t1234_two-stacks").is_ok());
+    }
+
+    #[test]
+    fn relative_names_parse_back() {
+        for id in [
+            ServiceId::Sensor,
+            ServiceId::SensorEvent,
+            ServiceId::Command,
+            ServiceId::CommandEvent,
+            ServiceId::Setpoint,
+            ServiceId::Stats,
+            ServiceId::Ready("monitor".into()),
+        ] {
+            assert_eq!(ServiceId::parse(&id.relative_name()), Some(id));
+        }
+        assert_eq!(ServiceId::parse("sensors"), None);
+        assert_eq!(ServiceId::parse("ready/"), None);
+        assert_eq!(ServiceId::SensorEvent.pattern(), Pattern::Event);
+        assert_eq!(ServiceId::Command.qos().unwrap().max_publishers, 1);
+    }
+}

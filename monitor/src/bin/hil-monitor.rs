@@ -1,0 +1,79 @@
+//! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep]`
+//!
+//! Subscribes to the stack, records until the run ends (END_OF_RUN and its command, a grace
+//! time after END_OF_RUN, both peers' final stats, or SIGINT/SIGTERM), writes the run's
+//! files and prints a one-line summary. Exit codes: 0 the run was recorded; 1 the transport
+//! or an output file failed (the report is still written as far as possible); 2 bad
+//! arguments or scenario, or the output directory cannot be created.
+
+use clap::Parser;
+use hil_common::Scenario;
+use hil_common::services::StackNames;
+use hil_common::transport::{ShutdownFlag, TransportError};
+use hil_monitor::cli::Args;
+use hil_monitor::pump::{PumpConfig, PumpEnd, pump};
+use hil_monitor::source::StackSource;
+use hil_monitor::{EndReason, MonitorError, RecorderConfig, RunMeta, Session};
+use std::process::ExitCode;
+use std::time::Duration;
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("hil-monitor: error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: &Args) -> Result<ExitCode, MonitorError> {
+    // First: a signal during start-up must not kill the process before it wrote its files.
+    let shutdown = ShutdownFlag::install()?;
+    let scenario = Scenario::from_file(&args.scenario)?;
+    let names = StackNames::new(&args.stack).map_err(TransportError::from)?;
+    let phi = hil_controller::phi_params(&scenario);
+    let mode = args.time_mode();
+    let meta = RunMeta::from_scenario(&scenario, mode, phi);
+    let mut session = Session::create(&args.out, meta, RecorderConfig::new(scenario.ts, phi))?;
+
+    let end = match StackSource::open(&names) {
+        Ok(mut source) => {
+            let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);
+            let end = pump(
+                &mut source,
+                &mut session,
+                &|| shutdown.is_raised(),
+                &PumpConfig::for_period(period),
+            );
+            drop(source); // release the iceoryx2 node before the (slower) plotting
+            end
+        }
+        Err(e) => PumpEnd {
+            reason: EndReason::TransportError,
+            error: Some(e.to_string()),
+        },
+    };
+    if let Some(e) = &end.error {
+        eprintln!("hil-monitor: {}: {e}", end.reason.as_str());
+    }
+    let failed = matches!(
+        end.reason,
+        EndReason::TransportError | EndReason::OutputError
+    );
+    match session.finish(end.reason, end.error) {
+        Ok(report) => {
+            println!("{}", report.one_line());
+            Ok(if failed {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            })
+        }
+        Err(e) => {
+            eprintln!("hil-monitor: cannot write the report: {e}");
+            Ok(ExitCode::from(1))
+        }
+    }
+}

@@ -1,0 +1,94 @@
+//! Command line of `hil-monitor`.
+
+use crate::report::TimeMode;
+use clap::Parser;
+use std::path::PathBuf;
+
+/// Records every sample of a running stack and writes trajectory.csv, samples.bin,
+/// report.json, report.md, trajectory.svg and latency.svg into the output directory.
+#[derive(Debug, Clone, PartialEq, Parser)]
+#[command(name = "hil-monitor", version, about)]
+pub struct Args {
+    /// Scenario file (TOML) the stack runs.
+    #[arg(long, value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Stack name: services hil/NAME/*, in the stack's own iceoryx2 domain.
+    #[arg(long, value_name = "NAME")]
+    pub stack: String,
+    /// Output directory (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// The stack runs Ts / N seconds per tick.
+    #[arg(long, value_name = "N", default_value_t = 1.0, value_parser = positive_scale)]
+    pub time_scale: f64,
+    /// The stack runs in lockstep (no clock).
+    #[arg(long, conflicts_with = "time_scale")]
+    pub lockstep: bool,
+}
+
+fn positive_scale(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|e| format!("`{s}` is not a number: {e}"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "the time scale must be a finite number > 0, not `{s}`"
+        ))
+    }
+}
+
+impl Args {
+    /// The time mode these flags select.
+    pub fn time_mode(&self) -> TimeMode {
+        if self.lockstep {
+            TimeMode::Lockstep
+        } else {
+            TimeMode::RealTime {
+                time_scale: self.time_scale,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(args: &[&str]) -> Result<Args, clap::Error> {
+        Args::try_parse_from(
+            [
+                "hil-monitor",
+                "--scenario",
+                "s.toml",
+                "--stack",
+                "demo",
+                "--out",
+                "runs/x",
+            ]
+            .iter()
+            .chain(args),
+        )
+    }
+
+    #[test]
+    fn time_flags() {
+        assert_eq!(
+            parse(&[]).unwrap().time_mode(),
+            TimeMode::RealTime { time_scale: 1.0 }
+        );
+        assert_eq!(
+            parse(&["--time-scale", "300"]).unwrap().time_mode(),
+            TimeMode::RealTime { time_scale: 300.0 }
+        );
+        assert_eq!(
+            parse(&["--lockstep"]).unwrap().time_mode(),
+            TimeMode::Lockstep
+        );
+        assert!(parse(&["--lockstep", "--time-scale", "2"]).is_err());
+        assert!(parse(&["--time-scale", "0"]).is_err());
+        assert!(parse(&["--time-scale", "inf"]).is_err());
+        assert!(Args::try_parse_from(["hil-monitor", "--stack", "x", "--out", "y"]).is_err());
+    }
+}

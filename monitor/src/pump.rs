@@ -1,0 +1,415 @@
+//! The monitor's loop, independent of the transport: wait, drain, record, decide to stop.
+//!
+//! A [`SampleSource`] is whatever delivers the stack's samples (the iceoryx2 subscription in
+//! the process, a scripted sequence in tests). The loop only ever reads: it never publishes
+//! or notifies, so it cannot slow the control loop down.
+//!
+//! It stops
+//! - when the `END_OF_RUN` sensor sample and its command have both been recorded, and every
+//!   process that sends stats has sent its final one (for at most `grace` more);
+//! - `grace` after `END_OF_RUN` if its command never comes;
+//! - `grace` after both plant and controller sent their final stats (a run stopped
+//!   without `END_OF_RUN`);
+//! - when the stop flag is set (SIGINT/SIGTERM), after recording what is already queued;
+//! - when the source or an output file fails.
+
+use crate::error::MonitorError;
+use crate::record::Record;
+use crate::report::EndReason;
+use crate::session::Session;
+use std::time::{Duration, Instant};
+
+/// Where the samples come from.
+pub trait SampleSource {
+    /// Why the source failed.
+    type Error: std::fmt::Display;
+
+    /// Sleep until samples may be available, at most `timeout`.
+    fn wait(&mut self, timeout: Duration) -> Result<(), Self::Error>;
+
+    /// Append every sample received so far to `out`, each with its receive time.
+    fn drain(&mut self, out: &mut Vec<Record>) -> Result<(), Self::Error>;
+}
+
+/// Timing of the loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PumpConfig {
+    /// Longest sleep between two looks at the stop flag.
+    pub poll: Duration,
+    /// How long to wait for the last command after `END_OF_RUN` (or for stragglers after
+    /// both peers finished).
+    pub grace: Duration,
+}
+
+impl PumpConfig {
+    /// Poll 100 ms; grace 3 periods, at least 1 s (`period` is `None` in lockstep).
+    pub fn for_period(period: Option<Duration>) -> Self {
+        let grace = period.map_or(Duration::from_secs(1), |p| {
+            (p * 3).max(Duration::from_secs(1))
+        });
+        Self {
+            poll: Duration::from_millis(100),
+            grace,
+        }
+    }
+}
+
+/// How the loop ended: the reason and, for a failure, what failed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PumpEnd {
+    /// Why.
+    pub reason: EndReason,
+    /// The failure, if any.
+    pub error: Option<String>,
+}
+
+impl PumpEnd {
+    fn ok(reason: EndReason) -> Self {
+        Self {
+            reason,
+            error: None,
+        }
+    }
+}
+
+/// Record from `src` into `session` until the run is over (see the module doc); `stop`
+/// tells whether SIGINT/SIGTERM arrived.
+pub fn pump<S: SampleSource>(
+    src: &mut S,
+    session: &mut Session,
+    stop: &dyn Fn() -> bool,
+    cfg: &PumpConfig,
+) -> PumpEnd {
+    let mut buf = Vec::with_capacity(256);
+    let mut end_seen_at: Option<Instant> = None;
+    let mut complete_at: Option<Instant> = None;
+    let mut peers_done_at: Option<Instant> = None;
+    loop {
+        let stopping = stop();
+        if !stopping && let Err(e) = src.wait(cfg.poll) {
+            return transport_failed(e);
+        }
+        buf.clear();
+        if let Err(e) = src.drain(&mut buf) {
+            return transport_failed(e);
+        }
+        if let Err(e) = record_all(session, &buf) {
+            return PumpEnd {
+                reason: EndReason::OutputError,
+                error: Some(e.to_string()),
+            };
+        }
+        if stopping {
+            return PumpEnd::ok(EndReason::Signal);
+        }
+
+        let rec = session.recorder();
+        let now = Instant::now();
+        if rec.run_complete() {
+            // The processes send their final stats after the last tick: wait for them.
+            if !rec.stats_pending() || now - *complete_at.get_or_insert(now) >= cfg.grace {
+                return PumpEnd::ok(EndReason::EndOfRun);
+            }
+            continue;
+        }
+        if rec.end_of_run().is_some() && now - *end_seen_at.get_or_insert(now) >= cfg.grace {
+            return PumpEnd::ok(EndReason::EndOfRunWithoutCommand);
+        }
+        if rec.peers_finished() && now - *peers_done_at.get_or_insert(now) >= cfg.grace {
+            return PumpEnd::ok(EndReason::PeersFinished);
+        }
+    }
+}
+
+fn record_all(session: &mut Session, buf: &[Record]) -> Result<(), MonitorError> {
+    if buf.is_empty() {
+        return Ok(());
+    }
+    for r in buf {
+        session.record(r)?;
+    }
+    session.flush()
+}
+
+fn transport_failed(e: impl std::fmt::Display) -> PumpEnd {
+    PumpEnd {
+        reason: EndReason::TransportError,
+        error: Some(e.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{Sample, read_file};
+    use crate::recorder::RecorderConfig;
+    use crate::recorder::tests::{command, sensor};
+    use crate::report::{PhiParams, RunMeta, TimeMode};
+    use crate::session::files;
+    use hil_common::samples::{Stats, sensor_flags, stats_source};
+    use std::collections::VecDeque;
+    use std::path::PathBuf;
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    fn never() -> bool {
+        false
+    }
+
+    /// Delivers one scripted batch per wait; optionally raises the stop flag after a batch.
+    struct Script {
+        batches: VecDeque<Vec<Sample>>,
+        t: u64,
+        waits: usize,
+        fail_after: Option<usize>,
+    }
+
+    impl Script {
+        fn new(batches: Vec<Vec<Sample>>) -> Self {
+            Self {
+                batches: batches.into(),
+                t: 0,
+                waits: 0,
+                fail_after: None,
+            }
+        }
+    }
+
+    impl SampleSource for Script {
+        type Error = String;
+        fn wait(&mut self, timeout: Duration) -> Result<(), String> {
+            self.waits += 1;
+            if self.fail_after.is_some_and(|n| self.waits > n) {
+                return Err("subscriber gone".into());
+            }
+            if self.batches.is_empty() {
+                std::thread::sleep(timeout);
+            }
+            Ok(())
+        }
+        fn drain(&mut self, out: &mut Vec<Record>) -> Result<(), String> {
+            if let Some(b) = self.batches.pop_front() {
+                for sample in b {
+                    self.t += 1;
+                    out.push(Record {
+                        t_recv_ns: self.t,
+                        sample,
+                    });
+                }
+            }
+            Ok(())
+        }
+    }
+
+    fn dir(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("hil-monitor-pump-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+
+    fn session(d: &std::path::Path, n: u64) -> Session {
+        let meta = RunMeta {
+            scenario: "synthetic".into(),
+            law: "gpc".into(),
+            time_mode: TimeMode::RealTime { time_scale: 100.0 },
+            ts_s: 0.3,
+            expected_samples: n,
+            phi: PhiParams {
+                lambda: 1.0,
+                ny: 3,
+                d: 1,
+            },
+        };
+        Session::create(d, meta, RecorderConfig::new(0.3, (1.0, 3, 1))).unwrap()
+    }
+
+    /// Ticks 0..n, one batch per tick (sensor then command); the last one is END_OF_RUN.
+    fn run_batches(n: u64, answer_last: bool) -> Vec<Vec<Sample>> {
+        (0..n)
+            .map(|k| {
+                let mut s = sensor(k, k, 20_000, 0);
+                if k + 1 == n {
+                    s.flags |= sensor_flags::END_OF_RUN;
+                }
+                let mut b = vec![Sample::Sensor(s)];
+                if k + 1 < n || answer_last {
+                    b.push(Sample::Command(command(&s, k, 40_000)));
+                }
+                b
+            })
+            .collect()
+    }
+
+    fn fast() -> PumpConfig {
+        PumpConfig {
+            poll: Duration::from_millis(5),
+            grace: Duration::from_millis(30),
+        }
+    }
+
+    #[test]
+    fn stops_after_end_of_run_and_its_command_and_writes_every_file() {
+        let d = dir("eor");
+        let mut s = session(&d, 20);
+        let mut src = Script::new(run_batches(20, true));
+        // Something queued after the end is not waited for.
+        src.batches.push_back(vec![]);
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end, PumpEnd::ok(EndReason::EndOfRun));
+        assert_eq!(src.waits, 20);
+        let report = s.finish(end.reason, end.error).unwrap();
+        assert_eq!(report.samples, 20);
+
+        let csv = std::fs::read_to_string(d.join(files::TRAJECTORY_CSV)).unwrap();
+        let rows = hil_common::trajectory::read_csv(&csv).unwrap();
+        assert_eq!(rows.len(), 20);
+        assert!(rows.windows(2).all(|w| w[0].t < w[1].t));
+        let recs = read_file(&d.join(files::SAMPLES_BIN)).unwrap();
+        assert_eq!(recs.len(), 40);
+        assert!(matches!(recs[0].sample, Sample::Sensor(_)));
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(files::REPORT_JSON)).unwrap())
+                .unwrap();
+        assert_eq!(json["samples"], 20);
+        assert_eq!(json["end_reason"], "end-of-run");
+        let p50 = json["latency"]["sensor_to_command_us"]["p50"]
+            .as_f64()
+            .unwrap();
+        assert!((p50 - 40.0).abs() < 0.05, "{p50}");
+        let md = std::fs::read_to_string(d.join(files::REPORT_MD)).unwrap();
+        assert!(md.contains("| samples (complete rows) | 20 of 20 |"));
+        for svg in [files::TRAJECTORY_SVG, files::LATENCY_SVG] {
+            let text = std::fs::read_to_string(d.join(svg)).unwrap();
+            assert!(text.contains("<svg") && text.contains("<polyline"), "{svg}");
+        }
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn rows_are_on_disk_before_the_end() {
+        let d = dir("live");
+        let mut s = session(&d, 5);
+        let mut src = Script::new(run_batches(5, true));
+        src.batches.truncate(3);
+        let stop = AtomicBool::new(false);
+        // Three batches, then nothing: a run that was killed mid-way.
+        let mut cfg = fast();
+        cfg.grace = Duration::from_secs(60);
+        for _ in 0..3 {
+            src.wait(cfg.poll).unwrap();
+            let mut buf = Vec::new();
+            src.drain(&mut buf).unwrap();
+            record_all(&mut s, &buf).unwrap();
+        }
+        let csv = std::fs::read_to_string(d.join(files::TRAJECTORY_CSV)).unwrap();
+        assert_eq!(hil_common::trajectory::read_csv(&csv).unwrap().len(), 3);
+        assert_eq!(read_file(&d.join(files::SAMPLES_BIN)).unwrap().len(), 6);
+        stop.store(true, Ordering::Relaxed);
+        let stopped = || stop.load(Ordering::Relaxed);
+        assert_eq!(
+            pump(&mut src, &mut s, &stopped, &cfg).reason,
+            EndReason::Signal
+        );
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn the_final_stats_after_the_end_are_waited_for() {
+        let stats = |seq, final_sample| {
+            Sample::Stats(Stats {
+                seq,
+                source: stats_source::PLANT,
+                deadline_misses: 2 + seq,
+                final_sample,
+                ..Default::default()
+            })
+        };
+        // Final stats one batch after the end: recorded.
+        let d = dir("final");
+        let mut s = session(&d, 3);
+        let mut batches = run_batches(3, true);
+        batches[0].push(stats(0, 0));
+        batches.push(vec![stats(1, 1)]);
+        let mut src = Script::new(batches);
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end.reason, EndReason::EndOfRun);
+        let r = s.finish(end.reason, end.error).unwrap();
+        assert!(r.processes["plant"].final_seen);
+        assert_eq!(r.deadline_misses, 3);
+        std::fs::remove_dir_all(&d).unwrap();
+
+        // Final stats that never come: the end waits `grace`, no more.
+        let d = dir("nofinal");
+        let mut s = session(&d, 3);
+        let mut batches = run_batches(3, true);
+        batches[0].push(stats(0, 0));
+        let mut src = Script::new(batches);
+        let t0 = Instant::now();
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end.reason, EndReason::EndOfRun);
+        assert!(t0.elapsed() >= fast().grace);
+        assert!(t0.elapsed() < fast().grace * 20);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_missing_last_command_ends_after_the_grace() {
+        let d = dir("grace");
+        let mut s = session(&d, 4);
+        let mut src = Script::new(run_batches(4, false));
+        let t0 = Instant::now();
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end.reason, EndReason::EndOfRunWithoutCommand);
+        assert!(t0.elapsed() >= fast().grace);
+        let r = s.finish(end.reason, end.error).unwrap();
+        assert_eq!(r.samples, 3);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn finished_peers_end_the_run_without_end_of_run() {
+        let d = dir("peers");
+        let mut s = session(&d, 100);
+        let fin = |source| {
+            Sample::Stats(Stats {
+                source,
+                final_sample: 1,
+                ..Default::default()
+            })
+        };
+        let mut batches = run_batches(3, true);
+        batches[2] = vec![fin(stats_source::PLANT), fin(stats_source::CONTROLLER)];
+        let mut src = Script::new(batches);
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end.reason, EndReason::PeersFinished);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_failing_source_ends_the_run_with_its_error() {
+        let d = dir("fail");
+        let mut s = session(&d, 100);
+        let mut src = Script::new(run_batches(10, true));
+        src.fail_after = Some(2);
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end.reason, EndReason::TransportError);
+        assert_eq!(end.error.as_deref(), Some("subscriber gone"));
+        let r = s.finish(end.reason, end.error).unwrap();
+        assert_eq!(r.samples, 2);
+        assert_eq!(r.error.as_deref(), Some("subscriber gone"));
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn grace_follows_the_period() {
+        assert_eq!(PumpConfig::for_period(None).grace, Duration::from_secs(1));
+        assert_eq!(
+            PumpConfig::for_period(Some(Duration::from_millis(300))).grace,
+            Duration::from_secs(1)
+        );
+        assert_eq!(
+            PumpConfig::for_period(Some(Duration::from_secs(2))).grace,
+            Duration::from_secs(6)
+        );
+    }
+}

@@ -1,0 +1,686 @@
+//! `report.json` and `report.md`: the digest of one run.
+//!
+//! [`Report`] is plain data (serde), built from a [`Recorder`] and the run's [`RunMeta`].
+//! Latencies are in the unit their field name ends with (`_us`, `_ns`); an entry with
+//! `count == 0` had nothing to measure (e.g. tick lateness in lockstep) and reads 0.
+
+use crate::recorder::{LoopCounts, ProcessStats, QualityCounts, Recorder, source_name};
+use crate::seq::ServiceCounts;
+use hil_common::Scenario;
+use hil_common::histogram::{LatencyHistogram, Summary, Unit};
+use hil_common::samples::Setpoint;
+use hil_controller::indices::PerformanceIndices;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+/// How the stack keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "mode")]
+pub enum TimeMode {
+    /// Ticks on CLOCK_MONOTONIC every Ts / `time_scale` seconds.
+    RealTime {
+        /// Speed-up factor (1 = the scenario's own period).
+        time_scale: f64,
+    },
+    /// No clock: the plant steps when the command for the previous tick has arrived.
+    Lockstep,
+}
+
+impl TimeMode {
+    /// `real-time` or `lockstep`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TimeMode::RealTime { .. } => "real-time",
+            TimeMode::Lockstep => "lockstep",
+        }
+    }
+
+    /// The speed-up factor, if the stack keeps time.
+    pub fn time_scale(&self) -> Option<f64> {
+        match *self {
+            TimeMode::RealTime { time_scale } => Some(time_scale),
+            TimeMode::Lockstep => None,
+        }
+    }
+
+    /// Wall-clock period for a scenario period `ts_s`, s (`None` in lockstep).
+    pub fn period_s(&self, ts_s: f64) -> Option<f64> {
+        self.time_scale().map(|s| ts_s / s)
+    }
+}
+
+/// (λ, Ny, d) of the generalized output φ used for `var_phi`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PhiParams {
+    /// Control weighting λ, dimensionless.
+    pub lambda: f64,
+    /// Prediction horizon Ny, samples.
+    pub ny: usize,
+    /// Delay d, samples.
+    pub d: usize,
+}
+
+/// What the report says about the run besides the recorded data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunMeta {
+    /// Scenario name.
+    pub scenario: String,
+    /// Control law (`uhpc`, `gpc`, ...).
+    pub law: String,
+    /// Time mode of the stack.
+    pub time_mode: TimeMode,
+    /// Scenario sampling period Ts, s.
+    pub ts_s: f64,
+    /// Samples the scenario asks for.
+    pub expected_samples: u64,
+    /// φ parameters.
+    pub phi: PhiParams,
+}
+
+impl RunMeta {
+    /// From a scenario, the time mode and `hil_controller::phi_params(scenario)`.
+    pub fn from_scenario(sc: &Scenario, time_mode: TimeMode, phi: (f64, usize, usize)) -> Self {
+        Self {
+            scenario: sc.name.clone(),
+            law: sc.controller.law.as_str().to_string(),
+            time_mode,
+            ts_s: sc.ts,
+            expected_samples: sc.samples,
+            phi: PhiParams {
+                lambda: phi.0,
+                ny: phi.1,
+                d: phi.2,
+            },
+        }
+    }
+}
+
+/// Why the monitor stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndReason {
+    /// The `END_OF_RUN` sensor sample and its command were seen.
+    EndOfRun,
+    /// `END_OF_RUN` was seen, but its command did not come within the grace time.
+    EndOfRunWithoutCommand,
+    /// Plant and controller sent their final stats without an `END_OF_RUN` sample.
+    PeersFinished,
+    /// SIGINT or SIGTERM.
+    Signal,
+    /// The transport failed (see `error`).
+    TransportError,
+    /// An output file could not be written (see `error`).
+    OutputError,
+}
+
+impl EndReason {
+    /// Kebab-case name, as in the JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            EndReason::EndOfRun => "end-of-run",
+            EndReason::EndOfRunWithoutCommand => "end-of-run-without-command",
+            EndReason::PeersFinished => "peers-finished",
+            EndReason::Signal => "signal",
+            EndReason::TransportError => "transport-error",
+            EndReason::OutputError => "output-error",
+        }
+    }
+}
+
+/// One latency distribution in the report.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LatencyEntry {
+    /// p50, p90, p99, p999, max, count, mean.
+    #[serde(flatten)]
+    pub summary: Summary,
+    /// Smallest value (exact; negative values are possible for differences of time stamps).
+    pub min: f64,
+    /// Values above the histogram's range (recorded as its maximum).
+    pub saturated: u64,
+    /// Negative values (recorded as 0).
+    pub below_zero: u64,
+}
+
+impl LatencyEntry {
+    /// Digest of `h` in `unit`.
+    pub fn of(h: &LatencyHistogram, unit: Unit) -> Self {
+        Self {
+            summary: h.summary(unit),
+            min: h.min_ns().map_or(0.0, |v| unit.from_ns(v as f64)),
+            saturated: h.saturated(),
+            below_zero: h.below_zero(),
+        }
+    }
+}
+
+/// The loop's latencies (see [`crate::recorder`] for the definitions).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LatencyReport {
+    /// Sensor publish to command send, µs.
+    pub sensor_to_command_us: LatencyEntry,
+    /// Control-law cost, ns.
+    pub control_law_ns: LatencyEntry,
+    /// Plant publish after the scheduled tick time, µs (empty in lockstep).
+    pub tick_lateness_us: LatencyEntry,
+    /// Command arrival before the next tick, µs (empty in lockstep).
+    pub command_margin_us: LatencyEntry,
+    /// Sensor publish to command arrival, measured at the plant, µs.
+    pub command_latency_us: LatencyEntry,
+}
+
+/// Everything `report.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// Scenario name.
+    pub scenario: String,
+    /// Control law.
+    pub law: String,
+    /// `real-time` or `lockstep`.
+    pub time_mode: String,
+    /// Speed-up factor (null in lockstep).
+    pub time_scale: Option<f64>,
+    /// Scenario sampling period Ts, s.
+    pub ts_s: f64,
+    /// Wall-clock period Ts / time_scale, s (null in lockstep).
+    pub period_s: Option<f64>,
+    /// When the monitor started, UTC (RFC 3339).
+    pub start_time: String,
+    /// When the monitor finished, UTC (RFC 3339).
+    pub end_time: String,
+    /// Seconds from start to end, wall clock.
+    pub wall_time_s: f64,
+    /// First sample time stamp seen, CLOCK_MONOTONIC ns.
+    pub first_sample_ns: Option<u64>,
+    /// Last sample time stamp seen, CLOCK_MONOTONIC ns.
+    pub last_sample_ns: Option<u64>,
+    /// Why the monitor stopped.
+    pub end_reason: EndReason,
+    /// What failed, if the end reason is an error.
+    pub error: Option<String>,
+    /// Samples the scenario asked for.
+    pub expected_samples: u64,
+    /// Complete trajectory rows (ticks with both sensor sample and command).
+    pub samples: u64,
+    /// Samples lost in sequence gaps, all services.
+    pub lost_samples: u64,
+    /// Commands that missed their deadline.
+    pub deadline_misses: u64,
+    /// Late commands discarded by the plant.
+    pub stale_commands: u64,
+    /// Inputs rejected by plant and controller.
+    pub rejected_inputs: u64,
+    /// Sensor samples with a quality bit set.
+    pub bad_quality_samples: u64,
+    /// Time of the first diverged sample, s (null if none).
+    pub diverged_at_s: Option<f64>,
+    /// Latency distributions.
+    pub latency: LatencyReport,
+    /// Performance indices over the complete rows.
+    pub indices: PerformanceIndices,
+    /// φ parameters of `indices.var_phi`.
+    pub phi: PhiParams,
+    /// Sensor samples by quality bit.
+    pub quality: QualityCounts,
+    /// Flag counts and incomplete ticks.
+    pub loop_counts: LoopCounts,
+    /// Per-service sample counts.
+    pub services: BTreeMap<String, ServiceCounts>,
+    /// Per-process stats (`plant`, `controller`).
+    pub processes: BTreeMap<String, ProcessStats>,
+    /// Setpoint changes received.
+    pub setpoints: Vec<Setpoint>,
+}
+
+impl Report {
+    /// Assemble the report of `rec`.
+    pub fn new(
+        meta: &RunMeta,
+        rec: &Recorder,
+        end_reason: EndReason,
+        error: Option<String>,
+        started: SystemTime,
+        ended: SystemTime,
+    ) -> Self {
+        let l = rec.latencies();
+        let span = rec.time_span_ns();
+        Self {
+            scenario: meta.scenario.clone(),
+            law: meta.law.clone(),
+            time_mode: meta.time_mode.name().to_string(),
+            time_scale: meta.time_mode.time_scale(),
+            ts_s: meta.ts_s,
+            period_s: meta.time_mode.period_s(meta.ts_s),
+            start_time: rfc3339_utc(started),
+            end_time: rfc3339_utc(ended),
+            wall_time_s: ended
+                .duration_since(started)
+                .map_or(0.0, |d| d.as_secs_f64()),
+            first_sample_ns: span.map(|s| s.0),
+            last_sample_ns: span.map(|s| s.1),
+            end_reason,
+            error,
+            expected_samples: meta.expected_samples,
+            samples: rec.rows().len() as u64,
+            lost_samples: rec.lost_samples(),
+            deadline_misses: rec.deadline_misses(),
+            stale_commands: rec.stale_commands(),
+            rejected_inputs: rec.rejected_inputs(),
+            bad_quality_samples: rec.quality().bad,
+            diverged_at_s: rec.diverged_at_s(),
+            latency: LatencyReport {
+                sensor_to_command_us: LatencyEntry::of(&l.sensor_to_command, Unit::Us),
+                control_law_ns: LatencyEntry::of(&l.control_law, Unit::Ns),
+                tick_lateness_us: LatencyEntry::of(&l.tick_lateness, Unit::Us),
+                command_margin_us: LatencyEntry::of(&l.command_margin, Unit::Us),
+                command_latency_us: LatencyEntry::of(&l.command_latency, Unit::Us),
+            },
+            indices: rec.indices(),
+            phi: meta.phi,
+            quality: rec.quality(),
+            loop_counts: rec.loop_counts(),
+            services: rec.services(),
+            processes: rec
+                .processes()
+                .iter()
+                .map(|(src, p)| (source_name(*src), *p))
+                .collect(),
+            setpoints: rec.setpoints().to_vec(),
+        }
+    }
+
+    /// Pretty JSON.
+    pub fn to_json(&self) -> serde_json::Result<String> {
+        serde_json::to_string_pretty(self)
+    }
+
+    /// One line for stdout.
+    pub fn one_line(&self) -> String {
+        let s2c = &self.latency.sensor_to_command_us.summary;
+        format!(
+            "hil-monitor: {} ({}, {}): {}/{} samples, {} lost, {} deadline misses, \
+             sensor-to-command p50 {:.1} µs p99 {:.1} µs max {:.1} µs, ISE {:.6}, IAE {:.6}, end: {}",
+            self.scenario,
+            self.law,
+            self.time_mode,
+            self.samples,
+            self.expected_samples,
+            self.lost_samples,
+            self.deadline_misses,
+            s2c.p50,
+            s2c.p99,
+            s2c.max,
+            self.indices.ise,
+            self.indices.iae,
+            self.end_reason.as_str(),
+        )
+    }
+
+    /// The readable summary (`report.md`): run, counts, latency, indices, services,
+    /// processes, plots.
+    pub fn to_markdown(&self) -> String {
+        let mut m = String::new();
+        let _ = writeln!(m, "# Run report: {}\n", self.scenario);
+        let _ = writeln!(m, "| run | |\n|---|---|");
+        let _ = writeln!(m, "| law | {} |", self.law);
+        let _ = writeln!(m, "| time mode | {} |", self.time_mode);
+        if let Some(s) = self.time_scale {
+            let _ = writeln!(m, "| time scale | {s} |");
+        }
+        let _ = writeln!(m, "| Ts | {} s |", self.ts_s);
+        if let Some(p) = self.period_s {
+            let _ = writeln!(m, "| wall-clock period | {} |", seconds(p));
+        }
+        let _ = writeln!(m, "| start | {} |", self.start_time);
+        let _ = writeln!(m, "| end | {} ({:.3} s) |", self.end_time, self.wall_time_s);
+        let _ = writeln!(m, "| end reason | {} |", self.end_reason.as_str());
+        if let Some(e) = &self.error {
+            let _ = writeln!(m, "| error | {} |", e.replace('|', "\\|"));
+        }
+
+        let _ = writeln!(m, "\n## Counts\n\n| | |\n|---|---|");
+        let _ = writeln!(
+            m,
+            "| samples (complete rows) | {} of {} |",
+            self.samples, self.expected_samples
+        );
+        let _ = writeln!(m, "| lost samples | {} |", self.lost_samples);
+        let _ = writeln!(m, "| deadline misses | {} |", self.deadline_misses);
+        let _ = writeln!(m, "| stale commands | {} |", self.stale_commands);
+        let _ = writeln!(m, "| rejected inputs | {} |", self.rejected_inputs);
+        let _ = writeln!(m, "| bad-quality samples | {} |", self.bad_quality_samples);
+        let _ = writeln!(
+            m,
+            "| incomplete ticks | {} |",
+            self.loop_counts.incomplete_ticks
+        );
+        let _ = writeln!(
+            m,
+            "| held / saturated commands | {} / {} |",
+            self.loop_counts.held_commands, self.loop_counts.saturated_commands
+        );
+        let _ = writeln!(
+            m,
+            "| safe-state samples | {} |",
+            self.loop_counts.safe_state_samples
+        );
+        let _ = writeln!(
+            m,
+            "| diverged at | {} |",
+            self.diverged_at_s
+                .map_or("no".to_string(), |t| format!("{t} s"))
+        );
+
+        let _ = writeln!(
+            m,
+            "\n## Latency\n\n| quantity | unit | count | p50 | p90 | p99 | p99.9 | max | mean | min |\n\
+             |---|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+        );
+        let l = &self.latency;
+        for (name, unit, e) in [
+            ("sensor to command", "µs", &l.sensor_to_command_us),
+            ("control law", "ns", &l.control_law_ns),
+            ("tick lateness", "µs", &l.tick_lateness_us),
+            ("command margin", "µs", &l.command_margin_us),
+            ("command latency at plant", "µs", &l.command_latency_us),
+        ] {
+            let s = &e.summary;
+            if s.count == 0 {
+                let _ = writeln!(m, "| {name} | {unit} | 0 | – | – | – | – | – | – | – |");
+            } else {
+                let _ = writeln!(
+                    m,
+                    "| {name} | {unit} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                    s.count, s.p50, s.p90, s.p99, s.p999, s.max, s.mean, e.min
+                );
+            }
+        }
+        let clamped: Vec<String> = [
+            ("sensor to command", &l.sensor_to_command_us),
+            ("control law", &l.control_law_ns),
+            ("tick lateness", &l.tick_lateness_us),
+            ("command margin", &l.command_margin_us),
+            ("command latency", &l.command_latency_us),
+        ]
+        .iter()
+        .filter(|(_, e)| e.saturated + e.below_zero > 0)
+        .map(|(n, e)| {
+            format!(
+                "{n}: {} above range, {} below zero",
+                e.saturated, e.below_zero
+            )
+        })
+        .collect();
+        if !clamped.is_empty() {
+            let _ = writeln!(m, "\nClamped values: {}.", clamped.join("; "));
+        }
+
+        let ix = &self.indices;
+        let _ = writeln!(
+            m,
+            "\n## Performance indices ({} samples; φ with λ = {}, Ny = {}, d = {})\n\n\
+             | ISE | IAE | ISU | TVC | var Δu | var u | var y | var φ |\n\
+             |---:|---:|---:|---:|---:|---:|---:|---:|",
+            ix.samples, self.phi.lambda, self.phi.ny, self.phi.d
+        );
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            num(ix.ise),
+            num(ix.iae),
+            num(ix.isu),
+            num(ix.tvc),
+            num(ix.var_du),
+            num(ix.var_u),
+            num(ix.var_y),
+            num(ix.var_phi)
+        );
+
+        let _ = writeln!(
+            m,
+            "\n## Services\n\n| service | received | lost | missed at start | restarts |\n\
+             |---|---:|---:|---:|---:|"
+        );
+        for (name, c) in &self.services {
+            let _ = writeln!(
+                m,
+                "| {name} | {} | {} | {} | {} |",
+                c.received, c.lost, c.missed_at_start, c.restarts
+            );
+        }
+
+        if !self.processes.is_empty() {
+            let _ = writeln!(
+                m,
+                "\n## Processes\n\n| process | stats samples | restarts | final | iterations | \
+                 deadline misses | stale commands | rejected inputs | lost inputs | max law cost (ns) |\n\
+                 |---|---:|---:|---|---:|---:|---:|---:|---:|---:|"
+            );
+            for (name, p) in &self.processes {
+                let t = &p.totals;
+                let _ = writeln!(
+                    m,
+                    "| {name} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                    p.samples,
+                    p.restarts,
+                    if p.final_seen { "yes" } else { "no" },
+                    t.iterations,
+                    t.deadline_misses,
+                    t.stale_commands,
+                    t.rejected_inputs,
+                    t.lost_inputs,
+                    t.compute_ns_max
+                );
+            }
+        }
+
+        if !self.setpoints.is_empty() {
+            let _ = writeln!(
+                m,
+                "\n## Setpoint changes\n\n| t (ns) | value |\n|---:|---:|"
+            );
+            for sp in &self.setpoints {
+                let _ = writeln!(m, "| {} | {} |", sp.t_ns, sp.value);
+            }
+        }
+
+        let _ = writeln!(
+            m,
+            "\n## Plots\n\n![trajectory](trajectory.svg)\n\n![latency](latency.svg)"
+        );
+        m
+    }
+}
+
+/// A number for a table: 6 significant digits, scientific outside [1e-3, 1e6).
+fn num(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
+        format!("{:.6}", v)
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    } else {
+        format!("{v:.5e}")
+    }
+}
+
+/// A duration in s, ms or µs.
+fn seconds(s: f64) -> String {
+    if s >= 1.0 {
+        format!("{s} s")
+    } else if s >= 1e-3 {
+        format!("{} ms", s * 1e3)
+    } else {
+        format!("{} µs", s * 1e6)
+    }
+}
+
+/// `YYYY-MM-DDTHH:MM:SS.mmmZ` of a system time (UTC; the epoch if before it).
+pub fn rfc3339_utc(t: SystemTime) -> String {
+    let d = t.duration_since(UNIX_EPOCH).unwrap_or_default();
+    let secs = d.as_secs();
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let (y, mo, da) = civil_from_days(days as i64);
+    format!(
+        "{y:04}-{mo:02}-{da:02}T{:02}:{:02}:{:02}.{:03}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60,
+        d.subsec_millis()
+    )
+}
+
+/// (year, month, day) of a day count since 1970-01-01 (Howard Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    (y, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::recorder::RecorderConfig;
+    use crate::recorder::tests::{Tick, feed};
+    use std::time::Duration;
+
+    fn meta() -> RunMeta {
+        RunMeta {
+            scenario: "fig3".into(),
+            law: "uhpc".into(),
+            time_mode: TimeMode::RealTime { time_scale: 30.0 },
+            ts_s: 0.3,
+            expected_samples: 10,
+            phi: PhiParams {
+                lambda: 10.0,
+                ny: 2,
+                d: 1,
+            },
+        }
+    }
+
+    fn recorded() -> Recorder {
+        let mut rec = Recorder::new(RecorderConfig::new(0.3, (10.0, 2, 1)));
+        let ticks: Vec<Tick> = (0..10)
+            .map(|k| Tick {
+                k,
+                late: 50_000,
+                s2c: 25_000,
+                arrive: 30_000,
+            })
+            .collect();
+        feed(&mut rec, &ticks);
+        rec
+    }
+
+    #[test]
+    fn json_has_every_field_the_tools_read() {
+        let t0 = UNIX_EPOCH + Duration::from_secs(1_765_000_000);
+        let r = Report::new(
+            &meta(),
+            &recorded(),
+            EndReason::EndOfRun,
+            None,
+            t0,
+            t0 + Duration::from_millis(1500),
+        );
+        let v: serde_json::Value = serde_json::from_str(&r.to_json().unwrap()).unwrap();
+        assert_eq!(v["samples"], 10);
+        assert_eq!(v["lost_samples"], 0);
+        assert_eq!(v["deadline_misses"], 0);
+        assert_eq!(v["stale_commands"], 0);
+        assert_eq!(v["rejected_inputs"], 0);
+        assert!(v["diverged_at_s"].is_null());
+        assert_eq!(v["scenario"], "fig3");
+        assert_eq!(v["law"], "uhpc");
+        assert_eq!(v["time_mode"], "real-time");
+        assert_eq!(v["time_scale"], 30.0);
+        assert!((v["period_s"].as_f64().unwrap() - 0.01).abs() < 1e-15);
+        assert_eq!(v["end_reason"], "end-of-run");
+        assert_eq!(v["start_time"], "2025-12-06T05:46:40.000Z");
+        assert_eq!(v["wall_time_s"], 1.5);
+        for key in [
+            "sensor_to_command_us",
+            "control_law_ns",
+            "tick_lateness_us",
+            "command_margin_us",
+            "command_latency_us",
+        ] {
+            for f in ["p50", "p90", "p99", "p999", "max", "count", "mean"] {
+                assert!(v["latency"][key][f].is_number(), "latency.{key}.{f}");
+            }
+        }
+        assert_eq!(v["latency"]["sensor_to_command_us"]["count"], 10);
+        let p50 = v["latency"]["sensor_to_command_us"]["p50"]
+            .as_f64()
+            .unwrap();
+        assert!((p50 - 25.0).abs() < 0.05, "{p50}");
+        assert_eq!(v["latency"]["tick_lateness_us"]["max"], 50.0);
+        for f in [
+            "ise", "iae", "isu", "tvc", "var_du", "var_u", "var_y", "var_phi",
+        ] {
+            assert!(v["indices"][f].is_number(), "indices.{f}");
+        }
+        assert!(v["processes"].is_object());
+        assert_eq!(v["services"]["sensor"]["received"], 10);
+        // And it reads back.
+        let back: Report = serde_json::from_value(v).unwrap();
+        assert_eq!(back, r);
+    }
+
+    #[test]
+    fn lockstep_report_has_null_period_and_empty_lateness() {
+        let mut m = meta();
+        m.time_mode = TimeMode::Lockstep;
+        let rec = Recorder::new(RecorderConfig::new(0.3, (0.0, 1, 1)));
+        let r = Report::new(
+            &m,
+            &rec,
+            EndReason::Signal,
+            None,
+            SystemTime::now(),
+            SystemTime::now(),
+        );
+        let v: serde_json::Value = serde_json::from_str(&r.to_json().unwrap()).unwrap();
+        assert!(v["period_s"].is_null() && v["time_scale"].is_null());
+        assert_eq!(v["time_mode"], "lockstep");
+        assert_eq!(v["latency"]["tick_lateness_us"]["count"], 0);
+        assert_eq!(v["samples"], 0);
+    }
+
+    #[test]
+    fn markdown_has_the_tables() {
+        let now = SystemTime::now();
+        let md =
+            Report::new(&meta(), &recorded(), EndReason::EndOfRun, None, now, now).to_markdown();
+        for needle in [
+            "# Run report: fig3",
+            "| samples (complete rows) | 10 of 10 |",
+            "| sensor to command | µs | 10 | 25.0 |",
+            "| tick lateness | µs | 10 | 50.0 |",
+            "| ISE | IAE |",
+            "| sensor | 10 | 0 | 0 | 0 |",
+            "![trajectory](trajectory.svg)",
+        ] {
+            assert!(md.contains(needle), "missing `{needle}` in\n{md}");
+        }
+    }
+
+    #[test]
+    fn dates_are_utc_civil_dates() {
+        assert_eq!(rfc3339_utc(UNIX_EPOCH), "1970-01-01T00:00:00.000Z");
+        let leap = UNIX_EPOCH + Duration::from_millis(951_782_400_123); // 2000-02-29
+        assert_eq!(rfc3339_utc(leap), "2000-02-29T00:00:00.123Z");
+        assert_eq!(num(0.0), "0");
+        assert_eq!(num(2.5), "2.5");
+        assert_eq!(num(1.5e-7), "1.50000e-7");
+    }
+}

@@ -1,0 +1,132 @@
+//! Lost-sample accounting from publisher sequence numbers.
+//!
+//! Every publisher numbers its samples 0, 1, 2, ... iceoryx2 delivers the samples of one
+//! publisher in order and never twice, so for one service (and one publisher role):
+//! - `seq == last + 1` is the normal case;
+//! - `seq > last + 1` is a gap of `seq − last − 1` lost samples;
+//! - `seq <= last` can only be a new publisher: the process restarted and counts from 0 again.
+//!   A step back to a value above 0 means the new publisher's first samples were lost too;
+//!   they are counted in `missed_at_start`, not as a gap.
+
+use serde::{Deserialize, Serialize};
+
+/// What one sequence number told.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeqEvent {
+    /// First sample of this service; `missed` samples (seq 0..missed) came before it.
+    First {
+        /// Samples the publisher sent before the first one seen.
+        missed: u64,
+    },
+    /// The expected next sample.
+    Next,
+    /// `lost` samples are missing before this one.
+    Gap {
+        /// Samples missing between the previous one and this one.
+        lost: u64,
+    },
+    /// A new publisher (seq went back); `missed` of its first samples were not seen.
+    Restart {
+        /// Samples the new publisher sent before the first one seen.
+        missed: u64,
+    },
+}
+
+/// Per-service counters, in samples.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ServiceCounts {
+    /// Samples received.
+    pub received: u64,
+    /// Samples missing in sequence-number gaps.
+    pub lost: u64,
+    /// Samples a publisher sent before the first one this monitor saw (the monitor started
+    /// late, or a restarted publisher's first samples were lost).
+    pub missed_at_start: u64,
+    /// Publisher restarts (the sequence number went back).
+    pub restarts: u64,
+}
+
+/// Sequence tracking of one service.
+#[derive(Debug, Clone, Default)]
+pub struct SeqTracker {
+    last: Option<u64>,
+    counts: ServiceCounts,
+}
+
+impl SeqTracker {
+    /// A tracker that has seen nothing.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Account for the sample numbered `seq`.
+    pub fn observe(&mut self, seq: u64) -> SeqEvent {
+        self.counts.received += 1;
+        let ev = match self.last {
+            None => {
+                self.counts.missed_at_start += seq;
+                SeqEvent::First { missed: seq }
+            }
+            Some(last) if seq == last.wrapping_add(1) => SeqEvent::Next,
+            Some(last) if seq > last => {
+                let lost = seq - last - 1;
+                self.counts.lost += lost;
+                SeqEvent::Gap { lost }
+            }
+            Some(_) => {
+                self.counts.restarts += 1;
+                self.counts.missed_at_start += seq;
+                SeqEvent::Restart { missed: seq }
+            }
+        };
+        self.last = Some(seq);
+        ev
+    }
+
+    /// Counters so far.
+    pub fn counts(&self) -> ServiceCounts {
+        self.counts
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn in_order_gaps_and_restarts() {
+        let mut t = SeqTracker::new();
+        assert_eq!(t.observe(0), SeqEvent::First { missed: 0 });
+        assert_eq!(t.observe(1), SeqEvent::Next);
+        assert_eq!(t.observe(4), SeqEvent::Gap { lost: 2 });
+        assert_eq!(t.observe(5), SeqEvent::Next);
+        // Publisher restart: back to 0 is not a gap.
+        assert_eq!(t.observe(0), SeqEvent::Restart { missed: 0 });
+        assert_eq!(t.observe(1), SeqEvent::Next);
+        // A restart whose first two samples were lost.
+        assert_eq!(t.observe(2), SeqEvent::Next);
+        assert_eq!(t.observe(1), SeqEvent::Restart { missed: 1 });
+        let c = t.counts();
+        assert_eq!(c.received, 8);
+        assert_eq!(c.lost, 2);
+        assert_eq!(c.restarts, 2);
+        assert_eq!(c.missed_at_start, 1);
+    }
+
+    #[test]
+    fn a_late_start_is_not_a_gap() {
+        let mut t = SeqTracker::new();
+        assert_eq!(t.observe(7), SeqEvent::First { missed: 7 });
+        assert_eq!(t.observe(8), SeqEvent::Next);
+        assert_eq!(t.counts().lost, 0);
+        assert_eq!(t.counts().missed_at_start, 7);
+    }
+
+    #[test]
+    fn a_restart_after_a_single_sample() {
+        let mut t = SeqTracker::new();
+        t.observe(0);
+        assert_eq!(t.observe(0), SeqEvent::Restart { missed: 0 });
+        assert_eq!(t.counts().restarts, 1);
+    }
+}
