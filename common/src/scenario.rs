@@ -26,6 +26,12 @@ pub fn tick_of(t: f64, ts: f64) -> u64 {
     (t / ts - 1e-9).ceil().max(0.0) as u64
 }
 
+/// Time of sample k for period `ts`, seconds: k·Ts rounded to the nanosecond (so that
+/// 814 · 0.3 is 244.2, not 244.20000000000002). Every `t` column uses it.
+pub fn sample_time(k: u64, ts: f64) -> f64 {
+    (k as f64 * ts * 1e9).round() / 1e9
+}
+
 /// One run of the stack or of the offline simulator.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -436,7 +442,7 @@ impl Scenario {
     /// Time of sample k, seconds: k·Ts rounded to the nanosecond (so that 814 · 0.3 prints
     /// as 244.2). The simulator and the monitor both use it for the `t` column.
     pub fn time_of(&self, k: u64) -> f64 {
-        (k as f64 * self.ts * 1e9).round() / 1e9
+        sample_time(k, self.ts)
     }
 
     /// The reference schedule in ticks.

@@ -372,7 +372,7 @@ impl Recorder {
         let k = s.k;
         self.skip_to(k);
         let row = TrajectoryRow {
-            t: k as f64 * self.cfg.ts_s,
+            t: hil_common::scenario::sample_time(k, self.cfg.ts_s),
             y_r: c.y_r,
             y: s.y,
             u: c.u,
