@@ -12,16 +12,37 @@ use std::hint::black_box;
 
 fn controller(law: LawKind, ny: Option<usize>, lambda: f64) -> Controller {
     let m = Carma::paper();
-    let spec = ControllerSpec { law, ny, nu: None, lambda, kp: None, ki: None, kd: None, tf: None, limits: Limits::default() };
+    let spec = ControllerSpec {
+        law,
+        ny,
+        nu: None,
+        lambda,
+        kp: None,
+        ki: None,
+        kd: None,
+        tf: None,
+        limits: Limits::default(),
+    };
     let law = design(&m, &spec, 0.3).unwrap();
-    Controller::new(law, Limits::default(), 0.0, ReferenceSchedule::new(&ReferenceSpec::default(), 0.3))
+    Controller::new(
+        law,
+        Limits::default(),
+        0.0,
+        ReferenceSchedule::new(&ReferenceSpec::default(), 0.3),
+    )
 }
 
 fn bench(c: &mut Criterion) {
     let cases = [
         ("uhpc_ny18_l10", controller(LawKind::Uhpc, Some(18), 10.0)),
-        ("uhpc_ny1000_l10", controller(LawKind::Uhpc, Some(1000), 10.0)),
-        ("gpc_ny18_nu18_l10", controller(LawKind::Gpc, Some(18), 10.0)),
+        (
+            "uhpc_ny1000_l10",
+            controller(LawKind::Uhpc, Some(1000), 10.0),
+        ),
+        (
+            "gpc_ny18_nu18_l10",
+            controller(LawKind::Gpc, Some(18), 10.0),
+        ),
         ("gmv_l15", controller(LawKind::Gmv, None, 15.0)),
         ("pid_gmv_derived", controller(LawKind::Pid, None, 0.0)),
     ];

@@ -11,6 +11,7 @@
 pub mod analysis;
 pub mod design;
 pub mod error;
+pub mod ident;
 pub mod indices;
 pub mod model;
 pub mod poly;
