@@ -553,7 +553,8 @@ args = ["--wake", "busy"]
         let text = l.to_toml("/base/a.toml");
         let back = parse(&text).unwrap();
         assert_eq!(back, l, "{text}");
-        let l = parse("stack = \"w\"\nscenario = \"a.toml\"\n[time]\nmode = \"lockstep\"\n").unwrap();
+        let l =
+            parse("stack = \"w\"\nscenario = \"a.toml\"\n[time]\nmode = \"lockstep\"\n").unwrap();
         assert_eq!(parse(&l.to_toml("a.toml")).unwrap(), l);
     }
 

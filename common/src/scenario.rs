@@ -62,6 +62,39 @@ pub struct Scenario {
     /// Disturbances, noise and parameter changes.
     #[serde(default)]
     pub events: Vec<Event>,
+    /// Excitation for identification experiments (none by default).
+    #[serde(default)]
+    pub excitation: Option<ExcitationSpec>,
+}
+
+/// A PRBS added to the actuator command for identification experiments.
+///
+/// `open_loop = false` (default) adds it as a dither to the output of the stabilizing law;
+/// `open_loop = true` replaces the law: u(k) = `offset` + PRBS(k).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExcitationSpec {
+    /// Amplitude A: the PRBS takes the values ±A (units of u).
+    pub amplitude: f64,
+    /// Samples each PRBS bit is held (>= 1); longer holds excite lower frequencies.
+    #[serde(default = "default_hold")]
+    pub hold: u32,
+    /// Seed of the shift register (any value; 0 is mapped to 1).
+    #[serde(default = "default_prbs_seed")]
+    pub seed: u32,
+    /// Replace the law by offset + PRBS.
+    #[serde(default)]
+    pub open_loop: bool,
+    /// Open-loop level of u (default: plant.u0).
+    #[serde(default)]
+    pub offset: Option<f64>,
+}
+
+fn default_hold() -> u32 {
+    5
+}
+fn default_prbs_seed() -> u32 {
+    1
 }
 
 fn default_name() -> String {
@@ -535,6 +568,23 @@ impl Scenario {
                 );
             }
             last_t = s.t;
+        }
+        if let Some(x) = &self.excitation {
+            if !(x.amplitude.is_finite() && x.amplitude > 0.0) {
+                return bad(
+                    "excitation.amplitude",
+                    x.amplitude.to_string(),
+                    "must be a positive number",
+                );
+            }
+            if x.hold == 0 {
+                return bad("excitation.hold", "0".into(), "must be >= 1 sample");
+            }
+            if let Some(o) = x.offset {
+                if !o.is_finite() {
+                    return bad("excitation.offset", o.to_string(), "must be finite");
+                }
+            }
         }
         for (i, e) in self.events.iter().enumerate() {
             let t = e.time();

@@ -704,9 +704,7 @@ impl Armed<'_, '_> {
             return Err(e);
         }
         Ok(match result {
-            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => {
-                Wake::Interrupted
-            }
+            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => Wake::Interrupted,
             _ if fired != 0 => Wake::Events(fired),
             _ => Wake::Timeout,
         })

@@ -3,10 +3,11 @@
 
 use crate::DesignError;
 use crate::design::design;
+use crate::ident::prbs::Prbs;
 use crate::model::Carma;
 use crate::rst::RstLaw;
 use crate::rst_runtime::RstRuntime;
-use hil_common::scenario::LawKind;
+use hil_common::scenario::{LawKind, Limits};
 use hil_common::{ReferenceSchedule, Scenario};
 
 /// What one iteration produced.
@@ -62,6 +63,17 @@ pub struct Controller {
     rst: RstRuntime,
     reference: ReferenceSource,
     pending_setpoint: Option<f64>,
+    excitation: Option<Excitation>,
+    limits: Limits,
+}
+
+/// The identification excitation (see `hil_common::scenario::ExcitationSpec`), applied after the law and outside
+/// its memory, so the law stays bumpless and the dither is what the plant sees.
+#[derive(Debug, Clone)]
+struct Excitation {
+    prbs: Prbs,
+    open_loop: Option<f64>,
+    last_u: f64,
 }
 
 impl Controller {
@@ -69,27 +81,30 @@ impl Controller {
     pub fn from_scenario(sc: &Scenario) -> Result<Self, DesignError> {
         let model = Carma::from_spec(&sc.model)?;
         let law = design(&model, &sc.controller, sc.ts)?;
-        Ok(Self::new(
+        let mut c = Self::new(
             law,
             sc.controller.limits,
             sc.plant.u0,
             sc.reference_schedule(),
-        ))
+        );
+        c.excitation = sc.excitation.map(|x| Excitation {
+            prbs: Prbs::new(x.amplitude, 0.0, x.hold, x.seed),
+            open_loop: x.open_loop.then(|| x.offset.unwrap_or(sc.plant.u0)),
+            last_u: sc.plant.u0,
+        });
+        Ok(c)
     }
 
     /// From an already designed law.
-    pub fn new(
-        law: RstLaw,
-        limits: hil_common::scenario::Limits,
-        u0: f64,
-        schedule: ReferenceSchedule,
-    ) -> Self {
+    pub fn new(law: RstLaw, limits: Limits, u0: f64, schedule: ReferenceSchedule) -> Self {
         let rst = RstRuntime::new(&law, limits, u0);
         Self {
             law,
             rst,
             reference: ReferenceSource::new(schedule),
             pending_setpoint: None,
+            excitation: None,
+            limits,
         }
     }
 
@@ -106,20 +121,42 @@ impl Controller {
         }
         let reference = &self.reference;
         let it = self.rst.step(k, y, |j| reference.at(j));
-        ControlOutput {
-            u: it.u,
-            du: it.du,
-            y_r: self.reference.at(k as i64),
-            saturated: it.saturated,
+        let y_r = self.reference.at(k as i64);
+        match &mut self.excitation {
+            None => ControlOutput {
+                u: it.u,
+                du: it.du,
+                y_r,
+                saturated: it.saturated,
+            },
+            Some(x) => {
+                let e = x.prbs.next_value();
+                let u = match x.open_loop {
+                    Some(offset) => offset + e,
+                    None => it.u + e,
+                };
+                let lo = self.limits.u_min.unwrap_or(f64::NEG_INFINITY);
+                let hi = self.limits.u_max.unwrap_or(f64::INFINITY);
+                let u = u.clamp(lo, hi);
+                let du = u - x.last_u;
+                x.last_u = u;
+                ControlOutput {
+                    u,
+                    du,
+                    y_r,
+                    saturated: it.saturated,
+                }
+            }
         }
     }
 
     /// Hold the last output at tick k (bad-quality input): u(k) = u(k−1).
     pub fn hold(&mut self, k: u64) -> ControlOutput {
         let it = self.rst.hold();
+        let u = self.excitation.as_ref().map_or(it.u, |x| x.last_u);
         ControlOutput {
-            u: it.u,
-            du: it.du,
+            u,
+            du: 0.0,
             y_r: self.reference.at(k as i64),
             saturated: false,
         }

@@ -1,12 +1,170 @@
-//! `hil run`.
+//! `hil run`: start, supervise and stop a whole stack from one file.
+//!
+//! ```text
+//! hil run LAUNCH_OR_SCENARIO.toml [--time-scale N | --lockstep] [--out DIR] [--stack NAME]
+//! ```
+//!
+//! The file is a launch file (see `hil_common::launchfile`) or a bare scenario; a bare
+//! scenario runs the three standard binaries found next to `hil`, on stack `hil` unless
+//! `--stack` says otherwise. Command-line flags override the file.
+//!
+//! Sequence: create the run directory (`runs/<UTC date-time>-<pid>/` or `--out`), copy the
+//! launch file and the scenario into it (`scenario.toml`; `run.toml` is the effective launch
+//! and can be run again), remove the iceoryx2 resources of dead nodes of this stack, refuse
+//! to start if a node of the stack is alive, then start monitor, controller and plant (see
+//! `supervise::stack`). Exit code: 0 when the scenario completed and every process exited
+//! 0; 128 + signal when interrupted; 1 when a process failed.
 
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use hil_common::Scenario;
+use hil_common::launchfile::{LaunchFile, TimeMode, looks_like_launch_file};
+use hil_common::services::StackNames;
+use hil_common::transport::{ShutdownFlag, alive_nodes, remove_stale_nodes};
+
+#[path = "supervise/mod.rs"]
+mod supervise;
+
+use supervise::stack::{Ending, StackRun};
+
+/// Stack name used for a bare scenario without `--stack`.
+pub const DEFAULT_STACK: &str = "hil";
 
 /// Arguments of `hil run`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Launch file, or a bare scenario file (TOML).
+    pub file: PathBuf,
+    /// Run N times faster than real time (the period is ts / N).
+    #[arg(long, conflicts_with = "lockstep")]
+    pub time_scale: Option<f64>,
+    /// No clock: the plant ticks as soon as the controller answered.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Run directory (default: runs/<date-time>-<pid>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Stack name (overrides the launch file's).
+    #[arg(long)]
+    pub stack: Option<String>,
+}
+
+/// The launch described by the file and the flags.
+fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
+    let origin = args.file.display().to_string();
+    let text =
+        std::fs::read_to_string(&args.file).with_context(|| format!("{origin}: cannot read"))?;
+    let is_launch = looks_like_launch_file(&text);
+    let mut launch = if is_launch {
+        let base = args.file.parent().unwrap_or_else(|| Path::new("."));
+        LaunchFile::from_toml_str(&text, &origin, base)?
+    } else {
+        LaunchFile::for_scenario(&args.file, args.stack.as_deref().unwrap_or(DEFAULT_STACK))?
+    };
+    if let Some(stack) = &args.stack {
+        StackNames::new(stack).with_context(|| "--stack".to_string())?;
+        launch.stack = stack.clone();
+    }
+    if let Some(n) = args.time_scale {
+        launch.time = TimeMode::scaled(n, "command line", "--time-scale")?;
+    }
+    if args.lockstep {
+        launch.time = TimeMode::Lockstep;
+    }
+    Ok((launch, is_launch))
+}
 
 /// Entry point of `hil run`.
-pub fn main(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`hil run` is being built")
+pub fn main(args: Args) -> anyhow::Result<ExitCode> {
+    let shutdown = ShutdownFlag::install()?;
+    let (launch, is_launch) = effective_launch(&args)?;
+    // Validate the scenario before anything starts (the error names file, field and value).
+    Scenario::from_file(&launch.scenario)?;
+    let names = StackNames::new(&launch.stack)?;
+    let hil_dir = std::env::current_exe()
+        .context("cannot locate the running hil executable")?
+        .parent()
+        .map(Path::to_path_buf)
+        .context("the hil executable has no directory")?;
+
+    let dir = supervise::run_dir::create(args.out.as_deref())?;
+    if is_launch {
+        let name = args
+            .file
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "launch.toml".into());
+        supervise::run_dir::copy_in(&dir, &args.file, &name)?;
+    }
+    let scenario = supervise::run_dir::copy_in(&dir, &launch.scenario, "scenario.toml")?;
+    std::fs::write(dir.join("run.toml"), launch.to_toml("scenario.toml"))
+        .with_context(|| format!("cannot write {}", dir.join("run.toml").display()))?;
+
+    let cleanup = remove_stale_nodes(&names)?;
+    for n in &cleanup.removed {
+        println!(
+            "hil run: removed the stale resources of dead node `{}` (pid {})",
+            n.name, n.pid
+        );
+    }
+    for (n, why) in &cleanup.failed {
+        eprintln!(
+            "hil run: could not remove the resources of dead node `{}` (pid {}): {why}",
+            n.name, n.pid
+        );
+    }
+    let alive = alive_nodes(&names)?;
+    if let Some(n) = alive.first() {
+        bail!(
+            "stack `{}` is already running: node `{}` (pid {}) is alive; stop it or choose another --stack",
+            names.stack(),
+            n.name,
+            n.pid
+        );
+    }
+    println!(
+        "hil run: stack `{}`, {:?}, run directory {}",
+        names.stack(),
+        launch.time,
+        dir.display()
+    );
+
+    let run = StackRun {
+        launch: &launch,
+        names: names.clone(),
+        dir: dir.clone(),
+        scenario,
+        hil_dir,
+        shutdown: shutdown.clone(),
+    };
+    let summary = run.run()?;
+    // Killed processes leave dead nodes behind: clean them now, not at the next run.
+    if !summary.killed.is_empty() {
+        remove_stale_nodes(&names)?;
+    }
+    for line in &summary.processes {
+        println!("hil run:   {line}");
+    }
+    let report = dir.join("report.json");
+    if report.is_file() {
+        println!("hil run: report {}", report.display());
+    } else {
+        eprintln!(
+            "hil run: no report was written (see {})",
+            dir.join("monitor.log").display()
+        );
+    }
+    Ok(match summary.ending {
+        Ending::Completed => ExitCode::SUCCESS,
+        Ending::Interrupted(sig) => {
+            println!("hil run: stopped by signal {sig}");
+            ExitCode::from(128u8.saturating_add(sig as u8))
+        }
+        Ending::Failed(why) => {
+            eprintln!("hil run: error: {why}");
+            ExitCode::from(1)
+        }
+    })
 }

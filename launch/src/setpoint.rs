@@ -1,12 +1,87 @@
-//! `hil setpoint`.
+//! `hil setpoint`: change the reference of a running stack.
+//!
+//! ```text
+//! hil setpoint VALUE [--stack NAME] [--timeout-s S]
+//! ```
+//!
+//! Publishes one Setpoint sample on the stack, then waits until the controller's commands
+//! track it (their `y_r` equals VALUE) and prints the tick from which it applies. The
+//! process stays alive until then on purpose: a subscriber attaches to a new publisher
+//! lazily, and a sample whose publisher is gone before the attach is lost.
 
 use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use hil_common::clock::{NS_PER_S, now_ns};
+use hil_common::samples::Setpoint;
+use hil_common::services::{ServiceId, StackNames};
+use hil_common::transport::{Transport, missing_services};
 
 /// Arguments of `hil setpoint`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// New reference y_r, units of y.
+    #[arg(allow_negative_numbers = true)]
+    pub value: f64,
+    /// Stack name.
+    #[arg(long, default_value = crate::run::DEFAULT_STACK)]
+    pub stack: String,
+    /// How long to wait for the controller to apply it, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    pub timeout_s: f64,
+}
 
 /// Entry point of `hil setpoint`.
-pub fn main(_args: Args) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("`hil setpoint` is being built")
+pub fn main(args: Args) -> anyhow::Result<ExitCode> {
+    if !args.value.is_finite() {
+        bail!("setpoint {}: must be a finite number", args.value);
+    }
+    if !(args.timeout_s.is_finite() && args.timeout_s > 0.0) {
+        bail!(
+            "--timeout-s {}: must be a positive number of seconds",
+            args.timeout_s
+        );
+    }
+    let names = StackNames::new(&args.stack).context("--stack")?;
+    let ready = [ServiceId::Ready("controller".into())];
+    if !missing_services(&names, &ready)?.is_empty() {
+        bail!(
+            "stack `{}` has no running controller (service {} does not exist)",
+            names.stack(),
+            names.service(&ready[0])
+        );
+    }
+    let transport = Transport::open(&names, &format!("setpoint-{}", std::process::id()))?;
+    let commands = transport.command_receiver()?;
+    let mut sender = transport.setpoint_sender()?;
+    let waiter = transport.waiter()?;
+    let armed = waiter.arm(&[commands.listener().expect("commands have a listener")])?;
+    sender.send(Setpoint {
+        t_ns: now_ns(),
+        value: args.value,
+        ..Default::default()
+    })?;
+    let deadline = now_ns() + (args.timeout_s * NS_PER_S as f64) as u64;
+    let mut inbox = Vec::new();
+    while now_ns() < deadline {
+        armed.wait(Duration::from_millis(100))?;
+        inbox.clear();
+        commands.drain_into(&mut inbox)?;
+        if let Some(c) = inbox.iter().find(|c| c.y_r == args.value) {
+            println!(
+                "hil setpoint: stack `{}` tracks y_r = {} from tick {} on",
+                names.stack(),
+                args.value,
+                c.k
+            );
+            return Ok(ExitCode::SUCCESS);
+        }
+    }
+    bail!(
+        "stack `{}`: the controller did not apply y_r = {} within {} s",
+        names.stack(),
+        args.value,
+        args.timeout_s
+    )
 }

@@ -1,0 +1,197 @@
+//! Identification experiments: drive the plant with a PRBS (open loop or as a dither around a
+//! stabilizing law), record, fit a CARMA model by ELS, validate it on a second data set with
+//! R² (eq 38), and write a model file that `hil design --model` and scenarios accept.
+
+use hil_common::Scenario;
+use hil_common::scenario::{ExcitationSpec, ModelSpec};
+use hil_common::trajectory::TrajectoryRow;
+use hil_controller::ident::els::{ElsOptions, els};
+use hil_controller::ident::validate::{predict_one_step, r_squared, simulate};
+use hil_controller::ident::{IdentError, Identified, Orders};
+use hil_controller::poly::Poly;
+use serde::Serialize;
+
+/// Input/output records of one experiment.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Records {
+    /// u(k).
+    pub u: Vec<f64>,
+    /// y(k).
+    pub y: Vec<f64>,
+}
+
+impl Records {
+    /// From trajectory rows (u(k) is the command computed at tick k, applied over the next
+    /// period, so y(k) responds to u(k−1): delay d = 1).
+    pub fn from_rows(rows: &[TrajectoryRow]) -> Self {
+        Self {
+            u: rows.iter().map(|r| r.u).collect(),
+            y: rows.iter().map(|r| r.y).collect(),
+        }
+    }
+
+    /// Split at sample `n` into (first, rest).
+    pub fn split(&self, n: usize) -> (Records, Records) {
+        let n = n.min(self.u.len());
+        (
+            Records {
+                u: self.u[..n].to_vec(),
+                y: self.y[..n].to_vec(),
+            },
+            Records {
+                u: self.u[n..].to_vec(),
+                y: self.y[n..].to_vec(),
+            },
+        )
+    }
+}
+
+/// The estimation and validation experiments for a scenario: the validation run uses the
+/// next PRBS seed and the reference scaled by 1.05 (operating points close to, but not equal
+/// to, those of the estimation run, as in the paper's section 5).
+pub fn experiments(
+    sc: &Scenario,
+    excitation: ExcitationSpec,
+) -> Result<(Records, Records), String> {
+    let mut est = sc.clone();
+    est.excitation = Some(excitation);
+    let mut val = est.clone();
+    val.excitation = Some(ExcitationSpec {
+        seed: excitation.seed.wrapping_add(1),
+        ..excitation
+    });
+    for s in &mut val.reference.steps {
+        s.value *= 1.05;
+    }
+    let run = |s: &Scenario| -> Result<Records, String> {
+        let r = crate::sim::simulate(s).map_err(|e| e.to_string())?;
+        if let (Some(t), Some(why)) = (r.diverged_at_s, r.diverged_reason) {
+            return Err(format!(
+                "the experiment diverged at t = {t:.1} s ({why}); lower the amplitude or stabilize the loop"
+            ));
+        }
+        Ok(Records::from_rows(&r.rows))
+    };
+    Ok((run(&est)?, run(&val)?))
+}
+
+/// What `identify.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct IdentReport {
+    /// A, q^0 first.
+    pub a: Vec<f64>,
+    /// B.
+    pub b: Vec<f64>,
+    /// C.
+    pub c: Vec<f64>,
+    /// Delay, samples.
+    pub d: usize,
+    /// Roots of A, B, C in the z-plane, [re, im].
+    pub roots_a: Vec<[f64; 2]>,
+    /// Roots of B.
+    pub roots_b: Vec<[f64; 2]>,
+    /// Roots of C.
+    pub roots_c: Vec<[f64; 2]>,
+    /// R² (eq 38) of the one-step-ahead CARMA predictor on the validation set.
+    pub r2_prediction: f64,
+    /// R² of the free-run simulation A ŷ = q^-d B u on the validation set.
+    pub r2_simulation: f64,
+    /// Residual variance σ̂².
+    pub noise_variance: f64,
+    /// Estimation and validation samples.
+    pub samples: [usize; 2],
+    /// Problems a user must know about.
+    pub warnings: Vec<String>,
+    /// Validation data and the two model outputs, for the plot (not serialized).
+    #[serde(skip)]
+    pub validation: (Vec<f64>, Vec<f64>, Vec<f64>),
+}
+
+impl IdentReport {
+    /// The model file content (`hil design --model` and a scenario's `[model]`).
+    pub fn model_spec(&self) -> ModelSpec {
+        ModelSpec {
+            a: self.a.clone(),
+            b: self.b.clone(),
+            c: self.c.clone(),
+            d: self.d,
+            incremental: true,
+        }
+    }
+}
+
+fn roots(p: &[f64]) -> Vec<[f64; 2]> {
+    Poly::new(p.to_vec())
+        .roots()
+        .iter()
+        .map(|r| [r.re, r.im])
+        .collect()
+}
+
+/// Fit on `est`, validate on `val`.
+pub fn fit(
+    est: &Records,
+    val: &Records,
+    orders: Orders,
+    opt: ElsOptions,
+) -> Result<IdentReport, IdentError> {
+    let m: Identified = els(&est.u, &est.y, orders, opt)?;
+    hil_controller::ident::check_data(&val.u, &val.y, orders)?;
+    let lag = orders.lag();
+    let pred = predict_one_step(&m, &val.u, &val.y);
+    let sim = simulate(&m, &val.u, &val.y);
+    let r2p = r_squared(&val.y, &pred, lag);
+    let r2s = r_squared(&val.y, &sim, lag);
+    let mut warnings = Vec::new();
+    let rc = roots(&m.c);
+    if let Some(r) = rc
+        .iter()
+        .map(|[a, b]| (a * a + b * b).sqrt())
+        .find(|&r| r >= 1.0)
+    {
+        warnings.push(format!(
+            "C has a root of magnitude {r:.4} on or outside the unit circle: the predictor of eq (11) would be unstable and `hil design` refuses this model; use nc = 0 or more data"
+        ));
+    }
+    let mean = est.u.iter().sum::<f64>() / est.u.len() as f64;
+    let var_u = est.u.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / est.u.len() as f64;
+    let snr = var_u / m.noise_variance.max(1e-300);
+    let max_rel_se = m
+        .param_variance
+        .iter()
+        .zip(m.a.iter().skip(1).chain(&m.b).chain(m.c.iter().skip(1)))
+        .map(|(v, th)| v.sqrt() / th.abs().max(1e-3))
+        .fold(0.0f64, f64::max);
+    if max_rel_se > 0.5 {
+        warnings.push(format!(
+            "the data do not excite the plant enough: a parameter has a standard error of {:.0} % of its value (input variance {var_u:.3e}, residual variance {:.3e}); raise the amplitude or the number of samples",
+            100.0 * max_rel_se,
+            m.noise_variance
+        ));
+    } else if snr < 1e-3 {
+        warnings.push(format!(
+            "the input variance {var_u:.3e} is tiny against the residual variance {:.3e}",
+            m.noise_variance
+        ));
+    }
+    if r2p < 0.8 {
+        warnings.push(format!(
+            "R² = {r2p:.4} on the validation set is below 0.8: the model is not adequate"
+        ));
+    }
+    Ok(IdentReport {
+        roots_a: roots(&m.a),
+        roots_b: roots(&m.b),
+        roots_c: rc,
+        a: m.a,
+        b: m.b,
+        c: m.c,
+        d: orders.d,
+        r2_prediction: r2p,
+        r2_simulation: r2s,
+        noise_variance: m.noise_variance,
+        samples: [est.u.len(), val.u.len()],
+        warnings,
+        validation: (val.y.clone(), pred, sim),
+    })
+}

@@ -1,0 +1,6 @@
+//! The process plumbing of `hil run`: child processes, the run directory, and the start /
+//! supervise / stop sequence of one stack.
+
+pub mod child;
+pub mod run_dir;
+pub mod stack;

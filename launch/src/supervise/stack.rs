@@ -1,0 +1,298 @@
+//! Start, supervise and stop the processes of one stack.
+//!
+//! Start: monitor, controller, plant in that order, each waited for until its readiness
+//! services exist (polled every [`POLL`], bounded by the launch file's `ready_timeout_s`).
+//! Then: the plant runs the scenario and ends with END_OF_RUN; the controller and monitor
+//! exit on their own after it. From the first clean exit on, all have [`FINISH_GRACE`] to
+//! end. A process that fails stops the run: the others get SIGTERM. SIGINT or
+//! SIGTERM to `hil run` is forwarded to every child. Whatever is still running
+//! [`STOP_GRACE`] after a stop request is killed, and the summary says so.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use hil_common::launchfile::{LaunchFile, ProcessSpec, Role};
+use hil_common::services::StackNames;
+use hil_common::transport::{ShutdownFlag, missing_services};
+
+use super::child::ChildProc;
+
+/// Poll interval of readiness and exit checks.
+pub const POLL: Duration = Duration::from_millis(5);
+/// After the plant finished: time the controller and monitor have to exit on their own.
+pub const FINISH_GRACE: Duration = Duration::from_secs(30);
+/// After a stop request (signal, failure): time every process has to exit before SIGKILL.
+pub const STOP_GRACE: Duration = Duration::from_secs(3);
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Ending {
+    /// The plant ran the whole scenario and every process exited 0.
+    Completed,
+    /// `hil run` got this signal and forwarded it.
+    Interrupted(i32),
+    /// A process failed (the message says which and how).
+    Failed(String),
+}
+
+/// What happened to each process.
+#[derive(Debug)]
+pub struct Summary {
+    /// How the run ended.
+    pub ending: Ending,
+    /// One line per started process: name, pid, how it ended, its log.
+    pub processes: Vec<String>,
+    /// Processes that had to be killed.
+    pub killed: Vec<String>,
+}
+
+/// One stack to run.
+#[derive(Debug)]
+pub struct StackRun<'a> {
+    /// The launch (with command-line overrides applied).
+    pub launch: &'a LaunchFile,
+    /// The stack's names.
+    pub names: StackNames,
+    /// The run directory (absolute).
+    pub dir: PathBuf,
+    /// The scenario the processes read (the run directory's copy).
+    pub scenario: PathBuf,
+    /// Directory of the running `hil`, where bare binary names are looked up.
+    pub hil_dir: PathBuf,
+    /// SIGINT/SIGTERM of `hil run`.
+    pub shutdown: ShutdownFlag,
+}
+
+enum NotReady {
+    Interrupted,
+    Failed(String),
+}
+
+impl StackRun<'_> {
+    /// The full argument list of a process: the standard arguments, then the file's.
+    pub fn args_of(&self, spec: &ProcessSpec) -> Vec<String> {
+        let mut a = vec![
+            "--scenario".to_string(),
+            self.scenario.display().to_string(),
+            "--stack".into(),
+            self.names.stack().into(),
+        ];
+        match spec.role {
+            Role::Monitor => {
+                a.push("--out".into());
+                a.push(self.dir.display().to_string());
+                a.extend(self.launch.time.flags());
+            }
+            Role::Plant => a.extend(self.launch.time.flags()),
+            Role::Controller => {}
+        }
+        a.extend(spec.args.iter().cloned());
+        a
+    }
+
+    fn wait_ready(&self, child: &mut ChildProc, spec: &ProcessSpec) -> Result<(), NotReady> {
+        let timeout = Duration::from_secs_f64(self.launch.ready_timeout_s);
+        let t0 = Instant::now();
+        loop {
+            if self.shutdown.is_raised() {
+                return Err(NotReady::Interrupted);
+            }
+            match child.is_running() {
+                Ok(true) => {}
+                Ok(false) => {
+                    return Err(NotReady::Failed(format!(
+                        "{} ended ({}) before it was ready; see {}",
+                        child.name,
+                        child.describe(),
+                        child.log.display()
+                    )));
+                }
+                Err(e) => return Err(NotReady::Failed(format!("{e:#}"))),
+            }
+            let missing = missing_services(&self.names, &spec.ready_services)
+                .map_err(|e| NotReady::Failed(e.to_string()))?;
+            if missing.is_empty() {
+                return Ok(());
+            }
+            if t0.elapsed() > timeout {
+                return Err(NotReady::Failed(format!(
+                    "{} is not ready after {:.1} s: service(s) {} do not exist; see {}",
+                    child.name,
+                    timeout.as_secs_f64(),
+                    missing.join(", "),
+                    child.log.display()
+                )));
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// Start every process, supervise them until the run ends, stop what is left.
+    pub fn run(&self) -> anyhow::Result<Summary> {
+        let mut children: Vec<ChildProc> = Vec::new();
+        let mut stop: Option<Ending> = None;
+        for spec in &self.launch.processes {
+            let program = spec.binary.resolve(&self.hil_dir);
+            if !program.is_file() {
+                stop = Some(Ending::Failed(format!(
+                    "{}: binary {} not found{}",
+                    spec.role.as_str(),
+                    program.display(),
+                    beside_hint(&program, &self.hil_dir)
+                )));
+                break;
+            }
+            let log = self.dir.join(format!("{}.log", spec.role.as_str()));
+            let mut child =
+                ChildProc::spawn(spec.role.as_str(), &program, &self.args_of(spec), &log)?;
+            let ready = self.wait_ready(&mut child, spec);
+            let pid = child.pid();
+            children.push(child);
+            match ready {
+                Ok(()) => println!("hil run: {} ready (pid {pid})", spec.role.as_str()),
+                Err(NotReady::Interrupted) => {
+                    stop = Some(Ending::Interrupted(self.shutdown.signal()));
+                    break;
+                }
+                Err(NotReady::Failed(why)) => {
+                    stop = Some(Ending::Failed(why));
+                    break;
+                }
+            }
+        }
+        let ending = match stop {
+            Some(e) => e,
+            None => self.supervise(&mut children)?,
+        };
+        let signal = match ending {
+            Ending::Interrupted(sig) => sig,
+            _ => libc::SIGTERM,
+        };
+        let killed = stop_all(&mut children, signal, &ending)?;
+        // The run failed if any process did, even when the plant completed.
+        let ending = match ending {
+            Ending::Completed => match children.iter().find(|c| !c.succeeded()) {
+                Some(c) => Ending::Failed(format!(
+                    "{} ended with {}; see {}",
+                    c.name,
+                    c.describe(),
+                    c.log.display()
+                )),
+                None => Ending::Completed,
+            },
+            other => other,
+        };
+        let processes = children
+            .iter()
+            .map(|c| {
+                format!(
+                    "{} (pid {}): {}{}, log {}",
+                    c.name,
+                    c.pid(),
+                    c.describe(),
+                    if c.was_killed() { " (killed)" } else { "" },
+                    c.log.display()
+                )
+            })
+            .collect();
+        Ok(Summary {
+            ending,
+            processes,
+            killed,
+        })
+    }
+
+    /// From "all started" until every process exited, one failed, or a signal came.
+    /// Returns without stopping anything.
+    ///
+    /// Controller and monitor may exit 0 before the plant (they stop at its END_OF_RUN
+    /// sample). From the first clean exit on, every process has [`FINISH_GRACE`] to end.
+    fn supervise(&self, children: &mut [ChildProc]) -> anyhow::Result<Ending> {
+        let mut first_exit: Option<Instant> = None;
+        loop {
+            if self.shutdown.is_raised() {
+                return Ok(Ending::Interrupted(self.shutdown.signal()));
+            }
+            let mut running = Vec::new();
+            for c in children.iter_mut() {
+                match c.poll()? {
+                    None => running.push(c.name.clone()),
+                    Some(status) if !status.success() => {
+                        return Ok(Ending::Failed(format!(
+                            "{} ended with {}; see {}",
+                            c.name,
+                            c.describe(),
+                            c.log.display()
+                        )));
+                    }
+                    Some(_) => {
+                        first_exit.get_or_insert_with(Instant::now);
+                    }
+                }
+            }
+            if running.is_empty() {
+                return Ok(Ending::Completed);
+            }
+            if first_exit.is_some_and(|t| t.elapsed() > FINISH_GRACE) {
+                return Ok(Ending::Failed(format!(
+                    "{} still running {} s after the first process finished",
+                    running.join(", "),
+                    FINISH_GRACE.as_secs()
+                )));
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+}
+
+/// Ask every running child to stop with `signal`, wait up to [`STOP_GRACE`], kill the
+/// rest. Returns the names of the killed ones (and says so on stderr).
+fn stop_all(
+    children: &mut [ChildProc],
+    signal: i32,
+    ending: &Ending,
+) -> anyhow::Result<Vec<String>> {
+    if *ending == Ending::Completed {
+        return Ok(vec![]);
+    }
+    for c in children.iter_mut() {
+        c.signal(signal)?;
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < STOP_GRACE {
+        let mut any = false;
+        for c in children.iter_mut() {
+            any |= c.is_running()?;
+        }
+        if !any {
+            return Ok(vec![]);
+        }
+        std::thread::sleep(POLL);
+    }
+    let mut killed = Vec::new();
+    for c in children.iter_mut() {
+        if c.is_running()? {
+            eprintln!(
+                "hil run: {} (pid {}) did not exit within {} s of signal {signal}; killing it",
+                c.name,
+                c.pid(),
+                STOP_GRACE.as_secs()
+            );
+            c.kill()?;
+            killed.push(c.name.clone());
+        }
+    }
+    Ok(killed)
+}
+
+fn beside_hint(program: &Path, hil_dir: &Path) -> String {
+    if program.parent() == Some(hil_dir) {
+        let name = program
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        format!(" (it is looked up next to hil; build it, e.g. `cargo build --bin {name}`)")
+    } else {
+        String::new()
+    }
+}
