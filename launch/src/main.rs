@@ -5,6 +5,7 @@
 use clap::{Parser, Subcommand};
 
 mod design;
+mod identify_cmd;
 mod run;
 mod setpoint;
 mod simulate;
@@ -27,6 +28,8 @@ enum Cmd {
     Run(run::Args),
     /// Change the setpoint of a running stack.
     Setpoint(setpoint::Args),
+    /// Identify a CARMA model (ELS) from an excitation experiment or recorded data.
+    Identify(identify_cmd::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -36,6 +39,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Simulate(a) => simulate::main(a),
         Cmd::Run(a) => run::main(a),
         Cmd::Setpoint(a) => setpoint::main(a),
+        Cmd::Identify(a) => identify_cmd::main(a),
     };
     match result {
         Ok(code) => code,

@@ -25,7 +25,7 @@ pub struct Args {
     /// Override λ.
     #[arg(long, allow_negative_numbers = true)]
     pub lambda: Option<f64>,
-    /// Output directory (created).
+    /// Output directory (created): trajectory.csv, indices.json, trajectory.svg.
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -55,6 +55,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
     );
     trajectory::write_csv(&mut w, &res.rows)?;
     w.flush()?;
+    let title = format!("{} — {}", sc.name, sc.controller.law.as_str());
+    hil_monitor::plot::plot_trajectory(&res.rows, &args.out.join("trajectory.svg"), &title)?;
     let ipath = args.out.join("indices.json");
     std::fs::write(
         &ipath,

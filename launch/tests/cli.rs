@@ -296,3 +296,126 @@ fn a_diverging_run_says_so_and_writes_no_nan() {
     let traj = std::fs::read_to_string(d.join("trajectory.csv")).unwrap();
     assert!(!traj.contains("NaN") && !traj.contains("inf"));
 }
+
+#[test]
+fn identify_writes_a_model_that_design_accepts() {
+    let out = tmp("ident");
+    let o = hil(&[
+        "identify",
+        root().join("scenarios/identify.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identify.json")).unwrap()).unwrap();
+    assert!(rep["r2_prediction"].as_f64().unwrap() >= 0.95, "{rep}");
+    for f in ["model.toml", "identify.md", "fit.svg"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    assert!(
+        std::fs::read_to_string(out.join("fit.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
+    let v = json(&[
+        "design",
+        "--json",
+        "--law",
+        "uhpc",
+        "--ny",
+        "18",
+        "--lambda",
+        "10",
+        "--model",
+        out.join("model.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(v["stable"], true);
+    // Recorded data of a run works as input too.
+    let sim = tmp("ident-sim");
+    assert!(
+        hil(&[
+            "simulate",
+            root().join("scenarios/fig4.toml").to_str().unwrap(),
+            "--out",
+            sim.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    let o = hil(&[
+        "identify",
+        sim.join("trajectory.csv").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn identify_refuses_bad_data() {
+    let d = tmp("ident-bad");
+    std::fs::create_dir_all(&d).unwrap();
+    let write = |name: &str, rows: &dyn Fn(usize) -> String, n: usize| {
+        let p = d.join(name);
+        let mut s = String::from("t,y_r,y,u,du\n");
+        for k in 0..n {
+            s.push_str(&rows(k));
+            s.push('\n');
+        }
+        std::fs::write(&p, s).unwrap();
+        p
+    };
+    let short = write(
+        "short.csv",
+        &|k| format!("{k},1,{},{},0", k as f64 * 0.1, (k % 3) as f64),
+        40,
+    );
+    refused(
+        &[
+            "identify",
+            short.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &["too few"],
+    );
+    let flat = write(
+        "flat.csv",
+        &|k| format!("{k},1,{},0.5,0", (k as f64).sin()),
+        600,
+    );
+    refused(
+        &[
+            "identify",
+            flat.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &["constant", "excite"],
+    );
+    let nan = write(
+        "nan.csv",
+        &|k| {
+            format!(
+                "{k},1,{},{},0",
+                if k == 77 {
+                    "NaN".to_string()
+                } else {
+                    (k as f64).sin().to_string()
+                },
+                (k % 5) as f64
+            )
+        },
+        600,
+    );
+    refused(
+        &[
+            "identify",
+            nan.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &["y[77]", "NaN"],
+    );
+}

@@ -1,0 +1,357 @@
+//! `hil identify`: from an excitation experiment or recorded data to a model file.
+
+use anyhow::{Context, Result, bail};
+use hil_common::Scenario;
+use hil_common::samples::quality;
+use hil_common::scenario::ExcitationSpec;
+use hil_common::trajectory::read_csv;
+use hil_controller::ident::Orders;
+use hil_controller::ident::els::ElsOptions;
+use hil_launch::identify::{IdentReport, Records, experiments, fit};
+use hil_monitor::record::{Sample, read_file};
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Arguments of `hil identify`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A scenario (runs an excitation experiment on the emulator) or recorded data of an
+    /// earlier run: `trajectory.csv` or `samples.bin`.
+    pub input: PathBuf,
+    /// Excitation signal (scenario input only).
+    #[arg(long, value_parser = ["prbs"], default_value = "prbs")]
+    pub excitation: String,
+    /// PRBS amplitude ±A, units of u (default: the scenario's [excitation], else 0.2).
+    #[arg(long)]
+    pub amplitude: Option<f64>,
+    /// Samples per experiment (default: the scenario's).
+    #[arg(long)]
+    pub samples: Option<u64>,
+    /// Samples each PRBS bit is held.
+    #[arg(long, default_value_t = 4)]
+    pub hold: u32,
+    /// PRBS seed (the validation run uses seed + 1).
+    #[arg(long, default_value_t = 3)]
+    pub seed: u32,
+    /// Drive the plant open loop (u = offset ± A) instead of dithering a stabilizing law.
+    #[arg(long)]
+    pub open_loop: bool,
+    /// Open-loop level of u (default: the scenario's plant.u0).
+    #[arg(long, allow_negative_numbers = true)]
+    pub offset: Option<f64>,
+    /// Validation data (trajectory.csv or samples.bin); default for recorded input: its
+    /// second half.
+    #[arg(long)]
+    pub validate: Option<PathBuf>,
+    /// Order of A.
+    #[arg(long, default_value_t = 2)]
+    pub na: usize,
+    /// Order of B.
+    #[arg(long, default_value_t = 1)]
+    pub nb: usize,
+    /// Order of C.
+    #[arg(long, default_value_t = 2)]
+    pub nc: usize,
+    /// Delay, samples.
+    #[arg(long, default_value_t = 1)]
+    pub d: usize,
+    /// ELS forgetting factor in (0, 1].
+    #[arg(long, default_value_t = 1.0)]
+    pub forgetting: f64,
+    /// ELS initial covariance P(0) = p0·I.
+    #[arg(long, default_value_t = 1e4)]
+    pub p0: f64,
+    /// Output directory: model.toml, identify.json, identify.md, fit.svg.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Load recorded u, y from a `trajectory.csv` or a `samples.bin`.
+pub fn load_records(path: &Path) -> Result<Records> {
+    let name = path.display().to_string();
+    if path.extension().is_some_and(|e| e == "csv") {
+        let text = std::fs::read_to_string(path).with_context(|| format!("{name}: cannot read"))?;
+        let rows = read_csv(&text).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
+        return Ok(Records::from_rows(&rows));
+    }
+    if path.extension().is_some_and(|e| e == "bin") {
+        let recs = read_file(path).with_context(|| format!("{name}: cannot read samples"))?;
+        let mut y = BTreeMap::new();
+        let mut u = BTreeMap::new();
+        for r in recs {
+            match r.sample {
+                Sample::Sensor(s) if s.quality == quality::GOOD => {
+                    y.insert(s.k, s.y);
+                }
+                Sample::Command(c) => {
+                    u.insert(c.k, c.u);
+                }
+                _ => {}
+            }
+        }
+        // Keep the longest run of consecutive ticks that have both halves.
+        let mut best: (u64, u64) = (0, 0);
+        let mut start = None;
+        let mut prev = None;
+        for &k in y.keys() {
+            let ok = u.contains_key(&k);
+            match (ok, start, prev) {
+                (true, Some(_), Some(p)) if p + 1 == k => {}
+                (true, _, _) => start = Some(k),
+                (false, _, _) => start = None,
+            }
+            if let (true, Some(s)) = (ok, start) {
+                if k + 1 - s > best.1 - best.0 {
+                    best = (s, k + 1);
+                }
+            }
+            prev = Some(k);
+        }
+        let ks = best.0..best.1;
+        return Ok(Records {
+            u: ks.clone().map(|k| u[&k]).collect(),
+            y: ks.map(|k| y[&k]).collect(),
+        });
+    }
+    bail!("{name}: expected a scenario (.toml), a trajectory.csv or a samples.bin")
+}
+
+/// Entry point of `hil identify`.
+pub fn main(a: Args) -> Result<ExitCode> {
+    let orders = Orders {
+        na: a.na,
+        nb: a.nb,
+        nc: a.nc,
+        d: a.d,
+    };
+    let opt = ElsOptions {
+        forgetting: a.forgetting,
+        p0: a.p0,
+        ..ElsOptions::default()
+    };
+    let (est, val, source) = if a.input.extension().is_some_and(|e| e == "toml") {
+        let mut sc = Scenario::from_file(&a.input)?;
+        if let Some(n) = a.samples {
+            sc.samples = n;
+        }
+        let x = match (a.amplitude, sc.excitation) {
+            (Some(amp), _) => ExcitationSpec {
+                amplitude: amp,
+                hold: a.hold,
+                seed: a.seed,
+                open_loop: a.open_loop,
+                offset: a.offset,
+            },
+            (None, Some(x)) => x,
+            (None, None) => ExcitationSpec {
+                amplitude: 0.2,
+                hold: a.hold,
+                seed: a.seed,
+                open_loop: a.open_loop,
+                offset: a.offset,
+            },
+        };
+        sc.excitation = Some(x);
+        sc.validate("command line")?;
+        let (e, v) =
+            experiments(&sc, x).map_err(|e| anyhow::anyhow!("{}: {e}", a.input.display()))?;
+        (
+            e,
+            v,
+            format!(
+                "excitation experiment on {} (PRBS ±{} held {} samples, {})",
+                a.input.display(),
+                x.amplitude,
+                x.hold,
+                if x.open_loop {
+                    "open loop"
+                } else {
+                    "dither on the law"
+                }
+            ),
+        )
+    } else {
+        let all = load_records(&a.input)?;
+        match &a.validate {
+            Some(v) => (
+                all,
+                load_records(v)?,
+                format!("{} validated on {}", a.input.display(), v.display()),
+            ),
+            None => {
+                let half = all.u.len() / 2;
+                let (e, v) = all.split(half);
+                (
+                    e,
+                    v,
+                    format!(
+                        "{} (first half estimation, second half validation)",
+                        a.input.display()
+                    ),
+                )
+            }
+        }
+    };
+    let rep =
+        fit(&est, &val, orders, opt).map_err(|e| anyhow::anyhow!("{}: {e}", a.input.display()))?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create", a.out.display()))?;
+    let spec = rep.model_spec();
+    let model_text = format!(
+        "# Identified by `hil identify` from {source}.\n# R² (one-step prediction, validation) = {:.4}\n{}",
+        rep.r2_prediction,
+        toml::to_string(&spec)?
+    );
+    std::fs::write(a.out.join("model.toml"), model_text)?;
+    std::fs::write(
+        a.out.join("identify.json"),
+        serde_json::to_string_pretty(&rep)? + "\n",
+    )?;
+    std::fs::write(a.out.join("identify.md"), markdown(&rep, &source))?;
+    plot_fit(&rep, &a.out.join("fit.svg")).map_err(|e| anyhow::anyhow!("fit.svg: {e}"))?;
+    println!(
+        "identified A = {:?}, B = {:?}, C = {:?}; R² = {:.4} (one-step), {:.4} (free run) on {} validation samples → {}",
+        rep.a,
+        rep.b,
+        rep.c,
+        rep.r2_prediction,
+        rep.r2_simulation,
+        rep.samples[1],
+        a.out.join("model.toml").display()
+    );
+    for w in &rep.warnings {
+        eprintln!("hil: warning: {w}");
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn poly_str(p: &[f64]) -> String {
+    let mut s = String::new();
+    for (i, c) in p.iter().enumerate() {
+        let _ = match i {
+            0 => write!(s, "{c:.4}"),
+            1 => write!(s, " {} {:.4}q⁻¹", if *c < 0.0 { '−' } else { '+' }, c.abs()),
+            _ => write!(
+                s,
+                " {} {:.4}q⁻{}",
+                if *c < 0.0 { '−' } else { '+' },
+                c.abs(),
+                superscript(i)
+            ),
+        };
+    }
+    s
+}
+
+fn superscript(i: usize) -> String {
+    i.to_string()
+        .chars()
+        .map(|c| "⁰¹²³⁴⁵⁶⁷⁸⁹".chars().nth(c as usize - '0' as usize).unwrap())
+        .collect()
+}
+
+fn roots_str(r: &[[f64; 2]]) -> String {
+    r.iter()
+        .map(|[re, im]| {
+            if im.abs() < 1e-12 {
+                format!("{re:.4}")
+            } else {
+                format!("{re:.4}{im:+.4}j (|·| = {:.4})", (re * re + im * im).sqrt())
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn markdown(r: &IdentReport, source: &str) -> String {
+    let mut s = format!(
+        "# Identification\n\nData: {source}; {} estimation and {} validation samples.\n\n",
+        r.samples[0], r.samples[1]
+    );
+    let _ = writeln!(s, "| polynomial | estimate | roots |\n|---|---|---|");
+    let _ = writeln!(s, "| A | {} | {} |", poly_str(&r.a), roots_str(&r.roots_a));
+    let _ = writeln!(s, "| B | {} | {} |", poly_str(&r.b), roots_str(&r.roots_b));
+    let _ = writeln!(s, "| C | {} | {} |", poly_str(&r.c), roots_str(&r.roots_c));
+    let _ = writeln!(
+        s,
+        "\nd = {}; residual variance σ̂² = {:.4e}.\n",
+        r.d, r.noise_variance
+    );
+    let _ = writeln!(
+        s,
+        "R² (eq 38) on the validation set: **{:.4}** for the one-step-ahead predictor, {:.4} for the free-run simulation A ŷ = q⁻ᵈ B u.\n",
+        r.r2_prediction, r.r2_simulation
+    );
+    let _ = writeln!(
+        s,
+        "The paper's model (section 5): A = 1 − 1.8419q⁻¹ + 0.8422q⁻², B = 0.0900 − 0.0888q⁻¹, C = 1 − 0.0681q⁻¹ − 0.0401q⁻², R² = 0.9886.\n"
+    );
+    if r.warnings.is_empty() {
+        s.push_str("No warnings.\n");
+    } else {
+        s.push_str("## Warnings\n\n");
+        for w in &r.warnings {
+            let _ = writeln!(s, "- {w}");
+        }
+    }
+    s.push_str("\n![fit](fit.svg)\n");
+    s
+}
+
+fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let (y, pred, sim) = &r.validation;
+    let root = SVGBackend::new(path, (1000, 500)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let lo = y.iter().chain(pred).cloned().fold(f64::INFINITY, f64::min);
+    let hi = y
+        .iter()
+        .chain(pred)
+        .cloned()
+        .fold(f64::NEG_INFINITY, f64::max);
+    let pad = 0.05 * (hi - lo).max(1e-9);
+    let mut ch = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "validation: measured vs model (R² = {:.4})",
+                r.r2_prediction
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0f64..y.len().max(2) as f64, (lo - pad)..(hi + pad))?;
+    ch.configure_mesh().x_desc("sample k").y_desc("y").draw()?;
+    ch.draw_series(LineSeries::new(
+        y.iter().enumerate().map(|(k, v)| (k as f64, *v)),
+        BLUE.stroke_width(2),
+    ))?
+    .label("measured y")
+    .legend(|(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], BLUE));
+    ch.draw_series(LineSeries::new(
+        pred.iter().enumerate().map(|(k, v)| (k as f64, *v)),
+        RED,
+    ))?
+    .label("model, one step ahead")
+    .legend(|(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], RED));
+    let in_range = |v: f64| v.is_finite() && v >= lo - pad && v <= hi + pad;
+    ch.draw_series(LineSeries::new(
+        sim.iter()
+            .enumerate()
+            .filter(|(_, v)| in_range(**v))
+            .map(|(k, v)| (k as f64, *v)),
+        GREEN.mix(0.6),
+    ))?
+    .label("model, free run (clipped)")
+    .legend(|(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], GREEN));
+    ch.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
