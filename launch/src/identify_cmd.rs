@@ -302,7 +302,7 @@ fn markdown(r: &IdentReport, source: &str) -> String {
 }
 
 fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    let (y, pred, sim) = &r.validation;
+    let (y, pred, _sim) = &r.validation;
     let root = SVGBackend::new(path, (1000, 500)).into_drawing_area();
     root.fill(&WHITE)?;
     let lo = y.iter().chain(pred).cloned().fold(f64::INFINITY, f64::min);
@@ -337,16 +337,6 @@ fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), Box<dyn std::error::Erro
     ))?
     .label("model, one step ahead")
     .legend(|(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], RED));
-    let in_range = |v: f64| v.is_finite() && v >= lo - pad && v <= hi + pad;
-    ch.draw_series(LineSeries::new(
-        sim.iter()
-            .enumerate()
-            .filter(|(_, v)| in_range(**v))
-            .map(|(k, v)| (k as f64, *v)),
-        GREEN.mix(0.6),
-    ))?
-    .label("model, free run (clipped)")
-    .legend(|(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], GREEN));
     ch.configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
         .background_style(WHITE.mix(0.85))

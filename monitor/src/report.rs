@@ -298,9 +298,17 @@ impl Report {
     /// One line for stdout.
     pub fn one_line(&self) -> String {
         let s2c = &self.latency.sensor_to_command_us.summary;
+        let latency = if s2c.count == 0 {
+            "sensor-to-command: no data".to_string()
+        } else {
+            format!(
+                "sensor-to-command p50 {:.1} µs p99 {:.1} µs max {:.1} µs",
+                s2c.p50, s2c.p99, s2c.max
+            )
+        };
         format!(
-            "hil-monitor: {} ({}, {}): {}/{} samples, {} lost, {} deadline misses, \
-             sensor-to-command p50 {:.1} µs p99 {:.1} µs max {:.1} µs, ISE {:.6}, IAE {:.6}, end: {}",
+            "hil-monitor: {} ({}, {}): {}/{} samples, {} lost, {} deadline misses, {latency}, \
+             ISE {:.6}, IAE {:.6}, end: {}",
             self.scenario,
             self.law,
             self.time_mode,
@@ -308,9 +316,6 @@ impl Report {
             self.expected_samples,
             self.lost_samples,
             self.deadline_misses,
-            s2c.p50,
-            s2c.p99,
-            s2c.max,
             self.indices.ise,
             self.indices.iae,
             self.end_reason.as_str(),
@@ -654,6 +659,11 @@ mod tests {
         assert_eq!(v["time_mode"], "lockstep");
         assert_eq!(v["latency"]["tick_lateness_us"]["count"], 0);
         assert_eq!(v["samples"], 0);
+        assert!(
+            r.one_line().contains("sensor-to-command: no data"),
+            "{}",
+            r.one_line()
+        );
     }
 
     #[test]

@@ -40,7 +40,11 @@ use hil_plant::{Emulator, PlantBackend, PlantError};
 
 /// Command-line arguments.
 #[derive(Debug, Parser)]
-#[command(name = "hil-plant", version, about = "The plant process of a HIL stack")]
+#[command(
+    name = "hil-plant",
+    version,
+    about = "The plant process of a HIL stack"
+)]
 struct Args {
     /// Scenario file (TOML).
     #[arg(long)]
@@ -194,11 +198,9 @@ impl PlantLoop {
                 break;
             }
             accepted = self.command_window(io, k)?;
-            if accepted.is_none() {
-                if let Timing::Clocked { .. } = self.timing {
-                    self.counters.deadline_misses += 1;
-                    self.counters.last_miss_ns = now_ns();
-                }
+            if accepted.is_none() && matches!(self.timing, Timing::Clocked { .. }) {
+                self.counters.deadline_misses += 1;
+                self.counters.last_miss_ns = now_ns();
             }
             self.maybe_publish_stats(false)?;
         }
@@ -259,10 +261,7 @@ impl PlantLoop {
             self.next_cmd_seq = Some(c.seq + 1);
             if c.k == k && got.is_none() && arrival_ns <= deadline_ns {
                 if c.u.is_finite() {
-                    got = Some(Accepted {
-                        u: c.u,
-                        arrival_ns,
-                    });
+                    got = Some(Accepted { u: c.u, arrival_ns });
                 } else {
                     self.counters.rejected_inputs += 1;
                 }
@@ -315,7 +314,9 @@ fn timing(args: &Args, period_s: f64) -> anyhow::Result<Timing> {
     }
     let period_ns = scaled_period_ns(period_s, scale);
     if period_ns < 10_000 {
-        bail!("--time-scale {scale}: the period would be {period_ns} ns; at least 10 µs are needed");
+        bail!(
+            "--time-scale {scale}: the period would be {period_ns} ns; at least 10 µs are needed"
+        );
     }
     let guard_ns = match args.guard_us {
         Some(g) => g * 1_000,
