@@ -1,0 +1,408 @@
+//! End-to-end tests of the live stack: `hil run` with the real `hil-monitor`,
+//! `hil-controller` and `hil-plant` processes over iceoryx2.
+//!
+//! Binaries: `env!("CARGO_BIN_EXE_..")` only names binaries of the test's own package, so
+//! the tests take them from the target directory of the test executable itself
+//! (`target/<profile>/deps/live_stack-*` → `target/<profile>/`). `cargo test --workspace`
+//! (what CI runs) builds every binary of the workspace there first; with
+//! `cargo test -p hil-tests` alone, run `cargo build --bins` (same profile) before.
+//!
+//! Isolation: every test runs its stack under a unique stack name (`e<pid>_<test>`), which
+//! gives it its own service names and its own iceoryx2 domain (prefix and root path), so
+//! parallel tests and leftovers of killed runs never collide. Each test removes its
+//! domain's files and its output directory when it passes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::time::{Duration, Instant};
+
+use hil_common::services::{ServiceId, StackNames};
+use hil_common::transport::{alive_nodes, missing_services};
+use serde_json::Value;
+
+/// `target/<profile>/`, where the workspace's binaries are.
+fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    exe.parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps/<test>")
+        .to_path_buf()
+}
+
+fn bin(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    assert!(
+        p.is_file(),
+        "{} is missing: build the workspace binaries first (`cargo build --bins`, same profile)",
+        p.display()
+    );
+    p
+}
+
+fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is a workspace member")
+        .to_path_buf()
+}
+
+/// scenarios/fig4.toml (UHPC Ny = 18, λ = 10), or the test copy if the lead's is absent.
+fn fig4() -> PathBuf {
+    let main = workspace().join("scenarios/fig4.toml");
+    if main.is_file() {
+        main
+    } else {
+        workspace().join("tests/data/fig4.toml")
+    }
+}
+
+/// One test's stack name, output directory and cleanup.
+struct Case {
+    names: StackNames,
+    dir: PathBuf,
+}
+
+impl Case {
+    fn new(test: &str) -> Self {
+        let names = StackNames::new(&format!("e{}_{test}", std::process::id())).unwrap();
+        let dir = std::env::temp_dir().join(format!("hil-e2e-{}", names.stack()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self { names, dir }
+    }
+
+    fn stack(&self) -> &str {
+        self.names.stack()
+    }
+
+    /// A scenario file: fig4 with `samples` ticks and `extra` TOML appended (new tables).
+    fn scenario(&self, file: &str, samples: u64, extra: &str) -> PathBuf {
+        let base = std::fs::read_to_string(fig4()).unwrap();
+        let mut text = format!("samples = {samples}\n");
+        for line in base.lines() {
+            if !line.trim_start().starts_with("samples") {
+                text.push_str(line);
+                text.push('\n');
+            }
+        }
+        text.push_str(extra);
+        let p = self.dir.join(file);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn out(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+}
+
+impl Drop for Case {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept {} for inspection", self.dir.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name()
+                    .to_string_lossy()
+                    .starts_with(&self.names.iox_prefix())
+                {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
+    }
+}
+
+fn hil(args: &[&str]) -> Output {
+    Command::new(bin("hil"))
+        .args(args)
+        .output()
+        .expect("hil runs")
+}
+
+fn check(out: &Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn report(dir: &Path) -> Value {
+    let p = dir.join("report.json");
+    let text = std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn u(v: &Value, path: &str) -> u64 {
+    let mut x = v;
+    for part in path.split('.') {
+        x = &x[part];
+    }
+    x.as_u64()
+        .unwrap_or_else(|| panic!("report field {path} is not a count: {x}"))
+}
+
+fn f(v: &Value, path: &str) -> f64 {
+    let mut x = v;
+    for part in path.split('.') {
+        x = &x[part];
+    }
+    x.as_f64()
+        .unwrap_or_else(|| panic!("report field {path} is not a number: {x}"))
+}
+
+fn assert_same_text(a: &Path, b: &Path) {
+    let ta = std::fs::read_to_string(a).unwrap();
+    let tb = std::fs::read_to_string(b).unwrap();
+    if ta != tb {
+        let (i, (la, lb)) = ta
+            .lines()
+            .zip(tb.lines())
+            .enumerate()
+            .find(|(_, (x, y))| x != y)
+            .unwrap_or((
+                ta.lines().count().min(tb.lines().count()),
+                ("<end>", "<end>"),
+            ));
+        panic!(
+            "{} and {} differ first at line {} ({} vs {} lines):\n  {la}\n  {lb}",
+            a.display(),
+            b.display(),
+            i + 1,
+            ta.lines().count(),
+            tb.lines().count()
+        );
+    }
+}
+
+fn pid_gone(pid: i32) -> bool {
+    // SAFETY: kill with signal 0 only checks for existence.
+    let r = unsafe { libc::kill(pid, 0) };
+    if r != 0 {
+        return true;
+    }
+    // A zombie is gone for our purpose (it runs no code and holds no lock).
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| {
+            s.rsplit(')')
+                .next()
+                .is_some_and(|r| r.trim_start().starts_with('Z'))
+        })
+        .unwrap_or(true)
+}
+
+#[test]
+fn lockstep_run_equals_the_offline_simulation_as_text() {
+    let case = Case::new("lockstep");
+    let sc = fig4();
+    let live = case.out("live");
+    let offline = case.out("offline");
+    check(
+        &hil(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--lockstep",
+            "--stack",
+            case.stack(),
+            "--out",
+            live.to_str().unwrap(),
+        ]),
+        "hil run --lockstep",
+    );
+    check(
+        &hil(&[
+            "simulate",
+            sc.to_str().unwrap(),
+            "--out",
+            offline.to_str().unwrap(),
+        ]),
+        "hil simulate",
+    );
+    assert_same_text(
+        &live.join("trajectory.csv"),
+        &offline.join("trajectory.csv"),
+    );
+    let r = report(&live);
+    assert_eq!(u(&r, "lost_samples"), 0);
+    assert_eq!(u(&r, "deadline_misses"), 0, "lockstep has no deadlines");
+}
+
+#[test]
+fn scaled_run_at_1ms_loses_no_sample_in_20000_ticks() {
+    let case = Case::new("scaled");
+    let n = 20_000;
+    let sc = case.scenario("long.toml", n, "");
+    let out = case.out("run");
+    let t0 = Instant::now();
+    check(
+        &hil(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--time-scale",
+            "300",
+            "--stack",
+            case.stack(),
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        "hil run --time-scale 300",
+    );
+    // 20 000 ticks of 1 ms: the clock was really used (not lockstep speed).
+    assert!(
+        t0.elapsed() >= Duration::from_secs(20),
+        "{:?}",
+        t0.elapsed()
+    );
+    let r = report(&out);
+    assert_eq!(u(&r, "samples"), n);
+    assert_eq!(u(&r, "lost_samples"), 0);
+    let misses = u(&r, "deadline_misses");
+    assert!(misses < n / 10, "{misses} deadline misses in {n} ticks");
+    for h in ["sensor_to_command_us", "control_law_ns", "tick_lateness_us"] {
+        let base = format!("latency.{h}");
+        let count = u(&r, &format!("{base}.count"));
+        // Every tick has a scheduled time and a command with its law cost; a command can
+        // only be missing from the latency histogram if it never reached the monitor.
+        assert_eq!(count, n, "{base}.count");
+        let q: Vec<f64> = ["p50", "p90", "p99", "p999", "max"]
+            .iter()
+            .map(|p| f(&r, &format!("{base}.{p}")))
+            .collect();
+        assert!(q.windows(2).all(|w| w[0] <= w[1]), "{base}: {q:?}");
+        assert!(q[0] > 0.0 || h == "tick_lateness_us", "{base}: {q:?}");
+    }
+    let rows = std::fs::read_to_string(out.join("trajectory.csv"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(rows as u64, n + 1, "trajectory.csv rows (with header)");
+}
+
+#[test]
+fn sigint_stops_every_process_within_a_second_and_still_reports() {
+    let case = Case::new("sigint");
+    let sc = case.scenario("sigint.toml", 2000, "");
+    let out = case.out("run");
+    // 10 ms period: the scenario would take 20 s.
+    let mut child = Command::new(bin("hil"))
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--time-scale",
+            "30",
+            "--stack",
+            case.stack(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let ready = [ServiceId::Ready("plant".into())];
+    let t0 = Instant::now();
+    while !missing_services(&case.names, &ready).unwrap().is_empty() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "the plant never started"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "hil run ended early");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let pids: Vec<i32> = alive_nodes(&case.names)
+        .unwrap()
+        .iter()
+        .map(|n| n.pid)
+        .collect();
+    assert_eq!(
+        pids.len(),
+        3,
+        "monitor, controller and plant nodes: {pids:?}"
+    );
+    // Midway: let it run a second (about 100 ticks).
+    std::thread::sleep(Duration::from_secs(1));
+    // SAFETY: plain kill(2) on our child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let sent = Instant::now();
+    while !pids.iter().all(|p| pid_gone(*p)) {
+        assert!(
+            sent.elapsed() < Duration::from_secs(1),
+            "processes {:?} still alive 1 s after SIGINT",
+            pids.iter().filter(|p| !pid_gone(**p)).collect::<Vec<_>>()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            sent.elapsed() < Duration::from_secs(5),
+            "hil run did not exit"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert_eq!(status.code(), Some(128 + libc::SIGINT), "{status}");
+    assert!(alive_nodes(&case.names).unwrap().is_empty());
+    let r = report(&out);
+    let samples = u(&r, "samples");
+    assert!(samples > 10 && samples < 2000, "samples = {samples}");
+    assert_eq!(u(&r, "lost_samples"), 0);
+}
+
+#[test]
+fn two_stacks_side_by_side_do_not_talk_to_each_other() {
+    let a = Case::new("side_a");
+    let b = Case::new("side_b");
+    let (na, nb) = (1500, 1000);
+    let sa = a.scenario("a.toml", na, "");
+    let sb = b.scenario(
+        "b.toml",
+        nb,
+        "\n[reference]\nsteps = [{ t = 0.0, value = 2.0 }]\n",
+    );
+    let (oa, ob) = (a.out("run"), b.out("run"));
+    let start = |sc: &Path, case: &Case, out: &Path| {
+        Command::new(bin("hil"))
+            .args([
+                "run",
+                sc.to_str().unwrap(),
+                "--time-scale",
+                "100",
+                "--stack",
+                case.stack(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .output()
+    };
+    let (ra, rb) = std::thread::scope(|s| {
+        let ha = s.spawn(|| start(&sa, &a, &oa).unwrap());
+        let hb = s.spawn(|| start(&sb, &b, &ob).unwrap());
+        (ha.join().unwrap(), hb.join().unwrap())
+    });
+    check(&ra, "stack a");
+    check(&rb, "stack b");
+    for (out, n) in [(&oa, na), (&ob, nb)] {
+        let r = report(out);
+        assert_eq!(u(&r, "samples"), n, "{}", out.display());
+        assert_eq!(u(&r, "lost_samples"), 0, "{}", out.display());
+        assert_eq!(u(&r, "processes.plant.totals.iterations"), n);
+        assert_eq!(u(&r, "processes.controller.totals.iterations"), n);
+    }
+    let ta = std::fs::read_to_string(oa.join("trajectory.csv")).unwrap();
+    let tb = std::fs::read_to_string(ob.join("trajectory.csv")).unwrap();
+    assert_eq!(ta.lines().count() as u64, na + 1);
+    assert_eq!(tb.lines().count() as u64, nb + 1);
+    // Reference 1 against 2 from t = 0: y_r and u differ from the first tick on.
+    let first = |t: &str| t.lines().nth(1).unwrap().to_string();
+    assert!(first(&ta).starts_with("0,1,"), "{}", first(&ta));
+    assert!(first(&tb).starts_with("0,2,"), "{}", first(&tb));
+}
