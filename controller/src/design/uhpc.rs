@@ -48,9 +48,11 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
     let mut e = Vec::with_capacity(ny);
     e.push(1.0);
     let mut v: DVector<f64> = ss.gamma.clone();
+    let mut tmp = DVector::<f64>::zeros(v.len());
     for _ in 1..ny {
         e.push(v[0]);
-        v = &ss.a * &v;
+        ss.a.mul_to(&v, &mut tmp);
+        std::mem::swap(&mut v, &mut tmp);
     }
     // Now v = 𝐀^{Ny−1}𝚪.
     let f = Poly::new(v.iter().copied().collect::<Vec<_>>());
@@ -59,7 +61,8 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
     let mut w: DVector<f64> = ss.b.clone();
     for _ in 0..ny - d {
         j.push(w[0]);
-        w = &ss.a * &w;
+        ss.a.mul_to(&w, &mut tmp);
+        std::mem::swap(&mut w, &mut tmp);
     }
     let h = Poly::new(w.iter().copied().collect::<Vec<_>>());
     Predictor {
