@@ -226,6 +226,9 @@ pub struct ControllerSpec {
     /// Actuator limits applied by the RST runtime (with anti-windup).
     #[serde(default)]
     pub limits: Limits,
+    /// Run a tuning whose closed loop on the design model is unstable (refused by default).
+    #[serde(default)]
+    pub allow_unstable: bool,
 }
 
 /// Actuator limits in engineering units of u. Absent means unlimited.

@@ -22,6 +22,7 @@ fn controller(law: LawKind, ny: Option<usize>, lambda: f64) -> Controller {
         kd: None,
         tf: None,
         limits: Limits::default(),
+        allow_unstable: false,
     };
     let law = design(&m, &spec, 0.3).unwrap();
     Controller::new(

@@ -81,6 +81,9 @@ impl Controller {
     pub fn from_scenario(sc: &Scenario) -> Result<Self, DesignError> {
         let model = Carma::from_spec(&sc.model)?;
         let law = design(&model, &sc.controller, sc.ts)?;
+        if !sc.controller.allow_unstable {
+            check_stable(&model, &law)?;
+        }
         let mut c = Self::new(
             law,
             sc.controller.limits,
@@ -166,6 +169,24 @@ impl Controller {
     pub fn set_setpoint(&mut self, value: f64) {
         self.pending_setpoint = Some(value);
     }
+}
+
+/// Refuse a law whose closed loop on its design model has a pole on or outside the unit
+/// circle (section 4 analysis): running it would only show the instability on the plant.
+pub fn check_stable(model: &Carma, law: &RstLaw) -> Result<(), DesignError> {
+    let cl = crate::analysis::ClosedLoop::new(model, law);
+    let worst = cl.poles().iter().map(|p| p.norm()).fold(0.0f64, f64::max);
+    if worst >= 1.0 {
+        let tuning = format!("{} Ny = {} λ = {}", law.law.as_str(), law.ny, law.lambda);
+        return Err(DesignError::field(
+            "controller",
+            tuning,
+            format!(
+                "the design predicts an unstable closed loop (a pole of ΔA·R + q^-d B·S at |z| = {worst:.4}); change the tuning, or set controller.allow_unstable = true to run it anyway"
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// (λ, Ny, d) that define the generalized output φ of the scenario's law (see

@@ -30,6 +30,7 @@ fn spec(law: LawKind, ny: Option<usize>, lambda: f64) -> ControllerSpec {
         kd: None,
         tf: None,
         limits: Limits::default(),
+        allow_unstable: false,
     }
 }
 

@@ -192,6 +192,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         kd: args.kd,
         tf: args.tf,
         limits: Limits::default(),
+        allow_unstable: false,
     };
     let law = design(&model, &cspec, args.ts).map_err(|e| anyhow::anyhow!("command line: {e}"))?;
     let analysis = analyze(&model, &law);

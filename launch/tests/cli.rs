@@ -230,7 +230,8 @@ fn every_shipped_scenario_simulates_deterministically() {
             "{name}"
         );
         assert!(ta.starts_with("t,y_r,y,u,du\n"));
-        assert_eq!(ta.lines().count(), 2001, "{name}");
+        let sc = hil_common::Scenario::from_file(&p).unwrap();
+        assert_eq!(ta.lines().count() as u64, sc.samples + 1, "{name}");
         let ix: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(a.join("indices.json")).unwrap())
                 .unwrap();
@@ -279,6 +280,21 @@ fn a_diverging_run_says_so_and_writes_no_nan() {
     std::fs::write(
         &s,
         "samples = 400\n[controller]\nlaw = \"pid\"\nkp = -400.0\nki = 0.0\nkd = 0.0\n",
+    )
+    .unwrap();
+    // The design already predicts the instability: refused unless asked for.
+    refused(
+        &[
+            "simulate",
+            s.to_str().unwrap(),
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &["unstable closed loop", "allow_unstable"],
+    );
+    std::fs::write(
+        &s,
+        "samples = 400\n[controller]\nlaw = \"pid\"\nkp = -400.0\nki = 0.0\nkd = 0.0\nallow_unstable = true\n",
     )
     .unwrap();
     let o = hil(&[
