@@ -1,8 +1,8 @@
 //! The recorder: everything the monitor learns from the samples, without any I/O.
 //!
-//! It pairs sensor sample k with command k into trajectory row k (t = k·Ts, y_r and u and
-//! Δu from the command, y from the sensor), keeps the rows in order of k, feeds them to the
-//! live [`IndexAccumulator`], and measures the loop:
+//! It pairs sensor sample k with command k into trajectory row k (t = k·Ts rounded to the ns
+//! as in every `t` column, y_r, u and Δu from the command, y from the sensor), keeps the
+//! rows in order of k, feeds them to the live [`IndexAccumulator`], and measures the loop:
 //!
 //! | histogram | value | when |
 //! |---|---|---|
@@ -479,9 +479,10 @@ impl Recorder {
             .sum()
     }
 
-    /// Time of the first sample flagged `DIVERGED`, s (k·Ts).
+    /// Time of the first sample flagged `DIVERGED`, s (k·Ts, as in the `t` column).
     pub fn diverged_at_s(&self) -> Option<f64> {
-        self.diverged_at_k.map(|k| k as f64 * self.cfg.ts_s)
+        self.diverged_at_k
+            .map(|k| hil_common::scenario::sample_time(k, self.cfg.ts_s))
     }
 
     /// Setpoint changes received, in order.
@@ -593,7 +594,7 @@ pub(crate) mod tests {
         let rows = rec.rows();
         assert_eq!(rows.len(), 5);
         for (k, r) in rows.iter().enumerate() {
-            assert_eq!(r.t, k as f64 * 0.3);
+            assert_eq!(r.t, hil_common::scenario::sample_time(k as u64, 0.3));
             assert_eq!(r.y, 0.5 * k as f64);
             assert_eq!(r.u, k as f64);
             assert_eq!((r.y_r, r.du), (1.0, 1.0));

@@ -105,3 +105,104 @@ impl SampleSource for StackSource {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hil_common::samples::{sensor_flags, stats_source};
+
+    /// Remove what a test stack leaves on the host (/dev/shm files and the root path).
+    fn remove_domain(n: &StackNames) {
+        if let Ok(dir) = std::fs::read_dir("/dev/shm") {
+            for e in dir.flatten() {
+                if e.file_name().to_string_lossy().starts_with(&n.iox_prefix()) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(n.iox_root_path());
+    }
+
+    #[test]
+    fn every_service_reaches_the_monitor_in_order() {
+        let names = StackNames::new(&format!("m{}_src", std::process::id())).unwrap();
+        {
+            let mut src = StackSource::open(&names).unwrap();
+            let peer = Transport::open(&names, "plant").unwrap();
+            let mut sensor = peer.sensor_sender().unwrap();
+            let mut command = peer.command_sender().unwrap();
+            let mut stats = peer.stats_sender().unwrap();
+            let mut setpoint = peer.setpoint_sender().unwrap();
+            for k in 0..3 {
+                let flags = if k == 2 { sensor_flags::END_OF_RUN } else { 0 };
+                sensor
+                    .send(SensorSample {
+                        k,
+                        t_pub_ns: now_ns(),
+                        flags,
+                        ..Default::default()
+                    })
+                    .unwrap();
+                command
+                    .send(ActuatorCommand {
+                        k,
+                        u: k as f64,
+                        ..Default::default()
+                    })
+                    .unwrap();
+            }
+            stats
+                .send(Stats {
+                    source: stats_source::PLANT,
+                    final_sample: 1,
+                    ..Default::default()
+                })
+                .unwrap();
+            setpoint
+                .send(Setpoint {
+                    value: 3.0,
+                    ..Default::default()
+                })
+                .unwrap();
+
+            let t0 = now_ns();
+            src.wait(Duration::from_secs(1)).unwrap();
+            let mut out = Vec::new();
+            src.drain(&mut out).unwrap();
+            let sensors: Vec<u64> = out
+                .iter()
+                .filter_map(|r| match r.sample {
+                    Sample::Sensor(s) => Some(s.seq),
+                    _ => None,
+                })
+                .collect();
+            let commands: Vec<f64> = out
+                .iter()
+                .filter_map(|r| match r.sample {
+                    Sample::Command(c) => Some(c.u),
+                    _ => None,
+                })
+                .collect();
+            assert_eq!(sensors, vec![0, 1, 2]);
+            assert_eq!(commands, vec![0.0, 1.0, 2.0]);
+            assert!(
+                out.iter()
+                    .any(|r| matches!(r.sample, Sample::Stats(s) if s.final_sample == 1))
+            );
+            assert!(
+                out.iter()
+                    .any(|r| matches!(r.sample, Sample::Setpoint(s) if s.value == 3.0))
+            );
+            assert_eq!(out.len(), 8);
+            assert!(out.iter().all(|r| r.t_recv_ns >= t0));
+            // Everything was taken: a second drain is empty, and the wait sleeps to its timeout.
+            out.clear();
+            src.drain(&mut out).unwrap();
+            assert!(out.is_empty());
+            let before = now_ns();
+            src.wait(Duration::from_millis(20)).unwrap();
+            assert!(now_ns() - before >= 15_000_000);
+        }
+        remove_domain(&names);
+    }
+}
