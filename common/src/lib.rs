@@ -8,12 +8,14 @@
 //! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps and tick deadlines;
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
-//! - [`launchfile`]: launch files of `hil run`.
+//! - [`launchfile`]: launch files of `hil run`;
+//! - [`modbus_map`]: the register map of a Modbus TCP plant.
 
 pub mod clock;
 pub mod error;
 pub mod histogram;
 pub mod launchfile;
+pub mod modbus_map;
 pub mod samples;
 pub mod scenario;
 pub mod services;

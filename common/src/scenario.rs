@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use crate::error::ConfigError;
+use crate::modbus_map::ModbusSpec;
 
 /// Sampling period of the paper's CSTR design model, seconds (section 5).
 pub const PAPER_TS: f64 = 0.3;
@@ -243,7 +244,7 @@ pub struct Limits {
     pub du_max: Option<f64>,
 }
 
-/// Which emulator integrates the CSTR.
+/// Which emulator integrates the CSTR, or the hardware bridge.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PlantKind {
@@ -252,6 +253,15 @@ pub enum PlantKind {
     Cstr,
     /// The continuous-time CSTR integrated with RK4 and `substeps` sub-steps per period.
     CstrRk4,
+    /// Real sensors and actuators over Modbus TCP, mapped by the `[plant.modbus]` table.
+    Modbus,
+}
+
+impl PlantKind {
+    /// Whether the plant is software (it can run offline, in `hil simulate`).
+    pub fn is_emulated(self) -> bool {
+        !matches!(self, PlantKind::Modbus)
+    }
 }
 
 /// CSTR parameters of eq (37), all dimensionless.
@@ -302,9 +312,14 @@ pub struct PlantSpec {
     /// Physical range of x1 (concentration); leaving it is a divergence.
     #[serde(default = "default_x1_range")]
     pub x1_range: [f64; 2],
-    /// Physical range of x2 (temperature); leaving it is a divergence.
+    /// Physical range of x2 (temperature); leaving it is a divergence. For `kind = "modbus"`
+    /// it is the plausibility range of the measured y: a reading outside it is flagged
+    /// `OUT_OF_RANGE`.
     #[serde(default = "default_x2_range")]
     pub x2_range: [f64; 2],
+    /// The device and its register map (`kind = "modbus"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modbus: Option<ModbusSpec>,
 }
 
 fn default_substeps() -> u32 {
@@ -327,6 +342,7 @@ impl Default for PlantSpec {
             substeps: default_substeps(),
             x1_range: default_x1_range(),
             x2_range: default_x2_range(),
+            modbus: None,
         }
     }
 }
@@ -810,7 +826,38 @@ impl PlantSpec {
                 ));
             }
         }
+        match (self.kind, &self.modbus) {
+            (PlantKind::Modbus, Some(m)) => m.validate(origin, "plant.modbus")?,
+            (PlantKind::Modbus, None) => {
+                return Err(ConfigError::invalid(
+                    origin,
+                    "plant.modbus",
+                    "(missing)".into(),
+                    "kind = \"modbus\" needs a [plant.modbus] table (host, port, register map)",
+                ));
+            }
+            (kind, Some(_)) => {
+                return Err(ConfigError::invalid(
+                    origin,
+                    "plant.modbus",
+                    "(a table)".into(),
+                    &format!(
+                        "is read only with kind = \"modbus\", not {:?}",
+                        toml_name(kind)
+                    ),
+                ));
+            }
+            (_, None) => {}
+        }
         Ok(())
+    }
+}
+
+fn toml_name(kind: PlantKind) -> &'static str {
+    match kind {
+        PlantKind::Cstr => "cstr",
+        PlantKind::CstrRk4 => "cstr-rk4",
+        PlantKind::Modbus => "modbus",
     }
 }
 
@@ -849,6 +896,42 @@ mod tests {
         assert_eq!(sc.model, ModelSpec::default());
         assert_eq!(sc.samples, 2000);
         assert_eq!(sc.ts, 0.3);
+    }
+
+    #[test]
+    fn a_modbus_plant_needs_its_table_and_only_it_takes_one() {
+        let head = "[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n";
+        let e = Scenario::from_toml_str(&format!("{head}[plant]\nkind = \"modbus\"\n"), "m.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("m.toml: field `plant.modbus` = (missing)"), "{e}");
+        let map = "[plant.modbus]\nhost = \"127.0.0.1\"\nport = 5020\ntimeout_ms = 20\n\
+                   backoff_initial_ms = 50\nbackoff_max_ms = 1000\nu_min = -2.0\nu_max = 8.0\n\
+                   y = { kind = \"input\", address = 0, type = \"f32\" }\n\
+                   u = { kind = \"holding\", address = 0, type = \"f32\" }\n\
+                   heartbeat = { kind = \"holding\", address = 10 }\n";
+        let sc = Scenario::from_toml_str(
+            &format!("{head}[plant]\nkind = \"modbus\"\n{map}"),
+            "m.toml",
+        )
+        .unwrap();
+        assert_eq!(sc.plant.kind, PlantKind::Modbus);
+        assert!(!sc.plant.kind.is_emulated());
+        assert_eq!(sc.plant.modbus.as_ref().unwrap().port, 5020);
+        let e = Scenario::from_toml_str(&format!("{head}{map}"), "m.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`plant.modbus`") && e.contains("\"cstr\""), "{e}");
+        let e = Scenario::from_toml_str(
+            &format!(
+                "{head}[plant]\nkind = \"modbus\"\n{}",
+                map.replace("type = \"f32\" }\nheartbeat", "type = \"f32\", scale = 0.0 }\nheartbeat")
+            ),
+            "m.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("field `plant.modbus.u.scale` = 0"), "{e}");
     }
 
     #[test]

@@ -18,7 +18,7 @@
 //!
 //! Ticks whose row cannot complete (a lost sensor sample or command) are given up, and
 //! counted in `incomplete_ticks`, as soon as a later row completes or when they are more than
-//! `pending_ticks` ticks behind the newest sample: iceoryx2 delivers each service in order,
+//! `pending_ticks` (two subscriber queues) ticks behind the newest sample: iceoryx2 delivers each service in order,
 //! so a later complete row means the missing half will not come.
 
 use crate::seq::{SeqEvent, SeqTracker, ServiceCounts};
@@ -60,7 +60,13 @@ impl RecorderConfig {
             ny,
             d,
             max_latency_ns: DEFAULT_MAX_NS,
-            pending_ticks: 64,
+            // The monitor drains the sensor and command queues one after the other, so one
+            // stream can run ahead of the other by up to a whole subscriber queue; a shorter
+            // window gave up ticks whose other half was still queued (seen in lockstep at
+            // ~6 kHz). Two queues' worth bounds memory against a dead peer.
+            pending_ticks: 2 * hil_common::services::Qos::SENSOR
+                .subscriber_buffer
+                .max(hil_common::services::Qos::COMMAND.subscriber_buffer) as u64,
         }
     }
 }

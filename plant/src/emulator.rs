@@ -1,6 +1,7 @@
 //! The CSTR emulator: eq (37) (or the continuous model under RK4) driven tick by tick,
 //! with the scenario's load, noise and parameter-change events.
 
+use hil_common::samples::quality;
 use hil_common::scenario::{PlantKind, Scenario};
 
 use crate::backend::{Measurement, PlantBackend, PlantError};
@@ -36,8 +37,17 @@ pub struct Emulator {
 
 impl Emulator {
     /// The emulator a scenario describes (the scenario is assumed validated).
+    ///
+    /// # Panics
+    /// If `plant.kind` is not an emulated kind ([`PlantKind::is_emulated`]): a Modbus plant
+    /// is the hardware itself.
     pub fn from_scenario(scenario: &Scenario) -> Self {
         let plant = &scenario.plant;
+        assert!(
+            plant.kind.is_emulated(),
+            "Emulator::from_scenario: plant.kind = {:?} is not emulated",
+            plant.kind
+        );
         let x0 = CstrState::from_array(plant.x0);
         Self {
             kind: plant.kind,
@@ -120,6 +130,7 @@ impl PlantBackend for Emulator {
             match self.kind {
                 PlantKind::Cstr => step_discrete(self.state, u_prev, &p, self.ts),
                 PlantKind::CstrRk4 => step_rk4(self.state, u_prev, &p, self.ts, self.substeps),
+                PlantKind::Modbus => unreachable!("refused by Emulator::from_scenario"),
             }
         };
         if let Some(reason) = self.check(x) {
@@ -136,6 +147,7 @@ impl PlantBackend for Emulator {
             x: x.to_array(),
             disturbance,
             noise,
+            quality: quality::GOOD,
         })
     }
 

@@ -8,13 +8,15 @@
 //! - [`events`]: loads, noise variance and parameter changes per tick;
 //! - [`noise`]: seeded Gaussian output noise;
 //! - [`backend`]: the [`PlantBackend`] trait, [`Measurement`], [`PlantError`];
-//! - [`emulator`]: the software CSTR.
+//! - [`emulator`]: the software CSTR;
+//! - [`modbus`]: the hardware bridge to a Modbus TCP device.
 
 pub mod backend;
 pub mod cstr;
 pub mod emulator;
 pub mod events;
 pub mod jacobian;
+pub mod modbus;
 pub mod noise;
 pub mod static_curve;
 

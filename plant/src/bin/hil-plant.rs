@@ -1,9 +1,17 @@
 //! `hil-plant`: the plant process. Emulates the scenario's CSTR tick by tick on the clock
-//! (or in lockstep with the controller) and publishes one sensor sample per tick.
+//! (or in lockstep with the controller), or bridges to the real plant over Modbus TCP
+//! (`[plant] kind = "modbus"`), and publishes one sensor sample per tick.
 //!
 //! ```text
-//! hil-plant --scenario FILE --stack NAME [--time-scale N | --lockstep] [--guard-us G]
+//! hil-plant --scenario FILE --stack NAME [--time-scale N | --lockstep] [--guard-us G] [--out DIR]
 //! ```
+//!
+//! Modbus: the bridge (`hil_plant::modbus`) writes each command as soon as it is accepted
+//! and again at the tick, reads y and writes the heartbeat; a failed read is published with
+//! its quality bits (`BAD_READ`, `OUT_OF_RANGE`) and the last good y. Connection events go
+//! to stderr as they happen; at exit the counters and round-trip percentiles go to stdout
+//! and, with `--out DIR`, to `DIR/modbus.json`. A device runs on its own clock, so lockstep
+//! is refused, and so is a timeout that cannot fit twice in a period.
 //!
 //! Per tick k (timing contract):
 //! 1. realtime/scaled: sleep until t_k = t_0 + k·T (absolute). Apply the command that
@@ -23,19 +31,21 @@
 //! published, then the final stats; the process exits 0. Divergence: a sample with quality
 //! `DIVERGED` and `END_OF_RUN`, final stats, exit 1 with `diverged at t = ...`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context, bail};
 use clap::Parser;
 use hil_common::Scenario;
+use hil_common::scenario::PlantKind;
 use hil_common::clock::{NS_PER_S, Ticker, now_ns, scaled_period_ns};
 use hil_common::samples::{
     ActuatorCommand, SensorSample, Stats, quality, sensor_flags, stats_source,
 };
 use hil_common::services::StackNames;
 use hil_common::transport::{Armed, Receiver, Sender, ShutdownFlag, Transport};
+use hil_plant::modbus::ModbusPlant;
 use hil_plant::{Emulator, PlantBackend, PlantError};
 
 /// Command-line arguments.
@@ -65,6 +75,45 @@ struct Args {
     /// Lockstep only: give up when no command arrives for this long, seconds.
     #[arg(long, default_value_t = 10.0)]
     lockstep_timeout_s: f64,
+    /// Directory for the backend's exit report (`modbus.json` for a Modbus plant).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+/// What the process needs of a backend beyond [`PlantBackend`].
+trait ProcessBackend: PlantBackend {
+    /// Lines for the process log (connection events) since the last call.
+    fn log(&mut self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Print the exit summary to stdout and write its files into `out`.
+    fn finish(&self, out: Option<&Path>) -> anyhow::Result<()> {
+        let _ = out;
+        Ok(())
+    }
+}
+
+impl ProcessBackend for Emulator {}
+
+impl ProcessBackend for ModbusPlant {
+    fn log(&mut self) -> Vec<String> {
+        self.take_log()
+    }
+
+    fn finish(&self, out: Option<&Path>) -> anyhow::Result<()> {
+        let report = self.report();
+        for line in report.to_text().lines() {
+            println!("hil-plant: {line}");
+        }
+        if let Some(dir) = out {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("{}: cannot create", dir.display()))?;
+            let path = dir.join("modbus.json");
+            std::fs::write(&path, serde_json::to_string_pretty(&report)? + "\n")
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        Ok(())
+    }
 }
 
 /// How the plant keeps time.
@@ -100,8 +149,8 @@ struct Counters {
     last_miss_ns: u64,
 }
 
-struct PlantLoop {
-    plant: Emulator,
+struct PlantLoop<P> {
+    plant: P,
     samples: u64,
     u0: f64,
     timing: Timing,
@@ -128,7 +177,7 @@ enum Outcome {
     Diverged(PlantError),
 }
 
-impl PlantLoop {
+impl<P: ProcessBackend> PlantLoop<P> {
     fn run(&mut self, io: &Inputs) -> anyhow::Result<Outcome> {
         let n = self.samples;
         let mut final_tick = n - 1;
@@ -168,14 +217,18 @@ impl PlantLoop {
                 flags,
                 ..Default::default()
             };
-            match self.plant.tick(k, u_applied) {
+            let measured = self.plant.tick(k, u_applied);
+            for line in self.plant.log() {
+                eprintln!("hil-plant: {line}");
+            }
+            match measured {
                 Ok(m) => {
                     sample.y = m.y;
                     sample.u_applied = m.u_applied;
                     sample.quality = if m.y.is_finite() {
-                        quality::GOOD
+                        m.quality
                     } else {
-                        quality::OUT_OF_RANGE
+                        m.quality | quality::OUT_OF_RANGE
                     };
                     last_y = m.y;
                 }
@@ -198,6 +251,9 @@ impl PlantLoop {
                 break;
             }
             accepted = self.command_window(io, k)?;
+            if let Some(a) = accepted {
+                self.plant.command_ready(k, a.u);
+            }
             if accepted.is_none() && matches!(self.timing, Timing::Clocked { .. }) {
                 self.counters.deadline_misses += 1;
                 self.counters.last_miss_ns = now_ns();
@@ -342,10 +398,60 @@ fn start_lead_ns(period_ns: u64) -> u64 {
 }
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
-    let shutdown = ShutdownFlag::install()?;
     let sc = Scenario::from_file(&args.scenario)?;
+    match sc.plant.kind {
+        PlantKind::Modbus => {
+            let mut plant = ModbusPlant::from_scenario(&sc)
+                .with_context(|| args.scenario.display().to_string())?;
+            check_modbus_timing(&args, &sc, &timing(&args, plant.period_s())?)?;
+            match plant.connect() {
+                Ok(()) => println!("hil-plant: modbus {}: connected", plant.device()),
+                Err(why) => eprintln!(
+                    "hil-plant: modbus {}: {why}; retrying with backoff while the loop runs",
+                    plant.device()
+                ),
+            }
+            plant.take_log();
+            run_with(args, sc, plant)
+        }
+        PlantKind::Cstr | PlantKind::CstrRk4 => {
+            let plant = Emulator::from_scenario(&sc);
+            run_with(args, sc, plant)
+        }
+    }
+}
+
+/// A device keeps its own time: no lockstep, and the two exchanges of a tick (the command
+/// write on arrival, the tick's write-read-heartbeat), each bounded by the timeout, plus the
+/// guard must fit in one period.
+fn check_modbus_timing(args: &Args, sc: &Scenario, timing: &Timing) -> anyhow::Result<()> {
+    let m = sc.plant.modbus.as_ref().context("validated: kind = modbus has its table")?;
+    match *timing {
+        Timing::Lockstep { .. } => bail!(
+            "{}: a Modbus plant runs on the device's own clock: run it in real time or with \
+             --time-scale (matching the device's period), not --lockstep",
+            args.scenario.display()
+        ),
+        Timing::Clocked { ticker, guard_ns } => {
+            let need_ns = 2.0 * m.timeout_ms * 1e6 + guard_ns as f64;
+            if need_ns >= ticker.period_ns() as f64 {
+                bail!(
+                    "{}: field `plant.modbus.timeout_ms` = {}: two exchanges of up to the \
+                     timeout plus the guard ({} µs) must fit in the period ({} µs)",
+                    args.scenario.display(),
+                    m.timeout_ms,
+                    guard_ns / 1_000,
+                    ticker.period_ns() / 1_000
+                );
+            }
+            Ok(())
+        }
+    }
+}
+
+fn run_with<P: ProcessBackend>(args: Args, sc: Scenario, plant: P) -> anyhow::Result<ExitCode> {
+    let shutdown = ShutdownFlag::install()?;
     let names = StackNames::new(&args.stack)?;
-    let plant = Emulator::from_scenario(&sc);
     let timing = timing(&args, plant.period_s())?;
     let transport = Transport::open(&names, "plant")?;
     let sensor = transport.sensor_sender()?;
@@ -403,13 +509,23 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let stats_result = lp.maybe_publish_stats(true);
     let c = lp.counters;
     drop(io);
-    drop(lp);
+    let PlantLoop {
+        plant,
+        sensor,
+        stats,
+        ..
+    } = lp;
+    drop(sensor);
+    drop(stats);
     drop(commands);
     drop(waiter);
     drop(ready);
     drop(transport);
+    let finished = plant.finish(args.out.as_deref());
+    drop(plant);
     let outcome = outcome?;
     stats_result?;
+    finished?;
     println!(
         "hil-plant: {} ticks, {} deadline misses, {} stale commands, {} rejected, {} lost{}",
         c.iterations,
