@@ -151,6 +151,39 @@ impl RstRuntime {
         (u, du, sat)
     }
 
+    /// Number of past outputs y(k−1), y(k−2), … the law remembers.
+    pub fn y_memory(&self) -> usize {
+        self.y_hist.len()
+    }
+
+    /// Number of past increments Δu(k−1), … (or inputs, positional) the law remembers.
+    pub fn w_memory(&self) -> usize {
+        self.w_hist.len()
+    }
+
+    /// Rebuild the memory from what the plant applied and measured, for a bumpless re-entry
+    /// (a restarted controller): `y_past` = y(k−1), y(k−2), … and `u_past` = u(k−1), u(k−2),
+    /// … newest first. Missing older values repeat the oldest one given (Δu = 0 before it).
+    /// The next [`step`](Self::step) then computes exactly what an uninterrupted law that
+    /// had seen the same samples would compute.
+    pub fn restore(&mut self, y_past: &[f64], u_past: &[f64]) {
+        assert!(!u_past.is_empty(), "restore needs at least u(k−1)");
+        let at = |v: &[f64], i: usize| v[i.min(v.len() - 1)];
+        for i in 0..self.y_hist.len() {
+            self.y_hist[i] = if y_past.is_empty() { f64::NAN } else { at(y_past, i) };
+        }
+        for i in 0..self.w_hist.len() {
+            self.w_hist[i] = if self.incremental {
+                if i + 1 < u_past.len() { u_past[i] - u_past[i + 1] } else { 0.0 }
+            } else {
+                at(u_past, i)
+            };
+        }
+        self.u_prev = u_past[0];
+        // Without any past y, the first step fills the memory with y(k) as at a cold start.
+        self.started = !y_past.is_empty();
+    }
+
     /// Hold the output (bad input): u(k) = u(k−1), Δu(k) = 0, memory advanced with the held
     /// values so the law re-enters without a kick when good samples return.
     pub fn hold(&mut self) -> Iteration {

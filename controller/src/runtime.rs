@@ -165,6 +165,27 @@ impl Controller {
         }
     }
 
+    /// Bumpless re-entry of a restarted controller: rebuild the RST memory from the plant's
+    /// recent sensor samples, given as (y(j), u_applied(j) = u(j−1)) for consecutive ticks
+    /// j = k−n … k, oldest first, ending with the sample k about to be answered. The memory
+    /// then holds y(k−1), y(k−2), … and the increments u(j) − u(j−1) the plant really
+    /// applied (whatever the watchdog did meanwhile), and u(k−1) = u_applied(k); the next
+    /// `step(k, y(k))` computes what an uninterrupted law would have.
+    pub fn resume(&mut self, history: &[(f64, f64)]) {
+        let Some(&(_, u_last)) = history.last() else { return };
+        let y_past: Vec<f64> = history.iter().rev().skip(1).map(|&(y, _)| y).collect();
+        let u_past: Vec<f64> = history.iter().rev().map(|&(_, u)| u).collect();
+        self.rst.restore(&y_past, &u_past);
+        if let Some(x) = &mut self.excitation {
+            x.last_u = u_last;
+        }
+    }
+
+    /// Samples of history [`resume`](Self::resume) needs for an exact re-entry.
+    pub fn memory_len(&self) -> usize {
+        self.rst.y_memory().max(self.rst.w_memory()) + 1
+    }
+
     /// Live setpoint override: from the next step on the reference holds `value`.
     pub fn set_setpoint(&mut self, value: f64) {
         self.pending_setpoint = Some(value);
