@@ -15,6 +15,9 @@
 //!                                   # with a `/`: relative to this launch file (or absolute)
 //! args = ["--wake", "busy"]         # appended after the standard arguments (see below)
 //! ready_services = ["ready/controller"]   # optional, relative service names
+//! restart = "on-failure"            # or "never"; default: on-failure for the controller only
+//! max_restarts = 3                  # default 3
+//! restart_backoff_s = 0.2           # first wait, doubled after each restart
 //! ```
 //!
 //! The scenario is referenced by path only (not inline), so that `hil simulate` and
@@ -137,6 +140,40 @@ impl Binary {
     }
 }
 
+/// What the launcher does when a process fails (exits non-zero or is killed by a signal).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RestartPolicy {
+    /// Restart on failure (`restart = "on-failure"`) or never (`"never"`).
+    pub on_failure: bool,
+    /// Restarts allowed over the run.
+    pub max_restarts: u32,
+    /// Wait before the first restart, seconds; doubled after each further one.
+    pub backoff_s: f64,
+}
+
+impl RestartPolicy {
+    /// Never restart.
+    pub const NEVER: RestartPolicy = RestartPolicy {
+        on_failure: false,
+        max_restarts: 0,
+        backoff_s: 0.0,
+    };
+
+    /// The default for a role: the controller is restarted on failure (3 times, 0.2 s
+    /// backoff; it re-enters bumplessly from the plant's history), the plant and the monitor
+    /// are not (a plant that dies ends the run; a dead monitor does not disturb the loop).
+    pub fn default_for(role: Role) -> Self {
+        match role {
+            Role::Controller => RestartPolicy {
+                on_failure: true,
+                max_restarts: 3,
+                backoff_s: 0.2,
+            },
+            Role::Monitor | Role::Plant => RestartPolicy::NEVER,
+        }
+    }
+}
+
 /// One process of the stack.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ProcessSpec {
@@ -148,6 +185,8 @@ pub struct ProcessSpec {
     pub args: Vec<String>,
     /// Services that must exist before the next process starts.
     pub ready_services: Vec<ServiceId>,
+    /// Restart on failure.
+    pub restart: RestartPolicy,
 }
 
 impl ProcessSpec {
@@ -158,6 +197,7 @@ impl ProcessSpec {
             binary: Binary::BesideHil(role.default_binary().into()),
             args: vec![],
             ready_services: role.default_ready_services(),
+            restart: RestartPolicy::default_for(role),
         }
     }
 }
@@ -208,6 +248,12 @@ struct RawProcess {
     args: Vec<String>,
     #[serde(default)]
     ready_services: Option<Vec<String>>,
+    #[serde(default)]
+    restart: Option<String>,
+    #[serde(default)]
+    max_restarts: Option<u32>,
+    #[serde(default)]
+    restart_backoff_s: Option<f64>,
 }
 
 impl LaunchFile {
@@ -332,11 +378,48 @@ impl LaunchFile {
                     out
                 }
             };
+            let mut restart = RestartPolicy::default_for(role);
+            match p.restart.as_deref() {
+                None => {}
+                Some("never") => restart = RestartPolicy::NEVER,
+                Some("on-failure") => {
+                    restart.on_failure = true;
+                    restart.max_restarts = restart.max_restarts.max(1);
+                    restart.backoff_s = if restart.backoff_s > 0.0 {
+                        restart.backoff_s
+                    } else {
+                        0.2
+                    };
+                }
+                Some(other) => {
+                    return Err(ConfigError::invalid(
+                        origin,
+                        &field("restart"),
+                        format!("{other:?}"),
+                        "expected \"never\" or \"on-failure\"",
+                    ));
+                }
+            }
+            if let Some(n) = p.max_restarts {
+                restart.max_restarts = n;
+            }
+            if let Some(b) = p.restart_backoff_s {
+                if !(b.is_finite() && b >= 0.0) {
+                    return Err(ConfigError::invalid(
+                        origin,
+                        &field("restart_backoff_s"),
+                        b.to_string(),
+                        "must be a number of seconds >= 0",
+                    ));
+                }
+                restart.backoff_s = b;
+            }
             *slot = Some(ProcessSpec {
                 role,
                 binary,
                 args: p.args.clone(),
                 ready_services,
+                restart,
             });
         }
         let processes = Role::ALL
@@ -404,6 +487,19 @@ impl LaunchFile {
                     "args".into(),
                     Value::Array(p.args.iter().map(|a| Value::from(a.as_str())).collect()),
                 );
+                pt.insert(
+                    "restart".into(),
+                    Value::from(if p.restart.on_failure {
+                        "on-failure"
+                    } else {
+                        "never"
+                    }),
+                );
+                pt.insert(
+                    "max_restarts".into(),
+                    Value::from(i64::from(p.restart.max_restarts)),
+                );
+                pt.insert("restart_backoff_s".into(), Value::from(p.restart.backoff_s));
                 pt.insert(
                     "ready_services".into(),
                     Value::Array(

@@ -12,9 +12,10 @@
 //! held (`Controller::hold`, flag `HELD`) and the input counted as rejected. Setpoints from
 //! the setpoint service apply from the next iteration on.
 //!
-//! A restarted controller receives the sensor service's history (up to 16 samples) first
-//! and runs them through the law in order, which rebuilds its memory of y; the commands it
-//! publishes for those old ticks are stale at the plant and never applied.
+//! A restarted controller receives the sensor service's history (up to 16 samples) first.
+//! When the newest is past tick 0 it re-enters bumplessly: `Controller::resume` rebuilds
+//! the law's memory from those samples (y and the u the plant really applied), and only the
+//! newest sample is answered (the older ticks are past their deadline).
 //!
 //! Exits 0 after answering the `END_OF_RUN` sample, or on SIGINT/SIGTERM after the sample
 //! in hand; publishes stats about once a second and a final one at exit.
@@ -111,7 +112,12 @@ impl ControlLoop {
             self.inbox.clear();
             io.sensor.drain_into(&mut self.inbox)?;
             let mut end = false;
-            for i in 0..self.inbox.len() {
+            let first = if self.counters.iterations == 0 {
+                self.re_enter()
+            } else {
+                0
+            };
+            for i in first..self.inbox.len() {
                 let s = self.inbox[i];
                 self.answer(&s)?;
                 end |= s.flags & sensor_flags::END_OF_RUN != 0;
@@ -121,6 +127,39 @@ impl ControlLoop {
                 return Ok(true);
             }
         }
+    }
+
+    /// A controller that starts while the plant is already past tick 0 was restarted: rebuild
+    /// the law's memory from the sensor history in the inbox (the consecutive tail, ending
+    /// with the newest sample) and answer only the newest sample; the older ticks are past
+    /// their deadline. Returns the index of the first sample to answer.
+    fn re_enter(&mut self) -> usize {
+        let Some(newest) = self.inbox.last().copied() else {
+            return 0;
+        };
+        if newest.k == 0 {
+            return 0;
+        }
+        let mut start = self.inbox.len() - 1;
+        while start > 0
+            && self.inbox[start - 1].k + 1 == self.inbox[start].k
+            && self.inbox[start - 1].quality == quality::GOOD
+        {
+            start -= 1;
+        }
+        let history: Vec<(f64, f64)> = self.inbox[start..]
+            .iter()
+            .map(|s| (s.y, s.u_applied))
+            .collect();
+        self.controller.resume(&history);
+        self.next_seq = Some(newest.seq);
+        eprintln!(
+            "hil-controller: re-entering at tick {} from {} samples of plant history (u(k−1) = {})",
+            newest.k,
+            history.len(),
+            newest.u_applied
+        );
+        self.inbox.len() - 1
     }
 
     fn apply_setpoints(&mut self, io: &Inputs) -> anyhow::Result<()> {

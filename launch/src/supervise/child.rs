@@ -26,6 +26,25 @@ impl ChildProc {
     /// outlives a killed launcher.
     pub fn spawn(name: &str, program: &Path, args: &[String], log: &Path) -> anyhow::Result<Self> {
         let out = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
+        Self::spawn_into(name, program, args, log, out)
+    }
+
+    /// Start it again after a failure, appending to the same log.
+    pub fn respawn(&self, program: &Path, args: &[String]) -> anyhow::Result<Self> {
+        let out = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&self.log)
+            .with_context(|| format!("cannot open {}", self.log.display()))?;
+        Self::spawn_into(&self.name, program, args, &self.log, out)
+    }
+
+    fn spawn_into(
+        name: &str,
+        program: &Path,
+        args: &[String],
+        log: &Path,
+        out: File,
+    ) -> anyhow::Result<Self> {
         let err = out.try_clone()?;
         let mut cmd = Command::new(program);
         cmd.args(args)

@@ -4,7 +4,9 @@
 //! services exist (polled every [`POLL`], bounded by the launch file's `ready_timeout_s`).
 //! Then: the plant runs the scenario and ends with END_OF_RUN; the controller and monitor
 //! exit on their own after it. From the first clean exit on, all have [`FINISH_GRACE`] to
-//! end. A process that fails stops the run: the others get SIGTERM. SIGINT or
+//! end. A process that fails is restarted if its policy says so (the controller by
+//! default: 3 times with a doubling backoff); a failed monitor leaves the loop running
+//! unobserved; any other failure stops the run: the others get SIGTERM. SIGINT or
 //! SIGTERM to `hil run` is forwarded to every child. Whatever is still running
 //! [`STOP_GRACE`] after a stop request is killed, and the summary says so.
 
@@ -209,25 +211,78 @@ impl StackRun<'_> {
     /// sample). From the first clean exit on, every process has [`FINISH_GRACE`] to end.
     fn supervise(&self, children: &mut [ChildProc]) -> anyhow::Result<Ending> {
         let mut first_exit: Option<Instant> = None;
+        let n = children.len();
+        let mut restarts = vec![0u32; n];
+        let mut restart_at: Vec<Option<Instant>> = vec![None; n];
+        let mut monitor_lost = false;
         loop {
             if self.shutdown.is_raised() {
                 return Ok(Ending::Interrupted(self.shutdown.signal()));
             }
             let mut running = Vec::new();
-            for c in children.iter_mut() {
+            for (i, c) in children.iter_mut().enumerate() {
+                let spec = &self.launch.processes[i];
                 match c.poll()? {
                     None => running.push(c.name.clone()),
                     Some(status) if !status.success() => {
-                        return Ok(Ending::Failed(format!(
-                            "{} ended with {}; see {}",
-                            c.name,
-                            c.describe(),
-                            c.log.display()
-                        )));
+                        let policy = spec.restart;
+                        if first_exit.is_none()
+                            && policy.on_failure
+                            && restarts[i] < policy.max_restarts
+                        {
+                            if restart_at[i].is_none() {
+                                let wait =
+                                    policy.backoff_s * f64::from(1u32 << restarts[i].min(16));
+                                eprintln!(
+                                    "hil run: {} (pid {}) ended with {}; restarting it ({} of {}) in {wait:.2} s",
+                                    c.name,
+                                    c.pid(),
+                                    c.describe(),
+                                    restarts[i] + 1,
+                                    policy.max_restarts
+                                );
+                                restart_at[i] =
+                                    Some(Instant::now() + Duration::from_secs_f64(wait));
+                            }
+                            running.push(c.name.clone());
+                        } else if spec.role == Role::Monitor {
+                            // The loop does not depend on its observer: run on, fail at the end.
+                            if !monitor_lost {
+                                eprintln!(
+                                    "hil run: the monitor (pid {}) ended with {}; the loop runs on unobserved (no report for this run)",
+                                    c.pid(),
+                                    c.describe()
+                                );
+                                monitor_lost = true;
+                            }
+                        } else {
+                            return Ok(Ending::Failed(format!(
+                                "{} ended with {}{}; see {}",
+                                c.name,
+                                c.describe(),
+                                if restarts[i] > 0 {
+                                    format!(" after {} restarts", restarts[i])
+                                } else {
+                                    String::new()
+                                },
+                                c.log.display()
+                            )));
+                        }
                     }
                     Some(_) => {
                         first_exit.get_or_insert_with(Instant::now);
                     }
+                }
+            }
+            for i in 0..n {
+                if restart_at[i].is_some_and(|t| Instant::now() >= t) {
+                    let spec = &self.launch.processes[i];
+                    let program = spec.binary.resolve(&self.hil_dir);
+                    let fresh = children[i].respawn(&program, &self.args_of(spec))?;
+                    restarts[i] += 1;
+                    restart_at[i] = None;
+                    println!("hil run: {} restarted (pid {})", fresh.name, fresh.pid());
+                    children[i] = fresh;
                 }
             }
             if running.is_empty() {
