@@ -28,6 +28,9 @@ use hil_common::samples::{
     stats_source,
 };
 use hil_common::trajectory::TrajectoryRow;
+
+/// Most rows kept for the plots; beyond, every other one is dropped and the stride doubled.
+pub const PLOT_ROWS: usize = 20_000;
 use hil_controller::indices::{IndexAccumulator, PerformanceIndices};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -66,7 +69,8 @@ impl RecorderConfig {
             // ~6 kHz). Two queues' worth bounds memory against a dead peer.
             pending_ticks: 2 * hil_common::services::Qos::SENSOR
                 .subscriber_buffer
-                .max(hil_common::services::Qos::COMMAND.subscriber_buffer) as u64,
+                .max(hil_common::services::Qos::COMMAND.subscriber_buffer)
+                as u64,
         }
     }
 }
@@ -208,7 +212,14 @@ pub struct Recorder {
     pending_commands: BTreeMap<u64, ActuatorCommand>,
     /// Rows for ticks below this are written or given up.
     next_k: u64,
+    /// Completed rows not yet taken by the writer ([`Recorder::take_rows`]).
     rows: Vec<TrajectoryRow>,
+    /// Rows completed over the run.
+    completed: u64,
+    /// Every `plot_stride`-th row, at most [`PLOT_ROWS`] of them, for the plots: memory stays
+    /// bounded over an hours-long soak while the CSV keeps every row.
+    plot_rows: Vec<TrajectoryRow>,
+    plot_stride: u64,
     indices: IndexAccumulator,
     latencies: Latencies,
     prev_sensor: Option<SensorSample>,
@@ -236,6 +247,9 @@ impl Recorder {
             pending_commands: BTreeMap::new(),
             next_k: 0,
             rows: Vec::new(),
+            completed: 0,
+            plot_rows: Vec::new(),
+            plot_stride: 1,
             indices: IndexAccumulator::new(cfg.lambda, cfg.ny, cfg.d),
             latencies: Latencies::new(cfg.max_latency_ns),
             prev_sensor: None,
@@ -386,6 +400,18 @@ impl Recorder {
         };
         self.indices.push(&row);
         self.rows.push(row);
+        if self.completed % self.plot_stride == 0 {
+            self.plot_rows.push(row);
+            if self.plot_rows.len() > PLOT_ROWS {
+                let mut i = 0;
+                self.plot_rows.retain(|_| {
+                    i += 1;
+                    i % 2 == 1
+                });
+                self.plot_stride *= 2;
+            }
+        }
+        self.completed += 1;
         self.latencies
             .sensor_to_command
             .record_between(s.t_pub_ns, c.t_send_ns);
@@ -410,9 +436,24 @@ impl Recorder {
         }
     }
 
-    /// Trajectory rows completed so far, in order of k.
+    /// Completed trajectory rows not yet taken, in order of k.
     pub fn rows(&self) -> &[TrajectoryRow] {
         &self.rows
+    }
+
+    /// Take the completed rows (the writer streams them to `trajectory.csv`).
+    pub fn take_rows(&mut self) -> Vec<TrajectoryRow> {
+        std::mem::take(&mut self.rows)
+    }
+
+    /// Rows completed over the whole run.
+    pub fn completed_rows(&self) -> u64 {
+        self.completed
+    }
+
+    /// A decimated copy of the trajectory for plots (every row up to [`PLOT_ROWS`]).
+    pub fn plot_rows(&self) -> &[TrajectoryRow] {
+        &self.plot_rows
     }
 
     /// Performance indices over the rows so far.
@@ -614,6 +655,33 @@ pub(crate) mod tests {
         assert_eq!(ix.isu, 30.0);
         assert_eq!(rec.lost_samples(), 0);
         assert_eq!(rec.loop_counts().incomplete_ticks, 0);
+    }
+
+    #[test]
+    fn memory_stays_bounded_over_a_long_run() {
+        let mut rec = Recorder::new(cfg());
+        let n = 3 * PLOT_ROWS as u64 + 7;
+        for k in 0..n {
+            let s = sensor(k, k, 0, 0);
+            rec.on_sensor(&s);
+            rec.on_command(&command(&s, k, 10));
+            if k % 100 == 0 {
+                rec.take_rows();
+            }
+        }
+        assert_eq!(rec.completed_rows(), n);
+        assert!(rec.rows().len() < 100, "the writer takes the rows");
+        let p = rec.plot_rows();
+        assert!(
+            p.len() <= PLOT_ROWS && p.len() > PLOT_ROWS / 4,
+            "{}",
+            p.len()
+        );
+        assert!(
+            p.windows(2).all(|w| w[1].t > w[0].t),
+            "plot rows stay in order"
+        );
+        assert_eq!(p[0].t, 0.0);
     }
 
     #[test]

@@ -262,7 +262,7 @@ impl Report {
             end_reason,
             error,
             expected_samples: meta.expected_samples,
-            samples: rec.rows().len() as u64,
+            samples: rec.completed_rows(),
             lost_samples: rec.lost_samples(),
             deadline_misses: rec.deadline_misses(),
             stale_commands: rec.stale_commands(),

@@ -43,7 +43,6 @@ pub struct Session {
     rec: Recorder,
     csv: TrajectoryCsv<BufWriter<File>>,
     bin: RecordWriter<BufWriter<File>>,
-    rows_written: usize,
     started: SystemTime,
 }
 
@@ -66,7 +65,6 @@ impl Session {
             rec: Recorder::new(cfg),
             csv,
             bin,
-            rows_written: 0,
             started: SystemTime::now(),
         })
     }
@@ -81,14 +79,12 @@ impl Session {
             Sample::Setpoint(s) => self.rec.on_setpoint(s),
             Sample::Stats(s) => self.rec.on_stats(s),
         }
-        let rows = self.rec.rows();
-        for row in &rows[self.rows_written..] {
-            self.csv.push(row).map_err(|source| MonitorError::Write {
+        for row in self.rec.take_rows() {
+            self.csv.push(&row).map_err(|source| MonitorError::Write {
                 path: self.dir.join(files::TRAJECTORY_CSV),
                 source,
             })?;
         }
-        self.rows_written = rows.len();
         Ok(())
     }
 
@@ -142,7 +138,7 @@ impl Session {
         );
         keep(
             plot_trajectory(
-                self.rec.rows(),
+                self.rec.plot_rows(),
                 &self.dir.join(files::TRAJECTORY_SVG),
                 &title,
             )

@@ -1,0 +1,375 @@
+//! `hil soak`: run a stack for a long time and watch every process's resources.
+//!
+//! ```text
+//! hil soak SCENARIO.toml --duration 2h --time-scale 300 [--stack NAME] [--out DIR] [--every 1]
+//! ```
+//!
+//! The scenario runs for `--duration` of wall-clock time: its sample count becomes
+//! duration × time-scale / Ts (the reference holds its last value beyond the schedule).
+//! While it runs, every `--every` seconds the resident memory (VmRSS) and the open file
+//! descriptors of each process of the stack are sampled from /proc. The run directory gets,
+//! next to the monitor's report (latency histograms, lost samples, deadline misses):
+//! `soak.csv` (t, process, pid, rss_kib, fds), `soak.json` (per process: RSS after warm-up
+//! and at the end, its growth, FD range), `soak.md` and `soak.svg`.
+
+use anyhow::{Context, Result, bail};
+use hil_common::Scenario;
+use plotters::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// Arguments of `hil soak`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Wall-clock duration: a number with unit s, m or h (e.g. 90s, 30m, 2h).
+    #[arg(long, value_parser = parse_duration)]
+    pub duration: Duration,
+    /// Run N times faster than real time (300 gives 1 ms at Ts = 0.3 s).
+    #[arg(long, default_value_t = 300.0)]
+    pub time_scale: f64,
+    /// Stack name.
+    #[arg(long, default_value = "soak")]
+    pub stack: String,
+    /// Run directory (default: runs/soak-<date-time>-<pid>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Resource sampling interval, seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pub every: f64,
+}
+
+/// `90s`, `30m`, `2h`, or plain seconds.
+pub fn parse_duration(s: &str) -> Result<Duration, String> {
+    let s = s.trim();
+    let (num, mult) = match s.chars().last() {
+        Some('s') => (&s[..s.len() - 1], 1.0),
+        Some('m') => (&s[..s.len() - 1], 60.0),
+        Some('h') => (&s[..s.len() - 1], 3600.0),
+        _ => (s, 1.0),
+    };
+    match num.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(Duration::from_secs_f64(v * mult)),
+        _ => Err(format!(
+            "`{s}` is not a positive duration (e.g. 90s, 30m, 2h)"
+        )),
+    }
+}
+
+/// One resource sample of one process.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResourceSample {
+    /// Seconds since the soak started.
+    pub t_s: f64,
+    /// `hil-monitor`, `hil-controller` or `hil-plant`.
+    pub process: String,
+    /// Its pid (changes when the controller is restarted).
+    pub pid: u32,
+    /// Resident set size, KiB.
+    pub rss_kib: u64,
+    /// Open file descriptors.
+    pub fds: u64,
+}
+
+/// Per-process summary in `soak.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcessResources {
+    /// Process name.
+    pub process: String,
+    /// Samples taken.
+    pub samples: usize,
+    /// RSS at the end of the warm-up, KiB.
+    pub rss_after_warmup_kib: u64,
+    /// Largest RSS after the warm-up, KiB.
+    pub rss_max_kib: u64,
+    /// RSS at the last sample, KiB.
+    pub rss_last_kib: u64,
+    /// rss_max − rss_after_warmup, KiB.
+    pub rss_growth_kib: i64,
+    /// Fewest and most open file descriptors after the warm-up.
+    pub fds_range: [u64; 2],
+    /// Distinct pids seen (more than one: restarted).
+    pub pids: Vec<u32>,
+}
+
+/// Every process of `stack`: (name, pid), from /proc/*/cmdline (`... --stack NAME ...`).
+fn stack_processes(stack: &str) -> Vec<(String, u32)> {
+    let mut out = Vec::new();
+    let Ok(dir) = std::fs::read_dir("/proc") else {
+        return out;
+    };
+    for e in dir.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let parts: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
+        let Some(exe) = parts.first().and_then(|p| std::str::from_utf8(p).ok()) else {
+            continue;
+        };
+        let name = Path::new(exe)
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        if !matches!(
+            name.as_str(),
+            "hil-monitor" | "hil-controller" | "hil-plant"
+        ) {
+            continue;
+        }
+        if parts
+            .windows(2)
+            .any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
+        {
+            out.push((name, pid));
+        }
+    }
+    out
+}
+
+fn rss_kib(pid: u32) -> Option<u64> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn fds(pid: u32) -> Option<u64> {
+    Some(std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count() as u64)
+}
+
+fn sampler(stack: String, every: Duration, stop: Arc<AtomicBool>) -> Vec<ResourceSample> {
+    let t0 = Instant::now();
+    let mut out = Vec::new();
+    let mut next = t0;
+    while !stop.load(Ordering::Relaxed) {
+        if Instant::now() >= next {
+            let t_s = t0.elapsed().as_secs_f64();
+            for (process, pid) in stack_processes(&stack) {
+                if let (Some(rss), Some(fd)) = (rss_kib(pid), fds(pid)) {
+                    out.push(ResourceSample {
+                        t_s,
+                        process,
+                        pid,
+                        rss_kib: rss,
+                        fds: fd,
+                    });
+                }
+            }
+            next += every;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    out
+}
+
+/// Summaries per process; the warm-up is the first `warmup_s` seconds.
+pub fn summarize(samples: &[ResourceSample], warmup_s: f64) -> Vec<ProcessResources> {
+    let mut by: BTreeMap<&str, Vec<&ResourceSample>> = BTreeMap::new();
+    for s in samples {
+        by.entry(&s.process).or_default().push(s);
+    }
+    by.into_iter()
+        .map(|(name, v)| {
+            let after: Vec<&&ResourceSample> = v.iter().filter(|s| s.t_s >= warmup_s).collect();
+            let base = after.first().map_or(v[0].rss_kib, |s| s.rss_kib);
+            let max = after.iter().map(|s| s.rss_kib).max().unwrap_or(base);
+            let last = v.last().map_or(0, |s| s.rss_kib);
+            let fmin = after.iter().map(|s| s.fds).min().unwrap_or(0);
+            let fmax = after.iter().map(|s| s.fds).max().unwrap_or(0);
+            let mut pids: Vec<u32> = v.iter().map(|s| s.pid).collect();
+            pids.dedup();
+            ProcessResources {
+                process: name.into(),
+                samples: v.len(),
+                rss_after_warmup_kib: base,
+                rss_max_kib: max,
+                rss_last_kib: last,
+                rss_growth_kib: max as i64 - base as i64,
+                fds_range: [fmin, fmax],
+                pids,
+            }
+        })
+        .collect()
+}
+
+/// Entry point of `hil soak`.
+pub fn main(args: Args) -> Result<ExitCode> {
+    if !(args.time_scale.is_finite() && args.time_scale > 0.0) {
+        bail!(
+            "command line: field `--time-scale` = {}: must be a number > 0",
+            args.time_scale
+        );
+    }
+    if !(args.every.is_finite() && args.every > 0.0) {
+        bail!(
+            "command line: field `--every` = {}: must be a number of seconds > 0",
+            args.every
+        );
+    }
+    let mut sc = Scenario::from_file(&args.scenario)?;
+    let dur = args.duration.as_secs_f64();
+    sc.samples = (dur * args.time_scale / sc.ts).ceil().max(1.0) as u64;
+    let dir = match &args.out {
+        Some(d) => d.clone(),
+        None => {
+            PathBuf::from("runs").join(format!("soak-{}-{}", chrono_like_now(), std::process::id()))
+        }
+    };
+    std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let soak_scenario = dir.join("soak-scenario.toml");
+    std::fs::write(&soak_scenario, toml::to_string(&sc)?)?;
+    println!(
+        "hil soak: {} samples of {} at 1/{} of real time ({} s of wall clock) → {}",
+        sc.samples,
+        args.scenario.display(),
+        args.time_scale,
+        dur,
+        dir.display()
+    );
+    let stop = Arc::new(AtomicBool::new(false));
+    let th = {
+        let (stack, stop) = (args.stack.clone(), stop.clone());
+        let every = Duration::from_secs_f64(args.every);
+        std::thread::spawn(move || sampler(stack, every, stop))
+    };
+    let code = crate::run::main(crate::run::Args {
+        file: soak_scenario,
+        time_scale: Some(args.time_scale),
+        lockstep: false,
+        out: Some(dir.clone()),
+        stack: Some(args.stack.clone()),
+    });
+    stop.store(true, Ordering::Relaxed);
+    let samples = th.join().unwrap_or_default();
+    let warmup = (0.2 * dur).min(10.0);
+    let summary = summarize(&samples, warmup);
+    let mut csv = String::from("t_s,process,pid,rss_kib,fds\n");
+    for s in &samples {
+        csv.push_str(&format!(
+            "{:.3},{},{},{},{}\n",
+            s.t_s, s.process, s.pid, s.rss_kib, s.fds
+        ));
+    }
+    std::fs::write(dir.join("soak.csv"), csv)?;
+    std::fs::write(
+        dir.join("soak.json"),
+        serde_json::to_string_pretty(
+            &serde_json::json!({ "duration_s": dur, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary }),
+        )? + "\n",
+    )?;
+    std::fs::write(dir.join("soak.md"), markdown(&summary, &dir, dur, warmup))?;
+    if let Err(e) = plot(&samples, &dir.join("soak.svg")) {
+        eprintln!("hil soak: cannot draw soak.svg: {e}");
+    }
+    for p in &summary {
+        println!(
+            "hil soak: {:<15} RSS {} KiB after warm-up, max {} KiB (+{} KiB), fds {}..{}{}",
+            p.process,
+            p.rss_after_warmup_kib,
+            p.rss_max_kib,
+            p.rss_growth_kib,
+            p.fds_range[0],
+            p.fds_range[1],
+            if p.pids.len() > 1 {
+                format!(", {} pids (restarted)", p.pids.len())
+            } else {
+                String::new()
+            }
+        );
+    }
+    code
+}
+
+fn chrono_like_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    secs.to_string()
+}
+
+fn markdown(summary: &[ProcessResources], dir: &Path, dur: f64, warmup: f64) -> String {
+    let mut s = format!(
+        "# Soak\n\n{dur} s of wall clock; warm-up {warmup} s.\n\n| process | RSS after warm-up (KiB) | max (KiB) | growth (KiB) | last (KiB) | fds | pids |\n|---|---:|---:|---:|---:|---|---|\n"
+    );
+    for p in summary {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {}..{} | {:?} |\n",
+            p.process,
+            p.rss_after_warmup_kib,
+            p.rss_max_kib,
+            p.rss_growth_kib,
+            p.rss_last_kib,
+            p.fds_range[0],
+            p.fds_range[1],
+            p.pids
+        ));
+    }
+    s.push_str("\n![resources](soak.svg)\n\n");
+    if let Ok(r) = std::fs::read_to_string(dir.join("report.md")) {
+        s.push_str(&r.replacen("# Run report", "## Run report", 1));
+    }
+    s
+}
+
+fn plot(samples: &[ResourceSample], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let root = SVGBackend::new(path, (1000, 640)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (top, bottom) = root.split_vertically(320);
+    let t_max = samples.iter().map(|s| s.t_s).fold(1.0, f64::max);
+    let names = ["hil-controller", "hil-monitor", "hil-plant"];
+    let colors = [BLUE, RED, GREEN];
+    let rss_max = samples.iter().map(|s| s.rss_kib).max().unwrap_or(1) as f64 * 1.1;
+    let mut ch = ChartBuilder::on(&top)
+        .caption("resident memory", ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0f64..t_max, 0f64..rss_max)?;
+    ch.configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("RSS (KiB)")
+        .draw()?;
+    for (n, c) in names.iter().zip(colors) {
+        ch.draw_series(LineSeries::new(
+            samples
+                .iter()
+                .filter(|s| s.process == *n)
+                .map(|s| (s.t_s, s.rss_kib as f64)),
+            c.stroke_width(2),
+        ))?
+        .label(*n)
+        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+    }
+    ch.configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()?;
+    let fd_max = samples.iter().map(|s| s.fds).max().unwrap_or(1) as f64 * 1.2;
+    let mut ch = ChartBuilder::on(&bottom)
+        .caption("open file descriptors", ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0f64..t_max, 0f64..fd_max)?;
+    ch.configure_mesh().x_desc("t (s)").y_desc("fds").draw()?;
+    for (n, c) in names.iter().zip(colors) {
+        ch.draw_series(LineSeries::new(
+            samples
+                .iter()
+                .filter(|s| s.process == *n)
+                .map(|s| (s.t_s, s.fds as f64)),
+            c.stroke_width(2),
+        ))?;
+    }
+    root.present()?;
+    Ok(())
+}
