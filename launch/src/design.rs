@@ -41,7 +41,7 @@ pub struct Args {
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Sampling period, s (used by the PID discretization).
-    #[arg(long, default_value_t = PAPER_TS)]
+    #[arg(long, default_value_t = PAPER_TS, allow_negative_numbers = true)]
     pub ts: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]

@@ -81,7 +81,11 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let shutdown = ShutdownFlag::install()?;
     let (launch, is_launch) = effective_launch(&args)?;
     // Validate the scenario before anything starts (the error names file, field and value).
-    Scenario::from_file(&launch.scenario)?;
+    let sc = Scenario::from_file(&launch.scenario)?;
+    // ... and design its law, so that a tuning the controller would refuse (Ny < d, an
+    // unstable C, a loop predicted unstable) is reported here, not in a log.
+    hil_controller::Controller::from_scenario(&sc)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", launch.scenario.display()))?;
     let names = StackNames::new(&launch.stack)?;
     let hil_dir = std::env::current_exe()
         .context("cannot locate the running hil executable")?

@@ -1,0 +1,162 @@
+//! Bad input of every kind is refused before anything runs, with a message that names the
+//! file (or the command line), the field and the value.
+
+use hil_tests::{bin, workspace};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("hil-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(name: &str, text: &str) -> PathBuf {
+    let p = dir().join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `hil ARGS` must fail and its stderr contain every needle.
+fn refused(args: &[&str], needles: &[&str]) {
+    let out = Command::new(bin("hil")).args(args).output().unwrap();
+    assert!(!out.status.success(), "{args:?} was accepted");
+    let err = String::from_utf8_lossy(&out.stderr);
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{n}` missing from: {err}");
+    }
+}
+
+const OK_CONTROLLER: &str = "[controller]\nlaw = \"uhpc\"\nny = 6\nlambda = 4.0\n";
+
+#[test]
+fn at_least_ten_kinds_of_bad_input_are_refused_with_their_messages() {
+    let mut kinds = 0;
+    let mut case = |file: &str, text: &str, needles: &[&str]| {
+        let p = write(file, text);
+        refused(
+            &[
+                "run",
+                p.to_str().unwrap(),
+                "--lockstep",
+                "--stack",
+                "badin",
+                "--out",
+                dir().join("out").to_str().unwrap(),
+            ],
+            needles,
+        );
+        kinds += 1;
+    };
+    // Scenario files, through `hil run`.
+    case(
+        "typo.toml",
+        &format!("samples = 10\nhorizn = 3\n{OK_CONTROLLER}"),
+        &["typo.toml", "horizn"],
+    );
+    case(
+        "ny.toml",
+        "[controller]\nlaw = \"uhpc\"\nny = 0\n",
+        &["ny.toml", "controller.ny", "0"],
+    );
+    case(
+        "lambda.toml",
+        "[controller]\nlaw = \"gpc\"\nny = 5\nlambda = -2.5\n",
+        &["lambda.toml", "controller.lambda", "-2.5"],
+    );
+    case(
+        "c.toml",
+        &format!("[model]\na = [1.0, -0.9]\nb = [0.1]\nc = [1.0, -2.5]\n{OK_CONTROLLER}"),
+        &["model.c", "2.5", "outside the unit circle"],
+    );
+    case(
+        "a.toml",
+        &format!("[model]\na = [2.0, -0.9]\nb = [0.1]\n{OK_CONTROLLER}"),
+        &["a.toml", "model.a[0]", "2"],
+    );
+    case(
+        "noise.toml",
+        &format!("{OK_CONTROLLER}[[events]]\nkind = \"noise\"\nt = 1.0\nvariance = -0.1\n"),
+        &["events[0].variance", "-0.1"],
+    );
+    case(
+        "ref.toml",
+        &format!(
+            "{OK_CONTROLLER}[reference]\nsteps = [{{ t = 0.0, value = 1.0 }}, {{ t = 100.0, value = 2.0 }}, {{ t = 50.0, value = 3.0 }}]\n"
+        ),
+        &["reference.steps[2].t", "50"],
+    );
+    case(
+        "limits.toml",
+        "[controller]\nlaw = \"uhpc\"\nny = 6\nlambda = 4.0\n[controller.limits]\nu_min = 1.0\nu_max = -1.0\n",
+        &["controller.limits.u_min", "1"],
+    );
+    case(
+        "unstable.toml",
+        "[controller]\nlaw = \"pid\"\nkp = -400.0\nki = 0.0\nkd = 0.0\n",
+        &["unstable closed loop", "allow_unstable"],
+    );
+    case(
+        "params.toml",
+        &format!("{OK_CONTROLLER}[plant.params]\nda = -0.072\nphi = 20.0\nb = 8.0\nbeta = 0.3\n"),
+        &["plant.params.da", "-0.072"],
+    );
+    case(
+        "law.toml",
+        "[controller]\nlaw = \"fuzzy\"\n",
+        &["law.toml", "fuzzy"],
+    );
+    // Launch files.
+    let sc = workspace().join("scenarios/fig4.toml");
+    case(
+        "stack.toml",
+        &format!("stack = \"no spaces!\"\nscenario = \"{}\"\n", sc.display()),
+        &["stack.toml", "stack", "no spaces!"],
+    );
+    case(
+        "mode.toml",
+        &format!(
+            "stack = \"ok\"\nscenario = \"{}\"\n[time]\nmode = \"warp\"\n",
+            sc.display()
+        ),
+        &["time.mode", "warp"],
+    );
+    case(
+        "dup.toml",
+        &format!(
+            "stack = \"ok\"\nscenario = \"{}\"\n[[process]]\nname = \"plant\"\n[[process]]\nname = \"plant\"\n",
+            sc.display()
+        ),
+        &["process[1].name", "only once"],
+    );
+    case(
+        "restart.toml",
+        &format!(
+            "stack = \"ok\"\nscenario = \"{}\"\n[[process]]\nname = \"controller\"\nrestart = \"always-maybe\"\n",
+            sc.display()
+        ),
+        &["process[0].restart", "always-maybe"],
+    );
+    assert!(kinds >= 10);
+    // Command-line arguments.
+    let fig4 = sc.to_str().unwrap();
+    refused(
+        &["run", fig4, "--time-scale", "0", "--stack", "badin"],
+        &["--time-scale", "0"],
+    );
+    refused(
+        &["design", "--law", "uhpc", "--ny", "4", "--ts", "-1"],
+        &["--ts", "-1"],
+    );
+    refused(&["setpoint", "NaN", "--stack", "badin"], &["NaN"]);
+    refused(&["soak", fig4, "--duration", "soon"], &["soon"]);
+    refused(
+        &[
+            "simulate",
+            "/nonexistent/x.toml",
+            "--out",
+            dir().to_str().unwrap(),
+        ],
+        &["/nonexistent/x.toml"],
+    );
+}

@@ -1,0 +1,401 @@
+//! Faults survived: a killed or stopped controller, a killed monitor, a second controller,
+//! stale resources after kill -9, and a short soak.
+
+use hil_common::Scenario;
+use hil_common::services::StackNames;
+use hil_controller::Controller;
+use hil_monitor::record::{Sample, read_file};
+use hil_tests::{bin, workspace};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// One test's stack, directory and cleanup (iceoryx2 files of its prefix included).
+struct Case {
+    names: StackNames,
+    dir: PathBuf,
+}
+
+impl Case {
+    fn new(test: &str) -> Self {
+        let names = StackNames::new(&format!("r{}_{test}", std::process::id())).unwrap();
+        let dir = std::env::temp_dir().join(format!("hil-rel-{}", names.stack()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self { names, dir }
+    }
+    fn stack(&self) -> &str {
+        self.names.stack()
+    }
+    /// fig4 with `samples` ticks.
+    fn scenario(&self, samples: u64, extra: &str) -> PathBuf {
+        let base = std::fs::read_to_string(workspace().join("scenarios/fig4.toml")).unwrap();
+        let body: String = base
+            .lines()
+            .filter(|l| !l.starts_with("samples"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let p = self.dir.join("scenario.toml");
+        std::fs::write(&p, format!("samples = {samples}\n{body}{extra}")).unwrap();
+        p
+    }
+    fn out(&self) -> PathBuf {
+        self.dir.join("run")
+    }
+    /// `hil run` in the background.
+    fn spawn_run(&self, scenario: &Path, scale: &str) -> Child {
+        Command::new(bin("hil"))
+            .args([
+                "run",
+                scenario.to_str().unwrap(),
+                "--time-scale",
+                scale,
+                "--stack",
+                self.stack(),
+                "--out",
+                self.out().to_str().unwrap(),
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    }
+    /// pid of the stack's process `name` (hil-controller, ...), waiting up to 10 s.
+    fn pid_of(&self, name: &str) -> i32 {
+        let t0 = Instant::now();
+        loop {
+            if let Some(p) = find_pid(name, self.stack()) {
+                return p;
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(10),
+                "{name} of {} never started",
+                self.stack()
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for Case {
+    fn drop(&mut self) {
+        for name in ["hil-controller", "hil-plant", "hil-monitor"] {
+            while let Some(p) = find_pid(name, self.stack()) {
+                signal(p, libc::SIGKILL);
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        }
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name()
+                    .to_string_lossy()
+                    .starts_with(&self.names.iox_prefix())
+                {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
+    }
+}
+
+/// A live process whose executable is `name` and whose arguments hold `--stack STACK`.
+fn find_pid(name: &str, stack: &str) -> Option<i32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let parts: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
+        let exe_ok = parts.first().is_some_and(|p| p.ends_with(name.as_bytes()));
+        let zombie = std::fs::read_to_string(e.path().join("stat"))
+            .map(|s| {
+                s.rsplit(')')
+                    .next()
+                    .is_some_and(|r| r.trim_start().starts_with('Z'))
+            })
+            .unwrap_or(true);
+        if exe_ok
+            && !zombie
+            && parts
+                .windows(2)
+                .any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
+        {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+fn signal(pid: i32, sig: i32) {
+    // SAFETY: kill(2) on a pid we found; at worst it no longer exists.
+    unsafe { libc::kill(pid, sig) };
+}
+
+fn finish(child: Child, limit: Duration) -> Output {
+    let t0 = Instant::now();
+    let mut child = child;
+    while child.try_wait().unwrap().is_none() {
+        assert!(
+            t0.elapsed() < limit,
+            "hil run did not finish within {limit:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+fn report(dir: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).expect("report.json"))
+        .unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
+    let case = Case::new("kill9");
+    let sc_path = case.scenario(3000, "");
+    let run = case.spawn_run(&sc_path, "100");
+    let pid = case.pid_of("hil-controller");
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(pid, libc::SIGKILL);
+    let out = finish(run, Duration::from_secs(60));
+    let all = text(&out);
+    assert!(out.status.success(), "{all}");
+    assert!(all.contains("restarting it (1 of 3)"), "{all}");
+    let r = report(&case.out());
+    assert!(
+        r["deadline_misses"].as_u64().unwrap() > 0,
+        "the outage shows as deadline misses"
+    );
+    assert_eq!(
+        r["services"]["command"]["restarts"].as_u64(),
+        Some(1),
+        "the command publisher restarted once: {}",
+        r["services"]
+    );
+
+    // The re-entry: the first command of the new controller answers tick k_re.
+    let recs = read_file(&case.out().join("samples.bin")).unwrap();
+    let mut sensors = std::collections::BTreeMap::new();
+    let mut cmds: Vec<hil_common::samples::ActuatorCommand> = Vec::new();
+    for rec in &recs {
+        match rec.sample {
+            Sample::Sensor(s) => {
+                sensors.insert(s.k, s);
+            }
+            Sample::Command(c) => cmds.push(c),
+            _ => {}
+        }
+    }
+    let restart = cmds
+        .windows(2)
+        .position(|w| w[1].seq < w[0].seq)
+        .expect("a restarted publisher")
+        + 1;
+    let first = cmds[restart];
+    let k_re = first.k;
+    let sc = Scenario::from_file(&sc_path).unwrap();
+    let mut fresh = Controller::from_scenario(&sc).unwrap();
+    let n = fresh.memory_len() as u64;
+    let history: Vec<(f64, f64)> = (k_re + 1 - n..=k_re)
+        .map(|k| (sensors[&k].y, sensors[&k].u_applied))
+        .collect();
+    // Bound 1: the process did exactly the bumpless re-entry: its command equals that of a
+    // law resumed from the plant's history, to round-off.
+    fresh.resume(&history);
+    let want = fresh.step(k_re, sensors[&k_re].y);
+    assert!(
+        (first.u - want.u).abs() < 1e-9,
+        "u(k_re) = {} vs resumed law {}",
+        first.u,
+        want.u
+    );
+    // Bound 2: the jump at re-entry is no larger than the largest increment the same law
+    // makes in normal operation of the same scenario (offline): no kick of its own.
+    let applied = sensors[&k_re].u_applied;
+    let jump = (first.u - applied).abs();
+    let normal = hil_launch::sim::simulate(&sc).unwrap();
+    let max_du = normal.rows.iter().map(|r| r.du.abs()).fold(0.0, f64::max);
+    assert!(
+        jump <= max_du,
+        "re-entry jump {jump} vs the law's largest increment {max_du}"
+    );
+    // And the loop recovers: the last samples track y_r = 5.
+    let last = sensors.values().next_back().unwrap();
+    assert!((last.y - 5.0).abs() < 0.01, "y at the end = {}", last.y);
+}
+
+#[test]
+fn a_stopped_controller_costs_deadline_misses_and_the_loop_recovers() {
+    let case = Case::new("sigstop");
+    let run = case.spawn_run(&case.scenario(3000, ""), "100");
+    let pid = case.pid_of("hil-controller");
+    std::thread::sleep(Duration::from_millis(1500));
+    signal(pid, libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(150)); // 50 periods of 3 ms
+    signal(pid, libc::SIGCONT);
+    let out = finish(run, Duration::from_secs(60));
+    assert!(out.status.success(), "{}", text(&out));
+    let r = report(&case.out());
+    let misses = r["deadline_misses"].as_u64().unwrap();
+    assert!(
+        misses >= 30,
+        "a 150 ms stop at 3 ms per tick misses ~50 deadlines, got {misses}"
+    );
+    assert_eq!(r["lost_samples"].as_u64(), Some(0));
+    let rows = hil_common::trajectory::read_csv(
+        &std::fs::read_to_string(case.out().join("trajectory.csv")).unwrap(),
+    )
+    .unwrap();
+    assert!(
+        (rows.last().unwrap().y - 5.0).abs() < 0.01,
+        "recovered: y = {}",
+        rows.last().unwrap().y
+    );
+}
+
+#[test]
+fn a_killed_monitor_leaves_the_loop_running() {
+    let case = Case::new("monitor");
+    let run = case.spawn_run(&case.scenario(2000, ""), "100");
+    let pid = case.pid_of("hil-monitor");
+    let plant = case.pid_of("hil-plant");
+    std::thread::sleep(Duration::from_millis(1000));
+    signal(pid, libc::SIGKILL);
+    let out = finish(run, Duration::from_secs(60));
+    let all = text(&out);
+    assert!(!out.status.success(), "a failed process makes the run fail");
+    assert!(all.contains("the loop runs on unobserved"), "{all}");
+    assert!(
+        all.contains(&format!("plant (pid {plant}): exit 0")),
+        "the plant finished its scenario: {all}"
+    );
+    let ctl = all
+        .lines()
+        .find(|l| l.contains("  controller (pid"))
+        .unwrap_or_default();
+    assert!(ctl.contains("exit 0"), "the controller finished too: {all}");
+}
+
+#[test]
+fn a_second_controller_is_refused_and_the_loop_is_undisturbed() {
+    let case = Case::new("second");
+    let sc = case.scenario(2000, "");
+    let run = case.spawn_run(&sc, "100");
+    case.pid_of("hil-plant");
+    std::thread::sleep(Duration::from_millis(500));
+    let intruder = Command::new(bin("hil-controller"))
+        .args(["--scenario", sc.to_str().unwrap(), "--stack", case.stack()])
+        .output()
+        .unwrap();
+    assert!(
+        !intruder.status.success(),
+        "a second controller was admitted"
+    );
+    let err = text(&intruder);
+    assert!(err.contains("publisher"), "{err}");
+    let out = finish(run, Duration::from_secs(60));
+    assert!(out.status.success(), "{}", text(&out));
+    let r = report(&case.out());
+    assert_eq!(r["samples"].as_u64(), Some(2000));
+    assert_eq!(r["lost_samples"].as_u64(), Some(0));
+}
+
+#[test]
+fn after_kill_9_of_everything_the_next_start_needs_no_cleanup() {
+    let case = Case::new("stale");
+    let sc = case.scenario(100_000, "");
+    let run = case.spawn_run(&sc, "100");
+    for name in ["hil-monitor", "hil-controller", "hil-plant"] {
+        case.pid_of(name);
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    for name in ["hil-plant", "hil-controller", "hil-monitor"] {
+        signal(case.pid_of(name), libc::SIGKILL);
+    }
+    signal(run.id() as i32, libc::SIGKILL);
+    let _ = finish(run, Duration::from_secs(10));
+    // Same stack, no manual clean-up.
+    let short = case.scenario(300, "");
+    let out = Command::new(bin("hil"))
+        .args([
+            "run",
+            short.to_str().unwrap(),
+            "--lockstep",
+            "--stack",
+            case.stack(),
+            "--out",
+            case.dir.join("again").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    assert_eq!(
+        report(&case.dir.join("again"))["samples"].as_u64(),
+        Some(300)
+    );
+}
+
+#[test]
+fn a_short_soak_accounts_for_every_sample_and_keeps_memory_flat() {
+    let case = Case::new("soak");
+    let out = Command::new(bin("hil"))
+        .args([
+            "soak",
+            workspace().join("scenarios/demo.toml").to_str().unwrap(),
+            "--duration",
+            "60s",
+            "--time-scale",
+            "300",
+            "--stack",
+            case.stack(),
+            "--out",
+            case.out().to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out));
+    let r = report(&case.out());
+    let expected = (60.0f64 * 300.0 / 0.3).ceil() as u64;
+    assert_eq!(
+        r["samples"].as_u64(),
+        Some(expected),
+        "every sample accounted for"
+    );
+    assert_eq!(r["lost_samples"].as_u64(), Some(0));
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(case.out().join("soak.json")).unwrap())
+            .unwrap();
+    for p in s["processes"].as_array().unwrap() {
+        let name = p["process"].as_str().unwrap();
+        let growth = p["rss_growth_kib"].as_i64().unwrap();
+        // Controller and plant allocate nothing per tick: flat to a page table's worth.
+        // The monitor's plot copy is capped at 20,000 rows of 40 B (800 KB) and its
+        // histograms are fixed-size: 2 MiB bounds it whatever the duration.
+        let bound = if name == "hil-monitor" { 2048 } else { 256 };
+        assert!(
+            growth <= bound,
+            "{name}: RSS grew {growth} KiB after warm-up (bound {bound})"
+        );
+        assert!(p["samples"].as_u64().unwrap() >= 40, "{name}: sampled");
+        let fds = p["fds_range"].as_array().unwrap();
+        assert!(
+            fds[1].as_u64().unwrap() - fds[0].as_u64().unwrap() <= 2,
+            "{name}: fds {fds:?}"
+        );
+    }
+}
