@@ -170,11 +170,19 @@ impl RstRuntime {
         assert!(!u_past.is_empty(), "restore needs at least u(k−1)");
         let at = |v: &[f64], i: usize| v[i.min(v.len() - 1)];
         for i in 0..self.y_hist.len() {
-            self.y_hist[i] = if y_past.is_empty() { f64::NAN } else { at(y_past, i) };
+            self.y_hist[i] = if y_past.is_empty() {
+                f64::NAN
+            } else {
+                at(y_past, i)
+            };
         }
         for i in 0..self.w_hist.len() {
             self.w_hist[i] = if self.incremental {
-                if i + 1 < u_past.len() { u_past[i] - u_past[i + 1] } else { 0.0 }
+                if i + 1 < u_past.len() {
+                    u_past[i] - u_past[i + 1]
+                } else {
+                    0.0
+                }
             } else {
                 at(u_past, i)
             };

@@ -172,7 +172,9 @@ impl Controller {
     /// applied (whatever the watchdog did meanwhile), and u(k−1) = u_applied(k); the next
     /// `step(k, y(k))` computes what an uninterrupted law would have.
     pub fn resume(&mut self, history: &[(f64, f64)]) {
-        let Some(&(_, u_last)) = history.last() else { return };
+        let Some(&(_, u_last)) = history.last() else {
+            return;
+        };
         let y_past: Vec<f64> = history.iter().rev().skip(1).map(|&(y, _)| y).collect();
         let u_past: Vec<f64> = history.iter().rev().map(|&(_, u)| u).collect();
         self.rst.restore(&y_past, &u_past);

@@ -247,8 +247,24 @@ fn hold_keeps_the_output_and_re_enters_without_a_kick() {
 fn resume_from_the_plants_samples_is_exactly_an_uninterrupted_law() {
     // A GPC (R of degree 1, S of degree 2) and a UHPC with limits off, on the paper model.
     let m = Carma::paper();
-    for law in [design_gpc(&m.with_unit_c(), 18, 18, 10.0).unwrap(), design_uhpc(&m, 18, 10.0, LawKind::Uhpc).unwrap()] {
-        let sched = || ReferenceSchedule::new(&ReferenceSpec { steps: vec![Step { t: 0.0, value: 1.0 }, Step { t: 30.0, value: 2.0 }] }, 0.3);
+    for law in [
+        design_gpc(&m.with_unit_c(), 18, 18, 10.0).unwrap(),
+        design_uhpc(&m, 18, 10.0, LawKind::Uhpc).unwrap(),
+    ] {
+        let sched = || {
+            ReferenceSchedule::new(
+                &ReferenceSpec {
+                    steps: vec![
+                        Step { t: 0.0, value: 1.0 },
+                        Step {
+                            t: 30.0,
+                            value: 2.0,
+                        },
+                    ],
+                },
+                0.3,
+            )
+        };
         let mut a = Controller::new(law.clone(), Limits::default(), 0.0, sched());
         // The plant: first-order stand-in; record (y(k), u_applied(k) = u(k−1)).
         let (mut y, mut u_prev) = (0.0, 0.0);
@@ -266,7 +282,13 @@ fn resume_from_the_plants_samples_is_exactly_an_uninterrupted_law() {
         let n = b.memory_len();
         b.resume(&samples[150 - (n - 1)..=150]);
         let ob = b.step(150, samples[150].0);
-        assert!((ob.u - outs[150].u).abs() < 1e-12 && (ob.du - outs[150].du).abs() < 1e-12, "{:?}: {} vs {}", law.law, ob.u, outs[150].u);
+        assert!(
+            (ob.u - outs[150].u).abs() < 1e-12 && (ob.du - outs[150].du).abs() < 1e-12,
+            "{:?}: {} vs {}",
+            law.law,
+            ob.u,
+            outs[150].u
+        );
         // A cold start at the same point would kick the actuator by its whole level.
         let mut c = Controller::new(law, Limits::default(), 0.0, sched());
         let oc = c.step(150, samples[150].0);
