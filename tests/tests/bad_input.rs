@@ -31,6 +31,8 @@ const OK_CONTROLLER: &str = "[controller]\nlaw = \"uhpc\"\nny = 6\nlambda = 4.0\
 
 #[test]
 fn at_least_ten_kinds_of_bad_input_are_refused_with_their_messages() {
+    // Unique per run: nothing may start, but if a check were missing no two runs collide.
+    let stack = format!("bad{}", std::process::id());
     let mut kinds = 0;
     let mut case = |file: &str, text: &str, needles: &[&str]| {
         let p = write(file, text);
@@ -40,7 +42,7 @@ fn at_least_ten_kinds_of_bad_input_are_refused_with_their_messages() {
                 p.to_str().unwrap(),
                 "--lockstep",
                 "--stack",
-                "badin",
+                &stack,
                 "--out",
                 dir().join("out").to_str().unwrap(),
             ],
@@ -141,14 +143,14 @@ fn at_least_ten_kinds_of_bad_input_are_refused_with_their_messages() {
     // Command-line arguments.
     let fig4 = sc.to_str().unwrap();
     refused(
-        &["run", fig4, "--time-scale", "0", "--stack", "badin"],
+        &["run", fig4, "--time-scale", "0", "--stack", &stack],
         &["--time-scale", "0"],
     );
     refused(
         &["design", "--law", "uhpc", "--ny", "4", "--ts", "-1"],
         &["--ts", "-1"],
     );
-    refused(&["setpoint", "NaN", "--stack", "badin"], &["NaN"]);
+    refused(&["setpoint", "NaN", "--stack", &stack], &["NaN"]);
     refused(&["soak", fig4, "--duration", "soon"], &["soon"]);
     refused(
         &[
