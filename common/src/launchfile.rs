@@ -23,7 +23,7 @@
 //! The scenario is referenced by path only (not inline), so that `hil simulate` and
 //! `hil run` read the very same file. The launcher always passes the standard arguments
 //! first: `--scenario FILE --stack NAME` to every process, the time flags
-//! (`--time-scale N` or `--lockstep`) to the monitor and the plant, and `--out DIR` to the
+//! (`--time-scale N` or `--lockstep`) to the monitor and the plant, and `--out DIR` to the plant and the
 //! monitor; `args` comes after them. Processes start in the order monitor, controller,
 //! plant, whatever the order in the file.
 //!

@@ -345,7 +345,12 @@ impl ModbusSpec {
 
 fn validate_signal(s: &SignalSpec, at: &str, origin: &str) -> Result<(), ConfigError> {
     let bad = |name: &str, value: String, why: &str| {
-        Err(ConfigError::invalid(origin, &format!("{at}.{name}"), value, why))
+        Err(ConfigError::invalid(
+            origin,
+            &format!("{at}.{name}"),
+            value,
+            why,
+        ))
     };
     if matches!(s.kind, RegisterKind::Coil | RegisterKind::DiscreteInput) {
         return bad(
@@ -379,7 +384,10 @@ fn validate_signal(s: &SignalSpec, at: &str, origin: &str) -> Result<(), ConfigE
         return bad(
             "word_order",
             "\"little\"".into(),
-            &format!("a {} has one register: word order applies to 32-bit types", s.data_type.as_str()),
+            &format!(
+                "a {} has one register: word order applies to 32-bit types",
+                s.data_type.as_str()
+            ),
         );
     }
     Ok(())
@@ -440,7 +448,10 @@ address = 10
         refused(
             "address = 10",
             "address = 0",
-            &["field `heartbeat.address` = 0", "overlaps u (registers 0..=0)"],
+            &[
+                "field `heartbeat.address` = 0",
+                "overlaps u (registers 0..=0)",
+            ],
         );
         // u (holding 0) and y (input 0) are in different tables: no overlap; but a holding
         // y at 0..=1 overlaps u at 0.
@@ -464,14 +475,22 @@ address = 10
             "[heartbeat]\nkind = \"discrete_input\"",
             &["`heartbeat.kind`", "holding"],
         );
-        refused("scale = 0.001", "scale = 0.0", &["`u.scale` = 0", "non-zero"]);
+        refused(
+            "scale = 0.001",
+            "scale = 0.0",
+            &["`u.scale` = 0", "non-zero"],
+        );
         refused("timeout_ms = 20", "timeout_ms = 0", &["`timeout_ms` = 0"]);
         refused(
             "backoff_max_ms = 1000",
             "backoff_max_ms = 10",
             &["`backoff_max_ms` = 10", ">= backoff_initial_ms = 50"],
         );
-        refused("u_min = -2.0", "u_min = 9.0", &["`u_min` = 9", "< u_max = 8"]);
+        refused(
+            "u_min = -2.0",
+            "u_min = 9.0",
+            &["`u_min` = 9", "< u_max = 8"],
+        );
         // i16 at 0.001 per count holds ±32.767: 40 does not fit.
         refused(
             "u_max = 8.0",
@@ -501,7 +520,13 @@ address = 10
     fn field_names_carry_the_table_path() {
         let mut m = with("", "").unwrap();
         m.u.scale = f64::NAN;
-        let e = m.validate("sc.toml", "plant.modbus").unwrap_err().to_string();
-        assert!(e.contains("sc.toml: field `plant.modbus.u.scale` = NaN"), "{e}");
+        let e = m
+            .validate("sc.toml", "plant.modbus")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("sc.toml: field `plant.modbus.u.scale` = NaN"),
+            "{e}"
+        );
     }
 }

@@ -138,6 +138,12 @@ pub struct Stats {
     pub compute_ns_max: u64,
     /// Time of the last deadline miss, ns (0 if none).
     pub last_miss_ns: u64,
+    /// Times the plant's watchdog put the actuator in its safe state (plant).
+    pub watchdog_trips: u64,
+    /// Periods the actuator spent in the safe state (plant).
+    pub safe_periods: u64,
+    /// Commands clamped to the actuator range (plant).
+    pub clamped_commands: u64,
     /// [`stats_source`].
     pub source: u32,
     /// 1 at the final stats sample of the process.
@@ -153,6 +159,6 @@ mod tests {
         assert_eq!(std::mem::size_of::<SensorSample>(), 64);
         assert_eq!(std::mem::size_of::<ActuatorCommand>(), 72);
         assert_eq!(std::mem::size_of::<Setpoint>(), 24);
-        assert_eq!(std::mem::size_of::<Stats>(), 88);
+        assert_eq!(std::mem::size_of::<Stats>(), 112);
     }
 }

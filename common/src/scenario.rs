@@ -320,6 +320,38 @@ pub struct PlantSpec {
     /// The device and its register map (`kind = "modbus"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modbus: Option<ModbusSpec>,
+    /// Actuator range [u_min, u_max] the plant enforces on every command, whatever the
+    /// controller sends (none: unbounded; a Modbus map adds its own limits).
+    #[serde(default)]
+    pub u_range: Option<[f64; 2]>,
+    /// The plant's watchdog: safe state after missed commands.
+    #[serde(default)]
+    pub watchdog: WatchdogSpec,
+}
+
+/// The plant's watchdog (`[plant.watchdog]`, see `hil_plant::watchdog`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WatchdogSpec {
+    /// Consecutive missed periods before the actuator goes to its safe state, >= 1.
+    #[serde(default = "default_watchdog_periods")]
+    pub periods: u32,
+    /// Safe actuator value (units of u); none: hold the last applied value.
+    #[serde(default)]
+    pub safe_value: Option<f64>,
+}
+
+fn default_watchdog_periods() -> u32 {
+    5
+}
+
+impl Default for WatchdogSpec {
+    fn default() -> Self {
+        Self {
+            periods: default_watchdog_periods(),
+            safe_value: None,
+        }
+    }
 }
 
 fn default_substeps() -> u32 {
@@ -343,6 +375,8 @@ impl Default for PlantSpec {
             x1_range: default_x1_range(),
             x2_range: default_x2_range(),
             modbus: None,
+            u_range: None,
+            watchdog: WatchdogSpec::default(),
         }
     }
 }
@@ -787,6 +821,43 @@ impl PlantSpec {
     /// Check parameters, initial state, sub-steps and ranges.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         self.params.validate(origin, "plant.params")?;
+        if let Some([lo, hi]) = self.u_range {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(ConfigError::invalid(
+                    origin,
+                    "plant.u_range",
+                    format!("[{lo}, {hi}]"),
+                    "must be [low, high] with finite low < high",
+                ));
+            }
+            if !(lo..=hi).contains(&self.u0) {
+                return Err(ConfigError::invalid(
+                    origin,
+                    "plant.u0",
+                    self.u0.to_string(),
+                    &format!("must lie in plant.u_range [{lo}, {hi}]"),
+                ));
+            }
+        }
+        if self.watchdog.periods == 0 {
+            return Err(ConfigError::invalid(
+                origin,
+                "plant.watchdog.periods",
+                "0".into(),
+                "must be >= 1 period",
+            ));
+        }
+        if let Some(v) = self.watchdog.safe_value {
+            let inside = self.u_range.is_none_or(|[lo, hi]| (lo..=hi).contains(&v));
+            if !v.is_finite() || !inside {
+                return Err(ConfigError::invalid(
+                    origin,
+                    "plant.watchdog.safe_value",
+                    v.to_string(),
+                    "must be finite and inside plant.u_range",
+                ));
+            }
+        }
         for (i, v) in self.x0.iter().enumerate() {
             if !v.is_finite() {
                 return Err(ConfigError::invalid(
@@ -904,7 +975,10 @@ mod tests {
         let e = Scenario::from_toml_str(&format!("{head}[plant]\nkind = \"modbus\"\n"), "m.toml")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("m.toml: field `plant.modbus` = (missing)"), "{e}");
+        assert!(
+            e.contains("m.toml: field `plant.modbus` = (missing)"),
+            "{e}"
+        );
         let map = "[plant.modbus]\nhost = \"127.0.0.1\"\nport = 5020\ntimeout_ms = 20\n\
                    backoff_initial_ms = 50\nbackoff_max_ms = 1000\nu_min = -2.0\nu_max = 8.0\n\
                    y = { kind = \"input\", address = 0, type = \"f32\" }\n\
@@ -921,11 +995,17 @@ mod tests {
         let e = Scenario::from_toml_str(&format!("{head}{map}"), "m.toml")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("`plant.modbus`") && e.contains("\"cstr\""), "{e}");
+        assert!(
+            e.contains("`plant.modbus`") && e.contains("\"cstr\""),
+            "{e}"
+        );
         let e = Scenario::from_toml_str(
             &format!(
                 "{head}[plant]\nkind = \"modbus\"\n{}",
-                map.replace("type = \"f32\" }\nheartbeat", "type = \"f32\", scale = 0.0 }\nheartbeat")
+                map.replace(
+                    "type = \"f32\" }\nheartbeat",
+                    "type = \"f32\", scale = 0.0 }\nheartbeat"
+                )
             ),
             "m.toml",
         )

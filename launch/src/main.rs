@@ -4,11 +4,14 @@
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod design;
 mod identify_cmd;
+mod probe;
 mod run;
 mod setpoint;
 mod simulate;
+mod soak;
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -28,8 +31,14 @@ enum Cmd {
     Run(run::Args),
     /// Change the setpoint of a running stack.
     Setpoint(setpoint::Args),
+    /// Run a stack for a long time and sample every process's memory and file descriptors.
+    Soak(soak::Args),
     /// Identify a CARMA model (ELS) from an excitation experiment or recorded data.
     Identify(identify_cmd::Args),
+    /// Read the mapped signals of a Modbus device once (raw registers, engineering values).
+    Probe(probe::Args),
+    /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`).
+    Bench(bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -39,7 +48,10 @@ fn main() -> std::process::ExitCode {
         Cmd::Simulate(a) => simulate::main(a),
         Cmd::Run(a) => run::main(a),
         Cmd::Setpoint(a) => setpoint::main(a),
+        Cmd::Soak(a) => soak::main(a),
         Cmd::Identify(a) => identify_cmd::main(a),
+        Cmd::Probe(a) => probe::main(a),
+        Cmd::Bench(a) => bench::main(a),
     };
     match result {
         Ok(code) => code,

@@ -77,7 +77,18 @@ impl SimResult {
 }
 
 /// Run a validated scenario.
+///
+/// A Modbus plant (`plant.kind = "modbus"`) is refused: it is the hardware, there is
+/// nothing to simulate offline.
 pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
+    if !sc.plant.kind.is_emulated() {
+        return Err(DesignError::field(
+            "plant.kind",
+            "\"modbus\"",
+            "a hardware plant cannot be simulated offline: run it with `hil run`, or simulate \
+             a copy of the scenario with kind = \"cstr\"",
+        ));
+    }
     let mut controller = Controller::from_scenario(sc)?;
     let mut plant = Emulator::from_scenario(sc);
     let (lambda, ny, d) = phi_params(sc);

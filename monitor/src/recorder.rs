@@ -147,6 +147,15 @@ pub struct ProcessTotals {
     pub lost_inputs: u64,
     /// Largest control-law cost, ns (controller).
     pub compute_ns_max: u64,
+    /// Watchdog trips to the safe state (plant): the alarm.
+    #[serde(default)]
+    pub watchdog_trips: u64,
+    /// Periods in the safe state (plant).
+    #[serde(default)]
+    pub safe_periods: u64,
+    /// Commands clamped to the actuator range (plant).
+    #[serde(default)]
+    pub clamped_commands: u64,
 }
 
 impl ProcessTotals {
@@ -158,6 +167,9 @@ impl ProcessTotals {
             rejected_inputs: s.rejected_inputs,
             lost_inputs: s.lost_inputs,
             compute_ns_max: s.compute_ns_max,
+            watchdog_trips: s.watchdog_trips,
+            safe_periods: s.safe_periods,
+            clamped_commands: s.clamped_commands,
         }
     }
 
@@ -169,6 +181,9 @@ impl ProcessTotals {
             rejected_inputs: self.rejected_inputs + o.rejected_inputs,
             lost_inputs: self.lost_inputs + o.lost_inputs,
             compute_ns_max: self.compute_ns_max.max(o.compute_ns_max),
+            watchdog_trips: self.watchdog_trips + o.watchdog_trips,
+            safe_periods: self.safe_periods + o.safe_periods,
+            clamped_commands: self.clamped_commands + o.clamped_commands,
         }
     }
 }

@@ -19,6 +19,7 @@ pub mod jacobian;
 pub mod modbus;
 pub mod noise;
 pub mod static_curve;
+pub mod watchdog;
 
 pub use backend::{Measurement, PlantBackend, PlantError};
 pub use cstr::{CstrState, arrhenius, derivative, reaction_rate, step_discrete, step_rk4};

@@ -15,32 +15,8 @@
 //! Whatever the controller sends, the actuator never receives NaN, ±∞, or a value outside
 //! its range.
 
-use serde::{Deserialize, Serialize};
-
-/// Configuration (`[plant.watchdog]` of a scenario).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WatchdogSpec {
-    /// Consecutive missed periods before the safe state, >= 1.
-    #[serde(default = "default_periods")]
-    pub periods: u32,
-    /// Safe actuator value (units of u); none: hold the last applied value.
-    #[serde(default)]
-    pub safe_value: Option<f64>,
-}
-
-fn default_periods() -> u32 {
-    5
-}
-
-impl Default for WatchdogSpec {
-    fn default() -> Self {
-        Self {
-            periods: default_periods(),
-            safe_value: None,
-        }
-    }
-}
+pub use hil_common::scenario::WatchdogSpec;
+use serde::Serialize;
 
 /// What the actuator is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

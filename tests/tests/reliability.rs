@@ -167,7 +167,7 @@ fn text(o: &Output) -> String {
 #[test]
 fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
     let case = Case::new("kill9");
-    let sc_path = case.scenario(3000, "");
+    let sc_path = case.scenario(3000, "[plant.watchdog]\nperiods = 3\nsafe_value = 0.2\n");
     let run = case.spawn_run(&sc_path, "100");
     let pid = case.pid_of("hil-controller");
     std::thread::sleep(Duration::from_millis(1000));
@@ -188,6 +188,14 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
         r["services"]
     );
 
+    // The watchdog fired during the outage and the report shows it.
+    let plant = &r["processes"]["plant"]["totals"];
+    assert!(
+        plant["watchdog_trips"].as_u64().unwrap() >= 1,
+        "watchdog: {plant}"
+    );
+    assert!(plant["safe_periods"].as_u64().unwrap() >= 1, "{plant}");
+
     // The re-entry: the first command of the new controller answers tick k_re.
     let recs = read_file(&case.out().join("samples.bin")).unwrap();
     let mut sensors = std::collections::BTreeMap::new();
@@ -201,6 +209,15 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
             _ => {}
         }
     }
+    let safe: Vec<_> = sensors
+        .values()
+        .filter(|s| s.flags & hil_common::samples::sensor_flags::SAFE_STATE != 0)
+        .collect();
+    assert!(!safe.is_empty(), "samples flagged SAFE_STATE");
+    assert!(
+        safe.iter().all(|s| s.u_applied == 0.2),
+        "the safe value was applied"
+    );
     let restart = cmds
         .windows(2)
         .position(|w| w[1].seq < w[0].seq)

@@ -85,7 +85,11 @@ impl StackRun<'_> {
                 a.push(self.dir.display().to_string());
                 a.extend(self.launch.time.flags());
             }
-            Role::Plant => a.extend(self.launch.time.flags()),
+            Role::Plant => {
+                a.push("--out".into());
+                a.push(self.dir.display().to_string());
+                a.extend(self.launch.time.flags());
+            }
             Role::Controller => {}
         }
         a.extend(spec.args.iter().cloned());

@@ -26,6 +26,12 @@
 //! arrived, and its u is applied exactly as received, so the trajectory equals the
 //! offline simulation bit for bit.
 //!
+//! The actuator's guard (`hil_plant::watchdog`, `[plant.watchdog]` and `plant.u_range` of
+//! the scenario): every command is checked (finite) and clamped to the actuator range; after
+//! `periods` missed commands in a row the actuator goes to its safe state (`safe_value`, or
+//! hold), the samples carry `SAFE_STATE`, the stats count the trips; the next valid command
+//! leaves it.
+//!
 //! The last tick carries `END_OF_RUN`. SIGINT/SIGTERM: the tick in hand completes
 //! (realtime: its command window too), then one final tick flagged `END_OF_RUN` is
 //! published, then the final stats; the process exits 0. Divergence: a sample with quality
@@ -38,14 +44,15 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use clap::Parser;
 use hil_common::Scenario;
-use hil_common::scenario::PlantKind;
 use hil_common::clock::{NS_PER_S, Ticker, now_ns, scaled_period_ns};
 use hil_common::samples::{
     ActuatorCommand, SensorSample, Stats, quality, sensor_flags, stats_source,
 };
+use hil_common::scenario::PlantKind;
 use hil_common::services::StackNames;
 use hil_common::transport::{Armed, Receiver, Sender, ShutdownFlag, Transport};
 use hil_plant::modbus::ModbusPlant;
+use hil_plant::watchdog::{ActuatorState, Watchdog};
 use hil_plant::{Emulator, PlantBackend, PlantError};
 
 /// Command-line arguments.
@@ -161,6 +168,10 @@ struct PlantLoop<P> {
     next_cmd_seq: Option<u64>,
     last_stats_ns: u64,
     inbox: Vec<ActuatorCommand>,
+    watchdog: Watchdog,
+    watchdog_periods: u32,
+    /// The safe value while in the safe state, NaN otherwise (for the log lines).
+    last_safe_u: f64,
 }
 
 /// The command input: the receiver and its listener, attached to a WaitSet once.
@@ -198,12 +209,29 @@ impl<P: ProcessBackend> PlantLoop<P> {
             let mut flags = 0;
             let mut cmd_arrival_ns = 0;
             if k > 0 {
-                match accepted.take() {
-                    Some(c) => {
-                        u_applied = c.u;
-                        cmd_arrival_ns = c.arrival_ns;
+                // The guard decides: a valid command (clamped to the actuator range), or
+                // hold, or — after `watchdog.periods` misses in a row — the safe state.
+                let offered = accepted.take();
+                let d = self.watchdog.decide(k, offered.map(|c| c.u), u_applied);
+                u_applied = d.u;
+                match offered {
+                    Some(c) if d.state == ActuatorState::Normal => cmd_arrival_ns = c.arrival_ns,
+                    _ => flags |= sensor_flags::DEADLINE_MISSED,
+                }
+                if d.state == ActuatorState::Safe {
+                    flags |= sensor_flags::SAFE_STATE;
+                    if !self.last_safe_u.is_finite() {
+                        eprintln!(
+                            "hil-plant: watchdog: no valid command for {} periods at tick {k}; actuator in its safe state u = {}",
+                            self.watchdog_periods, d.u
+                        );
                     }
-                    None => flags |= sensor_flags::DEADLINE_MISSED,
+                    self.last_safe_u = d.u;
+                } else if self.last_safe_u.is_finite() {
+                    eprintln!(
+                        "hil-plant: watchdog: valid commands again at tick {k}; safe state left"
+                    );
+                    self.last_safe_u = f64::NAN;
                 }
             }
             if k == final_tick {
@@ -344,6 +372,9 @@ impl<P: ProcessBackend> PlantLoop<P> {
             rejected_inputs: c.rejected_inputs,
             lost_inputs: c.lost_inputs,
             last_miss_ns: c.last_miss_ns,
+            watchdog_trips: self.watchdog.counters().trips,
+            safe_periods: self.watchdog.counters().safe_periods,
+            clamped_commands: self.watchdog.counters().clamped,
             source: stats_source::PLANT,
             final_sample: u32::from(final_sample),
             ..Default::default()
@@ -411,7 +442,6 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
                     plant.device()
                 ),
             }
-            plant.take_log();
             run_with(args, sc, plant)
         }
         PlantKind::Cstr | PlantKind::CstrRk4 => {
@@ -425,7 +455,11 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
 /// write on arrival, the tick's write-read-heartbeat), each bounded by the timeout, plus the
 /// guard must fit in one period.
 fn check_modbus_timing(args: &Args, sc: &Scenario, timing: &Timing) -> anyhow::Result<()> {
-    let m = sc.plant.modbus.as_ref().context("validated: kind = modbus has its table")?;
+    let m = sc
+        .plant
+        .modbus
+        .as_ref()
+        .context("validated: kind = modbus has its table")?;
     match *timing {
         Timing::Lockstep { .. } => bail!(
             "{}: a Modbus plant runs on the device's own clock: run it in real time or with \
@@ -496,6 +530,15 @@ fn run_with<P: ProcessBackend>(args: Args, sc: Scenario, plant: P) -> anyhow::Re
         next_cmd_seq: None,
         last_stats_ns: now_ns(),
         inbox: Vec::with_capacity(64),
+        watchdog: {
+            let [lo, hi] = sc
+                .plant
+                .u_range
+                .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+            Watchdog::new(sc.plant.watchdog, lo, hi)
+        },
+        watchdog_periods: sc.plant.watchdog.periods,
+        last_safe_u: f64::NAN,
     };
     let listener = commands
         .listener()
@@ -508,6 +551,7 @@ fn run_with<P: ProcessBackend>(args: Args, sc: Scenario, plant: P) -> anyhow::Re
     // Final stats whatever happened, then release every port before the node.
     let stats_result = lp.maybe_publish_stats(true);
     let c = lp.counters;
+    let wd = lp.watchdog.counters();
     drop(io);
     let PlantLoop {
         plant,
@@ -527,12 +571,15 @@ fn run_with<P: ProcessBackend>(args: Args, sc: Scenario, plant: P) -> anyhow::Re
     stats_result?;
     finished?;
     println!(
-        "hil-plant: {} ticks, {} deadline misses, {} stale commands, {} rejected, {} lost{}",
+        "hil-plant: {} ticks, {} deadline misses, {} stale commands, {} rejected, {} lost, {} watchdog trips ({} periods in the safe state), {} commands clamped{}",
         c.iterations,
         c.deadline_misses,
         c.stale_commands,
         c.rejected_inputs,
         c.lost_inputs,
+        wd.trips,
+        wd.safe_periods,
+        wd.clamped,
         if shutdown.is_raised() {
             format!(" (stopped by signal {})", shutdown.signal())
         } else {

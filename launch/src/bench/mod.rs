@@ -1,0 +1,54 @@
+//! `hil bench`: what the live stack costs, in benchmarks anyone can rerun.
+//!
+//! - `hil bench loop` (`round_trip.rs`): the plant → controller → plant round trip between
+//!   two processes over the stack's iceoryx2 transport, bare iceoryx2, the semaphore event
+//!   variant, a futex floor, UDP and a Unix datagram socket;
+//! - `hil bench scale` (`scale.rs`): how many stacks one host carries before the first
+//!   deadline miss, with CPU, resident memory and shared memory per stack.
+//!
+//! The bench re-executes itself for the other side of a round trip (`hil bench pong`,
+//! hidden), so it needs no other binary; `scale` runs `hil run` (itself) N times.
+
+mod futex;
+mod iox;
+mod link;
+mod machine;
+mod mode;
+mod ping;
+mod pong;
+mod report;
+mod round_trip;
+mod scale;
+mod sockets;
+mod wire;
+
+use std::process::ExitCode;
+
+use clap::Subcommand;
+
+/// Arguments of `hil bench`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    cmd: BenchCmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum BenchCmd {
+    /// Round trip plant → controller → plant between two processes, per transport.
+    Loop(round_trip::LoopArgs),
+    /// How many stacks one host carries; CPU, resident and shared memory per stack.
+    Scale(scale::ScaleArgs),
+    /// The controller side of `bench loop` (started by it).
+    #[command(hide = true)]
+    Pong(pong::PongArgs),
+}
+
+/// Entry point of `hil bench`.
+pub fn main(args: Args) -> anyhow::Result<ExitCode> {
+    match args.cmd {
+        BenchCmd::Loop(a) => round_trip::main(a),
+        BenchCmd::Scale(a) => scale::main(a),
+        BenchCmd::Pong(a) => pong::main(a),
+    }
+}

@@ -1,0 +1,475 @@
+//! `hil bench scale`: how many independent stacks one host carries before the first
+//! deadline miss, and what each costs in CPU, resident memory and shared memory.
+//!
+//! ```text
+//! hil bench scale [--scenario FILE] [--fast-stacks 1,2,3,4,6,8] [--fast-samples 5000]
+//!                 [--slow-stacks 1,8,16] [--slow-samples 100] [--out DIR]
+//! ```
+//!
+//! For each period (1 ms = `--time-scale 300`, then 0.3 s = real time) and each N of its
+//! list, N copies of `hil run SCENARIO --time-scale S --stack <unique>` run at once (the
+//! scenario with `samples` overridden). While they run, the bench samples every process of
+//! every stack twice (at 40 % and 80 % of the expected duration) from `/proc/<pid>/stat`
+//! (CPU, user + system) and `/proc/<pid>/status` (VmRSS), and sums the `/dev/shm` files of
+//! each stack's iceoryx2 prefix (`hil_<stack>_`). After the runs: each `report.json`'s
+//! `deadline_misses`, and the CPU of each whole stack from `wait4` (the `hil run` process
+//! and its reaped children). A period's list stops after the first N with a miss.
+//! Figures go to stdout and `DIR/scale.json` (default `target/bench/`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Stdio};
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use hil_common::clock::{NS_PER_S, now_ns};
+use hil_common::services::StackNames;
+use serde::Serialize;
+
+use super::machine::{Machine, loadavg};
+use super::ping::remove_domain;
+
+/// Arguments of `hil bench scale`.
+#[derive(Debug, clap::Args)]
+pub struct ScaleArgs {
+    /// Scenario every stack runs (its `samples` is overridden).
+    #[arg(long, default_value = "scenarios/demo.toml")]
+    pub scenario: PathBuf,
+    /// Stack counts at 1 ms (time scale 300), in increasing order.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8")]
+    pub fast_stacks: Vec<usize>,
+    /// Ticks per stack at 1 ms.
+    #[arg(long, default_value_t = 5_000)]
+    pub fast_samples: u64,
+    /// Stack counts at 0.3 s (real time), in increasing order (empty: skip).
+    #[arg(long, value_delimiter = ',', default_value = "1,8,16")]
+    pub slow_stacks: Vec<usize>,
+    /// Ticks per stack at 0.3 s.
+    #[arg(long, default_value_t = 100)]
+    pub slow_samples: u64,
+    /// Output directory of scale.json.
+    #[arg(long, default_value = "target/bench")]
+    pub out: PathBuf,
+}
+
+/// One process of one stack, sampled while it ran.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcSample {
+    /// `comm` (hil, hil-monitor, hil-controller, hil-plant).
+    pub name: String,
+    /// CPU between the two samples / wall time between them (1.0 = one core).
+    pub cpu_fraction: f64,
+    /// VmRSS at the second sample, KiB.
+    pub rss_kib: u64,
+}
+
+/// One stack of one step.
+#[derive(Debug, Clone, Serialize)]
+pub struct StackRow {
+    /// Stack name.
+    pub stack: String,
+    /// `hil run` exit code.
+    pub exit_code: i32,
+    /// `report.json` `samples`.
+    pub samples: u64,
+    /// `report.json` `deadline_misses`.
+    pub deadline_misses: u64,
+    /// `report.json` `lost_samples`.
+    pub lost_samples: u64,
+    /// `report.json` `latency.sensor_to_command_us.p99`, µs.
+    pub sensor_to_command_p99_us: f64,
+    /// CPU of the whole stack (hil run + its children, wait4), ms.
+    pub cpu_ms: f64,
+    /// That CPU per tick, µs.
+    pub cpu_us_per_tick: f64,
+    /// Processes sampled while running.
+    pub processes: Vec<ProcSample>,
+    /// Apparent size of the stack's `/dev/shm/hil_<stack>_*` files, KiB.
+    pub shm_kib: u64,
+    /// Their allocated size (blocks), KiB.
+    pub shm_allocated_kib: u64,
+    /// Number of those files.
+    pub shm_files: usize,
+}
+
+/// N stacks at one period.
+#[derive(Debug, Clone, Serialize)]
+pub struct Step {
+    /// Period, ms.
+    pub period_ms: f64,
+    /// `--time-scale`.
+    pub time_scale: f64,
+    /// Stacks at once.
+    pub stacks: usize,
+    /// Wall time of the step, s.
+    pub wall_s: f64,
+    /// Deadline misses of all stacks.
+    pub deadline_misses: u64,
+    /// Load average when the step started.
+    pub load_before: String,
+    /// Each stack.
+    pub rows: Vec<StackRow>,
+}
+
+/// The whole run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScaleReport {
+    /// Host.
+    pub machine: Machine,
+    /// The command line.
+    pub command: String,
+    /// Every step.
+    pub steps: Vec<Step>,
+    /// Per period (ms): the largest N with no deadline miss at all (`null`: even N = 1 missed).
+    pub max_stacks_without_miss: BTreeMap<String, Option<usize>>,
+}
+
+fn clk_tck() -> f64 {
+    // SAFETY: sysconf has no preconditions.
+    (unsafe { libc::sysconf(libc::_SC_CLK_TCK) }).max(1) as f64
+}
+
+/// (ppid, utime + stime in ticks) of a process from /proc/<pid>/stat.
+fn stat_of(pid: i32) -> Option<(i32, u64)> {
+    let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Fields after the `(comm)`: state ppid ... utime(14) stime(15).
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ppid = f.get(1)?.parse().ok()?;
+    let utime: u64 = f.get(11)?.parse().ok()?;
+    let stime: u64 = f.get(12)?.parse().ok()?;
+    Some((ppid, utime + stime))
+}
+
+fn comm_of(pid: i32) -> String {
+    std::fs::read_to_string(format!("/proc/{pid}/comm"))
+        .map(|s| s.trim().to_string())
+        .unwrap_or_default()
+}
+
+fn rss_kib(pid: i32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
+/// `root` and its children (one level: `hil run` starts the three processes directly).
+fn family(root: i32) -> Vec<i32> {
+    let mut pids = vec![root];
+    if let Ok(dir) = std::fs::read_dir("/proc") {
+        for e in dir.flatten() {
+            if let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok())
+                && stat_of(pid).is_some_and(|(ppid, _)| ppid == root)
+            {
+                pids.push(pid);
+            }
+        }
+    }
+    pids
+}
+
+/// CPU ticks per pid of the family of `root`, and the time read.
+fn snapshot(root: i32) -> (u64, BTreeMap<i32, u64>) {
+    let t = now_ns();
+    let m = family(root)
+        .into_iter()
+        .filter_map(|p| stat_of(p).map(|(_, c)| (p, c)))
+        .collect();
+    (t, m)
+}
+
+/// (apparent KiB, allocated KiB, files) of the stack's /dev/shm files.
+fn shm_of(names: &StackNames) -> (u64, u64, usize) {
+    use std::os::unix::fs::MetadataExt;
+    let (mut size, mut alloc, mut n) = (0, 0, 0);
+    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
+        for e in dir.flatten() {
+            if e.file_name()
+                .to_string_lossy()
+                .starts_with(&names.iox_prefix())
+                && let Ok(m) = e.metadata()
+            {
+                size += m.len();
+                alloc += m.blocks() * 512;
+                n += 1;
+            }
+        }
+    }
+    (size / 1024, alloc / 1024, n)
+}
+
+/// The scenario with `samples` replaced, written to `dir`.
+fn scenario_copy(src: &Path, samples: u64, dir: &Path) -> anyhow::Result<PathBuf> {
+    let text =
+        std::fs::read_to_string(src).with_context(|| format!("cannot read {}", src.display()))?;
+    let mut out = format!("samples = {samples}\n");
+    for line in text.lines() {
+        if !line.trim_start().starts_with("samples") {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, out)?;
+    Ok(p)
+}
+
+struct Running {
+    names: StackNames,
+    pid: i32,
+    out: PathBuf,
+}
+
+/// Run `n` stacks at once at `time_scale` for `samples` ticks.
+fn step(
+    n: usize,
+    time_scale: f64,
+    samples: u64,
+    scenario: &Path,
+    work: &Path,
+) -> anyhow::Result<Step> {
+    let exe = std::env::current_exe().context("cannot locate the running hil executable")?;
+    let period_s = 0.3 / time_scale;
+    let expected_ns = (samples as f64 * period_s * 1e9) as u64;
+    let load_before = loadavg();
+    let t0 = now_ns();
+    let mut running = Vec::new();
+    for i in 0..n {
+        let names = StackNames::new(&format!("s{}n{n}x{}_{i}", std::process::id(), time_scale))?;
+        let out = work.join(names.stack());
+        let child = Command::new(&exe)
+            .arg("run")
+            .arg(scenario)
+            .args(["--time-scale", &time_scale.to_string(), "--stack"])
+            .arg(names.stack())
+            .arg("--out")
+            .arg(&out)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .context("cannot start hil run")?;
+        running.push(Running {
+            names,
+            pid: child.id() as i32,
+            out,
+        });
+    }
+    // Two snapshots in the steady state (the processes start within ~100 ms).
+    let wait_until = |frac: f64| {
+        let t = t0 + 200_000_000 + (expected_ns as f64 * frac) as u64;
+        hil_common::clock::sleep_until_ns(t);
+    };
+    wait_until(0.4);
+    let first: Vec<_> = running.iter().map(|r| snapshot(r.pid)).collect();
+    wait_until(0.8);
+    let second: Vec<_> = running.iter().map(|r| snapshot(r.pid)).collect();
+    let mut procs: Vec<Vec<ProcSample>> = Vec::new();
+    let mut shm = Vec::new();
+    for (i, r) in running.iter().enumerate() {
+        let (ta, a) = &first[i];
+        let (tb, b) = &second[i];
+        let wall = (tb - ta) as f64 / 1e9;
+        procs.push(
+            b.iter()
+                .map(|(pid, cb)| {
+                    let ca = a.get(pid).copied().unwrap_or(*cb);
+                    ProcSample {
+                        name: comm_of(*pid),
+                        cpu_fraction: (cb - ca) as f64 / clk_tck() / wall,
+                        rss_kib: rss_kib(*pid),
+                    }
+                })
+                .collect(),
+        );
+        shm.push(shm_of(&r.names));
+    }
+    // Reap every stack (bounded: 3× the expected time plus 30 s, then SIGTERM).
+    let limit = t0 + 3 * expected_ns + 30 * NS_PER_S;
+    let mut exits: Vec<Option<(i32, libc::rusage)>> = vec![None; running.len()];
+    while exits.iter().any(Option::is_none) {
+        for (i, r) in running.iter().enumerate() {
+            if exits[i].is_some() {
+                continue;
+            }
+            let mut status = 0;
+            // SAFETY: an all-zero rusage is a valid value to be overwritten.
+            let mut ru: libc::rusage = unsafe { std::mem::zeroed() };
+            // SAFETY: wait4 on our own child with valid out-pointers.
+            if unsafe { libc::wait4(r.pid, &mut status, libc::WNOHANG, &mut ru) } == r.pid {
+                let code = if libc::WIFEXITED(status) {
+                    libc::WEXITSTATUS(status)
+                } else {
+                    128 + libc::WTERMSIG(status)
+                };
+                exits[i] = Some((code, ru));
+            } else if now_ns() > limit {
+                // SAFETY: kill(2) on our own unreaped child; hil run forwards it.
+                unsafe { libc::kill(r.pid, libc::SIGTERM) };
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let wall_s = (now_ns() - t0) as f64 / 1e9;
+    let mut rows = Vec::new();
+    for (i, r) in running.iter().enumerate() {
+        let (code, ru) = exits[i].expect("every stack was reaped");
+        let tv = |t: libc::timeval| t.tv_sec as f64 * 1e3 + t.tv_usec as f64 / 1e3;
+        let cpu_ms = tv(ru.ru_utime) + tv(ru.ru_stime);
+        let report: serde_json::Value = std::fs::read_to_string(r.out.join("report.json"))
+            .ok()
+            .and_then(|s| serde_json::from_str(&s).ok())
+            .unwrap_or(serde_json::Value::Null);
+        let u = |k: &str| report[k].as_u64().unwrap_or(0);
+        let got = u("samples");
+        rows.push(StackRow {
+            stack: r.names.stack().into(),
+            exit_code: code,
+            samples: got,
+            deadline_misses: u("deadline_misses"),
+            lost_samples: u("lost_samples"),
+            sensor_to_command_p99_us: report["latency"]["sensor_to_command_us"]["p99"]
+                .as_f64()
+                .unwrap_or(f64::NAN),
+            cpu_ms,
+            cpu_us_per_tick: cpu_ms * 1e3 / got.max(1) as f64,
+            processes: procs[i].clone(),
+            shm_kib: shm[i].0,
+            shm_allocated_kib: shm[i].1,
+            shm_files: shm[i].2,
+        });
+        remove_domain(&r.names);
+        let _ = std::fs::remove_dir_all(&r.out);
+    }
+    if let Some(bad) = rows.iter().find(|r| r.exit_code != 0 && r.samples == 0) {
+        bail!(
+            "stack `{}` failed (exit {}) without a report",
+            bad.stack,
+            bad.exit_code
+        );
+    }
+    Ok(Step {
+        period_ms: period_s * 1e3,
+        time_scale,
+        stacks: n,
+        wall_s,
+        deadline_misses: rows.iter().map(|r| r.deadline_misses).sum(),
+        load_before,
+        rows,
+    })
+}
+
+fn print_step(s: &Step) {
+    let n = s.rows.len().max(1) as f64;
+    let mean = |f: &dyn Fn(&StackRow) -> f64| s.rows.iter().map(f).sum::<f64>() / n;
+    let by_name = |name: &str| {
+        let v: Vec<&ProcSample> = s
+            .rows
+            .iter()
+            .flat_map(|r| r.processes.iter())
+            .filter(|p| p.name == name)
+            .collect();
+        let k = v.len().max(1) as f64;
+        (
+            v.iter().map(|p| p.cpu_fraction).sum::<f64>() / k * 100.0,
+            v.iter().map(|p| p.rss_kib).sum::<u64>() as f64 / k / 1024.0,
+        )
+    };
+    let (pc, pr) = by_name("hil-plant");
+    let (cc, cr) = by_name("hil-controller");
+    let (mc, mr) = by_name("hil-monitor");
+    let (hc, hr) = by_name("hil");
+    println!(
+        "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} % | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
+        s.period_ms,
+        s.stacks,
+        s.deadline_misses,
+        mean(&|r| r.cpu_us_per_tick),
+        mean(&|r| r.sensor_to_command_p99_us),
+        pc,
+        cc,
+        mc,
+        hc,
+        pr,
+        cr,
+        mr,
+        hr,
+        mean(&|r| r.shm_kib as f64),
+        mean(&|r| r.shm_allocated_kib as f64),
+        s.load_before
+    );
+}
+
+/// Entry point of `hil bench scale`.
+pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
+    let mut machine = Machine::probe();
+    let work = std::env::temp_dir().join(format!("hil-bench-scale-{}", std::process::id()));
+    std::fs::create_dir_all(&work)?;
+    println!(
+        "hil bench scale: {} CPUs ({}), load {}",
+        machine.nproc,
+        machine.cpu_model(),
+        machine.load_before
+    );
+    println!(
+        "\n| period | stacks | misses | CPU µs/tick/stack | s→c p99 µs | CPU plant/ctl/mon/hil | RSS plant/ctl/mon/hil | shm/stack | shm alloc KiB | load before |"
+    );
+    println!("|---|---:|---:|---:|---:|---|---|---:|---:|---|");
+    let mut steps = Vec::new();
+    let mut best = BTreeMap::new();
+    for (time_scale, samples, counts) in [
+        (300.0, args.fast_samples, &args.fast_stacks),
+        (1.0, args.slow_samples, &args.slow_stacks),
+    ] {
+        let scenario = {
+            let dir = work.join(format!("x{time_scale}"));
+            std::fs::create_dir_all(&dir)?;
+            scenario_copy(&args.scenario, samples, &dir)?
+        };
+        let mut ok: Option<usize> = None;
+        let mut key = String::new();
+        for &n in counts.iter() {
+            let s = step(n, time_scale, samples, &scenario, &work)?;
+            print_step(&s);
+            key = format!("{}", s.period_ms);
+            let missed = s.deadline_misses > 0;
+            steps.push(s);
+            if missed {
+                break;
+            }
+            ok = Some(n);
+        }
+        if !counts.is_empty() {
+            best.insert(key, ok);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&work);
+    machine.load_after = loadavg();
+    let report = ScaleReport {
+        machine,
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        steps,
+        max_stacks_without_miss: best,
+    };
+    std::fs::create_dir_all(&args.out)?;
+    let path = args.out.join("scale.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)? + "\n")
+        .with_context(|| format!("write {}", path.display()))?;
+    for (period, n) in &report.max_stacks_without_miss {
+        match n {
+            Some(n) => println!("at {period} ms: {n} stacks without a deadline miss"),
+            None => println!("at {period} ms: a deadline miss already with the first count"),
+        }
+    }
+    println!(
+        "load after: {}; wrote {}",
+        report.machine.load_after,
+        path.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

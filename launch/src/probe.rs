@@ -1,0 +1,203 @@
+//! `hil probe`: read the mapped signals of a Modbus device once and print raw registers and
+//! engineering values, to commission a register map by hand.
+//!
+//! ```text
+//! hil probe modbus://HOST[:PORT] --map FILE
+//! ```
+//!
+//! FILE is a scenario with a `[plant.modbus]` table or a map file of its own (the same keys
+//! at the top level). The URL's host and port replace the map's. Nothing is written: `u` and
+//! the heartbeat are read back from their holding registers. Exit 0 when every read
+//! succeeded, 1 otherwise.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use hil_common::Scenario;
+use hil_common::modbus_map::{DataType, ModbusSpec, SignalSpec, WordOrder};
+use hil_plant::modbus::backoff::Backoff;
+use hil_plant::modbus::codec::{decode, raw_from_words};
+use hil_plant::modbus::link::{Link, Op};
+
+/// Standard Modbus TCP port.
+const MODBUS_PORT: u16 = 502;
+
+/// Arguments of `hil probe`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The device: modbus://HOST[:PORT] (port 502 by default).
+    pub device: String,
+    /// Register map: a scenario with a [plant.modbus] table, or a map file (TOML).
+    #[arg(long)]
+    pub map: PathBuf,
+}
+
+/// `modbus://HOST[:PORT]` → (host, port).
+fn parse_device(url: &str) -> anyhow::Result<(String, u16)> {
+    let Some(rest) = url.strip_prefix("modbus://") else {
+        bail!("device `{url}`: expected modbus://HOST[:PORT]");
+    };
+    let rest = rest.trim_end_matches('/');
+    let (host, port) = match rest.rsplit_once(':') {
+        Some((h, p)) if !h.is_empty() && !p.contains(']') => {
+            let port: u16 = p
+                .parse()
+                .ok()
+                .filter(|&p| p > 0)
+                .with_context(|| format!("device `{url}`: port `{p}` is not 1..=65535"))?;
+            (h, port)
+        }
+        _ => (rest, MODBUS_PORT),
+    };
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    if host.is_empty() {
+        bail!("device `{url}`: no host");
+    }
+    Ok((host.to_string(), port))
+}
+
+/// The map in `path`: a scenario's `[plant.modbus]` or a map file of its own.
+fn load_map(path: &std::path::Path) -> anyhow::Result<ModbusSpec> {
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("{origin}: cannot read"))?;
+    let value: toml::Table =
+        toml::from_str(&text).with_context(|| format!("{origin}: not a TOML file"))?;
+    if value.contains_key("plant") || value.contains_key("controller") {
+        let sc = Scenario::from_toml_str(&text, &origin)?;
+        return sc
+            .plant
+            .modbus
+            .with_context(|| format!("{origin}: the scenario has no [plant.modbus] table"));
+    }
+    Ok(ModbusSpec::from_toml_str(&text, &origin)?)
+}
+
+fn describe(spec: &SignalSpec) -> String {
+    let r = spec.registers();
+    let regs = if r.len() == 1 {
+        format!("{}", r.start)
+    } else {
+        format!("{}..={}", r.start, r.end - 1)
+    };
+    let order = match (spec.data_type.words(), spec.word_order) {
+        (1, _) => "",
+        (_, WordOrder::Big) => " big",
+        (_, WordOrder::Little) => " little",
+    };
+    format!(
+        "{:<8} {:<8} {}{}",
+        spec.kind.as_str(),
+        regs,
+        spec.data_type.as_str(),
+        order
+    )
+}
+
+/// Entry point of `hil probe`.
+pub fn main(args: Args) -> anyhow::Result<ExitCode> {
+    let (host, port) = parse_device(&args.device)?;
+    let mut spec = load_map(&args.map)?;
+    spec.host = host;
+    spec.port = port;
+    spec.validate(&args.device, "")?;
+    let ms = |v: f64| Duration::from_secs_f64(v / 1e3);
+    let mut link = Link::new(
+        &spec.host,
+        spec.port,
+        spec.unit_id,
+        ms(spec.timeout_ms),
+        Backoff::new(ms(spec.backoff_initial_ms), ms(spec.backoff_max_ms)),
+    )?;
+    let heartbeat = SignalSpec {
+        kind: spec.heartbeat.kind,
+        address: spec.heartbeat.address,
+        data_type: DataType::U16,
+        word_order: WordOrder::Big,
+        scale: 1.0,
+        offset: 0.0,
+    };
+    let signals = [("y", spec.y), ("u", spec.u), ("heartbeat", heartbeat)];
+    let ops: Vec<Op> = signals
+        .iter()
+        .map(|(_, s)| Op::Read {
+            kind: s.kind,
+            address: s.address,
+            count: s.data_type.words(),
+        })
+        .collect();
+    println!(
+        "device {} unit {}, timeout {} ms",
+        link.addr(),
+        spec.unit_id,
+        spec.timeout_ms
+    );
+    let t0 = Instant::now();
+    let results = link.run(&ops);
+    let elapsed_us = t0.elapsed().as_secs_f64() * 1e6;
+    let mut failed = 0;
+    for ((name, s), result) in signals.iter().zip(results) {
+        let head = format!("{name:<10} {}", describe(s));
+        match result {
+            Ok(words) if words.len() == usize::from(s.data_type.words()) => {
+                let hex: Vec<String> = words.iter().map(|w| format!("0x{w:04X}")).collect();
+                println!(
+                    "{head:<40} raw [{}] = {}  →  {} = {}  (scale {}, offset {})",
+                    hex.join(" "),
+                    raw_from_words(s, &words),
+                    name,
+                    decode(s, &words),
+                    s.scale,
+                    s.offset
+                );
+            }
+            Ok(words) => {
+                failed += 1;
+                println!(
+                    "{head:<40} answered {} registers, {} expected",
+                    words.len(),
+                    s.data_type.words()
+                );
+            }
+            Err(e) => {
+                failed += 1;
+                println!("{head:<40} FAILED: {e}");
+            }
+        }
+    }
+    println!(
+        "limits     u in [{}, {}] (engineering units)",
+        spec.u_min, spec.u_max
+    );
+    println!("round trip {elapsed_us:.0} µs for {} reads", ops.len());
+    Ok(if failed == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn device_urls() {
+        assert_eq!(
+            parse_device("modbus://127.0.0.1:5020").unwrap(),
+            ("127.0.0.1".into(), 5020)
+        );
+        assert_eq!(
+            parse_device("modbus://plc.local").unwrap(),
+            ("plc.local".into(), 502)
+        );
+        assert_eq!(
+            parse_device("modbus://[::1]:1502").unwrap(),
+            ("::1".into(), 1502)
+        );
+        for bad in ["tcp://x:1", "modbus://", "modbus://h:0", "modbus://h:http"] {
+            assert!(parse_device(bad).is_err(), "{bad}");
+        }
+    }
+}

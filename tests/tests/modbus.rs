@@ -1,0 +1,518 @@
+//! End-to-end tests of the Modbus hardware bridge: `hil run` with the real processes and
+//! `[plant] kind = "modbus"`, against `tools/cstr_device.py`, an independent Modbus TCP
+//! implementation of the CSTR (pymodbus) on a free loopback port per test.
+//!
+//! The device integrates the reactor on its own clock at the scaled period (10 sub-steps
+//! per period: the continuous reactor eq (37) discretises) and logs every value written to
+//! its actuator register. pymodbus is installed on first use if it is missing (once per
+//! test process, behind a lock). Every stack has its own name and iceoryx2 domain, and its
+//! files are removed when the test passes.
+
+use std::io::Read;
+use std::net::{Ipv4Addr, TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use hil_common::services::StackNames;
+use hil_common::trajectory::{TrajectoryRow, read_csv};
+use hil_tests::{bin, workspace};
+use serde_json::Value;
+
+/// The pymodbus release the device emulator is written against.
+const PYMODBUS: &str = "3.16.1";
+/// Time scale of the runs: 0.3 s / 10 = a 30 ms period.
+const SCALE: f64 = 10.0;
+/// The device's period, s (the scaled tick period).
+const DEVICE_PERIOD_S: f64 = 0.3 / SCALE;
+/// Settled tracking tolerance, units of y: the emulator's (`hil simulate` fig4 test).
+const TOLERANCE: f64 = 1e-3;
+
+/// Install pymodbus once for this test process if `python3` does not have it.
+fn ensure_pymodbus() {
+    static READY: OnceLock<Result<(), String>> = OnceLock::new();
+    let r = READY.get_or_init(|| {
+        let check = format!("import pymodbus, sys; sys.exit(pymodbus.__version__ != '{PYMODBUS}')");
+        let has = Command::new("python3")
+            .args(["-c", &check])
+            .stderr(Stdio::null())
+            .status()
+            .map_err(|e| format!("python3 cannot run: {e}"))?;
+        if has.success() {
+            return Ok(());
+        }
+        let out = Command::new("python3")
+            .args(["-m", "pip", "install", "--quiet"])
+            .arg(format!("pymodbus=={PYMODBUS}"))
+            .output()
+            .map_err(|e| format!("pip cannot run: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "pip install pymodbus=={PYMODBUS} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ))
+        }
+    });
+    if let Err(e) = r {
+        panic!("the device emulator needs pymodbus: {e}");
+    }
+}
+
+/// A loopback port nobody listens on right now.
+fn free_port() -> u16 {
+    TcpListener::bind((Ipv4Addr::LOCALHOST, 0))
+        .and_then(|l| l.local_addr())
+        .expect("bind an ephemeral loopback port")
+        .port()
+}
+
+/// The pymodbus CSTR device on 127.0.0.1:`port`.
+struct Device {
+    port: u16,
+    dir: PathBuf,
+    child: Option<Child>,
+}
+
+impl Device {
+    fn start(dir: &Path, port: u16) -> Self {
+        ensure_pymodbus();
+        let mut d = Self {
+            port,
+            dir: dir.to_path_buf(),
+            child: None,
+        };
+        d.spawn();
+        d
+    }
+
+    fn log(&self) -> PathBuf {
+        self.dir.join("device-u.log")
+    }
+
+    fn spawn(&mut self) {
+        let out = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.dir.join("device.out"))
+            .unwrap();
+        let child = Command::new("python3")
+            .arg(workspace().join("tools/cstr_device.py"))
+            .arg(self.port.to_string())
+            .args(["--period", &DEVICE_PERIOD_S.to_string(), "--substeps", "10"])
+            .arg("--log")
+            .arg(self.log())
+            .arg("--state")
+            .arg(self.dir.join("device-state.json"))
+            .stdout(out.try_clone().unwrap())
+            .stderr(out)
+            .spawn()
+            .expect("python3 runs the device");
+        self.child = Some(child);
+        let t0 = Instant::now();
+        while TcpStream::connect((Ipv4Addr::LOCALHOST, self.port)).is_err() {
+            if let Some(status) = self.child.as_mut().unwrap().try_wait().unwrap() {
+                let mut text = String::new();
+                let _ = std::fs::File::open(self.dir.join("device.out"))
+                    .map(|mut f| f.read_to_string(&mut text));
+                panic!("the device exited ({status}):\n{text}");
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "the device does not listen on port {}",
+                self.port
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// SIGKILL, as a power cut or a crash would.
+    fn kill(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+
+    /// Every command the actuator received, in order (both lifetimes of the device).
+    fn written(&self) -> Vec<f64> {
+        std::fs::read_to_string(self.log())
+            .unwrap_or_default()
+            .lines()
+            .map(|l| {
+                let v = l.split(',').nth(1).expect("t_s,u");
+                v.trim()
+                    .parse::<f64>()
+                    .unwrap_or_else(|e| panic!("device log line `{l}`: {e}"))
+            })
+            .collect()
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+
+/// One test's stack name, directory and cleanup.
+struct Case {
+    names: StackNames,
+    dir: PathBuf,
+}
+
+impl Case {
+    fn new(test: &str) -> Self {
+        let names = StackNames::new(&format!("m{}_{test}", std::process::id())).unwrap();
+        let dir = std::env::temp_dir().join(format!("hil-modbus-{}", names.stack()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Self { names, dir }
+    }
+
+    /// A UHPC (Ny = 18, λ = 10, fig 4's tuning) scenario on the device at `port`.
+    fn scenario(
+        &self,
+        port: u16,
+        samples: u64,
+        steps: &str,
+        u_max: f64,
+        extra_map: &str,
+    ) -> PathBuf {
+        let text = format!(
+            "name = \"modbus\"\nsamples = {samples}\n\
+             [controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10.0\n\
+             [reference]\nsteps = {steps}\n\
+             [plant]\nkind = \"modbus\"\n\
+             [plant.modbus]\nhost = \"127.0.0.1\"\nport = {port}\nunit_id = 1\ntimeout_ms = 10\n\
+             backoff_initial_ms = 30\nbackoff_max_ms = 300\nu_min = -2.0\nu_max = {u_max}\n\
+             y = {{ kind = \"input\", address = 0, type = \"f32\", word_order = \"big\" }}\n\
+             u = {{ kind = \"holding\", address = 0, type = \"f32\" }}\n\
+             heartbeat = {{ kind = \"holding\", address = {} }}\n",
+            if extra_map.is_empty() {
+                "10"
+            } else {
+                extra_map
+            }
+        );
+        let p = self.dir.join("scenario.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// A launch file running the scenario (`hil run` passes its run directory to the plant,
+    /// which writes `modbus.json` there).
+    fn launch(&self, _out: &Path) -> PathBuf {
+        let text = format!(
+            "stack = \"{}\"\nscenario = \"scenario.toml\"\n",
+            self.names.stack()
+        );
+        let p = self.dir.join("launch.toml");
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn run_command(&self, out: &Path) -> Command {
+        let mut c = Command::new(bin("hil"));
+        c.arg("run")
+            .arg(self.launch(out))
+            .args(["--time-scale", &SCALE.to_string(), "--out"])
+            .arg(out);
+        c
+    }
+}
+
+impl Drop for Case {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept {} for inspection", self.dir.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name()
+                    .to_string_lossy()
+                    .starts_with(&self.names.iox_prefix())
+                {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
+    }
+}
+
+fn check(out: &Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what} failed ({}):\nstdout:\n{}\nstderr:\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn json(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn count(v: &Value, path: &str) -> u64 {
+    let x = path.split('.').fold(v, |x, p| &x[p]);
+    x.as_u64()
+        .unwrap_or_else(|| panic!("field {path} is not a count: {x}"))
+}
+
+fn trajectory(dir: &Path) -> Vec<TrajectoryRow> {
+    read_csv(&std::fs::read_to_string(dir.join("trajectory.csv")).unwrap()).unwrap()
+}
+
+/// Every written command is finite and inside [lo, hi]; returns the largest.
+fn assert_actuator_safe(written: &[f64], lo: f64, hi: f64) -> f64 {
+    assert!(!written.is_empty(), "the device received no command");
+    for (i, u) in written.iter().enumerate() {
+        assert!(
+            u.is_finite() && (lo..=hi).contains(u),
+            "write {i} to the actuator was {u}, outside [{lo}, {hi}]"
+        );
+    }
+    written.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn print_round_trip(m: &Value, what: &str) {
+    let r = &m["round_trip_us"];
+    eprintln!(
+        "{what}: modbus round trip µs p50 {} p90 {} p99 {} max {} ({} exchanges)",
+        r["p50"], r["p90"], r["p99"], r["max"], r["count"]
+    );
+}
+
+#[test]
+fn the_loop_tracks_the_setpoint_through_the_device_like_through_the_emulator() {
+    let case = Case::new("track");
+    let port = free_port();
+    let device = Device::start(&case.dir, port);
+    let n = 1000;
+    let sc = case.scenario(
+        port,
+        n,
+        "[{ t = 0.0, value = 1.0 }, { t = 150.0, value = 3.0 }]",
+        8.0,
+        "",
+    );
+    let out = case.dir.join("run");
+    check(
+        &case.run_command(&out).output().unwrap(),
+        "hil run (modbus)",
+    );
+    let rows = trajectory(&out);
+    assert_eq!(rows.len() as u64, n);
+    // Settled before the step (149.7 s) and at the end (299.7 s), on both branches.
+    for (k, want) in [(499usize, 1.0), (999, 3.0)] {
+        assert!(
+            (rows[k].y - want).abs() < TOLERANCE,
+            "y({k}) = {} (want {want})",
+            rows[k].y
+        );
+    }
+    let report = json(&out.join("report.json"));
+    assert_eq!(count(&report, "samples"), n);
+    assert_eq!(count(&report, "lost_samples"), 0);
+    let m = json(&out.join("modbus.json"));
+    print_round_trip(&m, "tracking");
+    assert_eq!(count(&m, "counters.ticks"), n);
+    // Every bad read the bridge counted reached the monitor flagged, and the rest were good.
+    let failed = count(&m, "counters.failed_reads");
+    assert_eq!(count(&report, "quality.bad_read"), failed);
+    assert_eq!(count(&m, "counters.good_reads") + failed, n);
+    assert!(failed < n / 20, "{failed} failed reads in {n} ticks");
+    // A round trip is timed when the write, the read and the heartbeat all completed.
+    let (exchanges, good) = (
+        count(&m, "round_trip_us.count"),
+        count(&m, "counters.good_reads"),
+    );
+    let failed_writes = count(&m, "counters.failed_writes");
+    assert!(
+        exchanges <= good && exchanges + failed_writes >= good,
+        "{exchanges} exchanges, {good} good reads, {failed_writes} failed writes"
+    );
+    let written = device.written();
+    assert!(
+        written.len() as u64 >= n,
+        "{} writes for {n} ticks",
+        written.len()
+    );
+    assert_actuator_safe(&written, -2.0, 8.0);
+    // The device still runs: the probe reads the map back, heartbeat included (tick k
+    // writes k + 1, so after the run it holds n unless the last writes failed).
+    let probe = Command::new(bin("hil"))
+        .args(["probe", &format!("modbus://127.0.0.1:{port}"), "--map"])
+        .arg(&sc)
+        .output()
+        .unwrap();
+    check(&probe, "hil probe");
+    let text = String::from_utf8_lossy(&probe.stdout);
+    let hb: u64 = text
+        .lines()
+        .find_map(|l| l.split("heartbeat = ").nth(1))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no heartbeat in the probe output:\n{text}"));
+    assert!(
+        hb <= n && hb + 10 >= n,
+        "heartbeat register {hb} after {n} ticks"
+    );
+    assert!(
+        text.contains("y = 3") || text.contains("y = 2.99"),
+        "{text}"
+    );
+}
+
+#[test]
+fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
+    let case = Case::new("outage");
+    let port = free_port();
+    let mut device = Device::start(&case.dir, port);
+    let n = 1200;
+    // The bridge's u_max clamps the peak of the 1 → 3 transient (about 1.19); 1.125 is an
+    // f32, so the clamped value reaches the device exactly.
+    let u_max = 1.125;
+    case.scenario(
+        port,
+        n,
+        "[{ t = 0.0, value = 1.0 }, { t = 30.0, value = 3.0 }]",
+        u_max,
+        "",
+    );
+    let out = case.dir.join("run");
+    let mut run = case
+        .run_command(&out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Two writes per tick: kill the device around tick 700, when the loop has settled at 3.
+    let t0 = Instant::now();
+    while device.written().len() < 1400 {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the loop does not run"
+        );
+        assert!(run.try_wait().unwrap().is_none(), "hil run ended early");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    device.kill();
+    let killed_at = device.written().len();
+    std::thread::sleep(Duration::from_millis(1500));
+    device.spawn();
+    let output = run.wait_with_output().unwrap();
+    check(&output, "hil run (modbus, device restarted)");
+    let rows = trajectory(&out);
+    assert_eq!(rows.len() as u64, n);
+    assert!(rows.iter().all(|r| r.y.is_finite() && r.u.is_finite()));
+    assert!(
+        (rows[n as usize - 1].y - 3.0).abs() < TOLERANCE,
+        "y at the end = {} (want 3 after the recovery)",
+        rows[n as usize - 1].y
+    );
+    let report = json(&out.join("report.json"));
+    let m = json(&out.join("modbus.json"));
+    print_round_trip(&m, "outage");
+    // 1.5 s without a device is 50 ticks of 30 ms; every one of them published as bad.
+    let bad = count(&report, "bad_quality_samples");
+    assert!(
+        bad >= 30,
+        "only {bad} bad-quality samples for a 1.5 s outage"
+    );
+    assert_eq!(count(&report, "quality.bad_read"), bad);
+    assert_eq!(count(&m, "counters.failed_reads"), bad);
+    assert!(count(&m, "link.reconnects") >= 1, "{m}");
+    assert!(count(&m, "counters.failed_writes") >= 30, "{m}");
+    assert!(m["counters"]["last_error"].is_string(), "{m}");
+    let plant_log = std::fs::read_to_string(out.join("plant.log")).unwrap();
+    assert!(plant_log.contains("reconnected at k = "), "{plant_log}");
+    // The controller held its output while the samples were bad.
+    assert!(
+        count(&report, "loop_counts.held_commands") >= bad,
+        "{report}"
+    );
+    let written = device.written();
+    assert!(
+        written.len() > killed_at + 200,
+        "the restarted device got few writes"
+    );
+    let top = assert_actuator_safe(&written, -2.0, u_max);
+    assert_eq!(top, u_max, "the transient was clamped at u_max");
+    assert!(count(&m, "counters.clamped_commands") >= 1, "{m}");
+}
+
+#[test]
+fn malformed_maps_and_offline_or_lockstep_runs_are_refused_clearly() {
+    let case = Case::new("refuse");
+    let port = free_port();
+    // The heartbeat on register 1 overlaps u (holding 0..=1).
+    let bad = case.scenario(port, 100, "[{ t = 0.0, value = 1.0 }]", 8.0, "1");
+    let out = Command::new(bin("hil"))
+        .args(["run"])
+        .arg(&bad)
+        .args(["--time-scale", "10", "--stack"])
+        .arg(case.names.stack())
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("scenario.toml: field `plant.modbus.heartbeat.address` = 1")
+            && err.contains("overlaps u (registers 0..=1) in the holding table"),
+        "{err}"
+    );
+    let good = case.scenario(port, 100, "[{ t = 0.0, value = 1.0 }]", 8.0, "");
+    let out = Command::new(bin("hil"))
+        .arg("simulate")
+        .arg(&good)
+        .arg("--out")
+        .arg(case.dir.join("sim"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("field `plant.kind` = \"modbus\"")
+            && err.contains("cannot be simulated offline"),
+        "{err}"
+    );
+    let out = Command::new(bin("hil-plant"))
+        .arg("--scenario")
+        .arg(&good)
+        .args(["--stack", case.names.stack(), "--lockstep"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("not --lockstep"), "{err}");
+    // A map file of its own that writes the actuator to an input register.
+    let map = case.dir.join("map.toml");
+    std::fs::write(
+        &map,
+        "host = \"127.0.0.1\"\nport = 502\ntimeout_ms = 10\nbackoff_initial_ms = 30\n\
+         backoff_max_ms = 300\nu_min = -2.0\nu_max = 8.0\n\
+         y = { kind = \"input\", address = 0, type = \"f32\" }\n\
+         u = { kind = \"input\", address = 4, type = \"i16\", scale = 0.001 }\n\
+         heartbeat = { kind = \"holding\", address = 10 }\n",
+    )
+    .unwrap();
+    let out = Command::new(bin("hil"))
+        .args(["probe", &format!("modbus://127.0.0.1:{port}"), "--map"])
+        .arg(&map)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("field `u.kind` = \"input\"") && err.contains("holding register"),
+        "{err}"
+    );
+}
