@@ -2,9 +2,12 @@
 //! the actuator command u(k) of the scenario's law.
 //!
 //! ```text
-//! hil-controller --scenario FILE --stack NAME [--wake event|busy]
+//! hil-controller --scenario FILE --stack NAME [--wake event|busy|predictive] [--margin-us M]
 //! ```
 //!
+//! `--wake predictive` sleeps until M µs before the next sample is due (the plant's period and
+//! phase come from the samples' scheduled times) and then polls, falling back to the event
+//! when a sample is late or in lockstep.
 //! `--wake event` (default) sleeps in a WaitSet on the sensor event; `--wake busy` polls the
 //! sensor service (lowest latency, takes one core). On each sample: t_recv = now,
 //! `controller.step(k, y)` timed with `now_ns()` around it, publish the command, notify.
@@ -27,7 +30,7 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::{Parser, ValueEnum};
 use hil_common::Scenario;
-use hil_common::clock::{NS_PER_S, now_ns};
+use hil_common::clock::{NS_PER_S, now_ns, sleep_until_ns};
 use hil_common::samples::{
     ActuatorCommand, SensorSample, Setpoint, Stats, command_flags, quality, sensor_flags,
     stats_source,
@@ -43,6 +46,10 @@ enum Wake {
     Event,
     /// Poll the sensor service in a loop (one core busy).
     Busy,
+    /// Sleep until `--margin-us` before the next sample is due (the plant's clock is known
+    /// from the samples' scheduled times), then poll for it; fall back to the event when it
+    /// is late, and in lockstep.
+    Predictive,
 }
 
 /// Command-line arguments.
@@ -62,6 +69,9 @@ struct Args {
     /// How to wait for sensor samples.
     #[arg(long, value_enum, default_value_t = Wake::Event)]
     wake: Wake,
+    /// Predictive wake-up: how long before the next sample is due to start polling, µs.
+    #[arg(long, default_value_t = 100)]
+    margin_us: u64,
 }
 
 /// Longest sleep on the sensor event, so that the shutdown flag and setpoints are seen.
@@ -87,6 +97,11 @@ struct ControlLoop {
     last_stats_ns: u64,
     inbox: Vec<SensorSample>,
     setpoint_inbox: Vec<Setpoint>,
+    /// Predictive wake-up: polling margin, the plant's period and the next due time, ns.
+    margin_ns: u64,
+    period_ns: Option<u64>,
+    last_sched: Option<(u64, u64)>,
+    next_due_ns: Option<u64>,
 }
 
 /// The inputs: sensor samples (their listener attached to a WaitSet once) and setpoints.
@@ -103,10 +118,12 @@ impl ControlLoop {
             if self.shutdown.is_raised() {
                 return Ok(false);
             }
-            if self.wake == Wake::Event {
-                io.armed.wait(WAIT_SLICE)?;
-            } else {
-                std::hint::spin_loop();
+            match self.wake {
+                Wake::Event => {
+                    io.armed.wait(WAIT_SLICE)?;
+                }
+                Wake::Busy => std::hint::spin_loop(),
+                Wake::Predictive => self.predictive_wait(io)?,
             }
             self.apply_setpoints(io)?;
             self.inbox.clear();
@@ -121,6 +138,15 @@ impl ControlLoop {
                 let s = self.inbox[i];
                 self.answer(&s)?;
                 end |= s.flags & sensor_flags::END_OF_RUN != 0;
+            }
+            if self.wake == Wake::Predictive {
+                if let Some(s) = self.inbox.last().copied() {
+                    self.learn_schedule(&s);
+                    // The plant notified too: consume it, the next wait is a sleep.
+                    if let Some(l) = io.sensor.listener() {
+                        l.drain()?;
+                    }
+                }
             }
             self.maybe_publish_stats(false)?;
             if end {
@@ -160,6 +186,40 @@ impl ControlLoop {
             newest.u_applied
         );
         self.inbox.len() - 1
+    }
+
+    /// Predictive wake-up: the next sample is due at t_sched(k) + T, T from the last two
+    /// samples' scheduled times. Sleep (absolute) until `margin` before it, then return so
+    /// that the caller polls; once the sample is more than 2·`margin` late, or without a
+    /// schedule (start, lockstep), sleep on the event instead.
+    fn predictive_wait(&mut self, io: &Inputs) -> anyhow::Result<()> {
+        let now = now_ns();
+        match self.next_due_ns {
+            Some(due) if now + self.margin_ns < due => {
+                let until = (due - self.margin_ns).min(now + WAIT_SLICE.as_nanos() as u64);
+                sleep_until_ns(until);
+            }
+            Some(due) if now <= due + 2 * self.margin_ns => std::hint::spin_loop(),
+            _ => {
+                io.armed.wait(WAIT_SLICE)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Learn the plant's schedule from an answered sample.
+    fn learn_schedule(&mut self, s: &SensorSample) {
+        if s.t_sched_ns == 0 {
+            self.next_due_ns = None;
+            return;
+        }
+        if let Some((k0, t0)) = self.last_sched {
+            if s.k > k0 && s.t_sched_ns > t0 {
+                self.period_ns = Some((s.t_sched_ns - t0) / (s.k - k0));
+            }
+        }
+        self.last_sched = Some((s.k, s.t_sched_ns));
+        self.next_due_ns = self.period_ns.map(|p| s.t_sched_ns + p);
     }
 
     fn apply_setpoints(&mut self, io: &Inputs) -> anyhow::Result<()> {
@@ -265,6 +325,10 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         last_stats_ns: now_ns(),
         inbox: Vec::with_capacity(64),
         setpoint_inbox: Vec::new(),
+        margin_ns: args.margin_us * 1_000,
+        period_ns: None,
+        last_sched: None,
+        next_due_ns: None,
     };
     let listener = sensor
         .listener()

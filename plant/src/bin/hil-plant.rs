@@ -3,7 +3,7 @@
 //! (`[plant] kind = "modbus"`), and publishes one sensor sample per tick.
 //!
 //! ```text
-//! hil-plant --scenario FILE --stack NAME [--time-scale N | --lockstep] [--guard-us G] [--out DIR]
+//! hil-plant --scenario FILE --stack NAME [--time-scale N | --lockstep] [--guard-us G] [--spin-us S] [--out DIR]
 //! ```
 //!
 //! Modbus: the bridge (`hil_plant::modbus`) writes each command as soon as it is accepted
@@ -44,7 +44,7 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use clap::Parser;
 use hil_common::Scenario;
-use hil_common::clock::{NS_PER_S, Ticker, now_ns, scaled_period_ns};
+use hil_common::clock::{NS_PER_S, Ticker, now_ns, scaled_period_ns, sleep_until_ns};
 use hil_common::samples::{
     ActuatorCommand, SensorSample, Stats, quality, sensor_flags, stats_source,
 };
@@ -82,6 +82,10 @@ struct Args {
     /// Lockstep only: give up when no command arrives for this long, seconds.
     #[arg(long, default_value_t = 10.0)]
     lockstep_timeout_s: f64,
+    /// Sleep until this long before each tick, then spin to the exact instant, µs (0: sleep
+    /// to the tick; the wake-up latency of an idle CPU then adds to the tick lateness).
+    #[arg(long, default_value_t = 0)]
+    spin_us: u64,
     /// Directory for the backend's exit report (`modbus.json` for a Modbus plant).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -170,6 +174,8 @@ struct PlantLoop<P> {
     inbox: Vec<ActuatorCommand>,
     watchdog: Watchdog,
     watchdog_periods: u32,
+    /// Spin this long before each tick instead of sleeping to it, ns (0: sleep).
+    spin_ns: u64,
     /// The safe value while in the safe state, NaN otherwise (for the log lines).
     last_safe_u: f64,
 }
@@ -201,8 +207,17 @@ impl<P: ProcessBackend> PlantLoop<P> {
             }
             let t_sched_ns = match self.timing {
                 Timing::Clocked { ticker, .. } => {
-                    ticker.wait_for(k);
-                    ticker.deadline_ns(k)
+                    let t_k = ticker.deadline_ns(k);
+                    if self.spin_ns > 0 {
+                        // Sleep until just before the tick, then spin to the exact instant.
+                        sleep_until_ns(t_k.saturating_sub(self.spin_ns));
+                        while now_ns() < t_k {
+                            std::hint::spin_loop();
+                        }
+                    } else {
+                        ticker.wait_for(k);
+                    }
+                    t_k
                 }
                 Timing::Lockstep { .. } => 0,
             };
@@ -538,6 +553,7 @@ fn run_with<P: ProcessBackend>(args: Args, sc: Scenario, plant: P) -> anyhow::Re
             Watchdog::new(sc.plant.watchdog, lo, hi)
         },
         watchdog_periods: sc.plant.watchdog.periods,
+        spin_ns: args.spin_us * 1_000,
         last_safe_u: f64::NAN,
     };
     let listener = commands
