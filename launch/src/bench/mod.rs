@@ -44,6 +44,18 @@ enum BenchCmd {
     Pong(pong::PongArgs),
 }
 
+/// The running `hil` executable. If it was rebuilt while the bench runs, the kernel reports
+/// the old file as `<path> (deleted)`; the new binary at `<path>` is used then.
+pub(crate) fn self_exe() -> anyhow::Result<std::path::PathBuf> {
+    let exe = std::env::current_exe()
+        .map_err(|e| anyhow::anyhow!("cannot locate the running hil executable: {e}"))?;
+    let s = exe.to_string_lossy();
+    Ok(match s.strip_suffix(" (deleted)") {
+        Some(p) => std::path::PathBuf::from(p),
+        None => exe,
+    })
+}
+
 /// Entry point of `hil bench`.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     match args.cmd {

@@ -231,7 +231,7 @@ impl Pong {
         scenario: &Path,
         cpu: Option<usize>,
     ) -> anyhow::Result<Self> {
-        let exe = std::env::current_exe().context("cannot locate the running hil executable")?;
+        let exe = super::self_exe()?;
         let mut cmd = Command::new(exe);
         if let Some(cpu) = cpu {
             cmd.args(["bench", "pong", "--cpu", &cpu.to_string()]);

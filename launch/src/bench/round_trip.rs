@@ -63,6 +63,18 @@ pub fn main(args: LoopArgs) -> anyhow::Result<ExitCode> {
     } else {
         args.mode.clone()
     };
+    // Two spinners on one CPU hand over only when the scheduler preempts one of them
+    // (milliseconds per hop): not a transport figure, and 100,000 of them take minutes.
+    let (modes, skipped): (Vec<Mode>, Vec<Mode>) = modes
+        .into_iter()
+        .partition(|m| !(args.placement == Placement::Same && m.spins()));
+    for m in &skipped {
+        println!(
+            "skipping {}: both sides spin, which one CPU cannot run at once",
+            m.name()
+        );
+    }
+    anyhow::ensure!(!modes.is_empty(), "no mode left to measure");
     anyhow::ensure!(args.period_us > 0, "--period-us must be > 0");
     anyhow::ensure!(args.rounds > 0, "--rounds must be > 0");
     let plan = Plan {

@@ -13,7 +13,8 @@
 //! (CPU, user + system) and `/proc/<pid>/status` (VmRSS), and sums the `/dev/shm` files of
 //! each stack's iceoryx2 prefix (`hil_<stack>_`). After the runs: each `report.json`'s
 //! `deadline_misses`, and the CPU of each whole stack from `wait4` (the `hil run` process
-//! and its reaped children). A period's list stops after the first N with a miss.
+//! and its reaped children). Every N of a list runs; the count "before the first miss" is
+//! the largest N below the first one that missed.
 //! Figures go to stdout and `DIR/scale.json` (default `target/bench/`).
 
 use std::collections::BTreeMap;
@@ -120,7 +121,8 @@ pub struct ScaleReport {
     pub command: String,
     /// Every step.
     pub steps: Vec<Step>,
-    /// Per period (ms): the largest N with no deadline miss at all (`null`: even N = 1 missed).
+    /// Per period (ms): the largest N before the first step with a deadline miss (`null`:
+    /// the first step already missed).
     pub max_stacks_without_miss: BTreeMap<String, Option<usize>>,
 }
 
@@ -233,7 +235,7 @@ fn step(
     scenario: &Path,
     work: &Path,
 ) -> anyhow::Result<Step> {
-    let exe = std::env::current_exe().context("cannot locate the running hil executable")?;
+    let exe = super::self_exe()?;
     let period_s = 0.3 / time_scale;
     let expected_ns = (samples as f64 * period_s * 1e9) as u64;
     let load_before = loadavg();
@@ -432,17 +434,17 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
             scenario_copy(&args.scenario, samples, &dir)?
         };
         let mut ok: Option<usize> = None;
+        let mut missed = false;
         let mut key = String::new();
         for &n in counts.iter() {
             let s = step(n, time_scale, samples, &scenario, &work)?;
             print_step(&s);
             key = format!("{}", s.period_ms);
-            let missed = s.deadline_misses > 0;
-            steps.push(s);
-            if missed {
-                break;
+            missed |= s.deadline_misses > 0;
+            if !missed {
+                ok = Some(n);
             }
-            ok = Some(n);
+            steps.push(s);
         }
         if !counts.is_empty() {
             best.insert(key, ok);
