@@ -560,44 +560,44 @@ impl Scenario {
                 "must be a finite number >= 0",
             );
         }
-        if let Some(ny) = c.ny {
-            if ny < self.model.d {
-                return bad(
-                    "controller.ny",
-                    ny.to_string(),
-                    &format!("must be >= the delay d = {}", self.model.d),
-                );
-            }
+        if let Some(ny) = c.ny
+            && ny < self.model.d
+        {
+            return bad(
+                "controller.ny",
+                ny.to_string(),
+                &format!("must be >= the delay d = {}", self.model.d),
+            );
         }
         if let (Some(nu), ny) = (c.nu, c.ny) {
             if nu == 0 {
                 return bad("controller.nu", "0".into(), "must be >= 1");
             }
-            if let Some(ny) = ny {
-                if nu > ny {
-                    return bad(
-                        "controller.nu",
-                        nu.to_string(),
-                        &format!("must be <= ny = {ny}"),
-                    );
-                }
+            if let Some(ny) = ny
+                && nu > ny
+            {
+                return bad(
+                    "controller.nu",
+                    nu.to_string(),
+                    &format!("must be <= ny = {ny}"),
+                );
             }
         }
         for (name, v) in [("kp", c.kp), ("ki", c.ki), ("kd", c.kd)] {
-            if let Some(v) = v {
-                if !v.is_finite() {
-                    return bad(
-                        &format!("controller.{name}"),
-                        v.to_string(),
-                        "must be finite",
-                    );
-                }
+            if let Some(v) = v
+                && !v.is_finite()
+            {
+                return bad(
+                    &format!("controller.{name}"),
+                    v.to_string(),
+                    "must be finite",
+                );
             }
         }
-        if let Some(tf) = c.tf {
-            if !(tf.is_finite() && tf > 0.0) {
-                return bad("controller.tf", tf.to_string(), "must be > 0 seconds");
-            }
+        if let Some(tf) = c.tf
+            && !(tf.is_finite() && tf > 0.0)
+        {
+            return bad("controller.tf", tf.to_string(), "must be > 0 seconds");
         }
         c.limits.validate(origin)?;
         self.plant.validate(origin)?;
@@ -633,10 +633,10 @@ impl Scenario {
             if x.hold == 0 {
                 return bad("excitation.hold", "0".into(), "must be >= 1 sample");
             }
-            if let Some(o) = x.offset {
-                if !o.is_finite() {
-                    return bad("excitation.offset", o.to_string(), "must be finite");
-                }
+            if let Some(o) = x.offset
+                && !o.is_finite()
+            {
+                return bad("excitation.offset", o.to_string(), "must be finite");
             }
         }
         for (i, e) in self.events.iter().enumerate() {
@@ -760,36 +760,36 @@ impl Limits {
             ("u_max", self.u_max),
             ("du_max", self.du_max),
         ] {
-            if let Some(v) = v {
-                if v.is_nan() {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        &format!("controller.limits.{name}"),
-                        v.to_string(),
-                        "must be a number",
-                    ));
-                }
-            }
-        }
-        if let (Some(lo), Some(hi)) = (self.u_min, self.u_max) {
-            if lo > hi {
+            if let Some(v) = v
+                && v.is_nan()
+            {
                 return Err(ConfigError::invalid(
                     origin,
-                    "controller.limits.u_min",
-                    lo.to_string(),
-                    &format!("must be <= u_max = {hi}"),
+                    &format!("controller.limits.{name}"),
+                    v.to_string(),
+                    "must be a number",
                 ));
             }
         }
-        if let Some(r) = self.du_max {
-            if r <= 0.0 {
-                return Err(ConfigError::invalid(
-                    origin,
-                    "controller.limits.du_max",
-                    r.to_string(),
-                    "must be > 0",
-                ));
-            }
+        if let (Some(lo), Some(hi)) = (self.u_min, self.u_max)
+            && lo > hi
+        {
+            return Err(ConfigError::invalid(
+                origin,
+                "controller.limits.u_min",
+                lo.to_string(),
+                &format!("must be <= u_max = {hi}"),
+            ));
+        }
+        if let Some(r) = self.du_max
+            && r <= 0.0
+        {
+            return Err(ConfigError::invalid(
+                origin,
+                "controller.limits.du_max",
+                r.to_string(),
+                "must be > 0",
+            ));
         }
         Ok(())
     }
@@ -888,7 +888,7 @@ impl PlantSpec {
             ("plant.x1_range", self.x1_range),
             ("plant.x2_range", self.x2_range),
         ] {
-            if !(r[0] < r[1]) {
+            if r[0].partial_cmp(&r[1]) != Some(std::cmp::Ordering::Less) {
                 return Err(ConfigError::invalid(
                     origin,
                     name,

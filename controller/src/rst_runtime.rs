@@ -126,24 +126,24 @@ impl RstRuntime {
         let mut u = u_law;
         let mut du = du_law;
         let mut sat = false;
-        if let Some(m) = self.limits.du_max {
-            if du.abs() > m {
-                du = du.signum() * m;
-                u = self.u_prev + du;
-                sat = true;
-            }
+        if let Some(m) = self.limits.du_max
+            && du.abs() > m
+        {
+            du = du.signum() * m;
+            u = self.u_prev + du;
+            sat = true;
         }
-        if let Some(hi) = self.limits.u_max {
-            if u > hi {
-                u = hi;
-                sat = true;
-            }
+        if let Some(hi) = self.limits.u_max
+            && u > hi
+        {
+            u = hi;
+            sat = true;
         }
-        if let Some(lo) = self.limits.u_min {
-            if u < lo {
-                u = lo;
-                sat = true;
-            }
+        if let Some(lo) = self.limits.u_min
+            && u < lo
+        {
+            u = lo;
+            sat = true;
         }
         if sat {
             du = u - self.u_prev;

@@ -94,8 +94,10 @@ fn state_space_and_diophantine_agree_on_the_paper_model_for_ny_1_to_200() {
         assert_routes_agree(&m, ny);
     }
     // and on the positional (CARMA) model
-    let mut spec = ModelSpec::default();
-    spec.incremental = false;
+    let spec = ModelSpec {
+        incremental: false,
+        ..ModelSpec::default()
+    };
     let m = Carma::from_spec(&spec).unwrap();
     for ny in 1..=200 {
         assert_routes_agree(&m, ny);

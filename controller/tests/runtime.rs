@@ -29,8 +29,8 @@ fn run(
     n: u64,
 ) -> Vec<(f64, f64)> {
     let mut rt = RstRuntime::new(law, limits, 0.0);
-    let mut y_hist = vec![0.0; 4];
-    let mut u_hist = vec![0.0; 4];
+    let mut y_hist = [0.0; 4];
+    let mut u_hist = [0.0; 4];
     let mut out = Vec::new();
     for k in 0..n {
         // A y = q^-1 B u
@@ -38,8 +38,8 @@ fn run(
         for i in 1..model.a.len() {
             y -= model.a.coeff(i) * y_hist[i - 1];
         }
-        for i in 0..model.b.len() {
-            y += model.b.coeff(i) * u_hist[i];
+        for (i, u) in u_hist.iter().enumerate().take(model.b.len()) {
+            y += model.b.coeff(i) * u;
         }
         let it = rt.step(k, y, refs);
         y_hist.rotate_right(1);

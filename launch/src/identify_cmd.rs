@@ -103,10 +103,10 @@ pub fn load_records(path: &Path) -> Result<Records> {
                 (true, _, _) => start = Some(k),
                 (false, _, _) => start = None,
             }
-            if let (true, Some(s)) = (ok, start) {
-                if k + 1 - s > best.1 - best.0 {
-                    best = (s, k + 1);
-                }
+            if let (true, Some(s)) = (ok, start)
+                && k + 1 - s > best.1 - best.0
+            {
+                best = (s, k + 1);
             }
             prev = Some(k);
         }

@@ -415,7 +415,7 @@ impl Recorder {
         };
         self.indices.push(&row);
         self.rows.push(row);
-        if self.completed % self.plot_stride == 0 {
+        if self.completed.is_multiple_of(self.plot_stride) {
             self.plot_rows.push(row);
             if self.plot_rows.len() > PLOT_ROWS {
                 let mut i = 0;

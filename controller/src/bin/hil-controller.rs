@@ -139,13 +139,13 @@ impl ControlLoop {
                 self.answer(&s)?;
                 end |= s.flags & sensor_flags::END_OF_RUN != 0;
             }
-            if self.wake == Wake::Predictive {
-                if let Some(s) = self.inbox.last().copied() {
-                    self.learn_schedule(&s);
-                    // The plant notified too: consume it, the next wait is a sleep.
-                    if let Some(l) = io.sensor.listener() {
-                        l.drain()?;
-                    }
+            if self.wake == Wake::Predictive
+                && let Some(s) = self.inbox.last().copied()
+            {
+                self.learn_schedule(&s);
+                // The plant notified too: consume it, the next wait is a sleep.
+                if let Some(l) = io.sensor.listener() {
+                    l.drain()?;
                 }
             }
             self.maybe_publish_stats(false)?;
@@ -213,10 +213,11 @@ impl ControlLoop {
             self.next_due_ns = None;
             return;
         }
-        if let Some((k0, t0)) = self.last_sched {
-            if s.k > k0 && s.t_sched_ns > t0 {
-                self.period_ns = Some((s.t_sched_ns - t0) / (s.k - k0));
-            }
+        if let Some((k0, t0)) = self.last_sched
+            && s.k > k0
+            && s.t_sched_ns > t0
+        {
+            self.period_ns = Some((s.t_sched_ns - t0) / (s.k - k0));
         }
         self.last_sched = Some((s.k, s.t_sched_ns));
         self.next_due_ns = self.period_ns.map(|p| s.t_sched_ns + p);

@@ -77,18 +77,18 @@ pub fn design(model: &Carma, spec: &ControllerSpec, ts: f64) -> Result<RstLaw, D
     match spec.law {
         LawKind::Uhpc => design_uhpc(model, need_ny("uhpc")?, spec.lambda, LawKind::Uhpc),
         LawKind::Gmv | LawKind::Mv => {
-            if let Some(ny) = spec.ny {
-                if ny != model.d {
-                    return Err(DesignError::field(
-                        "controller.ny",
-                        ny,
-                        format!(
-                            "{} fixes Ny = d = {}; use uhpc for longer horizons",
-                            spec.law.as_str(),
-                            model.d
-                        ),
-                    ));
-                }
+            if let Some(ny) = spec.ny
+                && ny != model.d
+            {
+                return Err(DesignError::field(
+                    "controller.ny",
+                    ny,
+                    format!(
+                        "{} fixes Ny = d = {}; use uhpc for longer horizons",
+                        spec.law.as_str(),
+                        model.d
+                    ),
+                ));
             }
             if spec.law == LawKind::Mv && spec.lambda != 0.0 {
                 return Err(DesignError::field(
