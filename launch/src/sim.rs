@@ -32,27 +32,13 @@ pub struct SimResult {
     pub diverged_reason: Option<String>,
 }
 
-/// `indices.json`: the indices and the divergence time.
+/// `indices.json`: the indices (ise, iae, isu, tvc, var_du, var_u, var_y, var_phi, samples)
+/// and the divergence time.
 #[derive(Debug, Clone, Serialize)]
 pub struct IndicesFile {
-    /// ISE (eq 33).
-    pub ise: f64,
-    /// IAE (eq 34).
-    pub iae: f64,
-    /// ISU (eq 35).
-    pub isu: f64,
-    /// TVC (eq 36).
-    pub tvc: f64,
-    /// Variance of Δu.
-    pub var_du: f64,
-    /// Variance of u.
-    pub var_u: f64,
-    /// Variance of y.
-    pub var_y: f64,
-    /// Variance of φ.
-    pub var_phi: f64,
-    /// Samples counted.
-    pub samples: u64,
+    /// The indices of the completed samples.
+    #[serde(flatten)]
+    pub indices: PerformanceIndices,
     /// Divergence time, seconds, or null.
     pub diverged_at_s: Option<f64>,
 }
@@ -60,17 +46,8 @@ pub struct IndicesFile {
 impl SimResult {
     /// The content of `indices.json`.
     pub fn indices_file(&self) -> IndicesFile {
-        let i = &self.indices;
         IndicesFile {
-            ise: i.ise,
-            iae: i.iae,
-            isu: i.isu,
-            tvc: i.tvc,
-            var_du: i.var_du,
-            var_u: i.var_u,
-            var_y: i.var_y,
-            var_phi: i.var_phi,
-            samples: i.samples,
+            indices: self.indices,
             diverged_at_s: self.diverged_at_s,
         }
     }

@@ -35,3 +35,53 @@ pub fn workspace() -> PathBuf {
         .expect("tests/ is a workspace member")
         .to_path_buf()
 }
+
+/// A test's own stack: a unique stack name (`<tag><pid>_<test>`, so its own service names
+/// and iceoryx2 domain) and a scratch directory. Dropping it removes the directory (kept
+/// when the test panicked, for inspection) and every iceoryx2 file of the stack's domain,
+/// so parallel tests and leftovers of killed runs never collide.
+pub struct StackDir {
+    /// The stack's names.
+    pub names: hil_common::services::StackNames,
+    /// Scratch directory of the test.
+    pub dir: PathBuf,
+}
+
+impl StackDir {
+    /// A fresh stack `<tag><pid>_<test>` with an empty directory.
+    pub fn new(tag: &str, test: &str) -> Self {
+        let names =
+            hil_common::services::StackNames::new(&format!("{tag}{}_{test}", std::process::id()))
+                .expect("a valid stack name");
+        let dir = std::env::temp_dir().join(format!("hil-test-{}", names.stack()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("scratch directory");
+        Self { names, dir }
+    }
+
+    /// The stack name.
+    pub fn stack(&self) -> &str {
+        self.names.stack()
+    }
+}
+
+impl Drop for StackDir {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept {} for inspection", self.dir.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
+            for e in entries.flatten() {
+                if e.file_name()
+                    .to_string_lossy()
+                    .starts_with(&self.names.iox_prefix())
+                {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
+    }
+}

@@ -11,22 +11,8 @@ use std::process::Command;
 
 use serde_json::Value;
 
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    exe.parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps/<test>")
-        .to_path_buf()
-}
-
 fn hil() -> PathBuf {
-    let p = bin_dir().join("hil");
-    assert!(
-        p.is_file(),
-        "{} is missing: build the workspace binaries first (`cargo build --bins`, same profile)",
-        p.display()
-    );
-    p
+    hil_tests::bin("hil")
 }
 
 fn fig4() -> PathBuf {

@@ -16,35 +16,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-use hil_common::services::{ServiceId, StackNames};
+use hil_common::services::ServiceId;
 use hil_common::transport::{alive_nodes, missing_services};
 use serde_json::Value;
 
-/// `target/<profile>/`, where the workspace's binaries are.
-fn bin_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable path");
-    exe.parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps/<test>")
-        .to_path_buf()
-}
-
-fn bin(name: &str) -> PathBuf {
-    let p = bin_dir().join(name);
-    assert!(
-        p.is_file(),
-        "{} is missing: build the workspace binaries first (`cargo build --bins`, same profile)",
-        p.display()
-    );
-    p
-}
-
-fn workspace() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tests/ is a workspace member")
-        .to_path_buf()
-}
+use hil_tests::{StackDir, bin, workspace};
 
 /// scenarios/fig4.toml (UHPC Ny = 18, λ = 10), or the test copy if the lead's is absent.
 fn fig4() -> PathBuf {
@@ -56,23 +32,19 @@ fn fig4() -> PathBuf {
     }
 }
 
-/// One test's stack name, output directory and cleanup.
-struct Case {
-    names: StackNames,
-    dir: PathBuf,
+/// One test's stack, directory and cleanup (see [`StackDir`]).
+struct Case(StackDir);
+
+impl std::ops::Deref for Case {
+    type Target = StackDir;
+    fn deref(&self) -> &StackDir {
+        &self.0
+    }
 }
 
 impl Case {
     fn new(test: &str) -> Self {
-        let names = StackNames::new(&format!("e{}_{test}", std::process::id())).unwrap();
-        let dir = std::env::temp_dir().join(format!("hil-e2e-{}", names.stack()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self { names, dir }
-    }
-
-    fn stack(&self) -> &str {
-        self.names.stack()
+        Self(StackDir::new("e", test))
     }
 
     /// A scenario file: fig4 with `samples` ticks and `extra` TOML appended (new tables).
@@ -93,27 +65,6 @@ impl Case {
 
     fn out(&self, name: &str) -> PathBuf {
         self.dir.join(name)
-    }
-}
-
-impl Drop for Case {
-    fn drop(&mut self) {
-        if std::thread::panicking() {
-            eprintln!("kept {} for inspection", self.dir.display());
-        } else {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                if e.file_name()
-                    .to_string_lossy()
-                    .starts_with(&self.names.iox_prefix())
-                {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
     }
 }
 

@@ -15,9 +15,8 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use hil_common::services::StackNames;
 use hil_common::trajectory::{TrajectoryRow, read_csv};
-use hil_tests::{bin, workspace};
+use hil_tests::{StackDir, bin, workspace};
 use serde_json::Value;
 
 /// The pymodbus release the device emulator is written against.
@@ -157,19 +156,19 @@ impl Drop for Device {
     }
 }
 
-/// One test's stack name, directory and cleanup.
-struct Case {
-    names: StackNames,
-    dir: PathBuf,
+/// One test's stack, directory and cleanup (see [`StackDir`]).
+struct Case(StackDir);
+
+impl std::ops::Deref for Case {
+    type Target = StackDir;
+    fn deref(&self) -> &StackDir {
+        &self.0
+    }
 }
 
 impl Case {
     fn new(test: &str) -> Self {
-        let names = StackNames::new(&format!("m{}_{test}", std::process::id())).unwrap();
-        let dir = std::env::temp_dir().join(format!("hil-modbus-{}", names.stack()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self { names, dir }
+        Self(StackDir::new("m", test))
     }
 
     /// A UHPC (Ny = 18, λ = 10, fig 4's tuning) scenario on the device at `port`.
@@ -221,27 +220,6 @@ impl Case {
             .args(["--time-scale", &SCALE.to_string(), "--out"])
             .arg(out);
         c
-    }
-}
-
-impl Drop for Case {
-    fn drop(&mut self) {
-        if std::thread::panicking() {
-            eprintln!("kept {} for inspection", self.dir.display());
-        } else {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                if e.file_name()
-                    .to_string_lossy()
-                    .starts_with(&self.names.iox_prefix())
-                {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
     }
 }
 

@@ -2,31 +2,28 @@
 //! stale resources after kill -9, and a short soak.
 
 use hil_common::Scenario;
-use hil_common::services::StackNames;
 use hil_controller::Controller;
 use hil_monitor::record::{Sample, read_file};
-use hil_tests::{bin, workspace};
+use hil_tests::{StackDir, bin, workspace};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-/// One test's stack, directory and cleanup (iceoryx2 files of its prefix included).
-struct Case {
-    names: StackNames,
-    dir: PathBuf,
+/// One test's stack (see [`StackDir`]); dropping it also kills any process of the stack
+/// a failed test left behind.
+struct Case(StackDir);
+
+impl std::ops::Deref for Case {
+    type Target = StackDir;
+    fn deref(&self) -> &StackDir {
+        &self.0
+    }
 }
 
 impl Case {
     fn new(test: &str) -> Self {
-        let names = StackNames::new(&format!("r{}_{test}", std::process::id())).unwrap();
-        let dir = std::env::temp_dir().join(format!("hil-rel-{}", names.stack()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        Self { names, dir }
-    }
-    fn stack(&self) -> &str {
-        self.names.stack()
+        Self(StackDir::new("r", test))
     }
     /// fig4 with `samples` ticks.
     fn scenario(&self, samples: u64, extra: &str) -> PathBuf {
@@ -86,20 +83,6 @@ impl Drop for Case {
                 std::thread::sleep(Duration::from_millis(10));
             }
         }
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.dir);
-        }
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                if e.file_name()
-                    .to_string_lossy()
-                    .starts_with(&self.names.iox_prefix())
-                {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
     }
 }
 
