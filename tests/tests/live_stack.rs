@@ -357,3 +357,50 @@ fn two_stacks_side_by_side_do_not_talk_to_each_other() {
     assert!(first(&ta).starts_with("0,1,"), "{}", first(&ta));
     assert!(first(&tb).starts_with("0,2,"), "{}", first(&tb));
 }
+
+#[test]
+fn a_setpoint_changed_while_running_is_tracked_and_held() {
+    let case = Case::new("setpoint");
+    let sc = case.scenario("sp.toml", 2000, "");
+    let out = case.out("run");
+    let mut run = Command::new(bin("hil"))
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--time-scale",
+            "100",
+            "--stack",
+            case.stack(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Wait until the stack is up, then move the reference to 2.0 (open-loop-unstable branch).
+    let t0 = Instant::now();
+    while missing_services(&case.names, &[ServiceId::Ready("plant".into())])
+        .map(|m| !m.is_empty())
+        .unwrap_or(true)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "the stack never came up"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let sp = hil(&["setpoint", "2.0", "--stack", case.stack()]);
+    check(&sp, "hil setpoint");
+    assert!(String::from_utf8_lossy(&sp.stdout).contains("tracks y_r = 2"));
+    assert!(run.wait().unwrap().success());
+    let rows = hil_common::trajectory::read_csv(
+        &std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
+    )
+    .unwrap();
+    let last = rows.last().unwrap();
+    // The override holds over the schedule's later steps (3.0 at 150 s, 5.0 at 400 s).
+    assert_eq!(last.y_r, 2.0);
+    assert!((last.y - 2.0).abs() < 1e-3, "y = {}", last.y);
+}
