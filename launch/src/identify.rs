@@ -53,16 +53,7 @@ pub fn experiments(
     sc: &Scenario,
     excitation: ExcitationSpec,
 ) -> Result<(Records, Records), String> {
-    let mut est = sc.clone();
-    est.excitation = Some(excitation);
-    let mut val = est.clone();
-    val.excitation = Some(ExcitationSpec {
-        seed: excitation.seed.wrapping_add(1),
-        ..excitation
-    });
-    for s in &mut val.reference.steps {
-        s.value *= 1.05;
-    }
+    let (est, val) = experiment_scenarios(sc, excitation);
     let run = |s: &Scenario| -> Result<Records, String> {
         let r = crate::sim::simulate(s).map_err(|e| e.to_string())?;
         if let (Some(t), Some(why)) = (r.diverged_at_s, r.diverged_reason) {
@@ -73,6 +64,22 @@ pub fn experiments(
         Ok(Records::from_rows(&r.rows))
     };
     Ok((run(&est)?, run(&val)?))
+}
+
+/// The two scenarios of an experiment: estimation (the excitation as given) and validation
+/// (next PRBS seed, reference × 1.05).
+pub fn experiment_scenarios(sc: &Scenario, excitation: ExcitationSpec) -> (Scenario, Scenario) {
+    let mut est = sc.clone();
+    est.excitation = Some(excitation);
+    let mut val = est.clone();
+    val.excitation = Some(ExcitationSpec {
+        seed: excitation.seed.wrapping_add(1),
+        ..excitation
+    });
+    for s in &mut val.reference.steps {
+        s.value *= 1.05;
+    }
+    (est, val)
 }
 
 /// What `identify.json` holds.

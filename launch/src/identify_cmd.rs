@@ -64,6 +64,17 @@ pub struct Args {
     /// ELS initial covariance P(0) = p0·I.
     #[arg(long, default_value_t = 1e4)]
     pub p0: f64,
+    /// Run the two experiments on the live stack (`hil run`, on whatever plant the file
+    /// names: emulator or hardware bridge) instead of the offline emulator; implied by a
+    /// launch file. The runs go to OUT/estimation and OUT/validation.
+    #[arg(long)]
+    pub live: bool,
+    /// Live experiments: run N times faster than real time (not for hardware).
+    #[arg(long)]
+    pub time_scale: Option<f64>,
+    /// Live experiments: stack name.
+    #[arg(long, default_value = "identify")]
+    pub stack: String,
     /// Output directory: model.toml, identify.json, identify.md, fit.svg.
     #[arg(long)]
     pub out: PathBuf,
@@ -119,6 +130,49 @@ pub fn load_records(path: &Path) -> Result<Records> {
     bail!("{name}: expected a scenario (.toml), a trajectory.csv or a samples.bin")
 }
 
+/// Run the estimation and validation experiments with `hil run` and read their samples.
+fn live_experiments(
+    a: &Args,
+    launch: Option<&hil_common::launchfile::LaunchFile>,
+    sc: &Scenario,
+    x: ExcitationSpec,
+) -> Result<(Records, Records)> {
+    let (est, val) = hil_launch::identify::experiment_scenarios(sc, x);
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create", a.out.display()))?;
+    let mut out = Vec::new();
+    for (name, s) in [("estimation", est), ("validation", val)] {
+        let scenario = a.out.join(format!("{name}-scenario.toml"));
+        std::fs::write(&scenario, toml::to_string(&s)?)?;
+        let file = match launch {
+            Some(l) => {
+                let f = a.out.join(format!("{name}-launch.toml"));
+                std::fs::write(&f, l.to_toml(&scenario.display().to_string()))?;
+                f
+            }
+            None => scenario,
+        };
+        let dir = a.out.join(name);
+        let code = crate::run::main(crate::run::Args {
+            file,
+            time_scale: a.time_scale,
+            lockstep: false,
+            out: Some(dir.clone()),
+            stack: Some(a.stack.clone()),
+        })?;
+        if code != ExitCode::SUCCESS {
+            bail!(
+                "the {name} run failed (see {}); no model identified",
+                dir.display()
+            );
+        }
+        out.push(load_records(&dir.join("samples.bin"))?);
+    }
+    let val = out.pop().expect("two runs");
+    let est = out.pop().expect("two runs");
+    Ok((est, val))
+}
+
 /// Entry point of `hil identify`.
 pub fn main(a: Args) -> Result<ExitCode> {
     let orders = Orders {
@@ -132,8 +186,21 @@ pub fn main(a: Args) -> Result<ExitCode> {
         p0: a.p0,
         ..ElsOptions::default()
     };
-    let (est, val, source) = if a.input.extension().is_some_and(|e| e == "toml") {
-        let mut sc = Scenario::from_file(&a.input)?;
+    let is_toml = a.input.extension().is_some_and(|e| e == "toml");
+    let launch = if is_toml {
+        let text = std::fs::read_to_string(&a.input)
+            .with_context(|| format!("{}: cannot read", a.input.display()))?;
+        hil_common::launchfile::looks_like_launch_file(&text)
+            .then(|| hil_common::launchfile::LaunchFile::from_file(&a.input))
+            .transpose()?
+    } else {
+        None
+    };
+    let (est, val, source) = if is_toml {
+        let scenario_path = launch
+            .as_ref()
+            .map_or(a.input.clone(), |l| l.scenario.clone());
+        let mut sc = Scenario::from_file(&scenario_path)?;
         if let Some(n) = a.samples {
             sc.samples = n;
         }
@@ -156,8 +223,11 @@ pub fn main(a: Args) -> Result<ExitCode> {
         };
         sc.excitation = Some(x);
         sc.validate("command line")?;
-        let (e, v) =
-            experiments(&sc, x).map_err(|e| anyhow::anyhow!("{}: {e}", a.input.display()))?;
+        let (e, v) = if a.live || launch.is_some() {
+            live_experiments(&a, launch.as_ref(), &sc, x)?
+        } else {
+            experiments(&sc, x).map_err(|e| anyhow::anyhow!("{}: {e}", a.input.display()))?
+        };
         (
             e,
             v,

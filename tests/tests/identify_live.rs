@@ -1,0 +1,57 @@
+//! `hil identify --live`: the excitation experiment on the live stack, then the fit.
+
+use hil_tests::{StackDir, bin, workspace};
+use std::process::Command;
+
+#[test]
+fn identification_on_the_live_stack_validates_and_feeds_the_design() {
+    let case = StackDir::new("i", "live");
+    let out = case.dir.join("ident");
+    let o = Command::new(bin("hil"))
+        .args([
+            "identify",
+            workspace()
+                .join("scenarios/identify.toml")
+                .to_str()
+                .unwrap(),
+            "--live",
+            "--time-scale",
+            "300",
+            "--stack",
+            case.stack(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Both runs are real stack runs with their reports.
+    for run in ["estimation", "validation"] {
+        assert!(out.join(run).join("report.json").is_file(), "{run} report");
+    }
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identify.json")).unwrap()).unwrap();
+    assert!(rep["r2_prediction"].as_f64().unwrap() >= 0.95, "{rep}");
+    let d = Command::new(bin("hil"))
+        .args([
+            "design",
+            "--json",
+            "--law",
+            "uhpc",
+            "--ny",
+            "18",
+            "--lambda",
+            "10",
+            "--model",
+            out.join("model.toml").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&d.stdout).unwrap();
+    assert_eq!(v["stable"], true);
+}
