@@ -236,6 +236,24 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
     }
 
     let (ms_without_delay, mt_without_delay) = peaks_without_delay(cl, &grid);
+    // The endpoints: L(e^{jω}) is real at ω = π (and at ω = 0 when finite, positional laws),
+    // where the sign test above cannot see a crossing because Im L is only round-off there.
+    let mut endpoints = vec![PI];
+    if !incremental {
+        endpoints.push(0.0);
+    }
+    for w in endpoints {
+        let l = cl.at(w).l;
+        if l.re < 0.0 && l.im.abs() <= 1e-9 * l.norm() {
+            let g = -20.0 * l.norm().log10();
+            if g >= 0.0 && g < gm_db {
+                gm_db = g;
+                gm_omega = Some(w);
+            } else if g < 0.0 && g > gr_db {
+                gr_db = g;
+            }
+        }
+    }
     let poles = cl.poles();
     let stable = poles.iter().all(|p| p.norm() < 1.0);
     let bode_unstable_poles = cl

@@ -137,3 +137,31 @@ fn table_3_ms_is_the_sensitivity_without_the_delay() {
         assert!(a.stable);
     }
 }
+
+#[test]
+fn a_phase_crossover_at_nyquist_sets_the_gain_margin() {
+    // L(e^{jπ}) is real; for these loops it is negative, so ω = π is a phase crossover and
+    // GM = −20 log10 |L(π)| (there M_S peaks too, so GM equals the bound of eq 31 exactly).
+    let m = Carma::paper();
+    for (ny, lambda) in [(18usize, 10.0), (6, 4.0), (12, 7.0)] {
+        let law = design_uhpc(&m, ny, lambda, LawKind::Uhpc).unwrap();
+        let a = analyze(&m, &law);
+        let l = hil_controller::analysis::ClosedLoop::new(&m, &law)
+            .at(std::f64::consts::PI)
+            .l;
+        assert!(l.re < 0.0, "L(π) = {l}");
+        let want = -20.0 * l.norm().log10();
+        assert!(
+            (a.gain_margin_db - want).abs() < 1e-9,
+            "Ny={ny}: GM {} vs {want}",
+            a.gain_margin_db
+        );
+        assert!((a.gm_omega.unwrap() - std::f64::consts::PI).abs() < 1e-9);
+        assert!(
+            (a.gain_margin_db - a.bounds.gm_from_ms_db).abs() < 1e-3,
+            "{} vs {}",
+            a.gain_margin_db,
+            a.bounds.gm_from_ms_db
+        );
+    }
+}

@@ -295,3 +295,35 @@ fn resume_from_the_plants_samples_is_exactly_an_uninterrupted_law() {
         assert!((oc.u - outs[150].u).abs() > 10.0 * (ob.u - outs[150].u).abs().max(1e-9));
     }
 }
+
+#[test]
+fn a_held_tick_leaves_the_memory_of_a_plant_that_stood_still() {
+    // Hold at tick 50 (bad sample), then step at 51: must equal a law resumed from a history
+    // in which tick 50 repeated y(49) and the input did not move.
+    let m = Carma::paper();
+    let law = design_uhpc(&m, 18, 10.0, LawKind::Uhpc).unwrap();
+    let sched = || ReferenceSchedule::constant(1.0);
+    let mut a = Controller::new(law.clone(), Limits::default(), 0.0, sched());
+    let y = |k: u64| 0.5 + 0.3 * (k as f64 * 0.37).sin();
+    let mut hist = Vec::new();
+    let mut u_prev = 0.0;
+    for k in 0..50u64 {
+        hist.push((y(k), u_prev));
+        u_prev = a.step(k, y(k)).u;
+    }
+    let held = a.hold(50);
+    assert_eq!(held.u, u_prev);
+    hist.push((y(49), u_prev)); // tick 50 as the memory sees it
+    hist.push((y(51), u_prev)); // tick 51, about to be answered
+    let after = a.step(51, y(51));
+    let mut b = Controller::new(law, Limits::default(), 0.0, sched());
+    let n = b.memory_len();
+    b.resume(&hist[hist.len() - n..]);
+    let want = b.step(51, y(51));
+    assert!(
+        (after.u - want.u).abs() < 1e-12,
+        "{} vs {}",
+        after.u,
+        want.u
+    );
+}
