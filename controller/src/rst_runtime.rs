@@ -199,10 +199,10 @@ impl RstRuntime {
         shift_in(&mut self.w_hist, w);
         // The held tick has no usable y: the memory takes the last good one again, so the
         // next iteration sees a plant that stood still, not y(k−2) in y(k−1)'s place.
-        if self.started {
-            if let Some(&last) = self.y_hist.first() {
-                shift_in(&mut self.y_hist, last);
-            }
+        if self.started
+            && let Some(&last) = self.y_hist.first()
+        {
+            shift_in(&mut self.y_hist, last);
         }
         Iteration {
             u: self.u_prev,

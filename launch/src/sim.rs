@@ -6,7 +6,7 @@
 //! for k in 0 .. N:
 //!     y(k)  = plant.tick(k, u_prev)      // x(k) = f(x(k−1), u(k−1)), then measure
 //!     u(k)  = controller.step(k, y(k))   // one RST iteration
-//!     u_prev = u(k)
+//!     u_prev = guard(u(k))               // the plant's actuator guard: clamp to plant.u_range
 //! ```
 //!
 //! A lockstep run of the live stack performs exactly these calls in the same order, so its
@@ -16,6 +16,7 @@ use hil_common::Scenario;
 use hil_common::trajectory::TrajectoryRow;
 use hil_controller::indices::{IndexAccumulator, PerformanceIndices};
 use hil_controller::{Controller, DesignError, phi_params};
+use hil_plant::watchdog::Watchdog;
 use hil_plant::{Emulator, PlantBackend, PlantError};
 use serde::Serialize;
 
@@ -72,6 +73,11 @@ pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
     let mut acc = IndexAccumulator::new(lambda, ny, d);
     let mut rows = Vec::with_capacity(sc.samples as usize);
     let mut u_prev = sc.plant.u0;
+    let [lo, hi] = sc
+        .plant
+        .u_range
+        .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
+    let mut guard = Watchdog::new(sc.plant.watchdog, lo, hi);
     let mut diverged = None;
     for k in 0..sc.samples {
         let m = match plant.tick(k, u_prev) {
@@ -92,7 +98,9 @@ pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
         };
         acc.push(&row);
         rows.push(row);
-        u_prev = out.u;
+        // The plant's guard, as in the live plant process: the command is applied at the
+        // next tick, clamped to plant.u_range (no-op without a range).
+        u_prev = guard.decide(k + 1, Some(out.u), u_prev).u;
     }
     Ok(SimResult {
         rows,

@@ -406,6 +406,12 @@ impl Recorder {
     fn complete(&mut self, s: &SensorSample, c: &ActuatorCommand) {
         let k = s.k;
         self.skip_to(k);
+        if s.quality & quality::DIVERGED != 0 {
+            // The plant's last word after a divergence (its y is the last good one): no row,
+            // as the offline simulator writes none.
+            self.next_k = k + 1;
+            return;
+        }
         let row = TrajectoryRow {
             t: hil_common::scenario::sample_time(k, self.cfg.ts_s),
             y_r: c.y_r,

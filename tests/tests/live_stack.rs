@@ -404,3 +404,53 @@ fn a_setpoint_changed_while_running_is_tracked_and_held() {
     assert_eq!(last.y_r, 2.0);
     assert!((last.y - 2.0).abs() < 1e-3, "y = {}", last.y);
 }
+
+#[test]
+fn lockstep_equals_simulate_with_an_actuator_range_and_through_a_divergence() {
+    let case = Case::new("parity");
+    // (file, extra tables, whether the run completes)
+    let cases = [
+        ("clamped.toml", "[plant]\nu_range = [-0.3, 0.6]\n", true),
+        ("diverging.toml", "", false),
+    ];
+    for (file, extra, completes) in cases {
+        let sc = if completes {
+            case.scenario(file, 2000, extra)
+        } else {
+            // A PID the design predicts unstable, run anyway: the CSTR leaves its range.
+            let p = case.dir.join(file);
+            std::fs::write(&p, "samples = 400\n[controller]\nlaw = \"pid\"\nkp = -400.0\nki = 0.0\nkd = 0.0\nallow_unstable = true\n").unwrap();
+            p
+        };
+        let live = case.out(&format!("{file}-live"));
+        let offline = case.out(&format!("{file}-offline"));
+        let run = hil(&[
+            "run",
+            sc.to_str().unwrap(),
+            "--lockstep",
+            "--stack",
+            case.stack(),
+            "--out",
+            live.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            run.status.success(),
+            completes,
+            "{file}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        check(
+            &hil(&[
+                "simulate",
+                sc.to_str().unwrap(),
+                "--out",
+                offline.to_str().unwrap(),
+            ]),
+            "hil simulate",
+        );
+        assert_same_text(
+            &live.join("trajectory.csv"),
+            &offline.join("trajectory.csv"),
+        );
+    }
+}

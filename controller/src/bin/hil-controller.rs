@@ -127,6 +127,13 @@ impl ControlLoop {
             }
             self.apply_setpoints(io)?;
             self.inbox.clear();
+            if self.wake == Wake::Predictive
+                && let Some(l) = io.sensor.listener()
+            {
+                // Consume the plant's notifications before taking the samples: one that
+                // arrives in between stays pending (a spurious wake-up at worst), never lost.
+                l.drain()?;
+            }
             io.sensor.drain_into(&mut self.inbox)?;
             let mut end = false;
             let first = if self.counters.iterations == 0 {
@@ -143,10 +150,6 @@ impl ControlLoop {
                 && let Some(s) = self.inbox.last().copied()
             {
                 self.learn_schedule(&s);
-                // The plant notified too: consume it, the next wait is a sleep.
-                if let Some(l) = io.sensor.listener() {
-                    l.drain()?;
-                }
             }
             self.maybe_publish_stats(false)?;
             if end {
@@ -326,7 +329,10 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         last_stats_ns: now_ns(),
         inbox: Vec::with_capacity(64),
         setpoint_inbox: Vec::new(),
-        margin_ns: args.margin_us * 1_000,
+        margin_ns: args
+            .margin_us
+            .checked_mul(1_000)
+            .context("--margin-us is too large")?,
         period_ns: None,
         last_sched: None,
         next_due_ns: None,

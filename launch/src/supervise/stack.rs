@@ -278,6 +278,18 @@ impl StackRun<'_> {
                     }
                 }
             }
+            if first_exit.is_some() {
+                // The run is finishing: a pending restart would start a process that never
+                // sees the end of the scenario.
+                for (i, r) in restart_at.iter_mut().enumerate() {
+                    if r.take().is_some() {
+                        eprintln!(
+                            "hil run: restart of {} cancelled: the run is finishing",
+                            children[i].name
+                        );
+                    }
+                }
+            }
             for i in 0..n {
                 if restart_at[i].is_some_and(|t| Instant::now() >= t) {
                     let spec = &self.launch.processes[i];

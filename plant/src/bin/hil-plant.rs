@@ -421,7 +421,9 @@ fn timing(args: &Args, period_s: f64) -> anyhow::Result<Timing> {
         );
     }
     let guard_ns = match args.guard_us {
-        Some(g) => g * 1_000,
+        Some(g) => g
+            .checked_mul(1_000)
+            .with_context(|| format!("--guard-us {g}: too large"))?,
         None => period_ns / 10,
     };
     if guard_ns >= period_ns {
@@ -553,7 +555,10 @@ fn run_with<P: ProcessBackend>(args: Args, sc: Scenario, plant: P) -> anyhow::Re
             Watchdog::new(sc.plant.watchdog, lo, hi)
         },
         watchdog_periods: sc.plant.watchdog.periods,
-        spin_ns: args.spin_us * 1_000,
+        spin_ns: args
+            .spin_us
+            .checked_mul(1_000)
+            .with_context(|| format!("--spin-us {}: too large", args.spin_us))?,
         last_safe_u: f64::NAN,
     };
     let listener = commands
