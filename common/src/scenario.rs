@@ -168,6 +168,25 @@ pub enum LawKind {
     Pid,
 }
 
+impl ControllerSpec {
+    /// A law with horizon `ny` and weighting `lambda`, everything else at its default (no
+    /// PID gains, no limits, unstable designs refused).
+    pub fn new(law: LawKind, ny: Option<usize>, lambda: f64) -> Self {
+        Self {
+            law,
+            ny,
+            nu: None,
+            lambda,
+            kp: None,
+            ki: None,
+            kd: None,
+            tf: None,
+            limits: Limits::default(),
+            allow_unstable: false,
+        }
+    }
+}
+
 impl LawKind {
     /// Lower-case name as used in files and on the command line.
     pub fn as_str(self) -> &'static str {

@@ -12,18 +12,7 @@ use std::hint::black_box;
 
 fn controller(law: LawKind, ny: Option<usize>, lambda: f64) -> Controller {
     let m = Carma::paper();
-    let spec = ControllerSpec {
-        law,
-        ny,
-        nu: None,
-        lambda,
-        kp: None,
-        ki: None,
-        kd: None,
-        tf: None,
-        limits: Limits::default(),
-        allow_unstable: false,
-    };
+    let spec = ControllerSpec::new(law, ny, lambda);
     let law = design(&m, &spec, 0.3).unwrap();
     Controller::new(
         law,

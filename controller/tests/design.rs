@@ -1,6 +1,6 @@
 //! Control design against the paper: matrices, Diophantine agreement, special cases, counts.
 
-use hil_common::scenario::{ControllerSpec, LawKind, Limits, ModelSpec};
+use hil_common::scenario::{ControllerSpec, LawKind, ModelSpec};
 use hil_controller::Carma;
 use hil_controller::design::diophantine::{predictor_diophantine, residuals};
 use hil_controller::design::gpc::design_gpc;
@@ -20,18 +20,7 @@ fn close(a: &[f64], b: &[f64], tol: f64) -> bool {
 }
 
 fn spec(law: LawKind, ny: Option<usize>, lambda: f64) -> ControllerSpec {
-    ControllerSpec {
-        law,
-        ny,
-        nu: None,
-        lambda,
-        kp: None,
-        ki: None,
-        kd: None,
-        tf: None,
-        limits: Limits::default(),
-        allow_unstable: false,
-    }
+    ControllerSpec::new(law, ny, lambda)
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! `hil design`: design a law on a model and print R, S, T with the section-4 analysis.
 
 use anyhow::{Context, Result};
-use hil_common::scenario::{ControllerSpec, LawKind, Limits, ModelSpec, PAPER_TS};
+use hil_common::scenario::{ControllerSpec, LawKind, ModelSpec, PAPER_TS};
 use hil_controller::analysis::{Analysis, analyze};
 use hil_controller::design::design;
 use hil_controller::{Carma, RstLaw};
@@ -183,16 +183,12 @@ pub fn main(args: Args) -> Result<ExitCode> {
     };
     let model = Carma::from_spec(&spec).map_err(|e| anyhow::anyhow!("model: {e}"))?;
     let cspec = ControllerSpec {
-        law: args.law,
-        ny: args.ny,
         nu: args.nu,
-        lambda: args.lambda,
         kp: args.kp,
         ki: args.ki,
         kd: args.kd,
         tf: args.tf,
-        limits: Limits::default(),
-        allow_unstable: false,
+        ..ControllerSpec::new(args.law, args.ny, args.lambda)
     };
     let law = design(&model, &cspec, args.ts).map_err(|e| anyhow::anyhow!("command line: {e}"))?;
     let analysis = analyze(&model, &law);
