@@ -105,6 +105,118 @@ impl Ticker {
     }
 }
 
+/// Where a loop gets its time: the host's CLOCK_MONOTONIC ([`MonotonicClock`]) in the
+/// processes, a [`ManualClock`] in tests. The plant and controller loops take one and never
+/// read the time any other way, so that every tick can be replayed deterministically.
+pub trait Clock {
+    /// Current time, ns (CLOCK_MONOTONIC for the real clock).
+    fn now_ns(&self) -> u64;
+    /// Sleep until the clock reads `t_ns` (absolute, ns); returns at once if it has.
+    fn sleep_until_ns(&self, t_ns: u64);
+    /// Busy-wait until the clock reads `t_ns` (absolute, ns); no system call, one core busy.
+    fn spin_until_ns(&self, t_ns: u64) {
+        while self.now_ns() < t_ns {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// The host's CLOCK_MONOTONIC: [`now_ns`] and [`sleep_until_ns`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MonotonicClock;
+
+impl Clock for MonotonicClock {
+    fn now_ns(&self) -> u64 {
+        now_ns()
+    }
+    fn sleep_until_ns(&self, t_ns: u64) {
+        sleep_until_ns(t_ns);
+    }
+}
+
+/// A clock that moves only when told to, for deterministic tests of the loops.
+///
+/// Clones share one time. A sleep jumps to its target (never back), plus the stall set
+/// with [`ManualClock::stall_next_sleep`], which models a host that woke the process late.
+#[derive(Debug, Clone, Default)]
+pub struct ManualClock {
+    now: std::rc::Rc<std::cell::Cell<u64>>,
+    stall: std::rc::Rc<std::cell::Cell<u64>>,
+}
+
+impl ManualClock {
+    /// A clock that reads `t_ns`.
+    pub fn new(t_ns: u64) -> Self {
+        let c = Self::default();
+        c.now.set(t_ns);
+        c
+    }
+    /// Set the time to `t_ns` if that is later than now (time never goes back).
+    pub fn advance_to(&self, t_ns: u64) {
+        self.now.set(self.now.get().max(t_ns));
+    }
+    /// Move the time forward by `dt_ns`.
+    pub fn advance(&self, dt_ns: u64) {
+        self.now.set(self.now.get() + dt_ns);
+    }
+    /// The next sleep returns `dt_ns` after its target (a host stall or SIGSTOP).
+    pub fn stall_next_sleep(&self, dt_ns: u64) {
+        self.stall.set(dt_ns);
+    }
+    /// Take the pending stall, if any (for fakes that wait on this clock), ns.
+    pub fn take_stall(&self) -> u64 {
+        self.stall.replace(0)
+    }
+}
+
+impl Clock for ManualClock {
+    fn now_ns(&self) -> u64 {
+        self.now.get()
+    }
+    fn sleep_until_ns(&self, t_ns: u64) {
+        let stall = self.take_stall();
+        self.advance_to(t_ns);
+        self.advance(stall);
+    }
+    fn spin_until_ns(&self, t_ns: u64) {
+        self.advance_to(t_ns);
+    }
+}
+
+/// At most one event per interval: the throttle of stats samples and repeated log lines.
+#[derive(Debug, Clone, Copy)]
+pub struct Throttle {
+    every_ns: u64,
+    last_ns: Option<u64>,
+}
+
+impl Throttle {
+    /// A throttle that lets one event through every `every_ns` ns, the first at once.
+    pub fn new(every_ns: u64) -> Self {
+        Self {
+            every_ns,
+            last_ns: None,
+        }
+    }
+    /// A throttle whose first event is due `every_ns` after `now_ns`.
+    pub fn starting_at(now_ns: u64, every_ns: u64) -> Self {
+        Self {
+            every_ns,
+            last_ns: Some(now_ns),
+        }
+    }
+    /// Whether an event at `now_ns` may go through; if so, it is counted as the last one.
+    pub fn ready(&mut self, now_ns: u64) -> bool {
+        match self.last_ns {
+            Some(last) if now_ns.saturating_sub(last) < self.every_ns => false,
+            _ => {
+                self.last_ns = Some(now_ns);
+                true
+            }
+        }
+    }
+}
+
 /// The period of a scenario sampled at `ts_s` seconds, sped up `time_scale` times, in ns
 /// (rounded to the nearest ns). `time_scale = 300` turns 0.3 s into 1 ms.
 pub fn scaled_period_ns(ts_s: f64, time_scale: f64) -> u64 {
@@ -150,6 +262,34 @@ mod tests {
     fn scaled_period_of_the_paper_sampling() {
         assert_eq!(scaled_period_ns(0.3, 1.0), 300_000_000);
         assert_eq!(scaled_period_ns(0.3, 300.0), 1_000_000);
+    }
+
+    #[test]
+    fn manual_clock_sleeps_jump_and_stalls_overshoot() {
+        let c = ManualClock::new(100);
+        c.sleep_until_ns(50);
+        assert_eq!(c.now_ns(), 100, "time never goes back");
+        c.sleep_until_ns(1_000);
+        assert_eq!(c.now_ns(), 1_000);
+        c.stall_next_sleep(5_000);
+        c.sleep_until_ns(2_000);
+        assert_eq!(c.now_ns(), 7_000);
+        c.sleep_until_ns(8_000);
+        assert_eq!(c.now_ns(), 8_000, "a stall applies to one sleep only");
+        let shared = c.clone();
+        shared.advance(1);
+        assert_eq!(c.now_ns(), 8_001);
+    }
+
+    #[test]
+    fn throttle_lets_one_event_per_interval() {
+        let mut t = Throttle::new(10);
+        assert!(t.ready(0));
+        assert!(!t.ready(9));
+        assert!(t.ready(10));
+        let mut s = Throttle::starting_at(100, 10);
+        assert!(!s.ready(105));
+        assert!(s.ready(110));
     }
 
     #[test]

@@ -5,7 +5,9 @@
 //! - [`trajectory`]: the `trajectory.csv` record shared by simulator and monitor;
 //! - [`samples`]: the zero-copy sample types exchanged between processes;
 //! - [`histogram`]: saturating HDR latency histograms (ns) and their percentile summaries;
-//! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps and tick deadlines;
+//! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps, tick deadlines, the [`clock::Clock`]
+//!   trait the loops take (with a manual clock for tests) and a throttle;
+//! - [`seq`]: lost samples from publisher sequence numbers (restarts are not gaps);
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
 //! - [`transport_variant`]: beside it, the opt-in semaphore event variant and the bare
@@ -20,6 +22,7 @@ pub mod launchfile;
 pub mod modbus_map;
 pub mod samples;
 pub mod scenario;
+pub mod seq;
 pub mod services;
 pub mod trajectory;
 pub mod transport;

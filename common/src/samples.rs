@@ -30,6 +30,21 @@ pub mod sensor_flags {
     pub const END_OF_RUN: u32 = 1 << 1;
     /// The watchdog holds the actuator in its safe state.
     pub const SAFE_STATE: u32 = 1 << 2;
+    /// The plant woke a period or more late and skipped the overdue ticks before this one
+    /// (`overrun = "skip"`); the plant was advanced through them with the held command.
+    pub const SKIPPED_BEFORE: u32 = 1 << 3;
+}
+
+/// The plant's overrun policy as carried in [`Stats::overrun_policy`].
+pub mod overrun_code {
+    /// Not clocked (lockstep) or not a plant.
+    pub const NONE: u32 = 0;
+    /// `catch_up`: missed ticks computed back to back.
+    pub const CATCH_UP: u32 = 1;
+    /// `skip`: overdue ticks skipped, the schedule holds.
+    pub const SKIP: u32 = 2;
+    /// `slip`: the schedule's origin moves by the stall.
+    pub const SLIP: u32 = 3;
 }
 
 /// y(k), published by the plant at tick k (timing contract, plant step 3).
@@ -144,6 +159,26 @@ pub struct Stats {
     pub safe_periods: u64,
     /// Commands clamped to the actuator range (plant).
     pub clamped_commands: u64,
+    /// Deadline misses where the plant itself was late: it published y(k−1) too late for an
+    /// answer to fit before the deadline, or it saw an in-time command only after it (plant).
+    pub misses_plant_late: u64,
+    /// Deadline misses where the plant was on time and no valid command had been sent by
+    /// the deadline (plant).
+    pub misses_command_late: u64,
+    /// Host stalls: waits of the plant that returned at least half a period late (plant).
+    pub host_stalls: u64,
+    /// Longest host stall, ns (plant).
+    pub stall_longest_ns: u64,
+    /// Sum of the host stalls, ns (plant).
+    pub stall_total_ns: u64,
+    /// Ticks skipped by the `skip` overrun policy (plant).
+    pub skipped_ticks: u64,
+    /// The value the safe state applied last, units of u (NaN: never in the safe state).
+    pub safe_u: f64,
+    /// [`overrun_code`] of the plant's policy.
+    pub overrun_policy: u32,
+    /// Padding to a multiple of 8 bytes.
+    pub _pad: u32,
     /// [`stats_source`].
     pub source: u32,
     /// 1 at the final stats sample of the process.
@@ -159,6 +194,6 @@ mod tests {
         assert_eq!(std::mem::size_of::<SensorSample>(), 64);
         assert_eq!(std::mem::size_of::<ActuatorCommand>(), 72);
         assert_eq!(std::mem::size_of::<Setpoint>(), 24);
-        assert_eq!(std::mem::size_of::<Stats>(), 112);
+        assert_eq!(std::mem::size_of::<Stats>(), 176);
     }
 }

@@ -346,6 +346,53 @@ pub struct PlantSpec {
     /// The plant's watchdog: safe state after missed commands.
     #[serde(default)]
     pub watchdog: WatchdogSpec,
+    /// What the plant process does after it woke a period or more late (a host stall);
+    /// none: [`OverrunPolicy::default_for`] the plant kind. See `docs/timing.md`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub overrun: Option<OverrunPolicy>,
+}
+
+/// What the plant process does when it wakes a period or more late (`[plant] overrun`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OverrunPolicy {
+    /// Every missed tick is computed back to back, as fast as the host allows.
+    CatchUp,
+    /// The schedule holds: the overdue ticks are not published; the plant is advanced
+    /// through them with the held command, counted, and goes on at the next due tick.
+    Skip,
+    /// Emulated time pauses while the host is stalled: the schedule's origin moves by the
+    /// stall and nothing is skipped.
+    Slip,
+}
+
+impl OverrunPolicy {
+    /// The default of a plant kind: `skip` for a hardware bridge (a real device does not
+    /// wait for us), `slip` for the emulator (a scaled run then measures the software, not
+    /// the host's stalls).
+    pub fn default_for(kind: PlantKind) -> Self {
+        match kind {
+            PlantKind::Modbus => Self::Skip,
+            PlantKind::Cstr | PlantKind::CstrRk4 => Self::Slip,
+        }
+    }
+
+    /// The name used in scenario files and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::CatchUp => "catch_up",
+            Self::Skip => "skip",
+            Self::Slip => "slip",
+        }
+    }
+}
+
+impl PlantSpec {
+    /// The overrun policy in force: the scenario's, or the kind's default.
+    pub fn overrun_policy(&self) -> OverrunPolicy {
+        self.overrun
+            .unwrap_or_else(|| OverrunPolicy::default_for(self.kind))
+    }
 }
 
 /// The plant's watchdog (`[plant.watchdog]`, see `hil_plant::watchdog`).
@@ -355,9 +402,14 @@ pub struct WatchdogSpec {
     /// Consecutive missed periods before the actuator goes to its safe state, >= 1.
     #[serde(default = "default_watchdog_periods")]
     pub periods: u32,
-    /// Safe actuator value (units of u); none: hold the last applied value.
+    /// Safe actuator value (units of u). None and `hold = false`: the scenario's initial
+    /// input `plant.u0`, where the plant started at rest.
     #[serde(default)]
     pub safe_value: Option<f64>,
+    /// Hold the last applied value (clamped to `plant.u_range`, which is then required)
+    /// instead of going to a safe value.
+    #[serde(default)]
+    pub hold: bool,
 }
 
 fn default_watchdog_periods() -> u32 {
@@ -369,6 +421,7 @@ impl Default for WatchdogSpec {
         Self {
             periods: default_watchdog_periods(),
             safe_value: None,
+            hold: false,
         }
     }
 }
@@ -396,6 +449,7 @@ impl Default for PlantSpec {
             modbus: None,
             u_range: None,
             watchdog: WatchdogSpec::default(),
+            overrun: None,
         }
     }
 }
@@ -864,6 +918,22 @@ impl PlantSpec {
                 "plant.watchdog.periods",
                 "0".into(),
                 "must be >= 1 period",
+            ));
+        }
+        if self.watchdog.hold && self.watchdog.safe_value.is_some() {
+            return Err(ConfigError::invalid(
+                origin,
+                "plant.watchdog.hold",
+                "true".into(),
+                "give either hold = true or a safe_value, not both",
+            ));
+        }
+        if self.watchdog.hold && self.u_range.is_none() {
+            return Err(ConfigError::invalid(
+                origin,
+                "plant.watchdog.hold",
+                "true".into(),
+                "holding the last value is safe only within an actuator range: set plant.u_range",
             ));
         }
         if let Some(v) = self.watchdog.safe_value {

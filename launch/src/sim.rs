@@ -77,7 +77,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
         .plant
         .u_range
         .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
-    let mut guard = Watchdog::new(sc.plant.watchdog, lo, hi);
+    let mut guard = Watchdog::new(sc.plant.watchdog, lo, hi, sc.plant.u0);
     let mut diverged = None;
     for k in 0..sc.samples {
         let m = match plant.tick(k, u_prev) {

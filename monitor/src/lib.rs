@@ -23,7 +23,7 @@ pub mod pump;
 pub mod record;
 pub mod recorder;
 pub mod report;
-pub mod seq;
+pub use hil_common::seq;
 pub mod session;
 pub mod source;
 

@@ -156,6 +156,24 @@ pub struct ProcessTotals {
     /// Commands clamped to the actuator range (plant).
     #[serde(default)]
     pub clamped_commands: u64,
+    /// Deadline misses caused by the plant's own lateness (plant).
+    #[serde(default)]
+    pub misses_plant_late: u64,
+    /// Deadline misses caused by a missing or late command (plant).
+    #[serde(default)]
+    pub misses_command_late: u64,
+    /// Host stalls seen by the plant (plant).
+    #[serde(default)]
+    pub host_stalls: u64,
+    /// Longest host stall, ns (plant).
+    #[serde(default)]
+    pub stall_longest_ns: u64,
+    /// Sum of the host stalls, ns (plant).
+    #[serde(default)]
+    pub stall_total_ns: u64,
+    /// Ticks skipped by the `skip` overrun policy (plant).
+    #[serde(default)]
+    pub skipped_ticks: u64,
 }
 
 impl ProcessTotals {
@@ -170,6 +188,12 @@ impl ProcessTotals {
             watchdog_trips: s.watchdog_trips,
             safe_periods: s.safe_periods,
             clamped_commands: s.clamped_commands,
+            misses_plant_late: s.misses_plant_late,
+            misses_command_late: s.misses_command_late,
+            host_stalls: s.host_stalls,
+            stall_longest_ns: s.stall_longest_ns,
+            stall_total_ns: s.stall_total_ns,
+            skipped_ticks: s.skipped_ticks,
         }
     }
 
@@ -184,6 +208,12 @@ impl ProcessTotals {
             watchdog_trips: self.watchdog_trips + o.watchdog_trips,
             safe_periods: self.safe_periods + o.safe_periods,
             clamped_commands: self.clamped_commands + o.clamped_commands,
+            misses_plant_late: self.misses_plant_late + o.misses_plant_late,
+            misses_command_late: self.misses_command_late + o.misses_command_late,
+            host_stalls: self.host_stalls + o.host_stalls,
+            stall_longest_ns: self.stall_longest_ns.max(o.stall_longest_ns),
+            stall_total_ns: self.stall_total_ns + o.stall_total_ns,
+            skipped_ticks: self.skipped_ticks + o.skipped_ticks,
         }
     }
 }

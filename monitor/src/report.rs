@@ -8,7 +8,7 @@ use crate::recorder::{LoopCounts, ProcessStats, QualityCounts, Recorder, source_
 use crate::seq::ServiceCounts;
 use hil_common::Scenario;
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
-use hil_common::samples::Setpoint;
+use hil_common::samples::{Setpoint, Stats};
 use hil_controller::indices::PerformanceIndices;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -207,6 +207,16 @@ pub struct Report {
     pub lost_samples: u64,
     /// Commands that missed their deadline.
     pub deadline_misses: u64,
+    /// The deadline misses split by cause (`plant_late + command_late = deadline_misses`).
+    pub deadline_misses_by_cause: MissesByCause,
+    /// Host stalls the plant saw (waits that returned half a period or more late).
+    pub host_stalls: HostStalls,
+    /// Ticks the plant skipped (`overrun = "skip"`).
+    pub skipped_ticks: u64,
+    /// The plant's overrun policy (null in lockstep).
+    pub overrun: Option<String>,
+    /// The value the watchdog's safe state applied last, units of u (null: never tripped).
+    pub safe_value_applied: Option<f64>,
     /// Late commands discarded by the plant.
     pub stale_commands: u64,
     /// Inputs rejected by plant and controller.
@@ -231,6 +241,67 @@ pub struct Report {
     pub processes: BTreeMap<String, ProcessStats>,
     /// Setpoint changes received.
     pub setpoints: Vec<Setpoint>,
+}
+
+/// Deadline misses by cause (`report.json` `deadline_misses_by_cause`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct MissesByCause {
+    /// The plant published y(k−1) too late for an answer, or saw an in-time command late.
+    pub plant_late: u64,
+    /// The plant was on time; no valid command had been sent by the deadline.
+    pub command_late: u64,
+}
+
+impl MissesByCause {
+    fn of(rec: &Recorder) -> Self {
+        plant_totals(rec).map_or_else(Self::default, |t| Self {
+            plant_late: t.misses_plant_late,
+            command_late: t.misses_command_late,
+        })
+    }
+}
+
+/// Host stalls seen by the plant (`report.json` `host_stalls`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct HostStalls {
+    /// Stalls.
+    pub count: u64,
+    /// Longest, µs.
+    pub longest_us: f64,
+    /// Sum, µs.
+    pub total_us: f64,
+}
+
+impl HostStalls {
+    fn of(rec: &Recorder) -> Self {
+        plant_totals(rec).map_or_else(Self::default, |t| Self {
+            count: t.host_stalls,
+            longest_us: t.stall_longest_ns as f64 / 1e3,
+            total_us: t.stall_total_ns as f64 / 1e3,
+        })
+    }
+}
+
+fn plant_totals(rec: &Recorder) -> Option<crate::recorder::ProcessTotals> {
+    rec.processes()
+        .get(&hil_common::samples::stats_source::PLANT)
+        .map(|p| p.totals)
+}
+
+fn plant_last(rec: &Recorder) -> Option<Stats> {
+    rec.processes()
+        .get(&hil_common::samples::stats_source::PLANT)
+        .map(|p| p.last)
+}
+
+fn overrun_name(code: u32) -> Option<String> {
+    use hil_common::samples::overrun_code;
+    match code {
+        overrun_code::CATCH_UP => Some("catch_up".into()),
+        overrun_code::SKIP => Some("skip".into()),
+        overrun_code::SLIP => Some("slip".into()),
+        _ => None,
+    }
 }
 
 impl Report {
@@ -265,6 +336,13 @@ impl Report {
             samples: rec.completed_rows(),
             lost_samples: rec.lost_samples(),
             deadline_misses: rec.deadline_misses(),
+            deadline_misses_by_cause: MissesByCause::of(rec),
+            host_stalls: HostStalls::of(rec),
+            skipped_ticks: plant_totals(rec).map_or(0, |t| t.skipped_ticks),
+            overrun: plant_last(rec).and_then(|st| overrun_name(st.overrun_policy)),
+            safe_value_applied: plant_last(rec)
+                .filter(|st| st.watchdog_trips > 0 && st.safe_u.is_finite())
+                .map(|st| st.safe_u),
             stale_commands: rec.stale_commands(),
             rejected_inputs: rec.rejected_inputs(),
             bad_quality_samples: rec.quality().bad,
@@ -351,7 +429,24 @@ impl Report {
             self.samples, self.expected_samples
         );
         let _ = writeln!(m, "| lost samples | {} |", self.lost_samples);
-        let _ = writeln!(m, "| deadline misses | {} |", self.deadline_misses);
+        let _ = writeln!(
+            m,
+            "| deadline misses | {} ({} plant late, {} command late) |",
+            self.deadline_misses,
+            self.deadline_misses_by_cause.plant_late,
+            self.deadline_misses_by_cause.command_late
+        );
+        let _ = writeln!(
+            m,
+            "| host stalls | {} (longest {:.0} µs, total {:.0} µs) |",
+            self.host_stalls.count, self.host_stalls.longest_us, self.host_stalls.total_us
+        );
+        if let Some(o) = &self.overrun {
+            let _ = writeln!(m, "| overrun policy | {o} ({} ticks skipped) |", self.skipped_ticks);
+        }
+        if let Some(u) = self.safe_value_applied {
+            let _ = writeln!(m, "| safe value applied | {u} |");
+        }
         let _ = writeln!(m, "| stale commands | {} |", self.stale_commands);
         let _ = writeln!(m, "| rejected inputs | {} |", self.rejected_inputs);
         let _ = writeln!(m, "| bad-quality samples | {} |", self.bad_quality_samples);

@@ -9,7 +9,9 @@
 //! - [`noise`]: seeded Gaussian output noise;
 //! - [`backend`]: the [`PlantBackend`] trait, [`Measurement`], [`PlantError`];
 //! - [`emulator`]: the software CSTR;
-//! - [`modbus`]: the hardware bridge to a Modbus TCP device.
+//! - [`modbus`]: the hardware bridge to a Modbus TCP device;
+//! - [`watchdog`]: the actuator's guard (validation, clamp, safe state);
+//! - [`process`]: the plant process's tick loop, its edges and its overrun policies.
 
 pub mod backend;
 pub mod cstr;
@@ -18,6 +20,7 @@ pub mod events;
 pub mod jacobian;
 pub mod modbus;
 pub mod noise;
+pub mod process;
 pub mod static_curve;
 pub mod watchdog;
 

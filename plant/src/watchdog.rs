@@ -7,7 +7,9 @@
 //!   actuator range (clamps are counted);
 //! - a missing, late or non-finite command is a miss: the last applied value is held;
 //! - after `periods` misses in a row the watchdog trips: the actuator goes to its safe state
-//!   (`safe_value`, or the held value when none is configured) and an alarm is raised
+//!   (`safe_value`; or, with `hold = true`, the held value clamped to the actuator range;
+//!   by default the scenario's initial input `plant.u0`, where the plant started at rest —
+//!   never an extreme value a failing loop happened to leave behind) and an alarm is raised
 //!   ([`ActuatorState::Safe`], counted in trips), until a valid command arrives again — a
 //!   restarted controller re-enters bumplessly from the plant's history, so the first command
 //!   after the outage continues from the safe value.
@@ -63,6 +65,7 @@ pub struct WatchdogCounters {
 #[derive(Debug, Clone)]
 pub struct Watchdog {
     spec: WatchdogSpec,
+    default_safe: f64,
     range: (f64, f64),
     in_row: u32,
     state: ActuatorState,
@@ -70,10 +73,12 @@ pub struct Watchdog {
 }
 
 impl Watchdog {
-    /// A watchdog for an actuator with range [lo, hi] (use ±∞ for none).
-    pub fn new(spec: WatchdogSpec, lo: f64, hi: f64) -> Self {
+    /// A watchdog for an actuator with range [lo, hi] (use ±∞ for none) whose safe value,
+    /// when the spec names none and does not hold, is `default_safe` (the plant's u0).
+    pub fn new(spec: WatchdogSpec, lo: f64, hi: f64, default_safe: f64) -> Self {
         Self {
             spec,
+            default_safe,
             range: (lo, hi),
             in_row: 0,
             state: ActuatorState::Normal,
@@ -115,8 +120,8 @@ impl Watchdog {
         } else {
             self.state = ActuatorState::Holding;
         }
-        let u = match (self.state, self.spec.safe_value) {
-            (ActuatorState::Safe, Some(v)) => v,
+        let u = match self.state {
+            ActuatorState::Safe => self.safe_value(last_applied),
             _ => last_applied,
         };
         let u = if u.is_finite() {
@@ -129,6 +134,15 @@ impl Watchdog {
             state: self.state,
             rejected,
             clamped: false,
+        }
+    }
+
+    /// The value the safe state applies, given the value applied over the last period.
+    pub fn safe_value(&self, last_applied: f64) -> f64 {
+        match (self.spec.safe_value, self.spec.hold) {
+            (Some(v), _) => v,
+            (None, true) => last_applied,
+            (None, false) => self.default_safe,
         }
     }
 
@@ -153,9 +167,11 @@ mod tests {
             WatchdogSpec {
                 periods: 3,
                 safe_value: Some(0.1),
+                hold: false,
             },
             -1.0,
             1.0,
+            0.0,
         );
         assert_eq!(w.decide(0, Some(0.5), 0.0).u, 0.5);
         let d1 = w.decide(1, None, 0.5);
@@ -175,7 +191,7 @@ mod tests {
 
     #[test]
     fn nan_and_infinity_never_reach_the_actuator() {
-        let mut w = Watchdog::new(WatchdogSpec::default(), -0.5, 0.5);
+        let mut w = Watchdog::new(WatchdogSpec::default(), -0.5, 0.5, 0.0);
         for (k, bad) in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY]
             .into_iter()
             .enumerate()
@@ -194,35 +210,63 @@ mod tests {
             WatchdogSpec {
                 periods: 1,
                 safe_value: Some(9.0),
+                hold: false,
             },
             -0.5,
             0.5,
+            0.0,
         );
         assert_eq!(w.decide(0, None, 0.0).u, 0.5);
         let mut w = Watchdog::new(
             WatchdogSpec {
                 periods: 9,
                 safe_value: None,
+                hold: true,
             },
             -0.5,
             0.5,
+            0.0,
         );
         assert!(w.decide(0, None, f64::NAN).u.is_finite());
     }
 
     #[test]
-    fn hold_is_the_default_safe_state() {
+    fn hold_keeps_the_last_value_inside_the_range() {
         let mut w = Watchdog::new(
             WatchdogSpec {
                 periods: 2,
                 safe_value: None,
+                hold: true,
             },
-            f64::NEG_INFINITY,
-            f64::INFINITY,
+            -1.0,
+            1.0,
+            0.0,
         );
         w.decide(0, Some(0.3), 0.0);
         w.decide(1, None, 0.3);
         let d = w.decide(2, None, 0.3);
         assert_eq!((d.u, d.state), (0.3, ActuatorState::Safe));
+        // An extreme held value is clamped to the range.
+        assert_eq!(w.decide(3, None, -15.65).u, -1.0);
+    }
+
+    #[test]
+    fn the_default_safe_state_is_the_initial_input_not_the_last_value() {
+        // The soak that diverged held u = −15.65 as its "safe" value; by default the
+        // actuator goes back to u0, where the plant started at rest.
+        let mut w = Watchdog::new(
+            WatchdogSpec {
+                periods: 2,
+                ..WatchdogSpec::default()
+            },
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            0.25,
+        );
+        w.decide(0, Some(-15.65), 0.0);
+        assert_eq!(w.decide(1, None, -15.65).u, -15.65, "one miss holds");
+        let d = w.decide(2, None, -15.65);
+        assert_eq!((d.u, d.state), (0.25, ActuatorState::Safe));
+        assert_eq!(w.safe_value(-15.65), 0.25);
     }
 }

@@ -1,0 +1,59 @@
+//! What the plant process needs of a backend beyond [`PlantBackend`]: its log lines and its
+//! exit report.
+
+use std::path::Path;
+
+use crate::modbus::ModbusPlant;
+use crate::{Emulator, PlantBackend};
+
+/// Why a backend's exit report could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum FinishError {
+    /// A file or directory of the report could not be written.
+    #[error("{path}: {source}")]
+    Write {
+        /// The path that failed.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+/// A backend the plant process can run.
+pub trait ProcessBackend: PlantBackend {
+    /// Lines for the process log (connection events) since the last call.
+    fn log(&mut self) -> Vec<String> {
+        Vec::new()
+    }
+    /// Print the exit summary to stdout and write its files into `out`.
+    fn finish(&self, out: Option<&Path>) -> Result<(), FinishError> {
+        let _ = out;
+        Ok(())
+    }
+}
+
+impl ProcessBackend for Emulator {}
+
+impl ProcessBackend for ModbusPlant {
+    fn log(&mut self) -> Vec<String> {
+        self.take_log()
+    }
+
+    fn finish(&self, out: Option<&Path>) -> Result<(), FinishError> {
+        let report = self.report();
+        for line in report.to_text().lines() {
+            println!("hil-plant: {line}");
+        }
+        if let Some(dir) = out {
+            let write_err = |path: &Path, source| FinishError::Write {
+                path: path.display().to_string(),
+                source,
+            };
+            std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
+            let path = dir.join("modbus.json");
+            let text = serde_json::to_string_pretty(&report).expect("the report serializes") + "\n";
+            std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
+        }
+        Ok(())
+    }
+}
