@@ -532,6 +532,19 @@ impl Debug for EventListener {
 }
 
 impl EventListener {
+    /// Sleep on this listener alone until it is notified or `timeout` passes, consuming the
+    /// notifications; returns how many there were (0: timeout or a signal). No WaitSet: one
+    /// listener needs none, and iceoryx2's semaphore-based event (no file descriptor) can
+    /// only be waited on this way.
+    pub fn timed_wait(&self, timeout: Duration) -> Result<u64> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| TransportError::Receive {
+                service: self.service.clone(),
+                reason: format!("{e:?}"),
+            })
+    }
+
     /// Consume pending notifications; returns how many there were.
     pub fn drain(&self) -> Result<u64> {
         self.listener

@@ -1,4 +1,5 @@
-//! Control design and analysis for the HIL stack (pure math, no I/O).
+//! Control design and analysis for the HIL stack (pure math, no I/O), and the controller
+//! process as a library ([`process`]: its loop over two traits, the iceoryx2 edges beside it).
 //!
 //! - [`poly`]: polynomials in q^-1;
 //! - [`model`]: the CARMA/CARIMA design model (eqs 1, 13);
@@ -6,20 +7,22 @@
 //!   GMV/MV, GPC and PID, all in RST form ([`rst`]);
 //! - [`rst_runtime`]: one RST iteration per tick with limits and anti-windup;
 //! - [`indices`]: ISE, IAE, ISU, TVC and variances (eqs 33-36);
-//! - [`runtime`]: the controller as processes and simulator run it.
+//! - [`law`]: the scenario's law as processes and simulator step it ([`Controller`]);
+//! - [`process`]: the controller process's loop, its wake strategies and its edges.
 
 pub mod analysis;
 pub mod design;
 pub mod error;
 pub mod ident;
 pub mod indices;
+pub mod law;
 pub mod model;
 pub mod poly;
+pub mod process;
 pub mod rst;
 pub mod rst_runtime;
-pub mod runtime;
 
 pub use error::DesignError;
+pub use law::{ControlOutput, Controller, phi_params};
 pub use model::Carma;
 pub use rst::RstLaw;
-pub use runtime::{ControlOutput, Controller, phi_params};

@@ -442,7 +442,11 @@ impl Report {
             self.host_stalls.count, self.host_stalls.longest_us, self.host_stalls.total_us
         );
         if let Some(o) = &self.overrun {
-            let _ = writeln!(m, "| overrun policy | {o} ({} ticks skipped) |", self.skipped_ticks);
+            let _ = writeln!(
+                m,
+                "| overrun policy | {o} ({} ticks skipped) |",
+                self.skipped_ticks
+            );
         }
         if let Some(u) = self.safe_value_applied {
             let _ = writeln!(m, "| safe value applied | {u} |");

@@ -29,7 +29,11 @@ use hil_plant::process::{
 
 /// Command-line arguments.
 #[derive(Debug, Parser)]
-#[command(name = "hil-plant", version, about = "The plant process of a HIL stack")]
+#[command(
+    name = "hil-plant",
+    version,
+    about = "The plant process of a HIL stack"
+)]
 struct Args {
     /// Scenario file (TOML).
     #[arg(long)]
@@ -77,8 +81,13 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let timing = args.timing_flags().resolve(sc.ts, overrun)?;
     match sc.plant.kind {
         PlantKind::Modbus => {
-            let spec = sc.plant.modbus.as_ref().context("validated: kind = modbus has its table")?;
-            check_modbus_timing(spec, &timing).with_context(|| args.scenario.display().to_string())?;
+            let spec = sc
+                .plant
+                .modbus
+                .as_ref()
+                .context("validated: kind = modbus has its table")?;
+            check_modbus_timing(spec, &timing)
+                .with_context(|| args.scenario.display().to_string())?;
             let mut plant = ModbusPlant::from_scenario(&sc)
                 .with_context(|| args.scenario.display().to_string())?;
             match plant.connect() {
@@ -124,10 +133,16 @@ fn run_with<P: ProcessBackend>(
             c.overrun.as_str()
         ),
         Timing::Lockstep { .. } => {
-            println!("hil-plant: stack `{}`, {} ticks, lockstep", names.stack(), sc.samples)
+            println!(
+                "hil-plant: stack `{}`, {} ticks, lockstep",
+                names.stack(),
+                sc.samples
+            )
         }
     }
-    let listener = commands.listener().context("the command receiver has a listener")?;
+    let listener = commands
+        .listener()
+        .context("the command receiver has a listener")?;
     let source = StackCommands::new(&commands, waiter.arm(&[listener])?);
     let sink = StackSink::new(sensor, stats);
     let cfg = PlantLoopConfig {
@@ -135,10 +150,20 @@ fn run_with<P: ProcessBackend>(
         u0: sc.plant.u0,
         timing,
         watchdog: sc.plant.watchdog,
-        u_range: sc.plant.u_range.unwrap_or([f64::NEG_INFINITY, f64::INFINITY]),
+        u_range: sc
+            .plant
+            .u_range
+            .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]),
     };
     let stop = shutdown.clone();
-    let mut lp = PlantLoop::new(plant, source, sink, MonotonicClock, Box::new(move || stop.is_raised()), cfg);
+    let mut lp = PlantLoop::new(
+        plant,
+        source,
+        sink,
+        MonotonicClock,
+        Box::new(move || stop.is_raised()),
+        cfg,
+    );
     let outcome = lp.run();
     let summary = lp.summary();
     // Release every port before the node (a clean drop leaves no dead node behind).

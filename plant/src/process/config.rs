@@ -114,10 +114,7 @@ impl TimingFlags {
             return Err(flag(
                 "spin-us",
                 self.spin_us,
-                format!(
-                    "must be shorter than the period ({} µs)",
-                    period_ns / 1_000
-                ),
+                format!("must be shorter than the period ({} µs)", period_ns / 1_000),
             ));
         }
         Ok(Timing::Clocked(Clocked {
@@ -169,7 +166,10 @@ mod tests {
         let Timing::Clocked(c) = flags().resolve(0.3, OverrunPolicy::Slip).unwrap() else {
             panic!("clocked")
         };
-        assert_eq!((c.period_ns, c.guard_ns, c.spin_ns), (1_000_000, 100_000, 0));
+        assert_eq!(
+            (c.period_ns, c.guard_ns, c.spin_ns),
+            (1_000_000, 100_000, 0)
+        );
         assert_eq!(c.lead_ns, 50_000_000);
         assert_eq!(c.overrun, OverrunPolicy::Slip);
     }
@@ -177,14 +177,40 @@ mod tests {
     #[test]
     fn bad_flags_name_the_flag_and_the_limit() {
         let bad = [
-            TimingFlags { time_scale: Some(0.0), ..flags() },
-            TimingFlags { time_scale: Some(1e9), ..flags() },
-            TimingFlags { guard_us: Some(1_000), ..flags() },
-            TimingFlags { guard_us: Some(u64::MAX), ..flags() },
-            TimingFlags { spin_us: 5_000, ..flags() },
-            TimingFlags { lockstep: true, lockstep_timeout_s: -1.0, ..flags() },
+            TimingFlags {
+                time_scale: Some(0.0),
+                ..flags()
+            },
+            TimingFlags {
+                time_scale: Some(1e9),
+                ..flags()
+            },
+            TimingFlags {
+                guard_us: Some(1_000),
+                ..flags()
+            },
+            TimingFlags {
+                guard_us: Some(u64::MAX),
+                ..flags()
+            },
+            TimingFlags {
+                spin_us: 5_000,
+                ..flags()
+            },
+            TimingFlags {
+                lockstep: true,
+                lockstep_timeout_s: -1.0,
+                ..flags()
+            },
         ];
-        let want = ["--time-scale 0", "--time-scale 1000000000", "--guard-us 1000", "--guard-us", "--spin-us 5000", "--lockstep-timeout-s -1"];
+        let want = [
+            "--time-scale 0",
+            "--time-scale 1000000000",
+            "--guard-us 1000",
+            "--guard-us",
+            "--spin-us 5000",
+            "--lockstep-timeout-s -1",
+        ];
         for (f, w) in bad.iter().zip(want) {
             let e = f.resolve(0.3, OverrunPolicy::Slip).unwrap_err().to_string();
             assert!(e.starts_with(w), "{e}");

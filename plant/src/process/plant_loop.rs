@@ -187,7 +187,7 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
         } else {
             None
         };
-        let (woke_ns, late_ns) = self.wait_for_tick(k);
+        let (work_from_ns, late_ns) = self.wait_for_tick(k);
         // 2. The actuator's guard: the command (clamped), or hold and count the miss, or
         //    — after `watchdog.periods` misses in a row — the safe state.
         let mut flags = 0;
@@ -253,9 +253,13 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
         self.last_pub_ns = sample.t_pub_ns;
         self.counters.k = k;
         self.counters.iterations += 1;
-        self.note_work_stall(k, woke_ns, sample.t_pub_ns);
+        self.note_work_stall(k, work_from_ns, sample.t_pub_ns);
         self.publish_stats(false)?;
-        Ok(if last { TickEnd::Last } else { TickEnd::Next(k + 1) })
+        Ok(if last {
+            TickEnd::Last
+        } else {
+            TickEnd::Next(k + 1)
+        })
     }
 
     /// Wait for the command answering tick `j`: until t_{j+1} − guard (clocked) or until it
@@ -350,8 +354,10 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
         Ok(taken)
     }
 
-    /// Sleep (or spin) until t_k; returns when the plant woke and how late, ns. A stall is
-    /// counted; under `slip` the schedule moves by it, so tick k is due now.
+    /// Sleep (or spin) until t_k. Returns the instant the tick's work is measured from (t_k,
+    /// or the wake-up when the wait itself was a stall or began after t_k) and how late the
+    /// plant woke, ns. A stall is counted; under `slip` the schedule moves by it, so tick k
+    /// is due now.
     fn wait_for_tick(&mut self, k: u64) -> (u64, u64) {
         let (Timing::Clocked(c), Some(s)) = (self.cfg.timing, self.schedule) else {
             return (self.clock.now_ns(), 0);
@@ -365,30 +371,33 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
             self.clock.sleep_until_ns(due);
         }
         let woke = self.clock.now_ns();
-        self.note_wait_stall(k, due, began, woke);
+        let stalled = self.note_wait_stall(k, due, began, woke);
         let due = self.schedule.map_or(due, |s| s.due_ns(k));
-        (woke, woke.saturating_sub(due))
+        let from = if stalled { woke } else { due.max(began) };
+        (from, woke.saturating_sub(due))
     }
 
     /// A wait asked to return at `asked_ns` began at `began_ns` and returned at `woke_ns`:
     /// count a stall if it returned the threshold or more late; `slip` moves the schedule.
-    fn note_wait_stall(&mut self, k: u64, asked_ns: u64, began_ns: u64, woke_ns: u64) {
+    /// Returns whether it was a stall.
+    fn note_wait_stall(&mut self, k: u64, asked_ns: u64, began_ns: u64, woke_ns: u64) -> bool {
         let over = overshoot_ns(asked_ns, began_ns, woke_ns);
-        self.note_stall(k, over, "woke");
+        self.note_stall(k, over, "woke")
     }
 
-    /// The step and the publication of tick `k` took from `woke_ns` to `pub_ns`: that long
-    /// is a stall too (the plant was stopped while it worked).
-    fn note_work_stall(&mut self, k: u64, woke_ns: u64, pub_ns: u64) {
-        self.note_stall(k, pub_ns.saturating_sub(woke_ns), "was held up");
+    /// Tick `k` was published at `pub_ns`, its work measured from `from_ns` (see
+    /// [`Self::wait_for_tick`]): a publication the threshold or more late is a stall too
+    /// (the plant was held up after its wake-up).
+    fn note_work_stall(&mut self, k: u64, from_ns: u64, pub_ns: u64) {
+        self.note_stall(k, pub_ns.saturating_sub(from_ns), "published");
     }
 
-    fn note_stall(&mut self, k: u64, over_ns: u64, what: &str) {
+    fn note_stall(&mut self, k: u64, over_ns: u64, what: &str) -> bool {
         let Timing::Clocked(c) = self.cfg.timing else {
-            return;
+            return false;
         };
         if over_ns < c.stall_threshold_ns() {
-            return;
+            return false;
         }
         self.counters.stalls.record(over_ns);
         if c.overrun == OverrunPolicy::Slip
@@ -406,12 +415,17 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
             );
             self.sink.log(&line);
         }
+        true
     }
 
     /// Under `skip`, a wake-up `late_ns` after t_k that is whole periods late: advance the
     /// backend over the overdue ticks k, k+1, .. (not published) with the held value and
     /// return the tick to publish now and its due time. Err: the backend diverged there.
-    fn skip_overdue(&mut self, k: u64, late_ns: u64) -> Result<Option<(u64, u64)>, (u64, PlantError)> {
+    fn skip_overdue(
+        &mut self,
+        k: u64,
+        late_ns: u64,
+    ) -> Result<Option<(u64, u64)>, (u64, PlantError)> {
         let (Timing::Clocked(c), Some(s)) = (self.cfg.timing, self.schedule) else {
             return Ok(None);
         };
@@ -490,8 +504,9 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
             sensor_flags::SAFE_STATE
         } else {
             if self.in_safe_state {
-                self.sink
-                    .log(&format!("watchdog: valid commands again at tick {k}; safe state left"));
+                self.sink.log(&format!(
+                    "watchdog: valid commands again at tick {k}; safe state left"
+                ));
             }
             self.in_safe_state = false;
             0

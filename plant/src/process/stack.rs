@@ -31,7 +31,9 @@ impl CommandSource for StackCommands<'_> {
     }
 
     fn wait(&mut self, timeout_ns: u64) -> Result<(), TransportError> {
-        self.armed.wait(Duration::from_nanos(timeout_ns)).map(|_| ())
+        self.armed
+            .wait(Duration::from_nanos(timeout_ns))
+            .map(|_| ())
     }
 
     fn wait_granularity_ns(&self) -> u64 {

@@ -138,7 +138,14 @@ fn run(cfg: PlantLoopConfig, script: Script, stall_at: Option<(u64, u64)>) -> Ru
         script: Rc::new(script),
     };
     let emu = Emulator::from_scenario(&scenario());
-    let mut lp = PlantLoop::new(emu, bus.clone(), bus.clone(), clock, Box::new(|| false), cfg);
+    let mut lp = PlantLoop::new(
+        emu,
+        bus.clone(),
+        bus.clone(),
+        clock,
+        Box::new(|| false),
+        cfg,
+    );
     let outcome = lp.run();
     let counters = lp.counters();
     let watchdog = lp.watchdog();
@@ -168,7 +175,10 @@ fn commands_in_time_are_applied_at_the_next_tick() {
         assert_eq!(w[1].cmd_arrival_ns, w[0].t_pub_ns + 50_000);
     }
     let last = r.state.samples.last().unwrap();
-    assert_eq!(last.flags & sensor_flags::END_OF_RUN, sensor_flags::END_OF_RUN);
+    assert_eq!(
+        last.flags & sensor_flags::END_OF_RUN,
+        sensor_flags::END_OF_RUN
+    );
     let fin = r.state.stats.last().unwrap();
     assert_eq!((fin.final_sample, fin.iterations, fin.k), (1, 20, 19));
 }
@@ -186,14 +196,25 @@ fn a_late_command_is_held_counted_as_command_late_and_stale() {
     let r = run(config(12, OverrunPolicy::Slip), script, None);
     assert_eq!(r.outcome.unwrap(), Outcome::Done);
     let s6 = r.state.samples[6];
-    assert_eq!(s6.flags & sensor_flags::DEADLINE_MISSED, sensor_flags::DEADLINE_MISSED);
+    assert_eq!(
+        s6.flags & sensor_flags::DEADLINE_MISSED,
+        sensor_flags::DEADLINE_MISSED
+    );
     assert_eq!(s6.u_applied, r.state.samples[5].u_applied, "held");
     assert_eq!(s6.cmd_arrival_ns, 0);
     assert_eq!(r.counters.misses_command_late, 1);
     assert_eq!(r.counters.misses_plant_late, 0);
-    assert_eq!(r.counters.stale_commands, 1, "the late command is never applied");
+    assert_eq!(
+        r.counters.stale_commands, 1,
+        "the late command is never applied"
+    );
     assert_eq!(r.counters.stalls.count, 0);
-    assert!(r.state.log.iter().any(|l| l.contains("missed its desired rate at tick 6")));
+    assert!(
+        r.state
+            .log
+            .iter()
+            .any(|l| l.contains("missed its desired rate at tick 6"))
+    );
 }
 
 #[test]
@@ -254,18 +275,38 @@ fn the_watchdog_trips_after_n_periods_to_the_initial_input() {
 fn slip_a_stall_of_twenty_periods_holds_no_command_and_keeps_the_trajectory() {
     let quiet = run(config(60, OverrunPolicy::Slip), Box::new(prompt), None);
     // The host stalls the plant for 20.3 periods on its way to tick 21.
-    let stalled = run(config(60, OverrunPolicy::Slip), Box::new(prompt), Some((20, 20 * T + 300_000)));
+    let stalled = run(
+        config(60, OverrunPolicy::Slip),
+        Box::new(prompt),
+        Some((20, 20 * T + 300_000)),
+    );
     assert_eq!(stalled.outcome.unwrap(), Outcome::Done);
     assert_eq!(stalled.counters.deadline_misses(), 0);
-    assert!(stalled.state.samples.iter().all(|s| s.flags & sensor_flags::DEADLINE_MISSED == 0));
+    assert!(
+        stalled
+            .state
+            .samples
+            .iter()
+            .all(|s| s.flags & sensor_flags::DEADLINE_MISSED == 0)
+    );
     assert_eq!(stalled.counters.stalls.count, 1);
     assert_eq!(stalled.counters.stalls.longest_ns, 20 * T + 300_000);
-    assert_eq!(ys(&stalled.state.samples), ys(&quiet.state.samples), "as if no stall");
+    assert_eq!(
+        ys(&stalled.state.samples),
+        ys(&quiet.state.samples),
+        "as if no stall"
+    );
     // The schedule moved by the stall.
     let s = &stalled.state.samples;
     assert_eq!(s[21].t_sched_ns - s[20].t_sched_ns, T + 20 * T + 300_000);
     assert_eq!(s[22].t_sched_ns - s[21].t_sched_ns, T);
-    assert!(stalled.state.log.iter().any(|l| l.contains("host stall at tick 21")));
+    assert!(
+        stalled
+            .state
+            .log
+            .iter()
+            .any(|l| l.contains("host stall at tick 21"))
+    );
 }
 
 #[test]
@@ -300,16 +341,30 @@ fn slip_a_stall_inside_the_command_window_still_accepts_the_command() {
         at: 10,
     };
     let emu = Emulator::from_scenario(&scenario());
-    let mut lp = PlantLoop::new(emu, src, bus.clone(), clock, Box::new(|| false), config(20, OverrunPolicy::Slip));
+    let mut lp = PlantLoop::new(
+        emu,
+        src,
+        bus.clone(),
+        clock,
+        Box::new(|| false),
+        config(20, OverrunPolicy::Slip),
+    );
     assert_eq!(lp.run().unwrap(), Outcome::Done);
     assert_eq!(lp.counters().deadline_misses(), 0);
     assert_eq!(lp.counters().stalls.count, 1);
-    assert_eq!(bus.state.borrow().samples[11].u_applied, 0.1 + 10.0 / 1_000.0);
+    assert_eq!(
+        bus.state.borrow().samples[11].u_applied,
+        0.1 + 10.0 / 1_000.0
+    );
 }
 
 #[test]
 fn skip_advances_the_plant_over_the_overdue_ticks_with_the_held_command() {
-    let r = run(config(60, OverrunPolicy::Skip), Box::new(prompt), Some((20, 20 * T + 300_000)));
+    let r = run(
+        config(60, OverrunPolicy::Skip),
+        Box::new(prompt),
+        Some((20, 20 * T + 300_000)),
+    );
     assert_eq!(r.outcome.unwrap(), Outcome::Done);
     assert_eq!(r.counters.skipped_ticks, 20);
     assert_eq!(r.counters.stalls.count, 1);
@@ -317,7 +372,11 @@ fn skip_advances_the_plant_over_the_overdue_ticks_with_the_held_command() {
     assert_eq!(s.len(), 40);
     assert_eq!((s[20].k, s[21].k), (20, 41), "ticks 21..40 skipped");
     assert_ne!(s[21].flags & sensor_flags::SKIPPED_BEFORE, 0);
-    assert_eq!(s[21].t_sched_ns - s[20].t_sched_ns, 21 * T, "the schedule holds");
+    assert_eq!(
+        s[21].t_sched_ns - s[20].t_sched_ns,
+        21 * T,
+        "the schedule holds"
+    );
     assert_eq!(s[21].flags & sensor_flags::DEADLINE_MISSED, 0);
     // The state after the skip: the emulator advanced over ticks 21..=41 with u(20) held.
     let mut emu = Emulator::from_scenario(&scenario());
@@ -335,15 +394,26 @@ fn skip_advances_the_plant_over_the_overdue_ticks_with_the_held_command() {
 
 #[test]
 fn catch_up_computes_every_missed_tick_and_blames_the_plant() {
-    let r = run(config(60, OverrunPolicy::CatchUp), Box::new(prompt), Some((20, 20 * T + 300_000)));
+    let r = run(
+        config(60, OverrunPolicy::CatchUp),
+        Box::new(prompt),
+        Some((20, 20 * T + 300_000)),
+    );
     assert_eq!(r.outcome.unwrap(), Outcome::Done);
     assert_eq!(r.state.samples.len(), 60, "no tick skipped");
     assert_eq!(r.counters.skipped_ticks, 0);
-    assert_eq!(r.counters.stalls.count, 1, "the backlog is one stall, not twenty");
+    assert_eq!(
+        r.counters.stalls.count, 1,
+        "the backlog is one stall, not twenty"
+    );
     assert!(r.counters.misses_plant_late >= 19, "{:?}", r.counters);
     assert_eq!(r.counters.misses_command_late, 0);
     let s = &r.state.samples;
-    assert_eq!(s[22].t_sched_ns - s[21].t_sched_ns, T, "back to back on the old schedule");
+    assert_eq!(
+        s[22].t_sched_ns - s[21].t_sched_ns,
+        T,
+        "back to back on the old schedule"
+    );
 }
 
 #[test]
@@ -375,7 +445,14 @@ fn a_stop_request_ends_with_one_end_of_run_tick() {
     let probe = bus.clone();
     let stop = Box::new(move || probe.state.borrow().samples.len() >= 5);
     let emu = Emulator::from_scenario(&scenario());
-    let mut lp = PlantLoop::new(emu, bus.clone(), bus.clone(), clock, stop, config(50, OverrunPolicy::Slip));
+    let mut lp = PlantLoop::new(
+        emu,
+        bus.clone(),
+        bus.clone(),
+        clock,
+        stop,
+        config(50, OverrunPolicy::Slip),
+    );
     assert_eq!(lp.run().unwrap(), Outcome::Done);
     let st = bus.state.borrow();
     assert_eq!(st.samples.len(), 6);

@@ -1,0 +1,261 @@
+//! The controller's loop: one function, [`ControlLoop::iteration`], reads top to bottom:
+//! wait (event, poll or predictive), take the setpoints, drain the sensor samples, re-enter
+//! bumplessly if the plant is already past tick 0, answer each sample with u(k), publish the
+//! stats about once a second.
+
+use hil_common::clock::{Clock, NS_PER_S, Throttle};
+use hil_common::samples::{
+    ActuatorCommand, SensorSample, Setpoint, Stats, command_flags, quality, sensor_flags,
+    stats_source,
+};
+use hil_common::seq::SeqTracker;
+use hil_common::transport::TransportError;
+
+use super::io::{CommandSink, SensorSource};
+use super::wake::{PlantSchedule, PredictiveStep, Wake};
+use crate::{ControlOutput, Controller};
+
+/// Longest sleep on the sensor event, so that a stop request and setpoints are seen, ns.
+pub const WAIT_SLICE_NS: u64 = 100_000_000;
+
+/// Counters published in [`Stats`].
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub struct Counters {
+    /// Last tick answered.
+    pub k: u64,
+    /// Samples answered.
+    pub iterations: u64,
+    /// Inputs not fed to the law (bad quality, non-finite y or setpoint).
+    pub rejected_inputs: u64,
+    /// Sensor samples missing in sequence-number gaps.
+    pub lost_inputs: u64,
+    /// Largest cost of one law iteration, ns.
+    pub compute_ns_max: u64,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Outcome {
+    /// The `END_OF_RUN` sample was answered.
+    EndOfRun,
+    /// A stop request (signal).
+    Stopped,
+}
+
+/// The controller process's loop over its sensor source `S`, command sink `K` and clock `C`.
+pub struct ControlLoop<S, K, C> {
+    controller: Controller,
+    wake: Wake,
+    margin_ns: u64,
+    source: S,
+    sink: K,
+    clock: C,
+    stop: Box<dyn Fn() -> bool>,
+    counters: Counters,
+    sensor_seq: SeqTracker,
+    schedule: PlantSchedule,
+    stats_throttle: Throttle,
+    inbox: Vec<SensorSample>,
+    setpoints: Vec<Setpoint>,
+}
+
+impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
+    /// A loop that waits with `wake` (predictive: polling from `margin_ns` before the next
+    /// sample is due); `stop` is polled after every wake-up.
+    pub fn new(
+        controller: Controller,
+        wake: Wake,
+        margin_ns: u64,
+        source: S,
+        sink: K,
+        clock: C,
+        stop: Box<dyn Fn() -> bool>,
+    ) -> Self {
+        let now = clock.now_ns();
+        Self {
+            controller,
+            wake,
+            margin_ns,
+            source,
+            sink,
+            stop,
+            counters: Counters::default(),
+            sensor_seq: SeqTracker::new(),
+            schedule: PlantSchedule::default(),
+            stats_throttle: Throttle::starting_at(now, NS_PER_S),
+            inbox: Vec::with_capacity(64),
+            setpoints: Vec::new(),
+            clock,
+        }
+    }
+
+    /// Until `END_OF_RUN` or a stop request; then the final stats.
+    pub fn run(&mut self) -> Result<Outcome, TransportError> {
+        let outcome = loop {
+            if (self.stop)() {
+                break Ok(Outcome::Stopped);
+            }
+            match self.iteration() {
+                Ok(true) => break Ok(Outcome::EndOfRun),
+                Ok(false) => {}
+                Err(e) => break Err(e),
+            }
+        };
+        let stats = self.publish_stats(true);
+        let outcome = outcome?;
+        stats?;
+        Ok(outcome)
+    }
+
+    /// One wake-up: wait, take setpoints, answer every sample that came. Returns whether the
+    /// `END_OF_RUN` sample was answered.
+    pub fn iteration(&mut self) -> Result<bool, TransportError> {
+        // 1. Wait for the next sample.
+        match self.wake {
+            Wake::Event => self.source.wait(WAIT_SLICE_NS)?,
+            Wake::Busy => std::hint::spin_loop(),
+            Wake::Predictive => {
+                let now = self.clock.now_ns();
+                match self.schedule.step(now, self.margin_ns, WAIT_SLICE_NS) {
+                    PredictiveStep::SleepUntil(t) => self.clock.sleep_until_ns(t),
+                    PredictiveStep::Poll => std::hint::spin_loop(),
+                    PredictiveStep::Event => self.source.wait(WAIT_SLICE_NS)?,
+                }
+                self.source.consume_notifications()?;
+            }
+        }
+        // 2. Setpoints apply from this iteration on.
+        self.apply_setpoints()?;
+        // 3. The samples, oldest first; a restarted controller re-enters from the history.
+        self.inbox.clear();
+        self.source.drain_samples(&mut self.inbox)?;
+        let first = if self.counters.iterations == 0 {
+            self.re_enter()
+        } else {
+            0
+        };
+        let mut end = false;
+        for i in first..self.inbox.len() {
+            let s = self.inbox[i];
+            self.answer(&s)?;
+            end |= s.flags & sensor_flags::END_OF_RUN != 0;
+        }
+        if let Some(s) = self.inbox.last() {
+            self.schedule.learn(s.k, s.t_sched_ns);
+        }
+        // 4. Stats about once a second.
+        self.publish_stats(false)?;
+        Ok(end)
+    }
+
+    /// A controller that starts while the plant is already past tick 0 was restarted: rebuild
+    /// the law's memory from the sensor history in the inbox (the consecutive good tail,
+    /// ending with the newest sample) and answer only the newest sample; the older ticks are
+    /// past their deadline. Returns the index of the first sample to answer.
+    fn re_enter(&mut self) -> usize {
+        let Some(newest) = self.inbox.last().copied() else {
+            return 0;
+        };
+        if newest.k == 0 {
+            return 0;
+        }
+        let mut start = self.inbox.len() - 1;
+        while start > 0
+            && self.inbox[start - 1].k + 1 == self.inbox[start].k
+            && self.inbox[start - 1].quality == quality::GOOD
+        {
+            start -= 1;
+        }
+        let history: Vec<(f64, f64)> = self.inbox[start..]
+            .iter()
+            .map(|s| (s.y, s.u_applied))
+            .collect();
+        self.controller.resume(&history);
+        let line = format!(
+            "re-entering at tick {} from {} samples of plant history (u(k−1) = {})",
+            newest.k,
+            history.len(),
+            newest.u_applied
+        );
+        self.sink.log(&line);
+        self.inbox.len() - 1
+    }
+
+    fn apply_setpoints(&mut self) -> Result<(), TransportError> {
+        self.setpoints.clear();
+        self.source.drain_setpoints(&mut self.setpoints)?;
+        for sp in &self.setpoints {
+            if sp.value.is_finite() {
+                self.controller.set_setpoint(sp.value);
+            } else {
+                self.counters.rejected_inputs += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// Answer sensor sample `s` with u(k); a bad sample is not fed to the law: the last
+    /// command is held and flagged.
+    fn answer(&mut self, s: &SensorSample) -> Result<(), TransportError> {
+        let t_recv_ns = self.clock.now_ns();
+        self.sensor_seq.observe(s.seq);
+        self.counters.lost_inputs = self.sensor_seq.counts().lost;
+        let usable = s.quality == quality::GOOD && s.y.is_finite();
+        let (out, compute_ns, mut flags): (ControlOutput, u64, u32) = if usable {
+            let t0 = self.clock.now_ns();
+            let out = self.controller.step(s.k, s.y);
+            (out, self.clock.now_ns() - t0, 0)
+        } else {
+            self.counters.rejected_inputs += 1;
+            (self.controller.hold(s.k), 0, command_flags::HELD)
+        };
+        if out.saturated {
+            flags |= command_flags::SATURATED;
+        }
+        self.counters.compute_ns_max = self.counters.compute_ns_max.max(compute_ns);
+        self.sink.publish(ActuatorCommand {
+            k: s.k,
+            t_recv_ns,
+            compute_ns,
+            t_send_ns: self.clock.now_ns(),
+            u: out.u,
+            du: out.du,
+            y_r: out.y_r,
+            flags,
+            ..Default::default()
+        })?;
+        self.counters.k = s.k;
+        self.counters.iterations += 1;
+        Ok(())
+    }
+
+    /// Publish the stats: at most once a second, or now when `final_sample`.
+    pub fn publish_stats(&mut self, final_sample: bool) -> Result<(), TransportError> {
+        let now = self.clock.now_ns();
+        if !self.stats_throttle.ready(now) && !final_sample {
+            return Ok(());
+        }
+        let c = self.counters;
+        self.sink.publish_stats(Stats {
+            t_ns: now,
+            k: c.k,
+            iterations: c.iterations,
+            rejected_inputs: c.rejected_inputs,
+            lost_inputs: c.lost_inputs,
+            compute_ns_max: c.compute_ns_max,
+            source: stats_source::CONTROLLER,
+            final_sample: u32::from(final_sample),
+            ..Default::default()
+        })
+    }
+
+    /// The counters so far.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// The source and the sink back (to drop them before the node).
+    pub fn into_parts(self) -> (S, K) {
+        (self.source, self.sink)
+    }
+}
