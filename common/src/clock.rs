@@ -3,7 +3,7 @@
 //! `std::time::Instant` cannot be compared across processes, so every timestamp that goes
 //! into a sample comes from [`now_ns`]. Sleeping always targets an absolute instant
 //! ([`sleep_until_ns`], `TIMER_ABSTIME`), never "the rest of the period", so that lateness
-//! of one tick does not shift the next ones (timing contract, "Clocks").
+//! of one tick does not shift the next ones (`docs/timing.md`, "The clock").
 
 /// Nanoseconds per second.
 pub const NS_PER_S: u64 = 1_000_000_000;

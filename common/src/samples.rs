@@ -32,7 +32,7 @@ pub mod sensor_flags {
     pub const SAFE_STATE: u32 = 1 << 2;
 }
 
-/// y(k), published by the plant at tick k (timing contract, plant step 3).
+/// y(k), published by the plant at tick k (`docs/timing.md`, the plant's step 4).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("hil::SensorSample")]

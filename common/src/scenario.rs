@@ -4,7 +4,7 @@
 //! `fig4.toml` is a dozen lines. [`Scenario::from_toml_str`] parses and validates; every
 //! error names the file, the field and the bad value.
 //!
-//! Timing convention (shared with `timing-contract.md`): an event time `t` (seconds) takes
+//! Timing convention (the one of `docs/timing.md`): an event time `t` (seconds) takes
 //! effect at the first sample `k` with `k·Ts >= t` (see [`tick_of`]).
 
 use serde::{Deserialize, Serialize};

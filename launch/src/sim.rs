@@ -1,5 +1,5 @@
 //! The offline simulator: the same controller and plant code the live processes run, in one
-//! process, deterministic, in the order fixed by the timing contract:
+//! process, deterministic, in the order fixed by `docs/timing.md`:
 //!
 //! ```text
 //! u_prev = u(−1) = plant.u0

@@ -1,5 +1,5 @@
 //! The plant's guard over its actuator: command validation, the deadline-miss policy and the
-//! watchdog of the timing contract.
+//! watchdog (see `docs/timing.md`).
 //!
 //! At every tick k the plant asks [`Watchdog::decide`] what to apply over [t_k, t_{k+1}]:
 //!
