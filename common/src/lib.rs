@@ -8,8 +8,6 @@
 //! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps and tick deadlines;
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
-//! - [`transport_variant`]: beside it, the opt-in semaphore event variant and the bare
-//!   iceoryx2 ping-pong port of the loop benchmark;
 //! - [`launchfile`]: launch files of `hil run`;
 //! - [`modbus_map`]: the register map of a Modbus TCP plant.
 
@@ -23,7 +21,6 @@ pub mod scenario;
 pub mod services;
 pub mod trajectory;
 pub mod transport;
-pub mod transport_variant;
 
 pub use error::ConfigError;
 pub use scenario::{ReferenceSchedule, Scenario};

@@ -4,7 +4,6 @@
 
 use clap::{Parser, Subcommand};
 
-mod bench;
 mod design;
 mod identify_cmd;
 mod probe;
@@ -38,7 +37,7 @@ enum Cmd {
     /// Read the mapped signals of a Modbus device once (raw registers, engineering values).
     Probe(probe::Args),
     /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`).
-    Bench(bench::Args),
+    Bench(hil_bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -51,7 +50,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Soak(a) => soak::main(a),
         Cmd::Identify(a) => identify_cmd::main(a),
         Cmd::Probe(a) => probe::main(a),
-        Cmd::Bench(a) => bench::main(a),
+        Cmd::Bench(a) => hil_bench::main(a),
     };
     match result {
         Ok(code) => code,

@@ -16,10 +16,10 @@ use std::process::ExitCode;
 use hil_common::clock::NS_PER_S;
 use hil_common::histogram::Unit;
 
-use super::machine::{Machine, loadavg};
-use super::mode::Mode;
-use super::ping::{Measured, Placement, Plan, measure, pin_to, start_watchdog};
-use super::report::LoopReport;
+use crate::machine::{Machine, loadavg};
+use crate::mode::Mode;
+use crate::ping::{Measured, Placement, Plan, measure, pin_to, start_watchdog};
+use crate::report::LoopReport;
 
 /// Arguments of `hil bench loop`.
 #[derive(Debug, clap::Args)]

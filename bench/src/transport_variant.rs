@@ -1,6 +1,7 @@
-//! The second (and last) module that touches iceoryx2: an opt-in service variant whose event
-//! concept is a semaphore in shared memory, and the bare ping-pong port that benchmarks the
-//! raw iceoryx2 API against the stack's [`crate::transport`].
+//! The benchmark's own iceoryx2 code, beside the stack's [`hil_common::transport`] (the only
+//! iceoryx2 module the processes link): an opt-in service variant whose event concept is a
+//! semaphore in shared memory, and the bare ping-pong port that benchmarks the raw iceoryx2
+//! API against the stack's transport.
 //!
 //! # The semaphore variant
 //!
@@ -18,7 +19,7 @@
 //!   semaphore) `timed_wait` is iceoryx2's adaptive wait, a loop of `try_wait` with growing
 //!   sleeps, not `sem_timedwait`: it polls. [`RawPort::blocking_wait`] is the real sleep.
 //!
-//! So the variant cannot replace the stack's [`crate::transport::Waiter`] (a WaitSet over
+//! So the variant cannot replace the stack's [`hil_common::transport::Waiter`] (a WaitSet over
 //! several listeners with a timeout); it is offered here as raw ports for the benchmark.
 //!
 //! # The bare port
@@ -43,8 +44,8 @@ use iceoryx2_bb_elementary_traits::testing::abandonable::Abandonable;
 use iceoryx2_cal::shm_allocator::bump_allocator::BumpAllocator;
 use iceoryx2_cal::shm_allocator::pool_allocator::PoolAllocator;
 
-use crate::services::StackNames;
-use crate::transport::TransportError;
+use hil_common::services::StackNames;
+use hil_common::transport::TransportError;
 
 type Result<T> = std::result::Result<T, TransportError>;
 
@@ -342,7 +343,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::samples::{ActuatorCommand, SensorSample};
+    use hil_common::samples::{ActuatorCommand, SensorSample};
 
     fn remove_domain(n: &StackNames) {
         if let Ok(dir) = std::fs::read_dir("/dev/shm") {

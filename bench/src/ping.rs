@@ -21,16 +21,16 @@ use hil_common::histogram::LatencyHistogram;
 use hil_common::samples::{SensorSample, sensor_flags};
 use hil_common::services::StackNames;
 use hil_common::transport::Transport;
-use hil_common::transport_variant::{BareWaitSet, DefaultPort, SemaphorePort, Side};
 use hil_plant::backend::PlantBackend;
 use hil_plant::emulator::Emulator;
 
-use super::futex::{End, FutexSide};
-use super::iox::{BareSide, StackSide};
-use super::link::PingLink;
-use super::mode::Mode;
-use super::pong::{futex_path, uds_path};
-use super::sockets::{Datagram, SocketSide, udp_connect, uds_connect};
+use crate::futex::{End, FutexSide};
+use crate::iox::{BareSide, StackSide};
+use crate::link::PingLink;
+use crate::mode::Mode;
+use crate::pong::{futex_path, uds_path};
+use crate::sockets::{Datagram, SocketSide, udp_connect, uds_connect};
+use crate::transport_variant::{BareWaitSet, DefaultPort, SemaphorePort, Side};
 
 /// How many round trips of each phase, and the period of the periodic one.
 #[derive(Debug, Clone, Copy)]
@@ -231,7 +231,7 @@ impl Pong {
         scenario: &Path,
         cpu: Option<usize>,
     ) -> anyhow::Result<Self> {
-        let exe = super::self_exe()?;
+        let exe = crate::self_exe()?;
         let mut cmd = Command::new(exe);
         if let Some(cpu) = cpu {
             cmd.args(["bench", "pong", "--cpu", &cpu.to_string()]);

@@ -19,14 +19,14 @@ use hil_common::clock::{NS_PER_S, now_ns};
 use hil_common::samples::{ActuatorCommand, SensorSample, sensor_flags};
 use hil_common::services::StackNames;
 use hil_common::transport::Transport;
-use hil_common::transport_variant::{BareWaitSet, DefaultPort, SemaphorePort, Side};
 use hil_controller::Controller;
 
-use super::futex::{End, FutexSide};
-use super::iox::{BareSide, StackSide};
-use super::link::PongLink;
-use super::mode::Mode;
-use super::sockets::{Datagram, SocketSide, udp_accept, udp_bind, uds_accept, uds_bind};
+use crate::futex::{End, FutexSide};
+use crate::iox::{BareSide, StackSide};
+use crate::link::PongLink;
+use crate::mode::Mode;
+use crate::sockets::{Datagram, SocketSide, udp_accept, udp_bind, uds_accept, uds_bind};
+use crate::transport_variant::{BareWaitSet, DefaultPort, SemaphorePort, Side};
 
 /// Longest single wait of the pong, ns (then it checks the idle limit).
 const SLICE_NS: u64 = 100_000_000;
@@ -137,7 +137,7 @@ pub fn main(args: PongArgs) -> anyhow::Result<ExitCode> {
     // SAFETY: prctl(PR_SET_PDEATHSIG) only sets a flag of this process.
     unsafe { libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) };
     if let Some(cpu) = args.cpu {
-        super::ping::pin_to(cpu)?;
+        crate::ping::pin_to(cpu)?;
     }
     let sc = Scenario::from_file(&args.scenario)?;
     let mut controller = if args.mode.runs_controller() {

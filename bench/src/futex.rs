@@ -12,7 +12,7 @@ use anyhow::Context;
 use hil_common::clock::now_ns;
 use hil_common::samples::{ActuatorCommand, SensorSample};
 
-use super::link::{PingLink, PongLink};
+use crate::link::{PingLink, PongLink};
 
 /// The shared page.
 #[repr(C)]

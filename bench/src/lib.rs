@@ -1,4 +1,5 @@
-//! `hil bench`: what the live stack costs, in benchmarks anyone can rerun.
+//! `hil-bench`: what the live stack costs, in benchmarks anyone can rerun; the `hil bench`
+//! verb of the `hil` command dispatches to [`main`].
 //!
 //! - `hil bench loop` (`round_trip.rs`): the plant → controller → plant round trip between
 //!   two processes over the stack's iceoryx2 transport, bare iceoryx2, the semaphore event
@@ -7,7 +8,11 @@
 //!   deadline miss, with CPU, resident memory and shared memory per stack.
 //!
 //! The bench re-executes itself for the other side of a round trip (`hil bench pong`,
-//! hidden), so it needs no other binary; `scale` runs `hil run` (itself) N times.
+//! hidden), so it needs no other binary; `scale` runs `hil run` (itself) N times. Both
+//! assume that [`main`] runs inside the `hil` executable.
+//!
+//! [`transport_variant`] holds the bench's own iceoryx2 code (the semaphore event variant
+//! and the bare ping-pong port), so that the stack's processes do not link it.
 
 mod futex;
 mod iox;
@@ -20,6 +25,7 @@ mod report;
 mod round_trip;
 mod scale;
 mod sockets;
+pub mod transport_variant;
 mod wire;
 
 use std::process::ExitCode;

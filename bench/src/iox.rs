@@ -1,5 +1,5 @@
 //! The iceoryx2 transports: the stack's own (`hil_common::transport`) with a WaitSet or busy
-//! polling, and the bare ports of `hil_common::transport_variant` (raw API, default event
+//! polling, and the bare ports of [`crate::transport_variant`] (raw API, default event
 //! with a WaitSet or a lone listener, or the semaphore event variant).
 
 use std::time::Duration;
@@ -7,9 +7,9 @@ use std::time::Duration;
 use hil_common::clock::now_ns;
 use hil_common::samples::{ActuatorCommand, SensorSample};
 use hil_common::transport::{Armed, Receiver, Sender, Sequenced};
-use hil_common::transport_variant::{BareArmed, DefaultPort, SemaphorePort};
 
-use super::link::{PingLink, PongLink};
+use crate::link::{PingLink, PongLink};
+use crate::transport_variant::{BareArmed, DefaultPort, SemaphorePort};
 
 /// One side on the stack's transport: a sender, a receiver and, when sleeping, the
 /// receiver's listener armed on a WaitSet (`None`: busy polling).

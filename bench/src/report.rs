@@ -10,9 +10,9 @@ use anyhow::Context;
 use hil_common::histogram::{Summary, Unit};
 use serde::Serialize;
 
-use super::machine::Machine;
-use super::mode::Mode;
-use super::ping::{Measured, Phase};
+use crate::machine::Machine;
+use crate::mode::Mode;
+use crate::ping::{Measured, Phase};
 
 /// One phase of one mode.
 #[derive(Debug, Clone, Serialize)]
@@ -66,7 +66,7 @@ pub struct LoopReport {
     /// Unrecorded warm-up round trips.
     pub warmup: u64,
     /// Where ping and pong ran (set by the caller; `free` from [`LoopReport::new`]).
-    pub placement: super::ping::Placement,
+    pub placement: crate::ping::Placement,
     /// Rounds the modes ran in turn (set by the caller; 1 from [`LoopReport::new`]).
     pub rounds: u64,
     /// Back-to-back round trips (all rounds).
@@ -104,7 +104,7 @@ impl LoopReport {
         machine: Machine,
         command: String,
         run_id: String,
-        plan: &super::ping::Plan,
+        plan: &crate::ping::Plan,
         results: &[(Mode, Measured)],
     ) -> Self {
         let summary = |p: &Phase| p.rtt.summary(Unit::Us);
@@ -172,7 +172,7 @@ impl LoopReport {
             run_id,
             warmup: plan.warmup,
             rounds: 1,
-            placement: super::ping::Placement::Free,
+            placement: crate::ping::Placement::Free,
             back_to_back: plan.back_to_back,
             periodic: plan.periodic,
             period_us: plan.period_ns as f64 / 1e3,

@@ -27,8 +27,8 @@ use hil_common::clock::{NS_PER_S, now_ns};
 use hil_common::services::StackNames;
 use serde::Serialize;
 
-use super::machine::{Machine, loadavg};
-use super::ping::remove_domain;
+use crate::machine::{Machine, loadavg};
+use crate::ping::remove_domain;
 
 /// Arguments of `hil bench scale`.
 #[derive(Debug, clap::Args)]
@@ -235,7 +235,7 @@ fn step(
     scenario: &Path,
     work: &Path,
 ) -> anyhow::Result<Step> {
-    let exe = super::self_exe()?;
+    let exe = crate::self_exe()?;
     let period_s = 0.3 / time_scale;
     let expected_ns = (samples as f64 * period_s * 1e9) as u64;
     let load_before = loadavg();

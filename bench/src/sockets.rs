@@ -12,8 +12,8 @@ use anyhow::Context;
 use hil_common::clock::now_ns;
 use hil_common::samples::{ActuatorCommand, SensorSample};
 
-use super::link::{PingLink, PongLink};
-use super::wire::{MAX_WIRE, Plain, as_bytes, from_bytes};
+use crate::link::{PingLink, PongLink};
+use crate::wire::{MAX_WIRE, Plain, as_bytes, from_bytes};
 
 /// A connected datagram socket.
 #[derive(Debug)]
