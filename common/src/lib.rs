@@ -6,12 +6,14 @@
 //! - [`samples`]: the zero-copy sample types exchanged between processes;
 //! - [`histogram`]: saturating HDR latency histograms (ns) and their percentile summaries;
 //! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps and tick deadlines;
+//! - [`duration`]: durations written on a command line (`500ms`, `90s`, `30m`, `2h`);
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
 //! - [`launchfile`]: launch files of `hil run`;
 //! - [`modbus_map`]: the register map of a Modbus TCP plant.
 
 pub mod clock;
+pub mod duration;
 pub mod error;
 pub mod histogram;
 pub mod launchfile;

@@ -14,6 +14,7 @@
 
 use anyhow::{Context, Result, bail};
 use hil_common::Scenario;
+use hil_common::duration::parse_duration;
 use plotters::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -43,23 +44,6 @@ pub struct Args {
     /// Resource sampling interval, seconds.
     #[arg(long, default_value_t = 1.0)]
     pub every: f64,
-}
-
-/// `90s`, `30m`, `2h`, or plain seconds.
-pub fn parse_duration(s: &str) -> Result<Duration, String> {
-    let s = s.trim();
-    let (num, mult) = match s.chars().last() {
-        Some('s') => (&s[..s.len() - 1], 1.0),
-        Some('m') => (&s[..s.len() - 1], 60.0),
-        Some('h') => (&s[..s.len() - 1], 3600.0),
-        _ => (s, 1.0),
-    };
-    match num.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(Duration::from_secs_f64(v * mult)),
-        _ => Err(format!(
-            "`{s}` is not a positive duration (e.g. 90s, 30m, 2h)"
-        )),
-    }
 }
 
 /// One resource sample of one process.
