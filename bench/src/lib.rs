@@ -5,7 +5,9 @@
 //!   two processes over the stack's iceoryx2 transport, bare iceoryx2, the semaphore event
 //!   variant, a futex floor, UDP and a Unix datagram socket;
 //! - `hil bench scale` (`scale.rs`): how many stacks one host carries before the first
-//!   deadline miss, with CPU, resident memory and shared memory per stack.
+//!   deadline miss, with CPU, resident memory and shared memory per stack;
+//! - `hil bench jitter` (`jitter_cmd.rs`): the host's own timer floor, the wake-up lateness
+//!   of absolute periodic sleeps (like cyclictest), measured by [`jitter::measure`].
 //!
 //! The bench re-executes itself for the other side of a round trip (`hil bench pong`,
 //! hidden), so it needs no other binary; `scale` runs `hil run` (itself) N times. Both
@@ -16,6 +18,8 @@
 
 mod futex;
 mod iox;
+pub mod jitter;
+mod jitter_cmd;
 mod link;
 mod machine;
 mod mode;
@@ -45,6 +49,8 @@ enum BenchCmd {
     Loop(round_trip::LoopArgs),
     /// How many stacks one host carries; CPU, resident and shared memory per stack.
     Scale(scale::ScaleArgs),
+    /// The host's timer floor: wake-up lateness of absolute periodic sleeps (µs).
+    Jitter(jitter_cmd::JitterArgs),
     /// The controller side of `bench loop` (started by it).
     #[command(hide = true)]
     Pong(pong::PongArgs),
@@ -67,6 +73,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     match args.cmd {
         BenchCmd::Loop(a) => round_trip::main(a),
         BenchCmd::Scale(a) => scale::main(a),
+        BenchCmd::Jitter(a) => jitter_cmd::main(a),
         BenchCmd::Pong(a) => pong::main(a),
     }
 }

@@ -36,7 +36,8 @@ enum Cmd {
     Identify(identify_cmd::Args),
     /// Read the mapped signals of a Modbus device once (raw registers, engineering values).
     Probe(probe::Args),
-    /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`).
+    /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`), the
+    /// host's timer floor (`jitter`).
     Bench(hil_bench::Args),
 }
 
