@@ -8,14 +8,14 @@
 //! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps, tick deadlines, the [`clock::Clock`]
 //!   trait the loops take (with a manual clock for tests) and a throttle;
 //! - [`seq`]: lost samples from publisher sequence numbers (restarts are not gaps);
+//! - [`duration`]: durations written on a command line (`500ms`, `90s`, `30m`, `2h`);
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
-//! - [`transport_variant`]: beside it, the opt-in semaphore event variant and the bare
-//!   iceoryx2 ping-pong port of the loop benchmark;
 //! - [`launchfile`]: launch files of `hil run`;
 //! - [`modbus_map`]: the register map of a Modbus TCP plant.
 
 pub mod clock;
+pub mod duration;
 pub mod error;
 pub mod histogram;
 pub mod launchfile;
@@ -26,7 +26,6 @@ pub mod seq;
 pub mod services;
 pub mod trajectory;
 pub mod transport;
-pub mod transport_variant;
 
 pub use error::ConfigError;
 pub use scenario::{ReferenceSchedule, Scenario};
