@@ -165,6 +165,34 @@ impl Controller {
         }
     }
 
+    /// The plant reports with sample k the input it really applied over the last period,
+    /// u_applied(k). When that differs from what this controller sent (a missed command
+    /// held, the plant's clamp, the watchdog's safe value), the law's memory takes the
+    /// applied value ([`RstRuntime::correct_last_u`]): a miss then acts on the law like an
+    /// actuator disturbance it can reject, instead of a silent inconsistency between what
+    /// it believes and what the plant did (which grows into an oscillation when misses
+    /// repeat). When they are equal — every lockstep run and every offline simulation
+    /// without a clamp — nothing changes, bit for bit. Call it before
+    /// [`step`](Self::step) or [`hold`](Self::hold) of the same sample; the simulator does
+    /// the same, so lockstep still equals `hil simulate`.
+    pub fn note_applied(&mut self, u_applied: f64) {
+        if !u_applied.is_finite() {
+            return;
+        }
+        let sent = self
+            .excitation
+            .as_ref()
+            .map_or(self.rst.last_u(), |x| x.last_u);
+        if u_applied == sent {
+            return;
+        }
+        self.rst
+            .correct_last_u(self.rst.last_u() + (u_applied - sent));
+        if let Some(x) = &mut self.excitation {
+            x.last_u = u_applied;
+        }
+    }
+
     /// Bumpless re-entry of a restarted controller: rebuild the RST memory from the plant's
     /// recent sensor samples, given as (y(j), u_applied(j) = u(j−1)) for consecutive ticks
     /// j = k−n … k, oldest first, ending with the sample k about to be answered. The memory

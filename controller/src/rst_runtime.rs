@@ -192,6 +192,22 @@ impl RstRuntime {
         self.started = !y_past.is_empty();
     }
 
+    /// The plant applied `u` over the last period instead of the law's u(k−1) (a missed
+    /// command held, the plant's clamp, the watchdog's safe value): the memory takes the
+    /// applied value, u(k−1) = `u` and w(k−1) = u − u(k−2) (incremental) or `u`
+    /// (positional), so that the law's integrator follows the actuator and does not wind up
+    /// on commands that were never applied.
+    pub fn correct_last_u(&mut self, u: f64) {
+        if let Some(w) = self.w_hist.first_mut() {
+            *w = if self.incremental {
+                u - (self.u_prev - *w)
+            } else {
+                u
+            };
+        }
+        self.u_prev = u;
+    }
+
     /// Hold the output (bad input): u(k) = u(k−1), Δu(k) = 0, memory advanced with the held
     /// values so the law re-enters without a kick when good samples return.
     pub fn hold(&mut self) -> Iteration {

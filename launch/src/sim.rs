@@ -88,6 +88,8 @@ pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
             }
             Err(e) => unreachable!("ticks are issued in order: {e}"),
         };
+        // As the live controller does: the law's memory follows what the plant applied.
+        controller.note_applied(m.u_applied);
         let out = controller.step(k, m.y);
         let row = TrajectoryRow {
             t: sc.time_of(k),

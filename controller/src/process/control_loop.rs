@@ -200,6 +200,9 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
         let t_recv_ns = self.clock.now_ns();
         self.sensor_seq.observe(s.seq);
         self.counters.lost_inputs = self.sensor_seq.counts().lost;
+        if self.counters.iterations > 0 {
+            self.controller.note_applied(s.u_applied);
+        }
         let usable = s.quality == quality::GOOD && s.y.is_finite();
         let (out, compute_ns, mut flags): (ControlOutput, u64, u32) = if usable {
             let t0 = self.clock.now_ns();

@@ -71,11 +71,14 @@ fn scenario() -> Scenario {
     .unwrap()
 }
 
+/// Sample k; its `u_applied` is NaN ("not reported", ignored by the law) unless a test
+/// sets it.
 fn sample(k: u64, y: f64) -> SensorSample {
     SensorSample {
         seq: k,
         k,
         y,
+        u_applied: f64::NAN,
         t_sched_ns: 1_000_000 * (k + 1),
         ..Default::default()
     }
@@ -256,4 +259,29 @@ fn predictive_sleeps_to_the_margin_then_polls() {
         "event waits only before the period was known"
     );
     assert!(clock.now_ns() >= 2_900_000);
+}
+
+#[test]
+fn a_command_the_plant_did_not_apply_is_replaced_in_the_law_memory() {
+    // Sample 2 reports that over [t_1, t_2] the plant held u(0) (the command of tick 1 was
+    // missed): the law continues from what was applied, as an offline law told so would.
+    let ys = [0.0, 0.2, 0.5, 0.7];
+    let mut offline = Controller::from_scenario(&scenario()).unwrap();
+    let u0 = offline.step(0, ys[0]).u;
+    let _u1 = offline.step(1, ys[1]).u;
+    offline.note_applied(u0);
+    let want2 = offline.step(2, ys[2]);
+    offline.note_applied(want2.u);
+    let want3 = offline.step(3, ys[3]);
+    let mut s: Vec<SensorSample> = ys.iter().enumerate().map(|(k, y)| sample(k as u64, *y)).collect();
+    s[2].u_applied = u0;
+    s[3].u_applied = want2.u;
+    let (_, bus, _) = run(s.into_iter().map(|x| vec![x]).collect(), vec![]);
+    assert_eq!(bus.commands[2].u, want2.u);
+    assert_eq!(bus.commands[3].u, want3.u);
+    let mut naive = Controller::from_scenario(&scenario()).unwrap();
+    for (k, y) in ys.iter().enumerate().take(2) {
+        naive.step(k as u64, *y);
+    }
+    assert_ne!(naive.step(2, ys[2]).u, want2.u, "the correction changes the answer");
 }
