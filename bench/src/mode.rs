@@ -70,8 +70,8 @@ impl Mode {
     /// One line for the tables.
     pub fn describe(self) -> &'static str {
         match self {
-            Mode::IoxStack => "stack transport, pub-sub + event, WaitSet (default path)",
-            Mode::IoxStackBusy => "stack transport, busy polling",
+            Mode::IoxStack => "stack: the controller's own loop, sensor listener waited on alone (default path)",
+            Mode::IoxStackBusy => "stack: the controller's own loop, busy polling",
             Mode::IoxBare => "bare iceoryx2, event + WaitSet, no controller",
             Mode::IoxBareListener => "bare iceoryx2, Listener::timed_wait, no controller",
             Mode::IoxSemaphore => "bare iceoryx2, semaphore event variant, no controller",

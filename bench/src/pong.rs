@@ -19,10 +19,13 @@ use hil_common::clock::{NS_PER_S, now_ns};
 use hil_common::samples::{ActuatorCommand, SensorSample, sensor_flags};
 use hil_common::services::StackNames;
 use hil_common::transport::Transport;
+use hil_common::clock::MonotonicClock;
 use hil_controller::Controller;
+use hil_controller::process::stack::{StackInputs, StackOutputs};
+use hil_controller::process::{ControlLoop, Wake};
 
 use crate::futex::{End, FutexSide};
-use crate::iox::{BareSide, StackSide};
+use crate::iox::BareSide;
 use crate::link::PongLink;
 use crate::mode::Mode;
 use crate::sockets::{Datagram, SocketSide, udp_accept, udp_bind, uds_accept, uds_bind};
@@ -149,20 +152,30 @@ pub fn main(args: PongArgs) -> anyhow::Result<ExitCode> {
     let accept_timeout = Duration::from_nanos(IDLE_LIMIT_NS);
     let answered = match args.mode {
         Mode::IoxStack | Mode::IoxStackBusy => {
+            // The controller process's own loop and edges, as `hil-controller` wires them:
+            // what this mode measures is the stack's real wake-up path.
             let t = Transport::open(&names, "controller")?;
-            let rx = t.sensor_receiver()?;
-            let tx = t.command_sender()?;
-            let waiter = t.waiter()?;
-            let listener = rx
-                .listener()
-                .context("the sensor receiver has a listener")?;
-            let armed = match args.mode {
-                Mode::IoxStack => Some(waiter.arm(&[listener])?),
-                _ => None,
+            let inputs = StackInputs::new(t.sensor_receiver()?, t.setpoint_receiver()?);
+            let outputs = StackOutputs::new(t.command_sender()?, t.stats_sender()?);
+            let wake = match args.mode {
+                Mode::IoxStack => Wake::Event,
+                _ => Wake::Busy,
             };
-            let mut side = StackSide::new(tx, &rx, armed);
+            let controller = controller.take().context("the stack modes run the controller")?;
+            let mut lp = ControlLoop::new(
+                controller,
+                wake,
+                0,
+                inputs,
+                outputs,
+                MonotonicClock,
+                Box::new(|| false),
+            );
             announce("iceoryx2")?;
-            serve(&mut side, &mut controller, None)?
+            lp.run()?;
+            let answered = lp.counters().iterations;
+            drop(lp.into_parts());
+            answered
         }
         Mode::IoxBare => {
             let port = DefaultPort::<ActuatorCommand, SensorSample>::open(&names, Side::Pong)?;
