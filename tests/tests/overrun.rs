@@ -1,0 +1,199 @@
+//! The plant stopped with SIGSTOP for 20 periods and continued, under each overrun policy
+//! (`docs/timing.md`, "Overruns"): the stall is counted and measured, and the policy does what
+//! it says. Assertions are on counts, flags and causes, never on tight latencies.
+
+use hil_monitor::record::{Sample, read_file};
+use hil_tests::{StackDir, bin, workspace};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const SAMPLES: u64 = 300;
+/// Time scale 30: a 10 ms period.
+const SCALE: &str = "30";
+const PERIOD_MS: u64 = 10;
+/// The plant is stopped for 20 periods.
+const STOP_MS: u64 = 20 * PERIOD_MS;
+
+fn scenario(dir: &Path, overrun: &str) -> PathBuf {
+    let base = std::fs::read_to_string(workspace().join("scenarios/fig4.toml")).unwrap();
+    let body: String = base
+        .lines()
+        .filter(|l| !l.starts_with("samples"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let p = dir.join("scenario.toml");
+    let text = format!("samples = {SAMPLES}\n{body}");
+    // `overrun` goes into the [plant] table (appended one if the file has none).
+    let text = if text.contains("\n[plant]\n") {
+        text.replace("\n[plant]\n", &format!("\n[plant]\noverrun = \"{overrun}\"\n"))
+    } else {
+        format!("{text}\n[plant]\noverrun = \"{overrun}\"\n")
+    };
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn plant_pid(stack: &str) -> i32 {
+    let t0 = Instant::now();
+    loop {
+        for e in std::fs::read_dir("/proc").unwrap().flatten() {
+            let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+                continue;
+            };
+            let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+                continue;
+            };
+            let parts: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
+            if parts.first().is_some_and(|p| p.ends_with(b"hil-plant"))
+                && parts.windows(2).any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
+            {
+                return pid;
+            }
+        }
+        assert!(t0.elapsed() < Duration::from_secs(10), "no plant");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+struct Stalled {
+    report: Value,
+    sensors: Vec<hil_common::samples::SensorSample>,
+}
+
+/// Run fig4 under `overrun` and stop the plant for [`STOP_MS`] after about a second.
+fn run_with_a_stall(test: &str, overrun: &str) -> Stalled {
+    let case = StackDir::new("o", test);
+    let sc = scenario(&case.dir, overrun);
+    let out = case.dir.join("run");
+    let child = Command::new(bin("hil"))
+        .args(["run", sc.to_str().unwrap(), "--time-scale", SCALE, "--stack", case.stack()])
+        .args(["--out", out.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = plant_pid(case.stack());
+    std::thread::sleep(Duration::from_millis(1_000));
+    // SAFETY: kill(2) on the plant's pid.
+    unsafe { libc::kill(pid, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_millis(STOP_MS));
+    // SAFETY: as above.
+    unsafe { libc::kill(pid, libc::SIGCONT) };
+    let output = child.wait_with_output().unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(output.status.success(), "{text}");
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let sensors = read_file(&out.join("samples.bin"))
+        .unwrap()
+        .into_iter()
+        .filter_map(|r| match r.sample {
+            Sample::Sensor(s) => Some(s),
+            _ => None,
+        })
+        .collect();
+    Stalled { report, sensors }
+}
+
+fn u(v: &Value, path: &[&str]) -> u64 {
+    path.iter()
+        .fold(v, |v, p| &v[*p])
+        .as_u64()
+        .unwrap_or_else(|| panic!("{path:?} in {v}"))
+}
+
+fn f(v: &Value, path: &[&str]) -> f64 {
+    path.iter().fold(v, |v, p| &v[*p]).as_f64().unwrap()
+}
+
+/// Every miss has its cause, and the stall was measured at about its length.
+fn common_checks(r: &Value) {
+    assert_eq!(
+        u(r, &["deadline_misses"]),
+        u(r, &["deadline_misses_by_cause", "plant_late"])
+            + u(r, &["deadline_misses_by_cause", "command_late"])
+    );
+    assert!(u(r, &["host_stalls", "count"]) >= 1, "{r}");
+    // Stopped 200 ms; a stop inside a wait is measured from the end of that wait (≤ one
+    // period earlier).
+    let longest_ms = f(r, &["host_stalls", "longest_us"]) / 1e3;
+    assert!(
+        longest_ms >= (STOP_MS - 2 * PERIOD_MS) as f64,
+        "longest stall {longest_ms} ms"
+    );
+    assert!(r["diverged_at_s"].is_null());
+    assert_eq!(u(r, &["lost_samples"]), 0);
+}
+
+#[test]
+fn slip_pauses_emulated_time_and_holds_no_command_because_of_the_stall() {
+    let s = run_with_a_stall("slip", "slip");
+    let r = &s.report;
+    common_checks(r);
+    assert_eq!(r["overrun"], "slip");
+    assert_eq!(u(r, &["samples"]), SAMPLES, "nothing skipped");
+    assert_eq!(u(r, &["skipped_ticks"]), 0);
+    // The schedule moved by the stall at one tick; that tick and the next were answered.
+    let gap = s
+        .sensors
+        .windows(2)
+        .max_by_key(|w| w[1].t_sched_ns - w[0].t_sched_ns)
+        .unwrap();
+    let moved_ms = (gap[1].t_sched_ns - gap[0].t_sched_ns) / 1_000_000;
+    assert!(moved_ms >= STOP_MS - PERIOD_MS, "the origin moved by {moved_ms} ms");
+    let k = gap[1].k;
+    for s in s.sensors.iter().filter(|s| s.k == k || s.k == k + 1) {
+        assert_eq!(
+            s.flags & hil_common::samples::sensor_flags::DEADLINE_MISSED,
+            0,
+            "tick {} held a command because of the stall",
+            s.k
+        );
+    }
+    // Without any miss the run is the offline simulation exactly (the stall left no trace).
+    if u(r, &["deadline_misses"]) == 0 {
+        assert_eq!(u(r, &["loop_counts", "safe_state_samples"]), 0);
+    }
+}
+
+#[test]
+fn skip_counts_the_skipped_ticks_and_keeps_the_schedule() {
+    let s = run_with_a_stall("skip", "skip");
+    let r = &s.report;
+    common_checks(r);
+    assert_eq!(r["overrun"], "skip");
+    let skipped = u(r, &["skipped_ticks"]);
+    assert!(skipped >= 15, "skipped {skipped}");
+    assert_eq!(u(r, &["samples"]) + skipped, SAMPLES, "every tick accounted");
+    let jump = s.sensors.windows(2).find(|w| w[1].k > w[0].k + 1).expect("a jump in k");
+    assert_eq!(jump[1].k - jump[0].k - 1, skipped);
+    assert_ne!(jump[1].flags & hil_common::samples::sensor_flags::SKIPPED_BEFORE, 0);
+    let period_ns = PERIOD_MS * 1_000_000;
+    assert_eq!(
+        jump[1].t_sched_ns - jump[0].t_sched_ns,
+        (skipped + 1) * period_ns,
+        "the schedule holds"
+    );
+}
+
+#[test]
+fn catch_up_computes_every_tick_and_blames_the_plant() {
+    let s = run_with_a_stall("catch_up", "catch_up");
+    let r = &s.report;
+    common_checks(r);
+    assert_eq!(r["overrun"], "catch_up");
+    assert_eq!(u(r, &["samples"]), SAMPLES);
+    assert_eq!(u(r, &["skipped_ticks"]), 0);
+    // The back-to-back ticks after the stall had no window: the plant's misses.
+    assert!(
+        u(r, &["deadline_misses_by_cause", "plant_late"]) >= 15,
+        "{}",
+        r["deadline_misses_by_cause"]
+    );
+}
