@@ -11,13 +11,16 @@
 //! - [`transport_variant`]: beside it, the opt-in semaphore event variant and the bare
 //!   iceoryx2 ping-pong port of the loop benchmark;
 //! - [`launchfile`]: launch files of `hil run`;
-//! - [`modbus_map`]: the register map of a Modbus TCP plant.
+//! - [`modbus_map`]: the register map of a Modbus TCP plant;
+//! - [`rt`]: real-time settings of a process (policy, priority, CPUs, memory lock, timer
+//!   slack): validation, application, flags, what was obtained.
 
 pub mod clock;
 pub mod error;
 pub mod histogram;
 pub mod launchfile;
 pub mod modbus_map;
+pub mod rt;
 pub mod samples;
 pub mod scenario;
 pub mod services;

@@ -148,6 +148,19 @@ pub struct Stats {
     pub source: u32,
     /// 1 at the final stats sample of the process.
     pub final_sample: u32,
+    /// CPUs the process runs on, bit i = CPU i (CPUs 0..64; see [`crate::rt::RtObtained`]).
+    pub rt_cpus_mask: u64,
+    /// Timer slack the process runs with, ns.
+    pub rt_timer_slack_ns: u64,
+    /// Scheduling policy it runs with: 0 not reported, 1 other, 2 fifo, 3 rr
+    /// ([`crate::rt::apply::stats_policy`]).
+    pub rt_policy: u32,
+    /// Its real-time priority (0 under other).
+    pub rt_priority: u32,
+    /// 1 if its memory is locked.
+    pub rt_memory_locked: u32,
+    /// Padding to a multiple of 8 bytes.
+    pub _rt_pad: u32,
 }
 
 #[cfg(test)]
@@ -159,6 +172,6 @@ mod tests {
         assert_eq!(std::mem::size_of::<SensorSample>(), 64);
         assert_eq!(std::mem::size_of::<ActuatorCommand>(), 72);
         assert_eq!(std::mem::size_of::<Setpoint>(), 24);
-        assert_eq!(std::mem::size_of::<Stats>(), 112);
+        assert_eq!(std::mem::size_of::<Stats>(), 144);
     }
 }
