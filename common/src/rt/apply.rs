@@ -19,7 +19,7 @@ pub const PREFAULT_STACK_KIB: usize = 256;
 /// much before the memory is locked, KiB: with MCL_FUTURE every later mapping (iceoryx2's
 /// shared memory, thread stacks, the heap) counts against the limit, and one beyond it
 /// would fail.
-pub const MEMLOCK_HEADROOM_KIB: u64 = 256 * 1024;
+pub const MEMLOCK_HEADROOM_KIB: u64 = 64 * 1024;
 
 /// CAP_IPC_LOCK: mlock beyond RLIMIT_MEMLOCK.
 const CAP_IPC_LOCK: u32 = 14;
@@ -142,7 +142,7 @@ impl RtObtained {
 /// controller's `Vec::with_capacity` inboxes do), not grow them in the loop.
 pub fn apply(s: &RtSettings, loop_process: bool) -> Result<RtObtained, RtError> {
     s.validate("rt", CpuCheck::Host)?;
-    let mut warnings = Vec::new();
+    let mut short: Vec<Shortfall> = Vec::new();
 
     if let Some(cpus) = &s.cpus {
         let before = allowed_cpus();
@@ -152,20 +152,27 @@ pub fn apply(s: &RtSettings, loop_process: bool) -> Result<RtObtained, RtError> 
                 if &now != cpus {
                     let missing: Vec<usize> =
                         cpus.iter().copied().filter(|c| !now.contains(c)).collect();
-                    warnings.push(format!(
-                        "rt.cpus: asked {}; CPU {} not allowed by this process's cpuset; runs on {} instead",
-                        cpu_list(cpus),
-                        cpu_list(&missing),
-                        cpu_ranges(&now)
-                    ));
+                    short.push(Shortfall {
+                        setting: "rt.cpus",
+                        asked: cpu_list(cpus),
+                        why: format!(
+                            "CPU {} not allowed by this process's cpuset",
+                            cpu_list(&missing)
+                        ),
+                        instead: format!("on CPUs {}", cpu_ranges(&now)),
+                    });
                 }
             }
-            Err(e) => warnings.push(format!(
-                "rt.cpus: asked {}; sched_setaffinity: {e} (this process may run on {}); runs on {} instead",
-                cpu_list(cpus),
-                cpu_ranges(&before),
-                cpu_ranges(&allowed_cpus())
-            )),
+            Err(e) => short.push(Shortfall {
+                setting: "rt.cpus",
+                asked: cpu_list(cpus),
+                why: format!(
+                    "sched_setaffinity: {} (this process may run on CPUs {})",
+                    errno_text(&e),
+                    cpu_ranges(&before)
+                ),
+                instead: format!("on CPUs {}", cpu_ranges(&allowed_cpus())),
+            }),
         }
     }
 
@@ -176,9 +183,12 @@ pub fn apply(s: &RtSettings, loop_process: bool) -> Result<RtObtained, RtError> 
                 memory_locked = true;
                 prefault_stack(PREFAULT_STACK_KIB);
             }
-            Err(why) => warnings.push(format!(
-                "rt.lock_memory: asked mlockall(MCL_CURRENT|MCL_FUTURE); {why}; runs with its memory not locked instead"
-            )),
+            Err(why) => short.push(Shortfall {
+                setting: "rt.lock_memory",
+                asked: "mlockall(MCL_CURRENT|MCL_FUTURE)".into(),
+                why,
+                instead: "with its memory not locked".into(),
+            }),
         }
     }
 
@@ -197,12 +207,16 @@ pub fn apply(s: &RtSettings, loop_process: bool) -> Result<RtObtained, RtError> 
                 let _ = set_scheduler(s.policy, n as u8);
             }
             let (pol, got) = current_policy();
-            warnings.push(format!(
-                "rt.policy: asked {}; sched_setscheduler: {e} (RLIMIT_RTPRIO = {}, {caps}); runs with {} instead",
-                policy_text(s.policy, prio),
-                rl.soft_text(),
-                policy_text(pol, got)
-            ));
+            short.push(Shortfall {
+                setting: "rt.policy",
+                asked: policy_text(s.policy, prio),
+                why: format!(
+                    "sched_setscheduler: {} (RLIMIT_RTPRIO = {}, {caps})",
+                    errno_text(&e),
+                    rl.soft_text()
+                ),
+                instead: format!("with {}", policy_text(pol, got)),
+            });
         }
     }
 
@@ -218,18 +232,24 @@ pub fn apply(s: &RtSettings, loop_process: bool) -> Result<RtObtained, RtError> 
         // Real-time threads have no slack (the kernel reports 0): nothing was lost.
         if s.timer_slack_ns.is_some() && !policy.is_realtime() && (result.is_err() || got != ns) {
             let why = match result {
-                Err(e) => format!("prctl(PR_SET_TIMERSLACK): {e}"),
+                Err(e) => format!("prctl(PR_SET_TIMERSLACK): {}", errno_text(&e)),
                 Ok(()) => "the kernel kept another value".into(),
             };
-            warnings.push(format!(
-                "rt.timer_slack_ns: asked {ns} ns; {why}; runs with {got} ns instead"
-            ));
+            short.push(Shortfall {
+                setting: "rt.timer_slack_ns",
+                asked: format!("{ns} ns"),
+                why,
+                instead: format!("with {got} ns"),
+            });
         }
     }
 
-    if s.required && !warnings.is_empty() {
-        return Err(RtError::NotObtained(warnings));
+    if s.required && !short.is_empty() {
+        return Err(RtError::NotObtained(
+            short.iter().map(Shortfall::refusal).collect(),
+        ));
     }
+    let warnings = short.iter().map(Shortfall::warning).collect();
     Ok(RtObtained {
         policy,
         priority,
@@ -238,6 +258,52 @@ pub fn apply(s: &RtSettings, loop_process: bool) -> Result<RtObtained, RtError> 
         timer_slack_ns: current_timer_slack_ns(),
         warnings,
     })
+}
+
+/// A setting that was not obtained.
+struct Shortfall {
+    /// `rt.policy`, `rt.cpus`, ...
+    setting: &'static str,
+    /// What was asked.
+    asked: String,
+    /// The call that failed and the limit.
+    why: String,
+    /// What the process runs with: `with other`, `on CPUs 0-1`.
+    instead: String,
+}
+
+impl Shortfall {
+    /// The warning line: `rt.policy: asked fifo:10; ...; runs with other instead`.
+    fn warning(&self) -> String {
+        format!(
+            "{}: asked {}; {}; runs {} instead",
+            self.setting, self.asked, self.why, self.instead
+        )
+    }
+
+    /// The same when `required` is set: the process does not run.
+    fn refusal(&self) -> String {
+        format!(
+            "{}: asked {}; {} (it would run {})",
+            self.setting, self.asked, self.why, self.instead
+        )
+    }
+}
+
+/// `EPERM (Operation not permitted)`.
+fn errno_text(e: &io::Error) -> String {
+    let name = match e.raw_os_error() {
+        Some(libc::EPERM) => "EPERM",
+        Some(libc::EINVAL) => "EINVAL",
+        Some(libc::ENOMEM) => "ENOMEM",
+        Some(libc::EAGAIN) => "EAGAIN",
+        Some(libc::ESRCH) => "ESRCH",
+        Some(libc::EFAULT) => "EFAULT",
+        _ => return e.to_string(),
+    };
+    let text = e.to_string();
+    let text = text.split(" (os error").next().unwrap_or(&text);
+    format!("{name} ({text})")
 }
 
 /// Touch `kib` KiB of stack below the caller's frame, so that those pages are mapped (and,
@@ -340,7 +406,8 @@ fn lock_memory() -> Result<(), String> {
         if limit_kib < mapped + MEMLOCK_HEADROOM_KIB {
             return Err(format!(
                 "RLIMIT_MEMLOCK = {limit_kib} KiB is too small (this process maps {mapped} KiB \
-                 and needs {MEMLOCK_HEADROOM_KIB} KiB more for what it maps later), no CAP_IPC_LOCK"
+                 and would need {MEMLOCK_HEADROOM_KIB} KiB more for its later mappings), \
+                 no CAP_IPC_LOCK"
             ));
         }
     }
@@ -351,7 +418,8 @@ fn lock_memory() -> Result<(), String> {
     } else {
         let e = io::Error::last_os_error();
         Err(format!(
-            "mlockall: {e} (RLIMIT_MEMLOCK = {}, {})",
+            "mlockall: {} (RLIMIT_MEMLOCK = {}, {})",
+            errno_text(&e),
             rl.soft_bytes_text(),
             if cap {
                 "CAP_IPC_LOCK held"

@@ -135,7 +135,7 @@ pub enum RtError {
         limit: String,
     },
     /// With `required = true`: what could not be obtained (one line per setting).
-    #[error("rt.required is set and {}", .0.join("; "))]
+    #[error("refusing to start (required = true): {}", .0.join("; "))]
     NotObtained(Vec<String>),
 }
 
