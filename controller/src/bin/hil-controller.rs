@@ -72,6 +72,8 @@ struct Args {
     /// Predictive wake-up: how long before the next sample is due to start polling, µs.
     #[arg(long, default_value_t = 100)]
     margin_us: u64,
+    #[command(flatten)]
+    rt: hil_common::rt::RtArgs,
 }
 
 /// Longest sleep on the sensor event, so that the shutdown flag and setpoints are seen.
@@ -293,13 +295,14 @@ impl ControlLoop {
             compute_ns_max: c.compute_ns_max,
             source: stats_source::CONTROLLER,
             final_sample: u32::from(final_sample),
-            ..Default::default()
+            ..hil_common::rt::stats_base()
         })?;
         Ok(())
     }
 }
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
+    args.rt.apply("hil-controller", true)?;
     let shutdown = ShutdownFlag::install()?;
     let sc = Scenario::from_file(&args.scenario)?;
     let names = StackNames::new(&args.stack)?;

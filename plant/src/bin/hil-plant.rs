@@ -89,6 +89,8 @@ struct Args {
     /// Directory for the backend's exit report (`modbus.json` for a Modbus plant).
     #[arg(long)]
     out: Option<PathBuf>,
+    #[command(flatten)]
+    rt: hil_common::rt::RtArgs,
 }
 
 /// What the process needs of a backend beyond [`PlantBackend`].
@@ -392,7 +394,7 @@ impl<P: ProcessBackend> PlantLoop<P> {
             clamped_commands: self.watchdog.counters().clamped,
             source: stats_source::PLANT,
             final_sample: u32::from(final_sample),
-            ..Default::default()
+            ..hil_common::rt::stats_base()
         })?;
         Ok(())
     }
@@ -446,6 +448,7 @@ fn start_lead_ns(period_ns: u64) -> u64 {
 }
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
+    args.rt.apply("hil-plant", true)?;
     let sc = Scenario::from_file(&args.scenario)?;
     match sc.plant.kind {
         PlantKind::Modbus => {
