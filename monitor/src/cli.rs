@@ -24,6 +24,9 @@ pub struct Args {
     /// The stack runs in lockstep (no clock).
     #[arg(long, conflicts_with = "time_scale")]
     pub lockstep: bool,
+    /// The monitor's own real-time settings (normal priority by default).
+    #[command(flatten)]
+    pub rt: hil_common::rt::RtArgs,
 }
 
 fn positive_scale(s: &str) -> Result<f64, String> {
@@ -90,5 +93,14 @@ mod tests {
         assert!(parse(&["--time-scale", "0"]).is_err());
         assert!(parse(&["--time-scale", "inf"]).is_err());
         assert!(Args::try_parse_from(["hil-monitor", "--stack", "x", "--out", "y"]).is_err());
+    }
+
+    #[test]
+    fn real_time_flags() {
+        let a = parse(&["--rt", "rr:5", "--cpus", "0"]).unwrap();
+        let s = a.rt.settings().unwrap();
+        assert_eq!(s.to_args(), ["--rt", "rr:5", "--cpus", "0"]);
+        assert!(parse(&[]).unwrap().rt.settings().unwrap().is_default());
+        assert!(parse(&["--rt", "fifo:0"]).is_err());
     }
 }

@@ -5,8 +5,10 @@
 //! or notifies, so it cannot slow the control loop down.
 //!
 //! It stops
-//! - when the `END_OF_RUN` sensor sample and its command have both been recorded, and every
-//!   process that sends stats has sent its final one (for at most `grace` more);
+//! - when the `END_OF_RUN` sensor sample and its command have both been recorded, and plant
+//!   and controller have sent their final stats (waited for at most `grace`: a short run,
+//!   lockstep in particular, may end before their first periodic stats, and the final ones
+//!   carry what the report needs, e.g. their real-time settings);
 //! - `grace` after `END_OF_RUN` if its command never comes;
 //! - `grace` after both plant and controller sent their final stats (a run stopped
 //!   without `END_OF_RUN`);
@@ -107,7 +109,7 @@ pub fn pump<S: SampleSource>(
         let now = Instant::now();
         if rec.run_complete() {
             // The processes send their final stats after the last tick: wait for them.
-            if !rec.stats_pending() || now - *complete_at.get_or_insert(now) >= cfg.grace {
+            if rec.peers_finished() || now - *complete_at.get_or_insert(now) >= cfg.grace {
                 return PumpEnd::ok(EndReason::EndOfRun);
             }
             continue;
@@ -219,6 +221,7 @@ mod tests {
                 ny: 3,
                 d: 1,
             },
+            monitor_rt: None,
         };
         Session::create(d, meta, RecorderConfig::new(0.3, (1.0, 3, 1))).unwrap()
     }
@@ -251,8 +254,17 @@ mod tests {
     fn stops_after_end_of_run_and_its_command_and_writes_every_file() {
         let d = dir("eor");
         let mut s = session(&d, 20);
-        let mut src = Script::new(run_batches(20, true));
-        // Something queued after the end is not waited for.
+        let mut batches = run_batches(20, true);
+        // Both peers' final stats come with the last tick ...
+        for source in [stats_source::PLANT, stats_source::CONTROLLER] {
+            batches[19].push(Sample::Stats(Stats {
+                source,
+                final_sample: 1,
+                ..Default::default()
+            }));
+        }
+        let mut src = Script::new(batches);
+        // ... so something queued after the end is not waited for.
         src.batches.push_back(vec![]);
         let end = pump(&mut src, &mut s, &never, &fast());
         assert_eq!(end, PumpEnd::ok(EndReason::EndOfRun));
@@ -265,7 +277,7 @@ mod tests {
         assert_eq!(rows.len(), 20);
         assert!(rows.windows(2).all(|w| w[0].t < w[1].t));
         let recs = read_file(&d.join(files::SAMPLES_BIN)).unwrap();
-        assert_eq!(recs.len(), 40);
+        assert_eq!(recs.len(), 42);
         assert!(matches!(recs[0].sample, Sample::Sensor(_)));
         let json: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(d.join(files::REPORT_JSON)).unwrap())
@@ -334,7 +346,7 @@ mod tests {
         let end = pump(&mut src, &mut s, &never, &fast());
         assert_eq!(end.reason, EndReason::EndOfRun);
         let r = s.finish(end.reason, end.error).unwrap();
-        assert!(r.processes["plant"].final_seen);
+        assert!(r.processes["plant"].stats.unwrap().final_seen);
         assert_eq!(r.deadline_misses, 3);
         std::fs::remove_dir_all(&d).unwrap();
 
@@ -349,6 +361,32 @@ mod tests {
         assert_eq!(end.reason, EndReason::EndOfRun);
         assert!(t0.elapsed() >= fast().grace);
         assert!(t0.elapsed() < fast().grace * 20);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn final_stats_are_waited_for_when_no_stats_came_before_the_end() {
+        // A lockstep run shorter than the stats interval: the only stats are the final ones,
+        // after END_OF_RUN.
+        let d = dir("onlyfinal");
+        let mut s = session(&d, 3);
+        let fin = |source| {
+            Sample::Stats(Stats {
+                source,
+                final_sample: 1,
+                ..Default::default()
+            })
+        };
+        let mut batches = run_batches(3, true);
+        batches.push(vec![]);
+        batches.push(vec![fin(stats_source::PLANT)]);
+        batches.push(vec![fin(stats_source::CONTROLLER)]);
+        let mut src = Script::new(batches);
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end.reason, EndReason::EndOfRun);
+        let r = s.finish(end.reason, end.error).unwrap();
+        assert!(r.processes["plant"].stats.unwrap().final_seen);
+        assert!(r.processes["controller"].stats.unwrap().final_seen);
         std::fs::remove_dir_all(&d).unwrap();
     }
 

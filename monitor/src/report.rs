@@ -8,6 +8,7 @@ use crate::recorder::{LoopCounts, ProcessStats, QualityCounts, Recorder, source_
 use crate::seq::ServiceCounts;
 use hil_common::Scenario;
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
+use hil_common::rt::RtObtained;
 use hil_common::samples::Setpoint;
 use hil_controller::indices::PerformanceIndices;
 use serde::{Deserialize, Serialize};
@@ -77,6 +78,8 @@ pub struct RunMeta {
     pub expected_samples: u64,
     /// φ parameters.
     pub phi: PhiParams,
+    /// The real-time settings the monitor itself obtained.
+    pub monitor_rt: Option<RtObtained>,
 }
 
 impl RunMeta {
@@ -93,8 +96,20 @@ impl RunMeta {
                 ny: phi.1,
                 d: phi.2,
             },
+            monitor_rt: None,
         }
     }
+}
+
+/// One process in `report.json` (`processes.<name>`): its stats (plant and controller; the
+/// monitor sends none) and the real-time settings it runs with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProcessReport {
+    /// What its stats samples said.
+    #[serde(flatten)]
+    pub stats: Option<ProcessStats>,
+    /// `{policy, priority, cpus, memory_locked, timer_slack_ns}` (null if not reported).
+    pub rt: Option<RtObtained>,
 }
 
 /// Why the monitor stopped.
@@ -227,8 +242,8 @@ pub struct Report {
     pub loop_counts: LoopCounts,
     /// Per-service sample counts.
     pub services: BTreeMap<String, ServiceCounts>,
-    /// Per-process stats (`plant`, `controller`).
-    pub processes: BTreeMap<String, ProcessStats>,
+    /// Per process (`plant`, `controller`, `monitor`): stats and real-time settings.
+    pub processes: BTreeMap<String, ProcessReport>,
     /// Setpoint changes received.
     pub setpoints: Vec<Setpoint>,
 }
@@ -284,7 +299,25 @@ impl Report {
             processes: rec
                 .processes()
                 .iter()
-                .map(|(src, p)| (source_name(*src), *p))
+                .map(|(src, p)| {
+                    let rt = RtObtained::from_stats(&p.last);
+                    (
+                        source_name(*src),
+                        ProcessReport {
+                            stats: Some(*p),
+                            rt,
+                        },
+                    )
+                })
+                .chain(meta.monitor_rt.clone().map(|rt| {
+                    (
+                        "monitor".to_string(),
+                        ProcessReport {
+                            stats: None,
+                            rt: Some(rt),
+                        },
+                    )
+                }))
                 .collect(),
             setpoints: rec.setpoints().to_vec(),
         }
@@ -455,7 +488,7 @@ impl Report {
             );
         }
 
-        if !self.processes.is_empty() {
+        if self.processes.values().any(|p| p.stats.is_some()) {
             let _ = writeln!(
                 m,
                 "\n## Processes\n\n| process | stats samples | restarts | final | iterations | \
@@ -463,6 +496,7 @@ impl Report {
                  |---|---:|---:|---|---:|---:|---:|---:|---:|---:|"
             );
             for (name, p) in &self.processes {
+                let Some(p) = &p.stats else { continue };
                 let t = &p.totals;
                 let _ = writeln!(
                     m,
@@ -477,6 +511,31 @@ impl Report {
                     t.lost_inputs,
                     t.compute_ns_max
                 );
+            }
+        }
+
+        if !self.processes.is_empty() {
+            let _ = writeln!(
+                m,
+                "\n## Real-time settings\n\n| process | policy | CPUs | memory locked | timer slack (ns) |\n\
+                 |---|---|---|---|---:|"
+            );
+            for (name, p) in &self.processes {
+                match &p.rt {
+                    Some(rt) => {
+                        let _ = writeln!(
+                            m,
+                            "| {name} | {} | {} | {} | {} |",
+                            hil_common::rt::settings::policy_text(rt.policy, rt.priority),
+                            hil_common::rt::settings::cpu_ranges(&rt.cpus),
+                            if rt.memory_locked { "yes" } else { "no" },
+                            rt.timer_slack_ns
+                        );
+                    }
+                    None => {
+                        let _ = writeln!(m, "| {name} | not reported | | | |");
+                    }
+                }
             }
         }
 
@@ -569,6 +628,7 @@ mod tests {
                 ny: 2,
                 d: 1,
             },
+            monitor_rt: None,
         }
     }
 
@@ -682,6 +742,69 @@ mod tests {
         ] {
             assert!(md.contains(needle), "missing `{needle}` in\n{md}");
         }
+    }
+
+    #[test]
+    fn each_process_reports_its_real_time_settings() {
+        use hil_common::rt::RtPolicy;
+        use hil_common::samples::{Stats, stats_source};
+        let mut rec = recorded();
+        let plant_rt = RtObtained {
+            policy: RtPolicy::Fifo,
+            priority: 10,
+            cpus: vec![1],
+            memory_locked: true,
+            timer_slack_ns: 0,
+            warnings: vec![],
+        };
+        let mut st = Stats {
+            source: stats_source::PLANT,
+            final_sample: 1,
+            ..Default::default()
+        };
+        plant_rt.write_stats(&mut st);
+        rec.on_stats(&st);
+        // A controller whose stats carry no settings (an older or foreign binary).
+        rec.on_stats(&Stats {
+            source: stats_source::CONTROLLER,
+            final_sample: 1,
+            ..Default::default()
+        });
+        let mut m = meta();
+        m.monitor_rt = Some(RtObtained {
+            policy: RtPolicy::Other,
+            priority: 0,
+            cpus: vec![0, 1],
+            memory_locked: false,
+            timer_slack_ns: 50_000,
+            warnings: vec![],
+        });
+        let now = SystemTime::now();
+        let r = Report::new(&m, &rec, EndReason::EndOfRun, None, now, now);
+        let v: serde_json::Value = serde_json::from_str(&r.to_json().unwrap()).unwrap();
+        assert_eq!(
+            v["processes"]["plant"]["rt"],
+            serde_json::json!({"policy": "fifo", "priority": 10, "cpus": [1],
+                               "memory_locked": true, "timer_slack_ns": 0})
+        );
+        assert_eq!(v["processes"]["plant"]["totals"]["iterations"], 0);
+        assert!(v["processes"]["controller"]["rt"].is_null());
+        assert_eq!(v["processes"]["monitor"]["rt"]["policy"], "other");
+        assert_eq!(v["processes"]["monitor"]["rt"]["timer_slack_ns"], 50_000);
+        assert!(v["processes"]["monitor"].get("totals").is_none());
+        let back: Report = serde_json::from_value(v).unwrap();
+        assert_eq!(back, r);
+        let md = r.to_markdown();
+        for needle in [
+            "## Real-time settings",
+            "| plant | fifo:10 | 1 | yes | 0 |",
+            "| monitor | other | 0-1 | no | 50000 |",
+            "| controller | not reported |",
+        ] {
+            assert!(md.contains(needle), "missing `{needle}` in\n{md}");
+        }
+        // The monitor has no row in the stats table.
+        assert!(!md.contains("| monitor | 0 |"), "{md}");
     }
 
     #[test]

@@ -1,10 +1,11 @@
-//! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep]`
+//! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep] [--rt ...]`
 //!
 //! Subscribes to the stack, records until the run ends (END_OF_RUN and its command, a grace
 //! time after END_OF_RUN, both peers' final stats, or SIGINT/SIGTERM), writes the run's
 //! files and prints a one-line summary. Exit codes: 0 the run was recorded; 1 the transport
 //! or an output file failed (the report is still written as far as possible); 2 bad
-//! arguments or scenario, or the output directory cannot be created.
+//! arguments or scenario, the output directory cannot be created, or a real-time setting
+//! could not be obtained with `--rt-required`.
 
 use clap::Parser;
 use hil_common::Scenario;
@@ -31,11 +32,13 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     // First: a signal during start-up must not kill the process before it wrote its files.
     let shutdown = ShutdownFlag::install()?;
+    let rt = args.rt.apply("hil-monitor", false)?;
     let scenario = Scenario::from_file(&args.scenario)?;
     let names = StackNames::new(&args.stack).map_err(TransportError::from)?;
     let phi = hil_controller::phi_params(&scenario);
     let mode = args.time_mode();
-    let meta = RunMeta::from_scenario(&scenario, mode, phi);
+    let mut meta = RunMeta::from_scenario(&scenario, mode, phi);
+    meta.monitor_rt = Some(rt);
     let mut session = Session::create(&args.out, meta, RecorderConfig::new(scenario.ts, phi))?;
 
     let end = match StackSource::open(&names) {
