@@ -18,6 +18,16 @@
 //! restart = "on-failure"            # or "never"; default: on-failure for the controller only
 //! max_restarts = 3                  # default 3
 //! restart_backoff_s = 0.2           # first wait, doubled after each restart
+//! [process.rt]                      # optional: this process's real-time settings
+//! priority = 60                     # (keys as in [rt]; they override [rt] key by key)
+//!
+//! [rt]                              # optional: real-time settings of the loop processes
+//! policy = "fifo"                   # "fifo" | "rr" | "other" (default)
+//! priority = 50                     # 1..=99, fifo and rr only
+//! cpus = [1]                        # affinity
+//! lock_memory = true                # mlockall and a pre-faulted stack
+//! timer_slack_ns = 1000             # PR_SET_TIMERSLACK (default 1 ns under other)
+//! required = false                  # true: a process that cannot get them refuses to start
 //! ```
 //!
 //! The scenario is referenced by path only (not inline), so that `hil simulate` and
@@ -26,6 +36,14 @@
 //! (`--time-scale N` or `--lockstep`) to the monitor and the plant, and `--out DIR` to the plant and the
 //! monitor; `args` comes after them. Processes start in the order monitor, controller,
 //! plant, whatever the order in the file.
+//!
+//! Real-time settings (see `hil_common::rt`): `[rt]` applies to the loop processes, plant
+//! and controller; a `[process.rt]` table overrides it key by key for its process. The
+//! monitor takes only its own `[process.rt]` (it stays at normal priority otherwise).
+//! `hil run --rt/--cpus/--lock-memory/...` override both for plant and controller. Every
+//! value is checked when the file is read (CPUs against those this process may run on), and
+//! the launcher passes each process its merged settings as flags (`--rt fifo:50 --cpus 1
+//! ...`, after the time flags).
 //!
 //! Readiness: a process is ready when all its `ready_services` exist. The defaults are the
 //! services only that process creates at that point of the start: for the monitor (first
@@ -37,6 +55,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::error::ConfigError;
+use crate::rt::{CpuCheck, RtError, RtLayer, RtSettings, RtTable, resolve_layers};
 use crate::services::{ServiceId, validate_stack_name};
 
 /// Default time a process may take to become ready, seconds.
@@ -119,6 +138,12 @@ impl Role {
             Role::Controller | Role::Plant => vec![ServiceId::Ready(self.as_str().into())],
         }
     }
+
+    /// Plant and controller run the loop: the stack's `[rt]` and the command line's real-time
+    /// flags apply to them, not to the monitor.
+    pub fn is_loop(self) -> bool {
+        self != Role::Monitor
+    }
 }
 
 /// Where a process's binary is.
@@ -187,6 +212,8 @@ pub struct ProcessSpec {
     pub ready_services: Vec<ServiceId>,
     /// Restart on failure.
     pub restart: RestartPolicy,
+    /// Its `[process.rt]` table (overrides the stack's `[rt]` key by key).
+    pub rt: RtTable,
 }
 
 impl ProcessSpec {
@@ -198,6 +225,7 @@ impl ProcessSpec {
             args: vec![],
             ready_services: role.default_ready_services(),
             restart: RestartPolicy::default_for(role),
+            rt: RtTable::default(),
         }
     }
 }
@@ -215,6 +243,8 @@ pub struct LaunchFile {
     pub ready_timeout_s: f64,
     /// Monitor, controller, plant, in start order.
     pub processes: Vec<ProcessSpec>,
+    /// The `[rt]` table: real-time settings of plant and controller.
+    pub rt: RtTable,
 }
 
 #[derive(Debug, Deserialize)]
@@ -228,6 +258,8 @@ struct RawLaunch {
     ready_timeout_s: Option<f64>,
     #[serde(default)]
     process: Vec<RawProcess>,
+    #[serde(default)]
+    rt: RtTable,
 }
 
 #[derive(Debug, Deserialize)]
@@ -254,6 +286,8 @@ struct RawProcess {
     max_restarts: Option<u32>,
     #[serde(default)]
     restart_backoff_s: Option<f64>,
+    #[serde(default)]
+    rt: RtTable,
 }
 
 impl LaunchFile {
@@ -420,6 +454,7 @@ impl LaunchFile {
                 args: p.args.clone(),
                 ready_services,
                 restart,
+                rt: p.rt.clone(),
             });
         }
         let processes = Role::ALL
@@ -427,13 +462,54 @@ impl LaunchFile {
             .zip(given)
             .map(|(role, p)| p.unwrap_or_else(|| ProcessSpec::standard(*role)))
             .collect();
-        Ok(Self {
+        let launch = Self {
             stack: raw.stack,
             scenario,
             time,
             ready_timeout_s,
             processes,
-        })
+            rt: raw.rt,
+        };
+        for role in Role::ALL {
+            launch
+                .rt_settings(role, &RtTable::default())
+                .map_err(|e| rt_config_error(origin, &e))?;
+        }
+        Ok(launch)
+    }
+
+    /// The real-time settings of `role`: for plant and controller the stack's `[rt]`, then
+    /// the process's `[process.rt]`, then the command-line flags `cli`, later ones winning
+    /// key by key; for the monitor its `[process.rt]` only. CPUs are checked against those
+    /// the calling process may run on. Errors name the field that set the refused value.
+    pub fn rt_settings(&self, role: Role, cli: &RtTable) -> Result<RtSettings, RtError> {
+        let own = format!("process.{}.rt", role.as_str());
+        let spec = &self.process(role).rt;
+        let layers: Vec<RtLayer> = if role.is_loop() {
+            vec![
+                RtLayer::table("rt", &self.rt),
+                RtLayer::table(&own, spec),
+                RtLayer::flags(cli),
+            ]
+        } else {
+            vec![RtLayer::table(&own, spec)]
+        };
+        resolve_layers(&layers, CpuCheck::Allowed)
+    }
+
+    /// Apply the command-line flags `cli` and write each process's merged settings into its
+    /// `[process.rt]` (the stack's `[rt]` is then empty): the launch as it runs, for
+    /// `run.toml`.
+    pub fn resolve_rt(&mut self, cli: &RtTable) -> Result<(), RtError> {
+        let mut resolved = Vec::with_capacity(self.processes.len());
+        for p in &self.processes {
+            resolved.push(self.rt_settings(p.role, cli)?.to_table());
+        }
+        for (p, rt) in self.processes.iter_mut().zip(resolved) {
+            p.rt = rt;
+        }
+        self.rt = RtTable::default();
+        Ok(())
     }
 
     /// The default launch of a bare scenario: the three standard binaries, realtime.
@@ -450,6 +526,7 @@ impl LaunchFile {
                 .iter()
                 .map(|r| ProcessSpec::standard(*r))
                 .collect(),
+            rt: RtTable::default(),
         })
     }
 
@@ -472,6 +549,9 @@ impl LaunchFile {
         };
         time.insert("mode".into(), Value::from(mode));
         t.insert("time".into(), Value::Table(time));
+        if !self.rt.is_empty() {
+            t.insert("rt".into(), rt_value(&self.rt));
+        }
         let procs = self
             .processes
             .iter()
@@ -509,6 +589,9 @@ impl LaunchFile {
                             .collect(),
                     ),
                 );
+                if !p.rt.is_empty() {
+                    pt.insert("rt".into(), rt_value(&p.rt));
+                }
                 Value::Table(pt)
             })
             .collect();
@@ -525,6 +608,18 @@ impl LaunchFile {
     }
 }
 
+fn rt_value(t: &RtTable) -> toml::Value {
+    toml::Value::try_from(t).expect("a table of strings, integers and booleans serializes")
+}
+
+/// A refused real-time setting of a launch file, naming the file.
+fn rt_config_error(origin: &str, e: &RtError) -> ConfigError {
+    match e.parts() {
+        Some((field, value, limit)) => ConfigError::invalid(origin, field, value.into(), limit),
+        None => ConfigError::invalid(origin, "rt", String::new(), &e.to_string()),
+    }
+}
+
 /// Whether TOML text is a launch file (it has a top-level `stack`) rather than a scenario
 /// (which has a `[controller]` table and never a `stack` key).
 pub fn looks_like_launch_file(text: &str) -> bool {
@@ -537,6 +632,7 @@ pub fn looks_like_launch_file(text: &str) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rt::RtPolicy;
 
     fn parse(text: &str) -> Result<LaunchFile, ConfigError> {
         LaunchFile::from_toml_str(text, "l.toml", Path::new("/base"))
@@ -652,6 +748,128 @@ args = ["--wake", "busy"]
         let l =
             parse("stack = \"w\"\nscenario = \"a.toml\"\n[time]\nmode = \"lockstep\"\n").unwrap();
         assert_eq!(parse(&l.to_toml("a.toml")).unwrap(), l);
+    }
+
+    #[test]
+    fn rt_tables_are_read_merged_and_written_back() {
+        let cpu = crate::rt::allowed_cpus()[0];
+        let l = parse(&format!(
+            r#"
+stack = "r"
+scenario = "a.toml"
+[rt]
+policy = "fifo"
+priority = 50
+lock_memory = true
+[[process]]
+name = "plant"
+[process.rt]
+priority = 60
+cpus = [{cpu}]
+[[process]]
+name = "monitor"
+[process.rt]
+timer_slack_ns = 50000
+"#
+        ))
+        .unwrap();
+        let none = RtTable::default();
+        let plant = l.rt_settings(Role::Plant, &none).unwrap();
+        assert_eq!(
+            (
+                plant.policy,
+                plant.priority,
+                plant.cpus.clone(),
+                plant.lock_memory
+            ),
+            (RtPolicy::Fifo, Some(60), Some(vec![cpu]), true)
+        );
+        let controller = l.rt_settings(Role::Controller, &none).unwrap();
+        assert_eq!(
+            (controller.priority, controller.cpus.clone()),
+            (Some(50), None)
+        );
+        // The stack's [rt] is not the monitor's.
+        let monitor = l.rt_settings(Role::Monitor, &none).unwrap();
+        assert_eq!(
+            monitor,
+            RtSettings {
+                timer_slack_ns: Some(50_000),
+                ..Default::default()
+            }
+        );
+        // Command-line flags win over both tables, for the loop processes only.
+        let cli = RtTable {
+            policy: Some("rr".into()),
+            priority: Some(10),
+            ..Default::default()
+        };
+        let p = l.rt_settings(Role::Plant, &cli).unwrap();
+        assert_eq!(
+            (p.policy, p.priority, p.lock_memory),
+            (RtPolicy::Rr, Some(10), true)
+        );
+        assert_eq!(l.rt_settings(Role::Monitor, &cli).unwrap(), monitor);
+        // Written back, read again: the same launch; resolved, the same settings.
+        let back = parse(&l.to_toml("/base/a.toml")).unwrap();
+        assert_eq!(back, l);
+        let mut resolved = l.clone();
+        resolved.resolve_rt(&cli).unwrap();
+        assert!(resolved.rt.is_empty());
+        let again = parse(&resolved.to_toml("/base/a.toml")).unwrap();
+        for role in Role::ALL {
+            assert_eq!(
+                again.rt_settings(role, &none).unwrap(),
+                l.rt_settings(role, &cli).unwrap(),
+                "{role:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn rt_errors_name_the_file_and_the_table() {
+        let cases = [
+            (
+                "[rt]\npolicy = \"fifo\"\npriority = 0\n",
+                "rt.priority",
+                "0",
+            ),
+            (
+                "[rt]\npolicy = \"fifo\"\npriority = 100\n",
+                "rt.priority",
+                "100",
+            ),
+            (
+                "[rt]\npolicy = \"other\"\npriority = 5\n",
+                "rt.priority",
+                "5",
+            ),
+            ("[rt]\npolicy = \"batch\"\n", "rt.policy", "batch"),
+            ("[rt]\ntimer_slack_ns = 0\n", "rt.timer_slack_ns", "0"),
+            (
+                "[[process]]\nname = \"plant\"\n[process.rt]\ncpus = [4096]\n",
+                "process.plant.rt.cpus",
+                "4096",
+            ),
+            (
+                "[rt]\npolicy = \"fifo\"\npriority = 5\n[[process]]\nname = \"controller\"\n\
+                 [process.rt]\npriority = 100\n",
+                "process.controller.rt.priority",
+                "100",
+            ),
+        ];
+        for (rt, field, value) in cases {
+            let text = format!("stack = \"a\"\nscenario = \"x\"\n{rt}");
+            let e = parse(&text).unwrap_err().to_string();
+            assert!(
+                e.contains("l.toml") && e.contains(&format!("`{field}`")) && e.contains(value),
+                "{text}\n{e}"
+            );
+        }
+        let e = parse("stack = \"a\"\nscenario = \"x\"\n[rt]\nprio = 5\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("prio"), "{e}");
     }
 
     #[test]

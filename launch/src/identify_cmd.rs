@@ -159,6 +159,7 @@ fn live_experiments(
             lockstep: false,
             out: Some(dir.clone()),
             stack: Some(a.stack.clone()),
+            rt: Default::default(),
         })?;
         if code != ExitCode::SUCCESS {
             bail!(

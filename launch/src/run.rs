@@ -2,11 +2,15 @@
 //!
 //! ```text
 //! hil run LAUNCH_OR_SCENARIO.toml [--time-scale N | --lockstep] [--out DIR] [--stack NAME]
+//!         [--rt fifo:50 | rr:N | other] [--cpus 0,1] [--lock-memory] [--timer-slack-ns N] [--rt-required]
 //! ```
 //!
 //! The file is a launch file (see `hil_common::launchfile`) or a bare scenario; a bare
 //! scenario runs the three standard binaries found next to `hil`, on stack `hil` unless
-//! `--stack` says otherwise. Command-line flags override the file.
+//! `--stack` says otherwise. Command-line flags override the file; the real-time flags
+//! apply to plant and controller (the monitor and `hil run` itself keep their normal
+//! priority unless the monitor's `[process.rt]` says otherwise), and every real-time setting
+//! is checked before anything starts.
 //!
 //! Sequence: create the run directory (`runs/<UTC date-time>-<pid>/` or `--out`), copy the
 //! launch file and the scenario into it (`scenario.toml`; `run.toml` is the effective launch
@@ -21,6 +25,7 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use hil_common::Scenario;
 use hil_common::launchfile::{LaunchFile, TimeMode, looks_like_launch_file};
+use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, alive_nodes, remove_stale_nodes};
 
@@ -49,6 +54,9 @@ pub struct Args {
     /// Stack name (overrides the launch file's).
     #[arg(long)]
     pub stack: Option<String>,
+    /// Real-time settings of plant and controller (override the launch file's `[rt]`).
+    #[command(flatten)]
+    pub rt: RtArgs,
 }
 
 /// The launch described by the file and the flags.
@@ -73,6 +81,9 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
     if args.lockstep {
         launch.time = TimeMode::Lockstep;
     }
+    launch
+        .resolve_rt(&args.rt.to_table())
+        .map_err(|e| anyhow::anyhow!("real-time settings: {e}"))?;
     Ok((launch, is_launch))
 }
 
@@ -134,6 +145,16 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         launch.time,
         dir.display()
     );
+    for p in &launch.processes {
+        let rt = launch.rt_settings(p.role, &Default::default())?;
+        if !rt.is_default() {
+            println!(
+                "hil run: {} real-time settings: {}",
+                p.role.as_str(),
+                rt.to_args().join(" ")
+            );
+        }
+    }
 
     let run = StackRun {
         launch: &launch,

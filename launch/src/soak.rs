@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! hil soak SCENARIO.toml --duration 2h --time-scale 300 [--stack NAME] [--out DIR] [--every 1]
+//!          [--rt fifo:50] [--cpus 1] [--lock-memory] [...]   (as `hil run`)
 //! ```
 //!
 //! The scenario runs for `--duration` of wall-clock time: its sample count becomes
@@ -43,6 +44,9 @@ pub struct Args {
     /// Resource sampling interval, seconds.
     #[arg(long, default_value_t = 1.0)]
     pub every: f64,
+    /// Real-time settings of plant and controller, as for `hil run`.
+    #[command(flatten)]
+    pub rt: hil_common::rt::RtArgs,
 }
 
 /// `90s`, `30m`, `2h`, or plain seconds.
@@ -214,6 +218,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
             args.every
         );
     }
+    // Refuse a bad real-time setting before the long run is set up.
+    args.rt.settings()?;
     let mut sc = Scenario::from_file(&args.scenario)?;
     let dur = args.duration.as_secs_f64();
     sc.samples = (dur * args.time_scale / sc.ts).ceil().max(1.0) as u64;
@@ -246,6 +252,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         lockstep: false,
         out: Some(dir.clone()),
         stack: Some(args.stack.clone()),
+        rt: args.rt.clone(),
     });
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();

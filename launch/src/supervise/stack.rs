@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use hil_common::launchfile::{LaunchFile, ProcessSpec, Role};
+use hil_common::rt::RtTable;
 use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, missing_services};
 
@@ -71,8 +72,9 @@ enum NotReady {
 }
 
 impl StackRun<'_> {
-    /// The full argument list of a process: the standard arguments, then the file's.
-    pub fn args_of(&self, spec: &ProcessSpec) -> Vec<String> {
+    /// The full argument list of a process: the standard arguments, its real-time settings
+    /// (`--rt ...`, see `LaunchFile::rt_settings`), then the file's.
+    pub fn args_of(&self, spec: &ProcessSpec) -> anyhow::Result<Vec<String>> {
         let mut a = vec![
             "--scenario".to_string(),
             self.scenario.display().to_string(),
@@ -92,8 +94,13 @@ impl StackRun<'_> {
             }
             Role::Controller => {}
         }
+        let rt = self
+            .launch
+            .rt_settings(spec.role, &RtTable::default())
+            .map_err(|e| anyhow::anyhow!("{}: real-time settings: {e}", spec.role.as_str()))?;
+        a.extend(rt.to_args());
         a.extend(spec.args.iter().cloned());
-        a
+        Ok(a)
     }
 
     fn wait_ready(&self, child: &mut ChildProc, spec: &ProcessSpec) -> Result<(), NotReady> {
@@ -150,7 +157,7 @@ impl StackRun<'_> {
             }
             let log = self.dir.join(format!("{}.log", spec.role.as_str()));
             let mut child =
-                ChildProc::spawn(spec.role.as_str(), &program, &self.args_of(spec), &log)?;
+                ChildProc::spawn(spec.role.as_str(), &program, &self.args_of(spec)?, &log)?;
             let ready = self.wait_ready(&mut child, spec);
             let pid = child.pid();
             children.push(child);
@@ -294,7 +301,7 @@ impl StackRun<'_> {
                 if restart_at[i].is_some_and(|t| Instant::now() >= t) {
                     let spec = &self.launch.processes[i];
                     let program = spec.binary.resolve(&self.hil_dir);
-                    let fresh = children[i].respawn(&program, &self.args_of(spec))?;
+                    let fresh = children[i].respawn(&program, &self.args_of(spec)?)?;
                     restarts[i] += 1;
                     restart_at[i] = None;
                     println!("hil run: {} restarted (pid {})", fresh.name, fresh.pid());
