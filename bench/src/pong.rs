@@ -15,11 +15,11 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use hil_common::Scenario;
+use hil_common::clock::MonotonicClock;
 use hil_common::clock::{NS_PER_S, now_ns};
 use hil_common::samples::{ActuatorCommand, SensorSample, sensor_flags};
 use hil_common::services::StackNames;
 use hil_common::transport::Transport;
-use hil_common::clock::MonotonicClock;
 use hil_controller::Controller;
 use hil_controller::process::stack::{StackInputs, StackOutputs};
 use hil_controller::process::{ControlLoop, Wake};
@@ -161,7 +161,9 @@ pub fn main(args: PongArgs) -> anyhow::Result<ExitCode> {
                 Mode::IoxStack => Wake::Event,
                 _ => Wake::Busy,
             };
-            let controller = controller.take().context("the stack modes run the controller")?;
+            let controller = controller
+                .take()
+                .context("the stack modes run the controller")?;
             let mut lp = ControlLoop::new(
                 controller,
                 wake,

@@ -12,7 +12,9 @@
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
 //! - [`launchfile`]: launch files of `hil run`;
-//! - [`modbus_map`]: the register map of a Modbus TCP plant.
+//! - [`modbus_map`]: the register map of a Modbus TCP plant;
+//! - [`rt`]: real-time settings of a process (policy, priority, CPUs, memory lock, timer
+//!   slack): validation, application, flags, what was obtained.
 
 pub mod clock;
 pub mod duration;
@@ -20,6 +22,7 @@ pub mod error;
 pub mod histogram;
 pub mod launchfile;
 pub mod modbus_map;
+pub mod rt;
 pub mod samples;
 pub mod scenario;
 pub mod seq;

@@ -27,7 +27,10 @@ fn scenario(dir: &Path, overrun: &str) -> PathBuf {
     let text = format!("samples = {SAMPLES}\n{body}");
     // `overrun` goes into the [plant] table (appended one if the file has none).
     let text = if text.contains("\n[plant]\n") {
-        text.replace("\n[plant]\n", &format!("\n[plant]\noverrun = \"{overrun}\"\n"))
+        text.replace(
+            "\n[plant]\n",
+            &format!("\n[plant]\noverrun = \"{overrun}\"\n"),
+        )
     } else {
         format!("{text}\n[plant]\noverrun = \"{overrun}\"\n")
     };
@@ -47,7 +50,9 @@ fn plant_pid(stack: &str) -> i32 {
             };
             let parts: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
             if parts.first().is_some_and(|p| p.ends_with(b"hil-plant"))
-                && parts.windows(2).any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
+                && parts
+                    .windows(2)
+                    .any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
             {
                 return pid;
             }
@@ -68,7 +73,14 @@ fn run_with_a_stall(test: &str, overrun: &str) -> Stalled {
     let sc = scenario(&case.dir, overrun);
     let out = case.dir.join("run");
     let child = Command::new(bin("hil"))
-        .args(["run", sc.to_str().unwrap(), "--time-scale", SCALE, "--stack", case.stack()])
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--time-scale",
+            SCALE,
+            "--stack",
+            case.stack(),
+        ])
         .args(["--out", out.to_str().unwrap()])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -146,7 +158,10 @@ fn slip_pauses_emulated_time_and_holds_no_command_because_of_the_stall() {
         .max_by_key(|w| w[1].t_sched_ns - w[0].t_sched_ns)
         .unwrap();
     let moved_ms = (gap[1].t_sched_ns - gap[0].t_sched_ns) / 1_000_000;
-    assert!(moved_ms >= STOP_MS - PERIOD_MS, "the origin moved by {moved_ms} ms");
+    assert!(
+        moved_ms >= STOP_MS - PERIOD_MS,
+        "the origin moved by {moved_ms} ms"
+    );
     let k = gap[1].k;
     for s in s.sensors.iter().filter(|s| s.k == k || s.k == k + 1) {
         assert_eq!(
@@ -170,10 +185,21 @@ fn skip_counts_the_skipped_ticks_and_keeps_the_schedule() {
     assert_eq!(r["overrun"], "skip");
     let skipped = u(r, &["skipped_ticks"]);
     assert!(skipped >= 15, "skipped {skipped}");
-    assert_eq!(u(r, &["samples"]) + skipped, SAMPLES, "every tick accounted");
-    let jump = s.sensors.windows(2).find(|w| w[1].k > w[0].k + 1).expect("a jump in k");
+    assert_eq!(
+        u(r, &["samples"]) + skipped,
+        SAMPLES,
+        "every tick accounted"
+    );
+    let jump = s
+        .sensors
+        .windows(2)
+        .find(|w| w[1].k > w[0].k + 1)
+        .expect("a jump in k");
     assert_eq!(jump[1].k - jump[0].k - 1, skipped);
-    assert_ne!(jump[1].flags & hil_common::samples::sensor_flags::SKIPPED_BEFORE, 0);
+    assert_ne!(
+        jump[1].flags & hil_common::samples::sensor_flags::SKIPPED_BEFORE,
+        0
+    );
     let period_ns = PERIOD_MS * 1_000_000;
     assert_eq!(
         jump[1].t_sched_ns - jump[0].t_sched_ns,

@@ -44,9 +44,13 @@ struct Args {
     /// Predictive wake-up: how long before the next sample is due to start polling, µs.
     #[arg(long, default_value_t = 100)]
     margin_us: u64,
+    /// Real-time settings of this process (policy, CPUs, memory lock, timer slack).
+    #[command(flatten)]
+    rt: hil_common::rt::RtArgs,
 }
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
+    args.rt.apply("hil-controller", true)?;
     let shutdown = ShutdownFlag::install()?;
     let sc = Scenario::from_file(&args.scenario)?;
     let names = StackNames::new(&args.stack)?;

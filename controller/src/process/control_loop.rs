@@ -248,7 +248,7 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
             compute_ns_max: c.compute_ns_max,
             source: stats_source::CONTROLLER,
             final_sample: u32::from(final_sample),
-            ..Default::default()
+            ..hil_common::rt::stats_base()
         })
     }
 

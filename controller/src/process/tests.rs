@@ -273,7 +273,11 @@ fn a_command_the_plant_did_not_apply_is_replaced_in_the_law_memory() {
     let want2 = offline.step(2, ys[2]);
     offline.note_applied(want2.u);
     let want3 = offline.step(3, ys[3]);
-    let mut s: Vec<SensorSample> = ys.iter().enumerate().map(|(k, y)| sample(k as u64, *y)).collect();
+    let mut s: Vec<SensorSample> = ys
+        .iter()
+        .enumerate()
+        .map(|(k, y)| sample(k as u64, *y))
+        .collect();
     s[2].u_applied = u0;
     s[3].u_applied = want2.u;
     let (_, bus, _) = run(s.into_iter().map(|x| vec![x]).collect(), vec![]);
@@ -283,5 +287,9 @@ fn a_command_the_plant_did_not_apply_is_replaced_in_the_law_memory() {
     for (k, y) in ys.iter().enumerate().take(2) {
         naive.step(k as u64, *y);
     }
-    assert_ne!(naive.step(2, ys[2]).u, want2.u, "the correction changes the answer");
+    assert_ne!(
+        naive.step(2, ys[2]).u,
+        want2.u,
+        "the correction changes the answer"
+    );
 }

@@ -61,6 +61,9 @@ struct Args {
     /// Directory for the backend's exit report (`modbus.json` for a Modbus plant).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Real-time settings of this process (policy, CPUs, memory lock, timer slack).
+    #[command(flatten)]
+    rt: hil_common::rt::RtArgs,
 }
 
 impl Args {
@@ -76,6 +79,7 @@ impl Args {
 }
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
+    args.rt.apply("hil-plant", true)?;
     let sc = Scenario::from_file(&args.scenario)?;
     let overrun = sc.plant.overrun_policy();
     let timing = args.timing_flags().resolve(sc.ts, overrun)?;

@@ -102,7 +102,7 @@ impl Counters {
             },
             source: stats_source::PLANT,
             final_sample: u32::from(final_sample),
-            ..Default::default()
+            ..hil_common::rt::stats_base()
         }
     }
 
