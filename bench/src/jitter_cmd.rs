@@ -1,7 +1,7 @@
 //! `hil bench jitter`: the host's own timer floor, measured by [`crate::jitter::measure`].
 //!
 //! ```text
-//! hil bench jitter [--period-us 1000] [--duration 10s] [--json]
+//! hil bench jitter [--period-us 1000] [--duration 10s] [--json] [--rt fifo:50] [--cpus 1] [--lock-memory]
 //! ```
 //!
 //! Ticks every `--period-us` µs for `--duration` (`500ms`, `10s`, `2m`, ...) on the calling
@@ -29,6 +29,11 @@ pub struct JitterArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Real-time settings of the measuring process, as the plant's (`--rt fifo:50`,
+    /// `--cpus 1`, `--lock-memory`, ...), so that the floor is measured the way the loop
+    /// runs.
+    #[command(flatten)]
+    pub rt: hil_common::rt::RtArgs,
 }
 
 /// The measurement `args` ask for, or why they are refused (naming flag, value and limit).
@@ -66,9 +71,9 @@ pub fn main(args: JitterArgs) -> anyhow::Result<ExitCode> {
             cfg.span_ns() as f64 / NS_PER_S as f64
         );
     }
-    // `measure` ticks on this thread. Real-time settings of the measuring thread (scheduling
-    // policy and priority, CPU affinity) are to be applied here, to the current thread,
-    // before `measure`.
+    // `measure` ticks on this thread: the real-time settings apply to it first, as a loop
+    // process applies them before its loop (a shortfall is one warning line on stderr).
+    args.rt.apply("hil bench jitter", true)?;
     let report = measure(&cfg);
     if args.json {
         println!("{}", serde_json::to_string(&report)?);

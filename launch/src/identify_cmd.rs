@@ -160,6 +160,7 @@ fn live_experiments(
             out: Some(dir.clone()),
             stack: Some(a.stack.clone()),
             rt: Default::default(),
+            floor: None,
         })?;
         if code != ExitCode::SUCCESS {
             bail!(

@@ -5,6 +5,7 @@
 use clap::{Parser, Subcommand};
 
 mod design;
+mod floor;
 mod identify_cmd;
 mod probe;
 mod run;

@@ -3,6 +3,7 @@
 //! ```text
 //! hil run LAUNCH_OR_SCENARIO.toml [--time-scale N | --lockstep] [--out DIR] [--stack NAME]
 //!         [--rt fifo:50 | rr:N | other] [--cpus 0,1] [--lock-memory] [--timer-slack-ns N] [--rt-required]
+//!         [--floor 2s]
 //! ```
 //!
 //! The file is a launch file (see `hil_common::launchfile`) or a bare scenario; a bare
@@ -57,6 +58,10 @@ pub struct Args {
     /// Real-time settings of plant and controller (override the launch file's `[rt]`).
     #[command(flatten)]
     pub rt: RtArgs,
+    /// Measure the host's timer floor for this long (e.g. 2s) right before the run, with the
+    /// plant's real-time settings, into report.json `host_floor_us`.
+    #[arg(long, value_parser = hil_common::duration::parse_duration)]
+    pub floor: Option<std::time::Duration>,
 }
 
 /// The launch described by the file and the flags.
@@ -156,6 +161,27 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         }
     }
 
+    let floor = match args.floor {
+        Some(d) => {
+            let period_ns = match launch.time {
+                TimeMode::Realtime => hil_common::clock::scaled_period_ns(sc.ts, 1.0),
+                TimeMode::Scaled(n) => hil_common::clock::scaled_period_ns(sc.ts, n),
+                TimeMode::Lockstep => 1_000_000,
+            };
+            let rt =
+                launch.rt_settings(hil_common::launchfile::Role::Plant, &Default::default())?;
+            let exe =
+                std::env::current_exe().context("cannot locate the running hil executable")?;
+            let f = crate::floor::measure(&exe, d, period_ns, &rt)?;
+            println!(
+                "hil run: host floor ({} wake-ups of {} µs): p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
+                f.count, f.period_us, f.p50, f.p99, f.p999, f.max
+            );
+            Some(f)
+        }
+        None => None,
+    };
+
     let run = StackRun {
         launch: &launch,
         names: names.clone(),
@@ -173,6 +199,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         println!("hil run:   {line}");
     }
     let report = dir.join("report.json");
+    if let (Some(f), true) = (&floor, report.is_file()) {
+        crate::floor::record(&dir, f)?;
+    }
     if report.is_file() {
         println!("hil run: report {}", report.display());
     } else {

@@ -48,6 +48,9 @@ pub struct Args {
     /// Real-time settings of plant and controller, as for `hil run`.
     #[command(flatten)]
     pub rt: hil_common::rt::RtArgs,
+    /// Measure the host's timer floor for this long before the soak (see `hil run --floor`).
+    #[arg(long, value_parser = parse_duration)]
+    pub floor: Option<Duration>,
 }
 
 /// One resource sample of one process.
@@ -237,6 +240,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         out: Some(dir.clone()),
         stack: Some(args.stack.clone()),
         rt: args.rt.clone(),
+        floor: args.floor,
     });
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();
@@ -250,13 +254,20 @@ pub fn main(args: Args) -> Result<ExitCode> {
         ));
     }
     std::fs::write(dir.join("soak.csv"), csv)?;
+    let timing = Timing::of(&dir);
     std::fs::write(
         dir.join("soak.json"),
         serde_json::to_string_pretty(
-            &serde_json::json!({ "duration_s": dur, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary }),
+            &serde_json::json!({ "duration_s": dur, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary, "timing": timing }),
         )? + "\n",
     )?;
-    std::fs::write(dir.join("soak.md"), markdown(&summary, &dir, dur, warmup))?;
+    std::fs::write(
+        dir.join("soak.md"),
+        markdown(&summary, &dir, dur, warmup, timing.as_ref()),
+    )?;
+    if let Some(t) = &timing {
+        println!("hil soak: {}", t.line());
+    }
     if let Err(e) = plot(&samples, &dir.join("soak.svg")) {
         eprintln!("hil soak: cannot draw soak.svg: {e}");
     }
@@ -286,9 +297,97 @@ fn chrono_like_now() -> String {
     secs.to_string()
 }
 
-fn markdown(summary: &[ProcessResources], dir: &Path, dur: f64, warmup: f64) -> String {
+/// The timing of a soak, from the run's report and the plant's log: what a reader needs to
+/// tell a host that stalled from a loop that failed, and why a diverged run diverged.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Timing {
+    /// Samples recorded / expected.
+    pub samples: u64,
+    /// Samples expected.
+    pub expected_samples: u64,
+    /// Samples lost in sequence gaps.
+    pub lost_samples: u64,
+    /// Deadline misses.
+    pub deadline_misses: u64,
+    /// The misses whose cause was the plant.
+    pub plant_late: u64,
+    /// The misses whose cause was the command.
+    pub command_late: u64,
+    /// Host stalls seen by the plant.
+    pub host_stalls: u64,
+    /// Longest host stall, µs.
+    pub longest_stall_us: f64,
+    /// Watchdog trips to the safe state.
+    pub watchdog_trips: u64,
+    /// Plant time of the divergence, s (none: the plant did not diverge).
+    pub diverged_at_s: Option<f64>,
+    /// The plant's own words on the divergence (from plant.log).
+    pub divergence: Option<String>,
+}
+
+impl Timing {
+    /// From `dir/report.json` and `dir/plant.log`; none without a report.
+    pub fn of(dir: &Path) -> Option<Self> {
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).ok()?).ok()?;
+        let n = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+        let plant = &r["processes"]["plant"];
+        let divergence = std::fs::read_to_string(dir.join("plant.log"))
+            .ok()
+            .and_then(|log| {
+                log.lines()
+                    .rev()
+                    .find(|l| l.contains("diverged at"))
+                    .map(|l| l.trim_start_matches("hil-plant: ").to_string())
+            });
+        Some(Self {
+            samples: n(&r["samples"]),
+            expected_samples: n(&r["expected_samples"]),
+            lost_samples: n(&r["lost_samples"]),
+            deadline_misses: n(&r["deadline_misses"]),
+            plant_late: n(&r["deadline_misses_by_cause"]["plant_late"]),
+            command_late: n(&r["deadline_misses_by_cause"]["command_late"]),
+            host_stalls: n(&r["host_stalls"]["count"]),
+            longest_stall_us: r["host_stalls"]["longest_us"].as_f64().unwrap_or(0.0),
+            watchdog_trips: n(&plant["totals"]["watchdog_trips"]),
+            diverged_at_s: r["diverged_at_s"].as_f64(),
+            divergence,
+        })
+    }
+
+    /// One line for stdout.
+    pub fn line(&self) -> String {
+        let end = match (&self.diverged_at_s, &self.divergence) {
+            (Some(_), Some(why)) => format!("; DIVERGED: {why}"),
+            (Some(t), None) => format!("; DIVERGED at t = {t} s"),
+            _ => "; no divergence".to_string(),
+        };
+        format!(
+            "timing: {}/{} samples, {} lost, {} deadline misses ({} plant late, {} command late), \
+             {} host stalls (longest {:.0} µs), {} watchdog trips{end}",
+            self.samples,
+            self.expected_samples,
+            self.lost_samples,
+            self.deadline_misses,
+            self.plant_late,
+            self.command_late,
+            self.host_stalls,
+            self.longest_stall_us,
+            self.watchdog_trips
+        )
+    }
+}
+
+fn markdown(
+    summary: &[ProcessResources],
+    dir: &Path,
+    dur: f64,
+    warmup: f64,
+    timing: Option<&Timing>,
+) -> String {
+    let timing = timing.map_or_else(String::new, |t| format!("{}.\n\n", t.line()));
     let mut s = format!(
-        "# Soak\n\n{dur} s of wall clock; warm-up {warmup} s.\n\n| process | RSS after warm-up (KiB) | max (KiB) | growth (KiB) | last (KiB) | fds | pids |\n|---|---:|---:|---:|---:|---|---|\n"
+        "# Soak\n\n{dur} s of wall clock; warm-up {warmup} s.\n\n{timing}| process | RSS after warm-up (KiB) | max (KiB) | growth (KiB) | last (KiB) | fds | pids |\n|---|---:|---:|---:|---:|---|---|\n"
     );
     for p in summary {
         s.push_str(&format!(

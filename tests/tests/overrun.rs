@@ -190,22 +190,31 @@ fn skip_counts_the_skipped_ticks_and_keeps_the_schedule() {
         SAMPLES,
         "every tick accounted"
     );
-    let jump = s
+    // Every skip shows as a jump in k with the flag, on the unchanged schedule; the host may
+    // add short skips of its own to the one of the SIGSTOP.
+    let period_ns = PERIOD_MS * 1_000_000;
+    let jumps: Vec<_> = s
         .sensors
         .windows(2)
-        .find(|w| w[1].k > w[0].k + 1)
-        .expect("a jump in k");
-    assert_eq!(jump[1].k - jump[0].k - 1, skipped);
-    assert_ne!(
-        jump[1].flags & hil_common::samples::sensor_flags::SKIPPED_BEFORE,
-        0
+        .filter(|w| w[1].k > w[0].k + 1)
+        .collect();
+    let total: u64 = jumps.iter().map(|w| w[1].k - w[0].k - 1).sum();
+    assert_eq!(total, skipped, "every skipped tick is a gap in k");
+    assert!(
+        jumps.iter().any(|w| w[1].k - w[0].k - 1 >= 15),
+        "the stall's skip"
     );
-    let period_ns = PERIOD_MS * 1_000_000;
-    assert_eq!(
-        jump[1].t_sched_ns - jump[0].t_sched_ns,
-        (skipped + 1) * period_ns,
-        "the schedule holds"
-    );
+    for w in &jumps {
+        assert_ne!(
+            w[1].flags & hil_common::samples::sensor_flags::SKIPPED_BEFORE,
+            0
+        );
+        assert_eq!(
+            w[1].t_sched_ns - w[0].t_sched_ns,
+            (w[1].k - w[0].k) * period_ns,
+            "the schedule holds"
+        );
+    }
 }
 
 #[test]
@@ -222,4 +231,49 @@ fn catch_up_computes_every_tick_and_blames_the_plant() {
         "{}",
         r["deadline_misses_by_cause"]
     );
+}
+
+#[test]
+fn the_host_floor_is_measured_before_the_run_and_reported() {
+    let case = StackDir::new("o", "floor");
+    let sc = scenario(&case.dir, "slip");
+    let out = case.dir.join("run");
+    let o = Command::new(bin("hil"))
+        .args([
+            "run",
+            sc.to_str().unwrap(),
+            "--lockstep",
+            "--floor",
+            "300ms",
+        ])
+        .args(["--stack", case.stack(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let fl = &r["host_floor_us"];
+    // Lockstep has no period of its own: the floor ticks at 1 ms, 300 wake-ups in 300 ms.
+    assert_eq!(u(fl, &["count"]), 300, "{fl}");
+    assert_eq!(f(fl, &["period_us"]), 1_000.0);
+    let (p50, p99, p999, max) = (
+        f(fl, &["p50"]),
+        f(fl, &["p99"]),
+        f(fl, &["p999"]),
+        f(fl, &["max"]),
+    );
+    assert!(
+        p50 > 0.0 && p50 <= p99 && p99 <= p999 && p999 <= max,
+        "{fl}"
+    );
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains("## Host floor"));
+    // A bad duration is refused before anything starts.
+    let bad = Command::new(bin("hil"))
+        .args(["run", sc.to_str().unwrap(), "--lockstep", "--floor", "soon"])
+        .args(["--stack", case.stack()])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--floor"));
 }
