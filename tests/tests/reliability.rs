@@ -377,6 +377,15 @@ fn a_short_soak_accounts_for_every_sample_and_keeps_memory_flat() {
         "every sample accounted for"
     );
     assert_eq!(r["lost_samples"].as_u64(), Some(0));
+    // The defaults (slip, safe value u0, the law following the applied input) survive a
+    // noisy host: no divergence, and every miss has its cause.
+    assert!(r["diverged_at_s"].is_null(), "diverged: {}", r["diverged_at_s"]);
+    let by_cause = &r["deadline_misses_by_cause"];
+    assert_eq!(
+        r["deadline_misses"].as_u64().unwrap(),
+        by_cause["plant_late"].as_u64().unwrap() + by_cause["command_late"].as_u64().unwrap()
+    );
+    assert_eq!(r["overrun"], "slip");
     let s: Value =
         serde_json::from_str(&std::fs::read_to_string(case.out().join("soak.json")).unwrap())
             .unwrap();
