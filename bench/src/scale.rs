@@ -2,7 +2,7 @@
 //! deadline miss, and what each costs in CPU, resident memory and shared memory.
 //!
 //! ```text
-//! hil bench scale [--scenario FILE] [--fast-stacks 1,2,3,4,6,8] [--fast-samples 5000]
+//! hil bench scale [--scenario FILE] [--fast-stacks 1,2,3,4,6,8] [--fast-samples 5000] [--fast-time-scale 300]
 //!                 [--slow-stacks 1,8,16] [--slow-samples 100] [--out DIR]
 //! ```
 //!
@@ -36,12 +36,16 @@ pub struct ScaleArgs {
     /// Scenario every stack runs (its `samples` is overridden).
     #[arg(long, default_value = "scenarios/demo.toml")]
     pub scenario: PathBuf,
-    /// Stack counts at 1 ms (time scale 300), in increasing order.
+    /// Stack counts of the fast runs (`--fast-time-scale`, 1 ms by default), in increasing order.
     #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8")]
     pub fast_stacks: Vec<usize>,
     /// Ticks per stack at 1 ms.
     #[arg(long, default_value_t = 5_000)]
     pub fast_samples: u64,
+    /// Time scale of the fast runs (300: 1 ms; 30: 10 ms, how a test farm runs many
+    /// scenarios at once).
+    #[arg(long, default_value_t = 300.0)]
+    pub fast_time_scale: f64,
     /// Stack counts at 0.3 s (real time), in increasing order (empty: skip).
     #[arg(long, value_delimiter = ',', default_value = "1,8,16")]
     pub slow_stacks: Vec<usize>,
@@ -409,6 +413,10 @@ fn print_step(s: &Step) {
 
 /// Entry point of `hil bench scale`.
 pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
+    let ts = args.fast_time_scale;
+    if !(ts.is_finite() && (1.0..=3_000.0).contains(&ts)) {
+        bail!("--fast-time-scale {ts}: must be a number in [1, 3000] (0.3 s to 100 µs)");
+    }
     let mut machine = Machine::probe();
     let work = std::env::temp_dir().join(format!("hil-bench-scale-{}", std::process::id()));
     std::fs::create_dir_all(&work)?;
@@ -425,7 +433,7 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
     let mut steps = Vec::new();
     let mut best = BTreeMap::new();
     for (time_scale, samples, counts) in [
-        (300.0, args.fast_samples, &args.fast_stacks),
+        (args.fast_time_scale, args.fast_samples, &args.fast_stacks),
         (1.0, args.slow_samples, &args.slow_stacks),
     ] {
         let scenario = {

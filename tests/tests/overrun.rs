@@ -201,7 +201,7 @@ fn skip_counts_the_skipped_ticks_and_keeps_the_schedule() {
     let total: u64 = jumps.iter().map(|w| w[1].k - w[0].k - 1).sum();
     assert_eq!(total, skipped, "every skipped tick is a gap in k");
     assert!(
-        jumps.iter().any(|w| w[1].k - w[0].k - 1 >= 15),
+        jumps.iter().any(|w| w[1].k - w[0].k > 15),
         "the stall's skip"
     );
     for w in &jumps {

@@ -383,7 +383,7 @@ fn skip_advances_the_plant_over_the_overdue_ticks_with_the_held_command() {
     let mut u = 0.1;
     let mut y = 0.0;
     for k in 0..=41 {
-        if k >= 1 && k <= 21 {
+        if (1..=21).contains(&k) {
             u = 0.1 + (k - 1) as f64 / 1_000.0;
         }
         y = emu.tick(k, u).unwrap().y;
