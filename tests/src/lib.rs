@@ -48,6 +48,21 @@ pub struct StackDir {
 }
 
 impl StackDir {
+    /// Write `scenarios/fig4.toml` with `samples` ticks and `extra` TOML appended into the
+    /// scratch directory as `scenario.toml`; returns its path.
+    pub fn fig4_scenario(&self, samples: u64, extra: &str) -> PathBuf {
+        let base = std::fs::read_to_string(workspace().join("scenarios/fig4.toml"))
+            .expect("scenarios/fig4.toml");
+        let body: String = base
+            .lines()
+            .filter(|l| !l.starts_with("samples"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let p = self.dir.join("scenario.toml");
+        std::fs::write(&p, format!("samples = {samples}\n{body}{extra}")).expect("write");
+        p
+    }
+
     /// A fresh stack `<tag><pid>_<test>` with an empty directory.
     pub fn new(tag: &str, test: &str) -> Self {
         let names =

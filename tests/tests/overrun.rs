@@ -3,9 +3,9 @@
 //! it says. Assertions are on counts, flags and causes, never on tight latencies.
 
 use hil_monitor::record::{Sample, read_file};
-use hil_tests::{StackDir, bin, workspace};
+use hil_tests::{StackDir, bin};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -16,26 +16,9 @@ const PERIOD_MS: u64 = 10;
 /// The plant is stopped for 20 periods.
 const STOP_MS: u64 = 20 * PERIOD_MS;
 
-fn scenario(dir: &Path, overrun: &str) -> PathBuf {
-    let base = std::fs::read_to_string(workspace().join("scenarios/fig4.toml")).unwrap();
-    let body: String = base
-        .lines()
-        .filter(|l| !l.starts_with("samples"))
-        .map(|l| format!("{l}\n"))
-        .collect();
-    let p = dir.join("scenario.toml");
-    let text = format!("samples = {SAMPLES}\n{body}");
-    // `overrun` goes into the [plant] table (appended one if the file has none).
-    let text = if text.contains("\n[plant]\n") {
-        text.replace(
-            "\n[plant]\n",
-            &format!("\n[plant]\noverrun = \"{overrun}\"\n"),
-        )
-    } else {
-        format!("{text}\n[plant]\noverrun = \"{overrun}\"\n")
-    };
-    std::fs::write(&p, text).unwrap();
-    p
+/// fig4 with [`SAMPLES`] ticks under `overrun` (fig4 has no `[plant]` table of its own).
+fn scenario(case: &StackDir, overrun: &str) -> PathBuf {
+    case.fig4_scenario(SAMPLES, &format!("\n[plant]\noverrun = \"{overrun}\"\n"))
 }
 
 fn plant_pid(stack: &str) -> i32 {
@@ -70,7 +53,7 @@ struct Stalled {
 /// Run fig4 under `overrun` and stop the plant for [`STOP_MS`] after about a second.
 fn run_with_a_stall(test: &str, overrun: &str) -> Stalled {
     let case = StackDir::new("o", test);
-    let sc = scenario(&case.dir, overrun);
+    let sc = scenario(&case, overrun);
     let out = case.dir.join("run");
     let child = Command::new(bin("hil"))
         .args([
@@ -236,7 +219,7 @@ fn catch_up_computes_every_tick_and_blames_the_plant() {
 #[test]
 fn the_host_floor_is_measured_before_the_run_and_reported() {
     let case = StackDir::new("o", "floor");
-    let sc = scenario(&case.dir, "slip");
+    let sc = scenario(&case, "slip");
     let out = case.dir.join("run");
     let o = Command::new(bin("hil"))
         .args([

@@ -27,15 +27,7 @@ impl Case {
     }
     /// fig4 with `samples` ticks.
     fn scenario(&self, samples: u64, extra: &str) -> PathBuf {
-        let base = std::fs::read_to_string(workspace().join("scenarios/fig4.toml")).unwrap();
-        let body: String = base
-            .lines()
-            .filter(|l| !l.starts_with("samples"))
-            .map(|l| format!("{l}\n"))
-            .collect();
-        let p = self.dir.join("scenario.toml");
-        std::fs::write(&p, format!("samples = {samples}\n{body}{extra}")).unwrap();
-        p
+        self.fig4_scenario(samples, extra)
     }
     fn out(&self) -> PathBuf {
         self.dir.join("run")
@@ -379,7 +371,11 @@ fn a_short_soak_accounts_for_every_sample_and_keeps_memory_flat() {
     assert_eq!(r["lost_samples"].as_u64(), Some(0));
     // The defaults (slip, safe value u0, the law following the applied input) survive a
     // noisy host: no divergence, and every miss has its cause.
-    assert!(r["diverged_at_s"].is_null(), "diverged: {}", r["diverged_at_s"]);
+    assert!(
+        r["diverged_at_s"].is_null(),
+        "diverged: {}",
+        r["diverged_at_s"]
+    );
     let by_cause = &r["deadline_misses_by_cause"];
     assert_eq!(
         r["deadline_misses"].as_u64().unwrap(),
