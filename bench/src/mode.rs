@@ -7,10 +7,12 @@ use serde::Serialize;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, ValueEnum, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Mode {
-    /// The stack's default path: `hil_common::transport` pub-sub + event, WaitSet on both
-    /// sides (what `hil-plant` and `hil-controller --wake event` do). The reference (1).
+    /// The stack's default path: the plant side waits as `hil-plant` does (WaitSet on the
+    /// command event), the controller side is `hil_controller::process::ControlLoop` itself
+    /// with `--wake event` (the sensor listener alone, no WaitSet). The reference (1).
     IoxStack,
-    /// The stack's types with busy polling on both sides (`--wake busy`).
+    /// The stack's types with busy polling on both sides (the controller's `ControlLoop`
+    /// with `--wake busy`).
     IoxStackBusy,
     /// Bare iceoryx2 ping-pong, raw API, pub-sub + event + WaitSet, no controller: the floor.
     IoxBare,
