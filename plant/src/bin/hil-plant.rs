@@ -41,23 +41,9 @@ struct Args {
     /// Stack name (services hil/NAME/*).
     #[arg(long)]
     stack: String,
-    /// Run N times faster than real time (the period is ts / N; 300 gives 1 ms at 0.3 s).
-    #[arg(long, conflicts_with = "lockstep")]
-    time_scale: Option<f64>,
-    /// No clock: tick k+1 as soon as the command of tick k arrived.
-    #[arg(long)]
-    lockstep: bool,
-    /// Guard before each tick, µs: a command must arrive by t_{k+1} − guard to be applied
-    /// at t_{k+1}. Default: a tenth of the period.
-    #[arg(long)]
-    guard_us: Option<u64>,
-    /// Lockstep only: give up when no command arrives for this long, seconds.
-    #[arg(long, default_value_t = 10.0)]
-    lockstep_timeout_s: f64,
-    /// Sleep until this long before each tick, then spin to the exact instant, µs (0: sleep
-    /// to the tick; the wake-up latency of an idle CPU then adds to the tick lateness).
-    #[arg(long, default_value_t = 0)]
-    spin_us: u64,
+    /// The clock: real time, scaled or lockstep; the guard; the spin.
+    #[command(flatten)]
+    timing: TimingFlags,
     /// Directory for the backend's exit report (`modbus.json` for a Modbus plant).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -66,23 +52,11 @@ struct Args {
     rt: hil_common::rt::RtArgs,
 }
 
-impl Args {
-    fn timing_flags(&self) -> TimingFlags {
-        TimingFlags {
-            lockstep: self.lockstep,
-            lockstep_timeout_s: self.lockstep_timeout_s,
-            time_scale: self.time_scale,
-            guard_us: self.guard_us,
-            spin_us: self.spin_us,
-        }
-    }
-}
-
 fn run(args: Args) -> anyhow::Result<ExitCode> {
     args.rt.apply("hil-plant", true)?;
     let sc = Scenario::from_file(&args.scenario)?;
     let overrun = sc.plant.overrun_policy();
-    let timing = args.timing_flags().resolve(sc.ts, overrun)?;
+    let timing = args.timing.resolve(sc.ts, overrun)?;
     match sc.plant.kind {
         PlantKind::Modbus => {
             let spec = sc
@@ -127,23 +101,8 @@ fn run_with<P: ProcessBackend>(
     // controller's command publisher, before the clock starts.
     sensor.notify()?;
     commands.drain_into(&mut Vec::new())?;
-    match timing {
-        Timing::Clocked(c) => println!(
-            "hil-plant: stack `{}`, {} ticks, period {} µs, guard {} µs, overrun {}",
-            names.stack(),
-            sc.samples,
-            c.period_ns / 1_000,
-            c.guard_ns / 1_000,
-            c.overrun.as_str()
-        ),
-        Timing::Lockstep { .. } => {
-            println!(
-                "hil-plant: stack `{}`, {} ticks, lockstep",
-                names.stack(),
-                sc.samples
-            )
-        }
-    }
+    let stack = names.stack();
+    println!("hil-plant: stack `{stack}`, {} ticks, {timing}", sc.samples);
     let listener = commands
         .listener()
         .context("the command receiver has a listener")?;

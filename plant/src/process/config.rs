@@ -6,18 +6,25 @@ use hil_common::scenario::OverrunPolicy;
 
 use super::schedule::{Clocked, Timing, start_lead_ns};
 
-/// The timing flags of `hil-plant`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// The timing flags of `hil-plant` (flattened into its arguments).
+#[derive(Debug, Clone, Copy, PartialEq, clap::Args)]
 pub struct TimingFlags {
-    /// `--lockstep`.
+    /// No clock: tick k+1 as soon as the command of tick k arrived.
+    #[arg(long)]
     pub lockstep: bool,
-    /// `--lockstep-timeout-s`, seconds.
+    /// Lockstep only: give up when no command arrives for this long, seconds.
+    #[arg(long, default_value_t = 10.0)]
     pub lockstep_timeout_s: f64,
-    /// `--time-scale` (none: real time).
+    /// Run N times faster than real time (the period is ts / N; 300 gives 1 ms at 0.3 s).
+    #[arg(long, conflicts_with = "lockstep")]
     pub time_scale: Option<f64>,
-    /// `--guard-us` (none: a tenth of the period), µs.
+    /// Guard before each tick, µs: a command must arrive by t_{k+1} − guard to be applied
+    /// at t_{k+1}. Default: a tenth of the period.
+    #[arg(long)]
     pub guard_us: Option<u64>,
-    /// `--spin-us`, µs.
+    /// Sleep until this long before each tick, then spin to the exact instant, µs (0: sleep
+    /// to the tick; the wake-up latency of an idle CPU then adds to the tick lateness).
+    #[arg(long, default_value_t = 0)]
     pub spin_us: u64,
 }
 

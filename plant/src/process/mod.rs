@@ -16,11 +16,14 @@
 //! use hil_common::Scenario;
 //! use hil_plant::Emulator;
 //!
-//! /// A controller that never answers.
-//! struct Silent;
+//! /// A controller that never answers: each wait lasts its whole timeout.
+//! struct Silent(ManualClock);
 //! impl CommandSource for Silent {
 //!     fn drain(&mut self, _: &mut Vec<ActuatorCommand>) -> Result<(), TransportError> { Ok(()) }
-//!     fn wait(&mut self, _: u64) -> Result<(), TransportError> { Ok(()) }
+//!     fn wait(&mut self, timeout_ns: u64) -> Result<(), TransportError> {
+//!         self.0.advance(timeout_ns);
+//!         Ok(())
+//!     }
 //! }
 //! #[derive(Default)]
 //! struct Tape(Vec<SensorSample>);
@@ -43,7 +46,8 @@
 //!     watchdog: WatchdogSpec::default(),
 //!     u_range: [f64::NEG_INFINITY, f64::INFINITY],
 //! };
-//! let mut lp = PlantLoop::new(Emulator::from_scenario(&sc), Silent, Tape::default(), clock, Box::new(|| false), cfg);
+//! let source = Silent(clock.clone());
+//! let mut lp = PlantLoop::new(Emulator::from_scenario(&sc), source, Tape::default(), clock, Box::new(|| false), cfg);
 //! assert_eq!(lp.run().unwrap(), Outcome::Done);
 //! // Nine windows without a command: nine misses, all the controller's.
 //! assert_eq!(lp.counters().misses_command_late, 9);

@@ -39,6 +39,22 @@ impl Clocked {
     }
 }
 
+impl std::fmt::Display for Timing {
+    /// `period 1000 µs, guard 100 µs, overrun slip` or `lockstep`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Timing::Clocked(c) => write!(
+                f,
+                "period {} µs, guard {} µs, overrun {}",
+                c.period_ns / 1_000,
+                c.guard_ns / 1_000,
+                c.overrun.as_str()
+            ),
+            Timing::Lockstep { .. } => write!(f, "lockstep"),
+        }
+    }
+}
+
 /// Time from the start of the clock to tick 0, ns: one period, at least 50 ms (the
 /// subscribers' first attach to the sensor publisher) and at most 1 s.
 pub fn start_lead_ns(period_ns: u64) -> u64 {
