@@ -1,7 +1,10 @@
 //! Shared vocabulary of the HIL stack.
 //!
-//! - [`scenario`]: scenario files (model, law, tuning, plant, reference, events);
-//! - [`error`]: configuration errors naming file, field and value;
+//! - [`config`]: the configuration files, re-exported at the root:
+//!   - [`scenario`]: scenario files (model, law, tuning, plant, reference, events);
+//!   - [`launchfile`]: launch files of `hil run`;
+//!   - [`modbus_map`]: the register map of a Modbus TCP plant;
+//!   - [`error`]: configuration errors naming file, field and value;
 //! - [`trajectory`]: the `trajectory.csv` record shared by simulator and monitor;
 //! - [`samples`]: the zero-copy sample types exchanged between processes;
 //! - [`histogram`]: saturating HDR latency histograms (ns) and their percentile summaries;
@@ -11,24 +14,20 @@
 //! - [`duration`]: durations written on a command line (`500ms`, `90s`, `30m`, `2h`);
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
-//! - [`launchfile`]: launch files of `hil run`;
-//! - [`modbus_map`]: the register map of a Modbus TCP plant;
 //! - [`rt`]: real-time settings of a process (policy, priority, CPUs, memory lock, timer
 //!   slack): validation, application, flags, what was obtained.
 
 pub mod clock;
+pub mod config;
 pub mod duration;
-pub mod error;
 pub mod histogram;
-pub mod launchfile;
-pub mod modbus_map;
 pub mod rt;
 pub mod samples;
-pub mod scenario;
 pub mod seq;
 pub mod services;
 pub mod trajectory;
 pub mod transport;
 
+pub use config::{error, launchfile, modbus_map, scenario};
 pub use error::ConfigError;
 pub use scenario::{ReferenceSchedule, Scenario};

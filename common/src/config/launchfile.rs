@@ -54,7 +54,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
+use crate::config::error::ConfigError;
 use crate::rt::{CpuCheck, RtError, RtLayer, RtSettings, RtTable, resolve_layers};
 use crate::services::{ServiceId, validate_stack_name};
 

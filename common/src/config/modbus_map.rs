@@ -38,7 +38,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ConfigError;
+use crate::config::error::ConfigError;
 
 /// The four Modbus data tables. Only registers carry the 16- and 32-bit values of a map;
 /// coils and discrete inputs are named so that a map using them is refused by name.

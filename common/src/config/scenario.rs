@@ -10,8 +10,8 @@
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-use crate::error::ConfigError;
-use crate::modbus_map::ModbusSpec;
+use crate::config::error::ConfigError;
+use crate::config::modbus_map::ModbusSpec;
 
 /// Sampling period of the paper's CSTR design model, seconds (section 5).
 pub const PAPER_TS: f64 = 0.3;

@@ -1,0 +1,15 @@
+//! The configuration a run is made of, as read from (and written to) TOML files.
+//!
+//! - [`scenario`]: scenario files (model, law, tuning, plant, reference, events);
+//! - [`launchfile`]: launch files of `hil run` (stack, time mode, processes, real-time);
+//! - [`modbus_map`]: the register map of a Modbus TCP plant;
+//! - [`error`]: the errors of all three, naming file, field and value.
+//!
+//! The crate root re-exports the four modules, so that their paths stay
+//! `hil_common::scenario`, `hil_common::launchfile`, `hil_common::modbus_map` and
+//! `hil_common::error`.
+
+pub mod error;
+pub mod launchfile;
+pub mod modbus_map;
+pub mod scenario;
