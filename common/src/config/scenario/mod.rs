@@ -1,0 +1,196 @@
+//! Scenario files: what one run computes (model, law, tuning, plant, reference, events).
+//!
+//! A scenario is TOML. Every field has a paper default except the controller law, so that
+//! `fig4.toml` is a dozen lines. [`Scenario::from_toml_str`] parses and validates; every
+//! error names the file, the field and the bad value.
+//!
+//! Timing convention (the one of `docs/timing.md`): an event time `t` (seconds) takes
+//! effect at the first sample `k` with `k·Ts >= t` (see [`tick_of`]).
+//!
+//! One file per table of the scenario: [`ModelSpec`] (`[model]`), [`ControllerSpec`]
+//! (`[controller]`), [`PlantSpec`] (`[plant]`), [`ReferenceSpec`] and its schedule in ticks
+//! (`[reference]`), [`Event`] and [`ExcitationSpec`] (`[[events]]`, `[excitation]`); the
+//! checks of all of them are in one place, `validate.rs`.
+
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+use crate::config::error::ConfigError;
+
+mod controller;
+mod events;
+mod model;
+mod plant;
+mod reference;
+mod validate;
+
+pub use controller::{ControllerSpec, LawKind, Limits};
+pub use events::{Event, ExcitationSpec};
+pub use model::ModelSpec;
+pub use plant::{CstrParams, OverrunPolicy, PlantKind, PlantSpec, WatchdogSpec};
+pub use reference::{ReferenceSchedule, ReferenceSpec, Step, sample_time, tick_of};
+
+/// Sampling period of the paper's CSTR design model, seconds (section 5).
+pub const PAPER_TS: f64 = 0.3;
+
+/// One run of the stack or of the offline simulator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Free-form name, used in reports.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Sampling period, seconds.
+    #[serde(default = "default_ts")]
+    pub ts: f64,
+    /// Number of samples N to run (k = 0..N-1).
+    #[serde(default = "default_samples")]
+    pub samples: u64,
+    /// Seed of the output-noise generator.
+    #[serde(default)]
+    pub seed: u64,
+    /// Design model the controller is computed from (defaults to the paper's CSTR model).
+    #[serde(default)]
+    pub model: ModelSpec,
+    /// Control law and tuning.
+    pub controller: ControllerSpec,
+    /// The plant (emulator parameters and initial state).
+    #[serde(default)]
+    pub plant: PlantSpec,
+    /// Reference schedule.
+    #[serde(default)]
+    pub reference: ReferenceSpec,
+    /// Disturbances, noise and parameter changes.
+    #[serde(default)]
+    pub events: Vec<Event>,
+    /// Excitation for identification experiments (none by default).
+    #[serde(default)]
+    pub excitation: Option<ExcitationSpec>,
+}
+
+fn default_name() -> String {
+    "unnamed".into()
+}
+fn default_ts() -> f64 {
+    PAPER_TS
+}
+fn default_samples() -> u64 {
+    2000
+}
+
+impl Scenario {
+    /// Parse and validate a TOML scenario; `origin` names the file in errors.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let sc: Scenario = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        sc.validate(origin)?;
+        Ok(sc)
+    }
+
+    /// Read, parse and validate a scenario file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(&origin, &e))?;
+        Self::from_toml_str(&text, &origin)
+    }
+
+    /// Time of sample k, seconds: k·Ts rounded to the nanosecond (so that 814 · 0.3 prints
+    /// as 244.2). The simulator and the monitor both use it for the `t` column.
+    pub fn time_of(&self, k: u64) -> f64 {
+        sample_time(k, self.ts)
+    }
+
+    /// The reference schedule in ticks.
+    pub fn reference_schedule(&self) -> ReferenceSchedule {
+        ReferenceSchedule::new(&self.reference, self.ts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_scenario_takes_paper_defaults() {
+        let sc = Scenario::from_toml_str(
+            "[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n",
+            "x.toml",
+        )
+        .unwrap();
+        assert_eq!(sc.model, ModelSpec::default());
+        assert_eq!(sc.samples, 2000);
+        assert_eq!(sc.ts, 0.3);
+    }
+
+    #[test]
+    fn a_modbus_plant_needs_its_table_and_only_it_takes_one() {
+        let head = "[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n";
+        let e = Scenario::from_toml_str(&format!("{head}[plant]\nkind = \"modbus\"\n"), "m.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("m.toml: field `plant.modbus` = (missing)"),
+            "{e}"
+        );
+        let map = "[plant.modbus]\nhost = \"127.0.0.1\"\nport = 5020\ntimeout_ms = 20\n\
+                   backoff_initial_ms = 50\nbackoff_max_ms = 1000\nu_min = -2.0\nu_max = 8.0\n\
+                   y = { kind = \"input\", address = 0, type = \"f32\" }\n\
+                   u = { kind = \"holding\", address = 0, type = \"f32\" }\n\
+                   heartbeat = { kind = \"holding\", address = 10 }\n";
+        let sc = Scenario::from_toml_str(
+            &format!("{head}[plant]\nkind = \"modbus\"\n{map}"),
+            "m.toml",
+        )
+        .unwrap();
+        assert_eq!(sc.plant.kind, PlantKind::Modbus);
+        assert!(!sc.plant.kind.is_emulated());
+        assert_eq!(sc.plant.modbus.as_ref().unwrap().port, 5020);
+        let e = Scenario::from_toml_str(&format!("{head}{map}"), "m.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`plant.modbus`") && e.contains("\"cstr\""),
+            "{e}"
+        );
+        let e = Scenario::from_toml_str(
+            &format!(
+                "{head}[plant]\nkind = \"modbus\"\n{}",
+                map.replace(
+                    "type = \"f32\" }\nheartbeat",
+                    "type = \"f32\", scale = 0.0 }\nheartbeat"
+                )
+            ),
+            "m.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("field `plant.modbus.u.scale` = 0"), "{e}");
+    }
+
+    #[test]
+    fn errors_name_file_field_and_value() {
+        let e = Scenario::from_toml_str("[controller]\nlaw = \"uhpc\"\nny = 0\n", "bad.toml")
+            .unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("bad.toml") && msg.contains("controller.ny") && msg.contains('0'),
+            "{msg}"
+        );
+        let e = Scenario::from_toml_str("[controller]\nlaw = \"uhpc\"\nlambda = -1\n", "bad.toml")
+            .unwrap_err();
+        assert!(e.to_string().contains("controller.lambda") && e.to_string().contains("-1"));
+        let e = Scenario::from_toml_str("[controller]\nlaw = \"fuzzy\"\n", "bad.toml").unwrap_err();
+        assert!(e.to_string().contains("fuzzy"), "{e}");
+        let e = Scenario::from_toml_str(
+            "[controller]\nlaw = \"gpc\"\n[model]\na = [2.0, 1.0]\nb = [1.0]\n",
+            "m.toml",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("model.a[0]"), "{e}");
+        let e = Scenario::from_toml_str(
+            "samples = 10\ntypo = 1\n[controller]\nlaw = \"gpc\"\n",
+            "t.toml",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("typo"), "{e}");
+    }
+}
