@@ -1,166 +1,61 @@
 //! The checks of a parsed scenario: one `validate` per table, called by
-//! [`Scenario::validate`].
+//! [`Scenario::validate`] in the order of the file's sections.
+//!
+//! Every check stops at the first bad value and names the file (`origin`), the dotted
+//! field and the value as written; units are those of the field (see its doc comment).
 
-use super::{CstrParams, Event, Limits, ModelSpec, PlantKind, PlantSpec, Scenario};
+use std::fmt::Display;
+
+use super::{
+    ControllerSpec, CstrParams, Event, ExcitationSpec, Limits, ModelSpec, PlantKind, PlantSpec,
+    ReferenceSpec, Scenario, WatchdogSpec,
+};
 use crate::config::error::ConfigError;
+
+/// Refuse `field` = `value` of file `origin`: `reason` says what was expected.
+fn invalid<T>(
+    origin: &str,
+    field: &str,
+    value: impl Display,
+    reason: &str,
+) -> Result<T, ConfigError> {
+    Err(ConfigError::invalid(
+        origin,
+        field,
+        value.to_string(),
+        reason,
+    ))
+}
 
 impl Scenario {
     /// Check every field; the error names file, field and value.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |field: &str, value: String, why: &str| {
-            Err(ConfigError::invalid(origin, field, value, why))
-        };
+        self.validate_run(origin)?;
+        self.model.validate(origin)?;
+        self.controller.validate(origin, self.model.d)?;
+        self.plant.validate(origin)?;
+        self.reference.validate(origin)?;
+        if let Some(x) = &self.excitation {
+            x.validate(origin)?;
+        }
+        for (i, e) in self.events.iter().enumerate() {
+            e.validate(origin, i)?;
+        }
+        Ok(())
+    }
+
+    /// The top-level keys: a positive period `ts` (seconds) and at least one sample.
+    fn validate_run(&self, origin: &str) -> Result<(), ConfigError> {
         if !(self.ts.is_finite() && self.ts > 0.0) {
-            return bad(
+            return invalid(
+                origin,
                 "ts",
-                self.ts.to_string(),
+                self.ts,
                 "must be a positive number of seconds",
             );
         }
         if self.samples == 0 {
-            return bad("samples", "0".into(), "must be at least 1");
-        }
-        self.model.validate(origin)?;
-        let c = &self.controller;
-        if !(c.lambda.is_finite() && c.lambda >= 0.0) {
-            return bad(
-                "controller.lambda",
-                c.lambda.to_string(),
-                "must be a finite number >= 0",
-            );
-        }
-        if let Some(ny) = c.ny
-            && ny < self.model.d
-        {
-            return bad(
-                "controller.ny",
-                ny.to_string(),
-                &format!("must be >= the delay d = {}", self.model.d),
-            );
-        }
-        if let (Some(nu), ny) = (c.nu, c.ny) {
-            if nu == 0 {
-                return bad("controller.nu", "0".into(), "must be >= 1");
-            }
-            if let Some(ny) = ny
-                && nu > ny
-            {
-                return bad(
-                    "controller.nu",
-                    nu.to_string(),
-                    &format!("must be <= ny = {ny}"),
-                );
-            }
-        }
-        for (name, v) in [("kp", c.kp), ("ki", c.ki), ("kd", c.kd)] {
-            if let Some(v) = v
-                && !v.is_finite()
-            {
-                return bad(
-                    &format!("controller.{name}"),
-                    v.to_string(),
-                    "must be finite",
-                );
-            }
-        }
-        if let Some(tf) = c.tf
-            && !(tf.is_finite() && tf > 0.0)
-        {
-            return bad("controller.tf", tf.to_string(), "must be > 0 seconds");
-        }
-        c.limits.validate(origin)?;
-        self.plant.validate(origin)?;
-        if self.reference.steps.is_empty() {
-            return bad("reference.steps", "[]".into(), "needs at least one step");
-        }
-        let mut last_t = f64::NEG_INFINITY;
-        for (i, s) in self.reference.steps.iter().enumerate() {
-            if !s.value.is_finite() {
-                return bad(
-                    &format!("reference.steps[{i}].value"),
-                    s.value.to_string(),
-                    "must be finite",
-                );
-            }
-            if !s.t.is_finite() || s.t < last_t || s.t < 0.0 {
-                return bad(
-                    &format!("reference.steps[{i}].t"),
-                    s.t.to_string(),
-                    "times must be finite, >= 0 and non-decreasing",
-                );
-            }
-            last_t = s.t;
-        }
-        if let Some(x) = &self.excitation {
-            if !(x.amplitude.is_finite() && x.amplitude > 0.0) {
-                return bad(
-                    "excitation.amplitude",
-                    x.amplitude.to_string(),
-                    "must be a positive number",
-                );
-            }
-            if x.hold == 0 {
-                return bad("excitation.hold", "0".into(), "must be >= 1 sample");
-            }
-            if let Some(o) = x.offset
-                && !o.is_finite()
-            {
-                return bad("excitation.offset", o.to_string(), "must be finite");
-            }
-        }
-        for (i, e) in self.events.iter().enumerate() {
-            let t = e.time();
-            if !(t.is_finite() && t >= 0.0) {
-                return bad(
-                    &format!("events[{i}].t"),
-                    t.to_string(),
-                    "must be >= 0 seconds",
-                );
-            }
-            match *e {
-                Event::Load {
-                    value,
-                    fraction_of_setpoint,
-                    ..
-                } => match (value, fraction_of_setpoint) {
-                    (Some(v), None) | (None, Some(v)) if v.is_finite() => {}
-                    (Some(_), Some(_)) => {
-                        return bad(
-                            &format!("events[{i}]"),
-                            "value and fraction_of_setpoint".into(),
-                            "a load takes one of value or fraction_of_setpoint, not both",
-                        );
-                    }
-                    (None, None) => {
-                        return bad(
-                            &format!("events[{i}]"),
-                            "no magnitude".into(),
-                            "a load needs value or fraction_of_setpoint",
-                        );
-                    }
-                    (v, f) => {
-                        return bad(
-                            &format!("events[{i}].value"),
-                            format!("{:?}", v.or(f)),
-                            "must be finite",
-                        );
-                    }
-                },
-                Event::Noise { variance, .. } => {
-                    if !(variance.is_finite() && variance >= 0.0) {
-                        return bad(
-                            &format!("events[{i}].variance"),
-                            variance.to_string(),
-                            "must be >= 0",
-                        );
-                    }
-                }
-                Event::ParamChange {
-                    da, phi, b, beta, ..
-                } => {
-                    CstrParams { da, phi, b, beta }.validate(origin, &format!("events[{i}]"))?;
-                }
-            }
+            return invalid(origin, "samples", 0, "must be at least 1");
         }
         Ok(())
     }
@@ -175,49 +70,87 @@ impl ModelSpec {
             ("model.c", &self.c),
         ] {
             if p.is_empty() {
-                return Err(ConfigError::invalid(
-                    origin,
-                    name,
-                    "[]".into(),
-                    "needs at least one coefficient",
-                ));
+                return invalid(origin, name, "[]", "needs at least one coefficient");
             }
             if let Some(v) = p.iter().find(|v| !v.is_finite()) {
-                return Err(ConfigError::invalid(
-                    origin,
-                    name,
-                    v.to_string(),
-                    "coefficients must be finite",
-                ));
+                return invalid(origin, name, v, "coefficients must be finite");
             }
         }
         for (name, p) in [("model.a", &self.a), ("model.c", &self.c)] {
             if (p[0] - 1.0).abs() > 1e-12 {
-                return Err(ConfigError::invalid(
+                return invalid(
                     origin,
                     &format!("{name}[0]"),
-                    p[0].to_string(),
+                    p[0],
                     "must be 1 (monic polynomial in q^-1)",
-                ));
+                );
             }
         }
         if self.b.iter().all(|&v| v == 0.0) {
-            return Err(ConfigError::invalid(
+            return invalid(
                 origin,
                 "model.b",
                 format!("{:?}", self.b),
                 "must not be all zero",
-            ));
+            );
         }
         if self.d == 0 {
-            return Err(ConfigError::invalid(
-                origin,
-                "model.d",
-                "0".into(),
-                "the delay must be >= 1 sample",
-            ));
+            return invalid(origin, "model.d", 0, "the delay must be >= 1 sample");
         }
         Ok(())
+    }
+}
+
+impl ControllerSpec {
+    /// Check λ >= 0, d <= Ny (`delay` d of the design model, samples), 1 <= Nu <= Ny, finite
+    /// PID gains, a positive filter time constant (seconds), then the limits.
+    pub fn validate(&self, origin: &str, delay: usize) -> Result<(), ConfigError> {
+        if !(self.lambda.is_finite() && self.lambda >= 0.0) {
+            return invalid(
+                origin,
+                "controller.lambda",
+                self.lambda,
+                "must be a finite number >= 0",
+            );
+        }
+        if let Some(ny) = self.ny
+            && ny < delay
+        {
+            return invalid(
+                origin,
+                "controller.ny",
+                ny,
+                &format!("must be >= the delay d = {delay}"),
+            );
+        }
+        if let Some(nu) = self.nu {
+            if nu == 0 {
+                return invalid(origin, "controller.nu", 0, "must be >= 1");
+            }
+            if let Some(ny) = self.ny
+                && nu > ny
+            {
+                return invalid(
+                    origin,
+                    "controller.nu",
+                    nu,
+                    &format!("must be <= ny = {ny}"),
+                );
+            }
+        }
+        for (name, v) in [("kp", self.kp), ("ki", self.ki), ("kd", self.kd)] {
+            if let Some(v) = v
+                && !v.is_finite()
+            {
+                return invalid(origin, &format!("controller.{name}"), v, "must be finite");
+            }
+        }
+        if let Some(tf) = self.tf
+            && !(tf.is_finite() && tf > 0.0)
+        {
+            return invalid(origin, "controller.tf", tf, "must be > 0 seconds");
+        }
+        self.limits.validate(origin)
     }
 }
 
@@ -232,33 +165,28 @@ impl Limits {
             if let Some(v) = v
                 && v.is_nan()
             {
-                return Err(ConfigError::invalid(
+                return invalid(
                     origin,
                     &format!("controller.limits.{name}"),
-                    v.to_string(),
+                    v,
                     "must be a number",
-                ));
+                );
             }
         }
         if let (Some(lo), Some(hi)) = (self.u_min, self.u_max)
             && lo > hi
         {
-            return Err(ConfigError::invalid(
+            return invalid(
                 origin,
                 "controller.limits.u_min",
-                lo.to_string(),
+                lo,
                 &format!("must be <= u_max = {hi}"),
-            ));
+            );
         }
         if let Some(r) = self.du_max
             && r <= 0.0
         {
-            return Err(ConfigError::invalid(
-                origin,
-                "controller.limits.du_max",
-                r.to_string(),
-                "must be > 0",
-            ));
+            return invalid(origin, "controller.limits.du_max", r, "must be > 0");
         }
         Ok(())
     }
@@ -274,12 +202,12 @@ impl CstrParams {
             ("beta", self.beta),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return Err(ConfigError::invalid(
+                return invalid(
                     origin,
                     &format!("{at}.{name}"),
-                    v.to_string(),
+                    v,
                     "must be a positive number",
-                ));
+                );
             }
         }
         Ok(())
@@ -287,132 +215,259 @@ impl CstrParams {
 }
 
 impl PlantSpec {
-    /// Check parameters, initial state, sub-steps and ranges.
+    /// Check parameters, actuator range, watchdog, initial state, sub-steps, ranges and
+    /// the Modbus table.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         self.params.validate(origin, "plant.params")?;
-        if let Some([lo, hi]) = self.u_range {
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                return Err(ConfigError::invalid(
-                    origin,
-                    "plant.u_range",
-                    format!("[{lo}, {hi}]"),
-                    "must be [low, high] with finite low < high",
-                ));
-            }
-            if !(lo..=hi).contains(&self.u0) {
-                return Err(ConfigError::invalid(
-                    origin,
-                    "plant.u0",
-                    self.u0.to_string(),
-                    &format!("must lie in plant.u_range [{lo}, {hi}]"),
-                ));
-            }
-        }
-        if self.watchdog.periods == 0 {
-            return Err(ConfigError::invalid(
+        self.validate_u_range(origin)?;
+        self.watchdog.validate(origin, self.u_range)?;
+        self.validate_state(origin)?;
+        self.validate_ranges(origin)?;
+        self.validate_modbus(origin)
+    }
+
+    /// `u_range` (units of u), when given, is finite and ordered and holds `u0`.
+    fn validate_u_range(&self, origin: &str) -> Result<(), ConfigError> {
+        let Some([lo, hi]) = self.u_range else {
+            return Ok(());
+        };
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return invalid(
                 origin,
-                "plant.watchdog.periods",
-                "0".into(),
-                "must be >= 1 period",
-            ));
+                "plant.u_range",
+                format!("[{lo}, {hi}]"),
+                "must be [low, high] with finite low < high",
+            );
         }
-        if self.watchdog.hold && self.watchdog.safe_value.is_some() {
-            return Err(ConfigError::invalid(
+        if !(lo..=hi).contains(&self.u0) {
+            return invalid(
                 origin,
-                "plant.watchdog.hold",
-                "true".into(),
-                "give either hold = true or a safe_value, not both",
-            ));
+                "plant.u0",
+                self.u0,
+                &format!("must lie in plant.u_range [{lo}, {hi}]"),
+            );
         }
-        if self.watchdog.hold && self.u_range.is_none() {
-            return Err(ConfigError::invalid(
-                origin,
-                "plant.watchdog.hold",
-                "true".into(),
-                "holding the last value is safe only within an actuator range: set plant.u_range",
-            ));
-        }
-        if let Some(v) = self.watchdog.safe_value {
-            let inside = self.u_range.is_none_or(|[lo, hi]| (lo..=hi).contains(&v));
-            if !v.is_finite() || !inside {
-                return Err(ConfigError::invalid(
-                    origin,
-                    "plant.watchdog.safe_value",
-                    v.to_string(),
-                    "must be finite and inside plant.u_range",
-                ));
-            }
-        }
+        Ok(())
+    }
+
+    /// A finite initial state x(0) and input u(-1), and at least one RK4 sub-step.
+    fn validate_state(&self, origin: &str) -> Result<(), ConfigError> {
         for (i, v) in self.x0.iter().enumerate() {
             if !v.is_finite() {
-                return Err(ConfigError::invalid(
-                    origin,
-                    &format!("plant.x0[{i}]"),
-                    v.to_string(),
-                    "must be finite",
-                ));
+                return invalid(origin, &format!("plant.x0[{i}]"), v, "must be finite");
             }
         }
         if !self.u0.is_finite() {
-            return Err(ConfigError::invalid(
-                origin,
-                "plant.u0",
-                self.u0.to_string(),
-                "must be finite",
-            ));
+            return invalid(origin, "plant.u0", self.u0, "must be finite");
         }
         if self.substeps == 0 {
-            return Err(ConfigError::invalid(
-                origin,
-                "plant.substeps",
-                "0".into(),
-                "must be >= 1",
-            ));
+            return invalid(origin, "plant.substeps", 0, "must be >= 1");
         }
+        Ok(())
+    }
+
+    /// The physical ranges of x1 and x2 are ordered, low < high.
+    fn validate_ranges(&self, origin: &str) -> Result<(), ConfigError> {
         for (name, r) in [
             ("plant.x1_range", self.x1_range),
             ("plant.x2_range", self.x2_range),
         ] {
             if r[0].partial_cmp(&r[1]) != Some(std::cmp::Ordering::Less) {
-                return Err(ConfigError::invalid(
+                return invalid(
                     origin,
                     name,
                     format!("{r:?}"),
                     "must be [low, high] with low < high",
-                ));
+                );
             }
         }
+        Ok(())
+    }
+
+    /// A `[plant.modbus]` table exactly when `kind = "modbus"`, and a valid one.
+    fn validate_modbus(&self, origin: &str) -> Result<(), ConfigError> {
         match (self.kind, &self.modbus) {
-            (PlantKind::Modbus, Some(m)) => m.validate(origin, "plant.modbus")?,
-            (PlantKind::Modbus, None) => {
-                return Err(ConfigError::invalid(
+            (PlantKind::Modbus, Some(m)) => m.validate(origin, "plant.modbus"),
+            (PlantKind::Modbus, None) => invalid(
+                origin,
+                "plant.modbus",
+                "(missing)",
+                "kind = \"modbus\" needs a [plant.modbus] table (host, port, register map)",
+            ),
+            (kind, Some(_)) => invalid(
+                origin,
+                "plant.modbus",
+                "(a table)",
+                &format!(
+                    "is read only with kind = \"modbus\", not {:?}",
+                    toml_name(kind)
+                ),
+            ),
+            (_, None) => Ok(()),
+        }
+    }
+}
+
+impl WatchdogSpec {
+    /// At least one period, and a safe state that is either `hold` (which needs the plant's
+    /// actuator range `u_range`, units of u) or a finite `safe_value` inside that range.
+    pub fn validate(&self, origin: &str, u_range: Option<[f64; 2]>) -> Result<(), ConfigError> {
+        if self.periods == 0 {
+            return invalid(origin, "plant.watchdog.periods", 0, "must be >= 1 period");
+        }
+        if self.hold && self.safe_value.is_some() {
+            return invalid(
+                origin,
+                "plant.watchdog.hold",
+                true,
+                "give either hold = true or a safe_value, not both",
+            );
+        }
+        if self.hold && u_range.is_none() {
+            return invalid(
+                origin,
+                "plant.watchdog.hold",
+                true,
+                "holding the last value is safe only within an actuator range: set plant.u_range",
+            );
+        }
+        if let Some(v) = self.safe_value {
+            let inside = u_range.is_none_or(|[lo, hi]| (lo..=hi).contains(&v));
+            if !v.is_finite() || !inside {
+                return invalid(
                     origin,
-                    "plant.modbus",
-                    "(missing)".into(),
-                    "kind = \"modbus\" needs a [plant.modbus] table (host, port, register map)",
-                ));
+                    "plant.watchdog.safe_value",
+                    v,
+                    "must be finite and inside plant.u_range",
+                );
             }
-            (kind, Some(_)) => {
-                return Err(ConfigError::invalid(
-                    origin,
-                    "plant.modbus",
-                    "(a table)".into(),
-                    &format!(
-                        "is read only with kind = \"modbus\", not {:?}",
-                        toml_name(kind)
-                    ),
-                ));
-            }
-            (_, None) => {}
         }
         Ok(())
     }
 }
 
+/// The name of a plant kind as written in scenario files.
 fn toml_name(kind: PlantKind) -> &'static str {
     match kind {
         PlantKind::Cstr => "cstr",
         PlantKind::CstrRk4 => "cstr-rk4",
         PlantKind::Modbus => "modbus",
+    }
+}
+
+impl ReferenceSpec {
+    /// At least one step; finite values (units of y); times finite, >= 0 and
+    /// non-decreasing (seconds).
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        if self.steps.is_empty() {
+            return invalid(origin, "reference.steps", "[]", "needs at least one step");
+        }
+        let mut last_t = f64::NEG_INFINITY;
+        for (i, s) in self.steps.iter().enumerate() {
+            if !s.value.is_finite() {
+                return invalid(
+                    origin,
+                    &format!("reference.steps[{i}].value"),
+                    s.value,
+                    "must be finite",
+                );
+            }
+            if !s.t.is_finite() || s.t < last_t || s.t < 0.0 {
+                return invalid(
+                    origin,
+                    &format!("reference.steps[{i}].t"),
+                    s.t,
+                    "times must be finite, >= 0 and non-decreasing",
+                );
+            }
+            last_t = s.t;
+        }
+        Ok(())
+    }
+}
+
+impl ExcitationSpec {
+    /// A positive amplitude (units of u), a hold of at least one sample, a finite offset.
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        if !(self.amplitude.is_finite() && self.amplitude > 0.0) {
+            return invalid(
+                origin,
+                "excitation.amplitude",
+                self.amplitude,
+                "must be a positive number",
+            );
+        }
+        if self.hold == 0 {
+            return invalid(origin, "excitation.hold", 0, "must be >= 1 sample");
+        }
+        if let Some(o) = self.offset
+            && !o.is_finite()
+        {
+            return invalid(origin, "excitation.offset", o, "must be finite");
+        }
+        Ok(())
+    }
+}
+
+impl Event {
+    /// Check event `i` (its index in `events`): a time >= 0 seconds, then what its kind
+    /// needs (one finite load magnitude, a variance >= 0, valid CSTR parameters).
+    pub fn validate(&self, origin: &str, i: usize) -> Result<(), ConfigError> {
+        let t = self.time();
+        if !(t.is_finite() && t >= 0.0) {
+            return invalid(origin, &format!("events[{i}].t"), t, "must be >= 0 seconds");
+        }
+        match *self {
+            Event::Load {
+                value,
+                fraction_of_setpoint,
+                ..
+            } => validate_load(origin, i, value, fraction_of_setpoint),
+            Event::Noise { variance, .. } => {
+                if !(variance.is_finite() && variance >= 0.0) {
+                    return invalid(
+                        origin,
+                        &format!("events[{i}].variance"),
+                        variance,
+                        "must be >= 0",
+                    );
+                }
+                Ok(())
+            }
+            Event::ParamChange {
+                da, phi, b, beta, ..
+            } => CstrParams { da, phi, b, beta }.validate(origin, &format!("events[{i}]")),
+        }
+    }
+}
+
+/// A load event `i` takes exactly one finite magnitude: `value` (units of y) or
+/// `fraction_of_setpoint` (dimensionless).
+fn validate_load(
+    origin: &str,
+    i: usize,
+    value: Option<f64>,
+    fraction_of_setpoint: Option<f64>,
+) -> Result<(), ConfigError> {
+    match (value, fraction_of_setpoint) {
+        (Some(v), None) | (None, Some(v)) if v.is_finite() => Ok(()),
+        (Some(_), Some(_)) => invalid(
+            origin,
+            &format!("events[{i}]"),
+            "value and fraction_of_setpoint",
+            "a load takes one of value or fraction_of_setpoint, not both",
+        ),
+        (None, None) => invalid(
+            origin,
+            &format!("events[{i}]"),
+            "no magnitude",
+            "a load needs value or fraction_of_setpoint",
+        ),
+        (v, f) => invalid(
+            origin,
+            &format!("events[{i}].value"),
+            format!("{:?}", v.or(f)),
+            "must be finite",
+        ),
     }
 }
