@@ -58,6 +58,10 @@ use crate::config::error::ConfigError;
 use crate::rt::{CpuCheck, RtError, RtLayer, RtSettings, RtTable, resolve_layers};
 use crate::services::{ServiceId, validate_stack_name};
 
+mod schema;
+
+use schema::LaunchToml;
+
 /// Default time a process may take to become ready, seconds.
 pub const DEFAULT_READY_TIMEOUT_S: f64 = 10.0;
 
@@ -247,49 +251,6 @@ pub struct LaunchFile {
     pub rt: RtTable,
 }
 
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawLaunch {
-    stack: String,
-    scenario: String,
-    #[serde(default)]
-    time: Option<RawTime>,
-    #[serde(default)]
-    ready_timeout_s: Option<f64>,
-    #[serde(default)]
-    process: Vec<RawProcess>,
-    #[serde(default)]
-    rt: RtTable,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawTime {
-    mode: String,
-    #[serde(default)]
-    scale: Option<f64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawProcess {
-    name: String,
-    #[serde(default)]
-    binary: Option<String>,
-    #[serde(default)]
-    args: Vec<String>,
-    #[serde(default)]
-    ready_services: Option<Vec<String>>,
-    #[serde(default)]
-    restart: Option<String>,
-    #[serde(default)]
-    max_restarts: Option<u32>,
-    #[serde(default)]
-    restart_backoff_s: Option<f64>,
-    #[serde(default)]
-    rt: RtTable,
-}
-
 impl LaunchFile {
     /// Read, parse and validate a launch file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
@@ -302,180 +263,19 @@ impl LaunchFile {
     /// Parse and validate launch-file text; `origin` names the file in errors and relative
     /// paths are resolved against `base_dir`.
     pub fn from_toml_str(text: &str, origin: &str, base_dir: &Path) -> Result<Self, ConfigError> {
-        let raw: RawLaunch = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
-        validate_stack_name(&raw.stack).map_err(|e| {
-            ConfigError::invalid(origin, "stack", raw.stack.clone(), &e.to_string())
-        })?;
-        if raw.scenario.trim().is_empty() {
-            return Err(ConfigError::invalid(
-                origin,
-                "scenario",
-                format!("{:?}", raw.scenario),
-                "must name a scenario file",
-            ));
-        }
-        let scenario = base_dir.join(&raw.scenario);
-        let time = match &raw.time {
-            None => TimeMode::Realtime,
-            Some(t) => match (t.mode.as_str(), t.scale) {
-                ("realtime", None) => TimeMode::Realtime,
-                ("lockstep", None) => TimeMode::Lockstep,
-                ("scaled", Some(s)) => TimeMode::scaled(s, origin, "time.scale")?,
-                ("scaled", None) => {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        "time.scale",
-                        "(missing)".into(),
-                        "mode \"scaled\" needs a scale, e.g. 300",
-                    ));
-                }
-                ("realtime" | "lockstep", Some(s)) => {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        "time.scale",
-                        s.to_string(),
-                        "only mode \"scaled\" takes a scale",
-                    ));
-                }
-                (other, _) => {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        "time.mode",
-                        format!("{other:?}"),
-                        "expected \"realtime\", \"scaled\" or \"lockstep\"",
-                    ));
-                }
-            },
-        };
-        let ready_timeout_s = raw.ready_timeout_s.unwrap_or(DEFAULT_READY_TIMEOUT_S);
-        if !(ready_timeout_s.is_finite() && ready_timeout_s > 0.0) {
-            return Err(ConfigError::invalid(
-                origin,
-                "ready_timeout_s",
-                ready_timeout_s.to_string(),
-                "must be a positive number of seconds",
-            ));
-        }
-        let mut given: Vec<Option<ProcessSpec>> = vec![None, None, None];
-        for (i, p) in raw.process.iter().enumerate() {
-            let field = |f: &str| format!("process[{i}].{f}");
-            let role = match p.name.as_str() {
-                "monitor" => Role::Monitor,
-                "controller" => Role::Controller,
-                "plant" => Role::Plant,
-                other => {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        &field("name"),
-                        format!("{other:?}"),
-                        "expected \"monitor\", \"controller\" or \"plant\"",
-                    ));
-                }
-            };
-            let slot = &mut given[Role::ALL.iter().position(|r| *r == role).unwrap_or(0)];
-            if slot.is_some() {
-                return Err(ConfigError::invalid(
-                    origin,
-                    &field("name"),
-                    format!("{:?}", p.name),
-                    "each process may appear only once",
-                ));
-            }
-            let binary = match p.binary.as_deref() {
-                None => Binary::BesideHil(role.default_binary().into()),
-                Some("") => {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        &field("binary"),
-                        "\"\"".into(),
-                        "must name an executable",
-                    ));
-                }
-                Some(b) if b.contains('/') => Binary::Path(base_dir.join(b)),
-                Some(b) => Binary::BesideHil(b.into()),
-            };
-            let ready_services = match &p.ready_services {
-                None => role.default_ready_services(),
-                Some(list) => {
-                    let mut out = Vec::with_capacity(list.len());
-                    for (j, s) in list.iter().enumerate() {
-                        out.push(ServiceId::parse(s).ok_or_else(|| {
-                            ConfigError::invalid(
-                                origin,
-                                &field(&format!("ready_services[{j}]")),
-                                format!("{s:?}"),
-                                "expected sensor, sensor_event, command, command_event, \
-                                 setpoint, stats or ready/<role>",
-                            )
-                        })?);
-                    }
-                    out
-                }
-            };
-            let mut restart = RestartPolicy::default_for(role);
-            match p.restart.as_deref() {
-                None => {}
-                Some("never") => restart = RestartPolicy::NEVER,
-                Some("on-failure") => {
-                    restart.on_failure = true;
-                    restart.max_restarts = restart.max_restarts.max(1);
-                    restart.backoff_s = if restart.backoff_s > 0.0 {
-                        restart.backoff_s
-                    } else {
-                        0.2
-                    };
-                }
-                Some(other) => {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        &field("restart"),
-                        format!("{other:?}"),
-                        "expected \"never\" or \"on-failure\"",
-                    ));
-                }
-            }
-            if let Some(n) = p.max_restarts {
-                restart.max_restarts = n;
-            }
-            if let Some(b) = p.restart_backoff_s {
-                if !(b.is_finite() && b >= 0.0) {
-                    return Err(ConfigError::invalid(
-                        origin,
-                        &field("restart_backoff_s"),
-                        b.to_string(),
-                        "must be a number of seconds >= 0",
-                    ));
-                }
-                restart.backoff_s = b;
-            }
-            *slot = Some(ProcessSpec {
-                role,
-                binary,
-                args: p.args.clone(),
-                ready_services,
-                restart,
-                rt: p.rt.clone(),
-            });
-        }
-        let processes = Role::ALL
-            .iter()
-            .zip(given)
-            .map(|(role, p)| p.unwrap_or_else(|| ProcessSpec::standard(*role)))
-            .collect();
-        let launch = Self {
-            stack: raw.stack,
-            scenario,
-            time,
-            ready_timeout_s,
-            processes,
-            rt: raw.rt,
-        };
+        let launch = LaunchToml::parse(text, origin)?.into_launch(origin, base_dir)?;
+        launch.check_rt(origin)?;
+        Ok(launch)
+    }
+
+    /// Every process's real-time settings, merged without command-line flags, are
+    /// accepted (priorities, CPUs the calling process may run on, ...).
+    fn check_rt(&self, origin: &str) -> Result<(), ConfigError> {
         for role in Role::ALL {
-            launch
-                .rt_settings(role, &RtTable::default())
+            self.rt_settings(role, &RtTable::default())
                 .map_err(|e| rt_config_error(origin, &e))?;
         }
-        Ok(launch)
+        Ok(())
     }
 
     /// The real-time settings of `role`: for plant and controller the stack's `[rt]`, then

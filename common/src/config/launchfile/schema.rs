@@ -1,0 +1,283 @@
+//! A launch file as written: its TOML schema ([`LaunchToml`]) and the checks that turn it
+//! into a [`LaunchFile`], one small function per key or table.
+//!
+//! Every error names the file (`origin`), the field (`process[1].restart`) and the value.
+//! Times are in seconds.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::{
+    Binary, DEFAULT_READY_TIMEOUT_S, LaunchFile, ProcessSpec, RestartPolicy, Role, TimeMode,
+};
+use crate::config::error::ConfigError;
+use crate::rt::RtTable;
+use crate::services::{ServiceId, validate_stack_name};
+
+/// The top level of a launch file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct LaunchToml {
+    stack: String,
+    scenario: String,
+    #[serde(default)]
+    time: Option<TimeToml>,
+    #[serde(default)]
+    ready_timeout_s: Option<f64>,
+    #[serde(default)]
+    process: Vec<ProcessToml>,
+    #[serde(default)]
+    rt: RtTable,
+}
+
+/// The `[time]` table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TimeToml {
+    mode: String,
+    #[serde(default)]
+    scale: Option<f64>,
+}
+
+/// One `[[process]]` table.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ProcessToml {
+    name: String,
+    #[serde(default)]
+    binary: Option<String>,
+    #[serde(default)]
+    args: Vec<String>,
+    #[serde(default)]
+    ready_services: Option<Vec<String>>,
+    #[serde(default)]
+    restart: Option<String>,
+    #[serde(default)]
+    max_restarts: Option<u32>,
+    #[serde(default)]
+    restart_backoff_s: Option<f64>,
+    #[serde(default)]
+    rt: RtTable,
+}
+
+impl LaunchToml {
+    /// Parse launch-file text (syntax and schema only).
+    pub(super) fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))
+    }
+
+    /// Check every key but the real-time tables (see `LaunchFile::check_rt`); relative
+    /// paths are resolved against `base_dir`.
+    pub(super) fn into_launch(
+        self,
+        origin: &str,
+        base_dir: &Path,
+    ) -> Result<LaunchFile, ConfigError> {
+        validate_stack_name(&self.stack).map_err(|e| {
+            ConfigError::invalid(origin, "stack", self.stack.clone(), &e.to_string())
+        })?;
+        if self.scenario.trim().is_empty() {
+            return Err(ConfigError::invalid(
+                origin,
+                "scenario",
+                format!("{:?}", self.scenario),
+                "must name a scenario file",
+            ));
+        }
+        Ok(LaunchFile {
+            scenario: base_dir.join(&self.scenario),
+            time: time_mode(self.time.as_ref(), origin)?,
+            ready_timeout_s: ready_timeout_s(self.ready_timeout_s, origin)?,
+            processes: processes(&self.process, origin, base_dir)?,
+            stack: self.stack,
+            rt: self.rt,
+        })
+    }
+}
+
+/// The `[time]` table: realtime when absent; a scale (> 0) with `mode = "scaled"` only.
+fn time_mode(time: Option<&TimeToml>, origin: &str) -> Result<TimeMode, ConfigError> {
+    let Some(t) = time else {
+        return Ok(TimeMode::Realtime);
+    };
+    match (t.mode.as_str(), t.scale) {
+        ("realtime", None) => Ok(TimeMode::Realtime),
+        ("lockstep", None) => Ok(TimeMode::Lockstep),
+        ("scaled", Some(s)) => TimeMode::scaled(s, origin, "time.scale"),
+        ("scaled", None) => Err(ConfigError::invalid(
+            origin,
+            "time.scale",
+            "(missing)".into(),
+            "mode \"scaled\" needs a scale, e.g. 300",
+        )),
+        ("realtime" | "lockstep", Some(s)) => Err(ConfigError::invalid(
+            origin,
+            "time.scale",
+            s.to_string(),
+            "only mode \"scaled\" takes a scale",
+        )),
+        (other, _) => Err(ConfigError::invalid(
+            origin,
+            "time.mode",
+            format!("{other:?}"),
+            "expected \"realtime\", \"scaled\" or \"lockstep\"",
+        )),
+    }
+}
+
+/// `ready_timeout_s`: a positive number of seconds, [`DEFAULT_READY_TIMEOUT_S`] when absent.
+fn ready_timeout_s(given: Option<f64>, origin: &str) -> Result<f64, ConfigError> {
+    let s = given.unwrap_or(DEFAULT_READY_TIMEOUT_S);
+    if s.is_finite() && s > 0.0 {
+        Ok(s)
+    } else {
+        Err(ConfigError::invalid(
+            origin,
+            "ready_timeout_s",
+            s.to_string(),
+            "must be a positive number of seconds",
+        ))
+    }
+}
+
+/// The three processes in start order: those of the file (each role at most once), the
+/// standard one for a role the file does not name.
+fn processes(
+    given: &[ProcessToml],
+    origin: &str,
+    base_dir: &Path,
+) -> Result<Vec<ProcessSpec>, ConfigError> {
+    let mut slots: Vec<Option<ProcessSpec>> = vec![None, None, None];
+    for (i, p) in given.iter().enumerate() {
+        let at = At { origin, index: i };
+        let role = p.role(&at)?;
+        let slot = &mut slots[Role::ALL.iter().position(|r| *r == role).unwrap_or(0)];
+        if slot.is_some() {
+            return Err(at.invalid(
+                "name",
+                format!("{:?}", p.name),
+                "each process may appear only once",
+            ));
+        }
+        *slot = Some(p.spec(role, &at, base_dir)?);
+    }
+    Ok(Role::ALL
+        .iter()
+        .zip(slots)
+        .map(|(role, p)| p.unwrap_or_else(|| ProcessSpec::standard(*role)))
+        .collect())
+}
+
+/// Where a `[[process]]` table is: its file and its index, for the errors.
+struct At<'a> {
+    origin: &'a str,
+    index: usize,
+}
+
+impl At<'_> {
+    /// Refuse key `key` = `value` of this process table: `reason` says what was expected.
+    fn invalid(&self, key: &str, value: String, reason: &str) -> ConfigError {
+        let field = format!("process[{}].{key}", self.index);
+        ConfigError::invalid(self.origin, &field, value, reason)
+    }
+}
+
+impl ProcessToml {
+    /// The checked process of `role` (already read from `name`).
+    fn spec(&self, role: Role, at: &At, base_dir: &Path) -> Result<ProcessSpec, ConfigError> {
+        Ok(ProcessSpec {
+            role,
+            binary: self.binary(role, at, base_dir)?,
+            args: self.args.clone(),
+            ready_services: self.ready_services(role, at)?,
+            restart: self.restart(role, at)?,
+            rt: self.rt.clone(),
+        })
+    }
+
+    /// `name`: `monitor`, `controller` or `plant`.
+    fn role(&self, at: &At) -> Result<Role, ConfigError> {
+        match self.name.as_str() {
+            "monitor" => Ok(Role::Monitor),
+            "controller" => Ok(Role::Controller),
+            "plant" => Ok(Role::Plant),
+            other => Err(at.invalid(
+                "name",
+                format!("{other:?}"),
+                "expected \"monitor\", \"controller\" or \"plant\"",
+            )),
+        }
+    }
+
+    /// `binary`: a bare name is looked up next to `hil`, a path (with a `/`) is resolved
+    /// against `base_dir`; the role's standard binary when absent.
+    fn binary(&self, role: Role, at: &At, base_dir: &Path) -> Result<Binary, ConfigError> {
+        match self.binary.as_deref() {
+            None => Ok(Binary::BesideHil(role.default_binary().into())),
+            Some("") => Err(at.invalid("binary", "\"\"".into(), "must name an executable")),
+            Some(b) if b.contains('/') => Ok(Binary::Path(base_dir.join(b))),
+            Some(b) => Ok(Binary::BesideHil(b.into())),
+        }
+    }
+
+    /// `ready_services`: relative service names; the role's defaults when absent.
+    fn ready_services(&self, role: Role, at: &At) -> Result<Vec<ServiceId>, ConfigError> {
+        let Some(list) = &self.ready_services else {
+            return Ok(role.default_ready_services());
+        };
+        list.iter()
+            .enumerate()
+            .map(|(j, s)| {
+                ServiceId::parse(s).ok_or_else(|| {
+                    at.invalid(
+                        &format!("ready_services[{j}]"),
+                        format!("{s:?}"),
+                        "expected sensor, sensor_event, command, command_event, \
+                         setpoint, stats or ready/<role>",
+                    )
+                })
+            })
+            .collect()
+    }
+
+    /// `restart`, `max_restarts` and `restart_backoff_s` (seconds >= 0) over the role's
+    /// default policy.
+    fn restart(&self, role: Role, at: &At) -> Result<RestartPolicy, ConfigError> {
+        let mut restart = RestartPolicy::default_for(role);
+        match self.restart.as_deref() {
+            None => {}
+            Some("never") => restart = RestartPolicy::NEVER,
+            Some("on-failure") => {
+                restart.on_failure = true;
+                restart.max_restarts = restart.max_restarts.max(1);
+                restart.backoff_s = if restart.backoff_s > 0.0 {
+                    restart.backoff_s
+                } else {
+                    0.2
+                };
+            }
+            Some(other) => {
+                return Err(at.invalid(
+                    "restart",
+                    format!("{other:?}"),
+                    "expected \"never\" or \"on-failure\"",
+                ));
+            }
+        }
+        if let Some(n) = self.max_restarts {
+            restart.max_restarts = n;
+        }
+        if let Some(b) = self.restart_backoff_s {
+            if !(b.is_finite() && b >= 0.0) {
+                return Err(at.invalid(
+                    "restart_backoff_s",
+                    b.to_string(),
+                    "must be a number of seconds >= 0",
+                ));
+            }
+            restart.backoff_s = b;
+        }
+        Ok(restart)
+    }
+}
