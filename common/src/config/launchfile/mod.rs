@@ -333,70 +333,8 @@ impl LaunchFile {
     /// This launch as TOML, with `scenario` written as given (e.g. the run directory's own
     /// copy). Parsing the text back gives the same launch (paths made absolute).
     pub fn to_toml(&self, scenario: &str) -> String {
-        use toml::{Table, Value};
-        let mut t = Table::new();
-        t.insert("stack".into(), Value::from(self.stack.as_str()));
-        t.insert("scenario".into(), Value::from(scenario));
-        t.insert("ready_timeout_s".into(), Value::from(self.ready_timeout_s));
-        let mut time = Table::new();
-        let mode = match self.time {
-            TimeMode::Realtime => "realtime",
-            TimeMode::Scaled(n) => {
-                time.insert("scale".into(), Value::from(n));
-                "scaled"
-            }
-            TimeMode::Lockstep => "lockstep",
-        };
-        time.insert("mode".into(), Value::from(mode));
-        t.insert("time".into(), Value::Table(time));
-        if !self.rt.is_empty() {
-            t.insert("rt".into(), rt_value(&self.rt));
-        }
-        let procs = self
-            .processes
-            .iter()
-            .map(|p| {
-                let mut pt = Table::new();
-                pt.insert("name".into(), Value::from(p.role.as_str()));
-                let binary = match &p.binary {
-                    Binary::BesideHil(b) => b.clone(),
-                    Binary::Path(path) => path.display().to_string(),
-                };
-                pt.insert("binary".into(), Value::from(binary));
-                pt.insert(
-                    "args".into(),
-                    Value::Array(p.args.iter().map(|a| Value::from(a.as_str())).collect()),
-                );
-                pt.insert(
-                    "restart".into(),
-                    Value::from(if p.restart.on_failure {
-                        "on-failure"
-                    } else {
-                        "never"
-                    }),
-                );
-                pt.insert(
-                    "max_restarts".into(),
-                    Value::from(i64::from(p.restart.max_restarts)),
-                );
-                pt.insert("restart_backoff_s".into(), Value::from(p.restart.backoff_s));
-                pt.insert(
-                    "ready_services".into(),
-                    Value::Array(
-                        p.ready_services
-                            .iter()
-                            .map(|s| Value::from(s.relative_name()))
-                            .collect(),
-                    ),
-                );
-                if !p.rt.is_empty() {
-                    pt.insert("rt".into(), rt_value(&p.rt));
-                }
-                Value::Table(pt)
-            })
-            .collect();
-        t.insert("process".into(), Value::Array(procs));
-        toml::to_string(&t).expect("a table of strings and numbers serializes")
+        toml::to_string(&LaunchToml::from_launch(self, scenario))
+            .expect("a launch file of strings, numbers and booleans serializes")
     }
 
     /// The spec of one process.
@@ -406,10 +344,6 @@ impl LaunchFile {
             .find(|p| p.role == role)
             .expect("a validated launch file has all three processes")
     }
-}
-
-fn rt_value(t: &RtTable) -> toml::Value {
-    toml::Value::try_from(t).expect("a table of strings, integers and booleans serializes")
 }
 
 /// A refused real-time setting of a launch file, naming the file.

@@ -1,12 +1,13 @@
-//! A launch file as written: its TOML schema ([`LaunchToml`]) and the checks that turn it
-//! into a [`LaunchFile`], one small function per key or table.
+//! A launch file as written: its TOML schema ([`LaunchToml`]), the checks that turn it
+//! into a [`LaunchFile`] (one small function per key or table), and the way back
+//! ([`LaunchToml::from_launch`], serialized by serde for `LaunchFile::to_toml`).
 //!
 //! Every error names the file (`origin`), the field (`process[1].restart`) and the value.
 //! Times are in seconds.
 
 use std::path::Path;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::{
     Binary, DEFAULT_READY_TIMEOUT_S, LaunchFile, ProcessSpec, RestartPolicy, Role, TimeMode,
@@ -16,52 +17,69 @@ use crate::rt::RtTable;
 use crate::services::{ServiceId, validate_stack_name};
 
 /// The top level of a launch file.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct LaunchToml {
     stack: String,
     scenario: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     time: Option<TimeToml>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     ready_timeout_s: Option<f64>,
     #[serde(default)]
     process: Vec<ProcessToml>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "RtTable::is_empty")]
     rt: RtTable,
 }
 
 /// The `[time]` table.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TimeToml {
     mode: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     scale: Option<f64>,
 }
 
 /// One `[[process]]` table.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ProcessToml {
     name: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     binary: Option<String>,
     #[serde(default)]
     args: Vec<String>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     ready_services: Option<Vec<String>>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     restart: Option<String>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     max_restarts: Option<u32>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     restart_backoff_s: Option<f64>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "RtTable::is_empty")]
     rt: RtTable,
 }
 
 impl LaunchToml {
+    /// `launch` as written, every key explicit (times, processes, restart policies), with
+    /// `scenario` as given; [`LaunchToml::into_launch`] gives `launch` back.
+    pub(super) fn from_launch(launch: &LaunchFile, scenario: &str) -> Self {
+        Self {
+            stack: launch.stack.clone(),
+            scenario: scenario.into(),
+            time: Some(TimeToml::from_mode(launch.time)),
+            ready_timeout_s: Some(launch.ready_timeout_s),
+            process: launch
+                .processes
+                .iter()
+                .map(ProcessToml::from_spec)
+                .collect(),
+            rt: launch.rt.clone(),
+        }
+    }
+
     /// Parse launch-file text (syntax and schema only).
     pub(super) fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
         toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))
@@ -93,6 +111,21 @@ impl LaunchToml {
             stack: self.stack,
             rt: self.rt,
         })
+    }
+}
+
+impl TimeToml {
+    /// The table of a time mode.
+    fn from_mode(time: TimeMode) -> Self {
+        let (mode, scale) = match time {
+            TimeMode::Realtime => ("realtime", None),
+            TimeMode::Scaled(n) => ("scaled", Some(n)),
+            TimeMode::Lockstep => ("lockstep", None),
+        };
+        Self {
+            mode: mode.into(),
+            scale,
+        }
     }
 }
 
@@ -184,6 +217,30 @@ impl At<'_> {
 }
 
 impl ProcessToml {
+    /// The table of a process, every key explicit.
+    fn from_spec(p: &ProcessSpec) -> Self {
+        Self {
+            name: p.role.as_str().into(),
+            binary: Some(match &p.binary {
+                Binary::BesideHil(b) => b.clone(),
+                Binary::Path(path) => path.display().to_string(),
+            }),
+            args: p.args.clone(),
+            ready_services: Some(p.ready_services.iter().map(|s| s.relative_name()).collect()),
+            restart: Some(
+                if p.restart.on_failure {
+                    "on-failure"
+                } else {
+                    "never"
+                }
+                .into(),
+            ),
+            max_restarts: Some(p.restart.max_restarts),
+            restart_backoff_s: Some(p.restart.backoff_s),
+            rt: p.rt.clone(),
+        }
+    }
+
     /// The checked process of `role` (already read from `name`).
     fn spec(&self, role: Role, at: &At, base_dir: &Path) -> Result<ProcessSpec, ConfigError> {
         Ok(ProcessSpec {
