@@ -1,0 +1,248 @@
+//! Reading, writing back and real-time merging of launch files.
+
+use super::*;
+use crate::rt::RtPolicy;
+
+fn parse(text: &str) -> Result<LaunchFile, ConfigError> {
+    LaunchFile::from_toml_str(text, "l.toml", Path::new("/base"))
+}
+
+#[test]
+fn minimal_launch_takes_the_standard_processes() {
+    let l = parse("stack = \"demo\"\nscenario = \"sc/fig4.toml\"\n").unwrap();
+    assert_eq!(l.stack, "demo");
+    assert_eq!(l.scenario, PathBuf::from("/base/sc/fig4.toml"));
+    assert_eq!(l.time, TimeMode::Realtime);
+    let roles: Vec<Role> = l.processes.iter().map(|p| p.role).collect();
+    assert_eq!(roles, Role::ALL.to_vec());
+    assert_eq!(
+        l.process(Role::Plant).binary,
+        Binary::BesideHil("hil-plant".into())
+    );
+    assert_eq!(
+        l.process(Role::Controller).ready_services,
+        vec![ServiceId::Ready("controller".into())]
+    );
+}
+
+#[test]
+fn processes_time_and_paths_are_read() {
+    let l = parse(
+        r#"
+stack = "s1"
+scenario = "/abs/x.toml"
+ready_timeout_s = 3
+[time]
+mode = "scaled"
+scale = 300
+[[process]]
+name = "plant"
+binary = "./bin/my-plant"
+args = ["--guard-us", "100"]
+ready_services = ["sensor"]
+[[process]]
+name = "controller"
+args = ["--wake", "busy"]
+"#,
+    )
+    .unwrap();
+    assert_eq!(l.scenario, PathBuf::from("/abs/x.toml"));
+    assert_eq!(l.time, TimeMode::Scaled(300.0));
+    assert_eq!(l.time.flags(), vec!["--time-scale", "300"]);
+    assert_eq!(l.ready_timeout_s, 3.0);
+    // Start order is fixed whatever the file order.
+    assert_eq!(l.processes[2].role, Role::Plant);
+    assert_eq!(
+        l.processes[2].binary,
+        Binary::Path(PathBuf::from("/base/./bin/my-plant"))
+    );
+    assert_eq!(l.processes[2].ready_services, vec![ServiceId::Sensor]);
+    assert_eq!(l.processes[1].args, vec!["--wake", "busy"]);
+    assert_eq!(l.processes[0], ProcessSpec::standard(Role::Monitor));
+}
+
+#[test]
+fn errors_name_file_field_and_value() {
+    let cases = [
+        ("stack = \"a b\"\nscenario = \"x\"\n", "stack", "a b"),
+        (
+            "stack = \"a\"\nscenario = \"x\"\n[time]\nmode = \"fast\"\n",
+            "time.mode",
+            "fast",
+        ),
+        (
+            "stack = \"a\"\nscenario = \"x\"\n[time]\nmode = \"scaled\"\nscale = -2\n",
+            "time.scale",
+            "-2",
+        ),
+        (
+            "stack = \"a\"\nscenario = \"x\"\n[[process]]\nname = \"logger\"\n",
+            "process[0].name",
+            "logger",
+        ),
+        (
+            "stack = \"a\"\nscenario = \"x\"\n[[process]]\nname = \"plant\"\n[[process]]\nname = \"plant\"\n",
+            "process[1].name",
+            "plant",
+        ),
+        (
+            "stack = \"a\"\nscenario = \"x\"\n[[process]]\nname = \"plant\"\nready_services = [\"sensorz\"]\n",
+            "process[0].ready_services[0]",
+            "sensorz",
+        ),
+    ];
+    for (text, field, value) in cases {
+        let e = parse(text).unwrap_err().to_string();
+        assert!(
+            e.contains("l.toml") && e.contains(field) && e.contains(value),
+            "{e}"
+        );
+    }
+    let e = parse("stack = \"a\"\nscenario = \"x\"\ntypo = 1\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("typo"), "{e}");
+}
+
+#[test]
+fn written_launch_reads_back() {
+    let l = parse(
+        "stack = \"w\"\nscenario = \"a.toml\"\n[time]\nmode = \"scaled\"\nscale = 2.5\n\
+         [[process]]\nname = \"plant\"\nbinary = \"/opt/p\"\nargs = [\"--guard-us\", \"7\"]\n",
+    )
+    .unwrap();
+    let text = l.to_toml("/base/a.toml");
+    let back = parse(&text).unwrap();
+    assert_eq!(back, l, "{text}");
+    let l = parse("stack = \"w\"\nscenario = \"a.toml\"\n[time]\nmode = \"lockstep\"\n").unwrap();
+    assert_eq!(parse(&l.to_toml("a.toml")).unwrap(), l);
+}
+
+#[test]
+fn rt_tables_are_read_merged_and_written_back() {
+    let cpu = crate::rt::allowed_cpus()[0];
+    let l = parse(&format!(
+        r#"
+stack = "r"
+scenario = "a.toml"
+[rt]
+policy = "fifo"
+priority = 50
+lock_memory = true
+[[process]]
+name = "plant"
+[process.rt]
+priority = 60
+cpus = [{cpu}]
+[[process]]
+name = "monitor"
+[process.rt]
+timer_slack_ns = 50000
+"#
+    ))
+    .unwrap();
+    let none = RtTable::default();
+    let plant = l.rt_settings(Role::Plant, &none).unwrap();
+    assert_eq!(
+        (
+            plant.policy,
+            plant.priority,
+            plant.cpus.clone(),
+            plant.lock_memory
+        ),
+        (RtPolicy::Fifo, Some(60), Some(vec![cpu]), true)
+    );
+    let controller = l.rt_settings(Role::Controller, &none).unwrap();
+    assert_eq!(
+        (controller.priority, controller.cpus.clone()),
+        (Some(50), None)
+    );
+    // The stack's [rt] is not the monitor's.
+    let monitor = l.rt_settings(Role::Monitor, &none).unwrap();
+    assert_eq!(
+        monitor,
+        RtSettings {
+            timer_slack_ns: Some(50_000),
+            ..Default::default()
+        }
+    );
+    // Command-line flags win over both tables, for the loop processes only.
+    let cli = RtTable {
+        policy: Some("rr".into()),
+        priority: Some(10),
+        ..Default::default()
+    };
+    let p = l.rt_settings(Role::Plant, &cli).unwrap();
+    assert_eq!(
+        (p.policy, p.priority, p.lock_memory),
+        (RtPolicy::Rr, Some(10), true)
+    );
+    assert_eq!(l.rt_settings(Role::Monitor, &cli).unwrap(), monitor);
+    // Written back, read again: the same launch; resolved, the same settings.
+    let back = parse(&l.to_toml("/base/a.toml")).unwrap();
+    assert_eq!(back, l);
+    let mut resolved = l.clone();
+    resolved.resolve_rt(&cli).unwrap();
+    assert!(resolved.rt.is_empty());
+    let again = parse(&resolved.to_toml("/base/a.toml")).unwrap();
+    for role in Role::ALL {
+        assert_eq!(
+            again.rt_settings(role, &none).unwrap(),
+            l.rt_settings(role, &cli).unwrap(),
+            "{role:?}"
+        );
+    }
+}
+
+#[test]
+fn rt_errors_name_the_file_and_the_table() {
+    let cases = [
+        (
+            "[rt]\npolicy = \"fifo\"\npriority = 0\n",
+            "rt.priority",
+            "0",
+        ),
+        (
+            "[rt]\npolicy = \"fifo\"\npriority = 100\n",
+            "rt.priority",
+            "100",
+        ),
+        (
+            "[rt]\npolicy = \"other\"\npriority = 5\n",
+            "rt.priority",
+            "5",
+        ),
+        ("[rt]\npolicy = \"batch\"\n", "rt.policy", "batch"),
+        ("[rt]\ntimer_slack_ns = 0\n", "rt.timer_slack_ns", "0"),
+        (
+            "[[process]]\nname = \"plant\"\n[process.rt]\ncpus = [4096]\n",
+            "process.plant.rt.cpus",
+            "4096",
+        ),
+        (
+            "[rt]\npolicy = \"fifo\"\npriority = 5\n[[process]]\nname = \"controller\"\n\
+             [process.rt]\npriority = 100\n",
+            "process.controller.rt.priority",
+            "100",
+        ),
+    ];
+    for (rt, field, value) in cases {
+        let text = format!("stack = \"a\"\nscenario = \"x\"\n{rt}");
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(
+            e.contains("l.toml") && e.contains(&format!("`{field}`")) && e.contains(value),
+            "{text}\n{e}"
+        );
+    }
+    let e = parse("stack = \"a\"\nscenario = \"x\"\n[rt]\nprio = 5\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("prio"), "{e}");
+}
+
+#[test]
+fn launch_files_and_scenarios_are_told_apart() {
+    assert!(looks_like_launch_file("stack = \"a\"\nscenario = \"x\"\n"));
+    assert!(!looks_like_launch_file("[controller]\nlaw = \"uhpc\"\n"));
+    assert!(!looks_like_launch_file("not toml ["));
+}
