@@ -1,0 +1,129 @@
+//! What the launcher asks of a stack: readiness marks and whether they exist, the nodes
+//! that are alive, and the removal of what dead nodes left behind.
+
+use std::fmt::Debug;
+
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+
+use super::{Result, Transport, TransportError, service_name};
+use crate::services::{Pattern, ServiceId, StackNames};
+
+impl Transport {
+    /// Create this process's readiness mark `ready/<role>` (an event service). Call it once
+    /// every port is set up; the service exists as long as the returned mark is held.
+    pub fn announce_ready(&self) -> Result<ReadyMark> {
+        let (_, factory) = self.event(&ServiceId::Ready(self.role.clone()))?;
+        Ok(ReadyMark { _factory: factory })
+    }
+}
+
+/// Keeps the readiness service `ready/<role>` alive (see [`Transport::announce_ready`]).
+pub struct ReadyMark {
+    _factory: EventFactory<ipc::Service>,
+}
+
+impl Debug for ReadyMark {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("ReadyMark")
+    }
+}
+
+fn pattern(p: Pattern) -> MessagingPattern {
+    match p {
+        Pattern::PublishSubscribe => MessagingPattern::PublishSubscribe,
+        Pattern::Event => MessagingPattern::Event,
+    }
+}
+
+/// Which of `services` do not exist (yet) on the stack; empty means all are there.
+/// The launcher polls this for readiness.
+pub fn missing_services(names: &StackNames, services: &[ServiceId]) -> Result<Vec<String>> {
+    let cfg = names.iceoryx_config();
+    let mut missing = Vec::new();
+    for id in services {
+        let full = names.service(id);
+        let exists = <ipc::Service as iceoryx2::service::Service>::does_exist(
+            &service_name(&full)?,
+            &cfg,
+            pattern(id.pattern()),
+        )
+        .map_err(|e| TransportError::Query {
+            service: full.clone(),
+            reason: format!("{e:?}"),
+        })?;
+        if !exists {
+            missing.push(full);
+        }
+    }
+    Ok(missing)
+}
+
+/// A node of a stack that is alive.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct NodeInfo {
+    /// Node name (the process role).
+    pub name: String,
+    /// Owning process.
+    pub pid: i32,
+}
+
+/// What [`remove_stale_nodes`] did.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct StaleCleanup {
+    /// Dead nodes whose resources were removed.
+    pub removed: Vec<NodeInfo>,
+    /// Dead nodes whose resources could not be removed, with the reason.
+    pub failed: Vec<(NodeInfo, String)>,
+}
+
+fn node_info<V: NodeView>(v: &V) -> NodeInfo {
+    match v.details() {
+        Some(d) => NodeInfo {
+            name: d.name().as_str().into(),
+            pid: d.process_id().value(),
+        },
+        None => NodeInfo {
+            name: "?".into(),
+            pid: 0,
+        },
+    }
+}
+
+/// The nodes of the stack whose process is alive.
+pub fn alive_nodes(names: &StackNames) -> Result<Vec<NodeInfo>> {
+    let mut alive = Vec::new();
+    Node::<ipc::Service>::list(&names.iceoryx_config(), |st| {
+        if let NodeState::Alive(v) = &st {
+            alive.push(node_info(v));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| TransportError::Nodes {
+        stack: names.stack().into(),
+        reason: format!("{e:?}"),
+    })?;
+    Ok(alive)
+}
+
+/// Remove the resources (services, ports, shared memory) left by dead nodes of the stack,
+/// e.g. after a SIGKILL. Nodes of other stacks are never touched (their own domain).
+pub fn remove_stale_nodes(names: &StackNames) -> Result<StaleCleanup> {
+    let mut report = StaleCleanup::default();
+    Node::<ipc::Service>::list(&names.iceoryx_config(), |st| {
+        if let NodeState::Dead(v) = st {
+            let info = node_info(&v);
+            match v.try_remove_stale_resources() {
+                Ok(()) => report.removed.push(info),
+                Err(e) => report.failed.push((info, format!("{e:?}"))),
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| TransportError::Nodes {
+        stack: names.stack().into(),
+        reason: format!("{e:?}"),
+    })?;
+    Ok(report)
+}

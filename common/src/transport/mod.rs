@@ -1,0 +1,191 @@
+//! The one module of the stack that touches iceoryx2.
+//!
+//! Everything a process needs to talk to its stack goes through [`Transport`] (one node per
+//! process), typed [`Sender`]s (publisher + notifier: "send, then notify") and
+//! [`Receiver`]s (subscriber + listener), a [`Waiter`] that sleeps on one or more event
+//! listeners with a timeout, and the launcher's helpers [`missing_services`],
+//! [`alive_nodes`] and [`remove_stale_nodes`]. A later network link (Zenoh) implements the
+//! same surface; nothing outside this module names an iceoryx2 type.
+//!
+//! # Signals
+//!
+//! Every node and every WaitSet is created with `SignalHandlingMode::Disabled`: iceoryx2
+//! installs no handler of its own (its handlers would replace ours at the first wait and
+//! make busy loops unkillable). Each process owns SIGINT and SIGTERM through
+//! [`ShutdownFlag`] (signal-hook flags): the handler only sets an atomic flag; a wait in
+//! progress returns [`Wake::Interrupted`] (epoll is interrupted by the signal), the loop
+//! sees the flag, finishes its tick and drops its ports and node before returning from
+//! `main` (never `process::exit`, which would leave a dead node behind).
+//!
+//! # QoS
+//!
+//! Fixed per service in [`crate::services::Qos`] and used identically by every process
+//! (`open_or_create` with the same values), see there for the reasons.
+//!
+//! # Files
+//!
+//! - this file: [`Transport`], the node of one process, and the services it opens;
+//! - `ports.rs`: [`Sender`], [`Receiver`], [`EventListener`] and [`Sequenced`];
+//! - `waiting.rs`: [`Waiter`], [`Armed`] and [`Wake`];
+//! - `admin.rs`: readiness marks ([`ReadyMark`], [`missing_services`]) and the nodes of a
+//!   stack ([`alive_nodes`], [`remove_stale_nodes`]);
+//! - `signals.rs`: [`ShutdownFlag`];
+//! - `error.rs`: [`TransportError`].
+
+use std::fmt::Debug;
+
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+
+use crate::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
+use crate::services::{Qos, ServiceId, StackNames};
+
+mod admin;
+mod error;
+mod ports;
+mod signals;
+mod waiting;
+
+pub use admin::{
+    NodeInfo, ReadyMark, StaleCleanup, alive_nodes, missing_services, remove_stale_nodes,
+};
+pub use error::TransportError;
+pub use ports::{EventListener, Receiver, Sender, Sequenced};
+pub use signals::ShutdownFlag;
+pub use waiting::{Armed, Waiter, Wake};
+
+type Result<T> = std::result::Result<T, TransportError>;
+
+fn service_name(full: &str) -> Result<ServiceName> {
+    ServiceName::new(full).map_err(|e| TransportError::Service {
+        service: full.into(),
+        reason: format!("invalid service name: {e:?}"),
+    })
+}
+
+/// The iceoryx2 node of one process of one stack.
+///
+/// Dropping it (after its ports) releases every resource of the process.
+pub struct Transport {
+    names: StackNames,
+    role: String,
+    node: Node<ipc::Service>,
+}
+
+impl Debug for Transport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Transport")
+            .field("stack", &self.names.stack())
+            .field("role", &self.role)
+            .finish()
+    }
+}
+
+impl Transport {
+    /// Create the node `role` (e.g. `plant`) on the stack's own iceoryx2 domain.
+    ///
+    /// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, defaulting to `Warn`.
+    pub fn open(names: &StackNames, role: &str) -> Result<Self> {
+        set_log_level_from_env_or(LogLevel::Warn);
+        let node_err = |reason: String| TransportError::Node {
+            stack: names.stack().into(),
+            role: role.into(),
+            reason,
+        };
+        let node_name = NodeName::new(role).map_err(|e| node_err(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&names.iceoryx_config())
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| node_err(format!("{e:?}")))?;
+        Ok(Self {
+            names: names.clone(),
+            role: role.into(),
+            node,
+        })
+    }
+
+    /// The stack's names.
+    pub fn names(&self) -> &StackNames {
+        &self.names
+    }
+
+    fn pubsub<T: Sequenced>(
+        &self,
+        id: &ServiceId,
+    ) -> Result<(String, PubSubFactory<ipc::Service, T, ()>, Qos)> {
+        let full = self.names.service(id);
+        let qos = id.qos().expect("a publish-subscribe service has a QoS");
+        let svc = self
+            .node
+            .service_builder(&service_name(&full)?)
+            .publish_subscribe::<T>()
+            .max_publishers(qos.max_publishers)
+            .max_subscribers(qos.max_subscribers)
+            .history_size(qos.history_size)
+            .subscriber_max_buffer_size(qos.subscriber_buffer)
+            .open_or_create()
+            .map_err(|e| TransportError::Service {
+                service: full.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok((full, svc, qos))
+    }
+
+    fn event(&self, id: &ServiceId) -> Result<(String, EventFactory<ipc::Service>)> {
+        let full = self.names.service(id);
+        let ev = self
+            .node
+            .service_builder(&service_name(&full)?)
+            .event()
+            .open_or_create()
+            .map_err(|e| TransportError::Service {
+                service: full.clone(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok((full, ev))
+    }
+
+    /// Sensor samples out (plant): publisher of `sensor`, notifier of `sensor_event`.
+    pub fn sensor_sender(&self) -> Result<Sender<SensorSample>> {
+        self.sender(ServiceId::Sensor, Some(ServiceId::SensorEvent))
+    }
+    /// Sensor samples in (controller, monitor), with a listener on `sensor_event`.
+    pub fn sensor_receiver(&self) -> Result<Receiver<SensorSample>> {
+        self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent))
+    }
+    /// Commands out (controller): the only publisher of `command`, notifier of `command_event`.
+    pub fn command_sender(&self) -> Result<Sender<ActuatorCommand>> {
+        self.sender(ServiceId::Command, Some(ServiceId::CommandEvent))
+    }
+    /// Commands in (plant, monitor), with a listener on `command_event`.
+    pub fn command_receiver(&self) -> Result<Receiver<ActuatorCommand>> {
+        self.receiver(ServiceId::Command, Some(ServiceId::CommandEvent))
+    }
+    /// Setpoints out (`hil setpoint`), no event: the controller polls each iteration.
+    pub fn setpoint_sender(&self) -> Result<Sender<Setpoint>> {
+        self.sender(ServiceId::Setpoint, None)
+    }
+    /// Setpoints in (controller; the monitor may record them).
+    pub fn setpoint_receiver(&self) -> Result<Receiver<Setpoint>> {
+        self.receiver(ServiceId::Setpoint, None)
+    }
+    /// Stats out (plant, controller), no event: the monitor drains them when it wakes.
+    pub fn stats_sender(&self) -> Result<Sender<Stats>> {
+        self.sender(ServiceId::Stats, None)
+    }
+    /// Stats in (monitor).
+    pub fn stats_receiver(&self) -> Result<Receiver<Stats>> {
+        self.receiver(ServiceId::Stats, None)
+    }
+
+    /// A waiter for this process's listeners.
+    pub fn waiter(&self) -> Result<Waiter> {
+        Waiter::new()
+    }
+}
+
+#[cfg(test)]
+mod tests;

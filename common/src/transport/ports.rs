@@ -1,0 +1,298 @@
+//! The ports of a process: typed senders (publisher + notifier) and receivers
+//! (subscriber + listener) of one service each, and the event listener a [`super::Waiter`]
+//! sleeps on.
+
+use std::fmt::Debug;
+use std::time::Duration;
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+
+use super::{Result, Transport, TransportError};
+use crate::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
+use crate::services::ServiceId;
+
+/// Sample types that carry a publisher sequence number (0, 1, 2, ... per publisher).
+pub trait Sequenced: Copy + Debug + ZeroCopySend + 'static {
+    /// Stamp the sequence number.
+    fn set_seq(&mut self, seq: u64);
+    /// The sequence number.
+    fn seq(&self) -> u64;
+}
+
+macro_rules! sequenced {
+    ($($t:ty),*) => {$(
+        impl Sequenced for $t {
+            fn set_seq(&mut self, seq: u64) { self.seq = seq; }
+            fn seq(&self) -> u64 { self.seq }
+        }
+    )*};
+}
+sequenced!(SensorSample, ActuatorCommand, Setpoint, Stats);
+
+impl Transport {
+    pub(super) fn sender<T: Sequenced>(
+        &self,
+        id: ServiceId,
+        event: Option<ServiceId>,
+    ) -> Result<Sender<T>> {
+        let (service, svc, qos) = self.pubsub::<T>(&id)?;
+        let publisher = svc.publisher_builder().create().map_err(|e| match e {
+            PublisherCreateError::ExceedsMaxSupportedPublishers => TransportError::PublisherLimit {
+                service: service.clone(),
+                max: qos.max_publishers,
+            },
+            e => TransportError::Port {
+                service: service.clone(),
+                port: "publisher",
+                reason: format!("{e:?}"),
+            },
+        })?;
+        let notifier = match event {
+            Some(ev_id) => {
+                let (ev_name, ev) = self.event(&ev_id)?;
+                Some(
+                    ev.notifier_builder()
+                        .create()
+                        .map_err(|e| TransportError::Port {
+                            service: ev_name,
+                            port: "notifier",
+                            reason: format!("{e:?}"),
+                        })?,
+                )
+            }
+            None => None,
+        };
+        Ok(Sender {
+            service,
+            publisher,
+            notifier,
+            next_seq: 0,
+        })
+    }
+
+    pub(super) fn receiver<T: Sequenced>(
+        &self,
+        id: ServiceId,
+        event: Option<ServiceId>,
+    ) -> Result<Receiver<T>> {
+        let (service, svc, qos) = self.pubsub::<T>(&id)?;
+        let subscriber = svc.subscriber_builder().create().map_err(|e| match e {
+            SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
+                TransportError::SubscriberLimit {
+                    service: service.clone(),
+                    max: qos.max_subscribers,
+                }
+            }
+            e => TransportError::Port {
+                service: service.clone(),
+                port: "subscriber",
+                reason: format!("{e:?}"),
+            },
+        })?;
+        let listener = match event {
+            Some(ev_id) => {
+                let (ev_name, ev) = self.event(&ev_id)?;
+                Some(EventListener {
+                    listener: ev
+                        .listener_builder()
+                        .create()
+                        .map_err(|e| TransportError::Port {
+                            service: ev_name.clone(),
+                            port: "listener",
+                            reason: format!("{e:?}"),
+                        })?,
+                    service: ev_name,
+                })
+            }
+            None => None,
+        };
+        Ok(Receiver {
+            service,
+            subscriber,
+            listener,
+        })
+    }
+}
+
+/// Publisher (+ notifier) of one service; stamps sequence numbers 0, 1, 2, ...
+pub struct Sender<T: Sequenced> {
+    service: String,
+    publisher: Publisher<ipc::Service, T, ()>,
+    notifier: Option<Notifier<ipc::Service>>,
+    next_seq: u64,
+}
+
+impl<T: Sequenced> Debug for Sender<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Sender")
+            .field("service", &self.service)
+            .field("next_seq", &self.next_seq)
+            .finish()
+    }
+}
+
+impl<T: Sequenced> Sender<T> {
+    /// Full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// Sequence number the next sample gets.
+    pub fn next_seq(&self) -> u64 {
+        self.next_seq
+    }
+
+    /// Stamp the next sequence number into `value`, publish it zero-copy, then notify the
+    /// listeners. Returns the sequence number used.
+    pub fn send(&mut self, mut value: T) -> Result<u64> {
+        let seq = self.next_seq;
+        value.set_seq(seq);
+        let err = |reason: String| TransportError::Send {
+            service: self.service.clone(),
+            reason,
+        };
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| err(format!("{e:?}")))?;
+        sample
+            .write_payload(value)
+            .send()
+            .map_err(|e| err(format!("{e:?}")))?;
+        self.next_seq += 1;
+        if let Some(n) = &self.notifier {
+            // A missed event deadline is reported but the notification is delivered; this
+            // stack sets no deadline, so any error here is real.
+            n.notify().map_err(|e| err(format!("notify: {e:?}")))?;
+        }
+        Ok(seq)
+    }
+
+    /// Notify the listeners without a sample. A new publisher sends this once before its
+    /// first sample so that sleeping subscribers wake up and attach to it (lazy attach:
+    /// the first attach maps the publisher's data segment, which takes milliseconds).
+    pub fn notify(&self) -> Result<()> {
+        if let Some(n) = &self.notifier {
+            n.notify().map_err(|e| TransportError::Send {
+                service: self.service.clone(),
+                reason: format!("notify: {e:?}"),
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Connect to subscribers that appeared since the last send (delivers the history to a
+    /// late subscriber without waiting for the next sample).
+    pub fn update_connections(&self) -> Result<()> {
+        self.publisher
+            .update_connections()
+            .map_err(|e| TransportError::Send {
+                service: self.service.clone(),
+                reason: format!("update_connections: {e:?}"),
+            })
+    }
+}
+
+/// Listener of one event service, to be passed to [`Waiter::wait`].
+pub struct EventListener {
+    /// Full name of the event service (a waiter names it in errors).
+    pub(super) service: String,
+    /// The iceoryx2 listener (a waiter attaches it).
+    pub(super) listener: Listener<ipc::Service>,
+}
+
+impl Debug for EventListener {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EventListener")
+            .field("service", &self.service)
+            .finish()
+    }
+}
+
+impl EventListener {
+    /// Sleep on this listener alone until it is notified or `timeout` passes, consuming the
+    /// notifications; returns how many there were (0: timeout or a signal). No WaitSet: one
+    /// listener needs none, and iceoryx2's semaphore-based event (no file descriptor) can
+    /// only be waited on this way.
+    pub fn timed_wait(&self, timeout: Duration) -> Result<u64> {
+        self.listener
+            .timed_wait(|_| {}, timeout)
+            .map_err(|e| TransportError::Receive {
+                service: self.service.clone(),
+                reason: format!("{e:?}"),
+            })
+    }
+
+    /// Consume pending notifications; returns how many there were.
+    pub fn drain(&self) -> Result<u64> {
+        self.listener
+            .try_wait(|_| {})
+            .map_err(|e| TransportError::Receive {
+                service: self.service.clone(),
+                reason: format!("{e:?}"),
+            })
+    }
+}
+
+/// Subscriber (+ listener) of one service.
+pub struct Receiver<T: Sequenced> {
+    service: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+    listener: Option<EventListener>,
+}
+
+impl<T: Sequenced> Debug for Receiver<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Receiver")
+            .field("service", &self.service)
+            .finish()
+    }
+}
+
+impl<T: Sequenced> Receiver<T> {
+    /// Full service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+
+    /// The listener of the paired event service (`None` for setpoint and stats).
+    pub fn listener(&self) -> Option<&EventListener> {
+        self.listener.as_ref()
+    }
+
+    /// The next queued sample, copied out (the shared-memory slot is released at once).
+    pub fn try_recv(&self) -> Result<Option<T>> {
+        match self.subscriber.receive() {
+            Ok(Some(s)) => Ok(Some(*s)),
+            Ok(None) => Ok(None),
+            Err(e) => Err(TransportError::Receive {
+                service: self.service.clone(),
+                reason: format!("{e:?}"),
+            }),
+        }
+    }
+
+    /// Attach to publishers that appeared since the last call (the lazy-attach gotcha: a
+    /// publisher's samples reach this subscriber only after it attached), then append
+    /// every queued sample to `out` in FIFO order. Returns how many were appended.
+    pub fn drain_into(&self, out: &mut Vec<T>) -> Result<usize> {
+        self.subscriber
+            .update_connections()
+            .map_err(|e| TransportError::Receive {
+                service: self.service.clone(),
+                reason: format!("update_connections: {e:?}"),
+            })?;
+        let before = out.len();
+        while let Some(v) = self.try_recv()? {
+            out.push(v);
+        }
+        Ok(out.len() - before)
+    }
+}

@@ -1,0 +1,193 @@
+//! Two or more transports of one stack, in one process or two.
+
+use super::*;
+use std::time::Duration;
+
+use crate::clock::now_ns;
+
+/// A stack name unique to this test process and test.
+fn stack(test: &str) -> StackNames {
+    StackNames::new(&format!("t{}_{test}", std::process::id())).unwrap()
+}
+
+/// Remove what a test stack leaves on the host (the /dev/shm node counter and the root path).
+fn remove_domain(n: &StackNames) {
+    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
+        for e in dir.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&n.iox_prefix()) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(n.iox_root_path());
+}
+
+fn sensor(k: u64, y: f64) -> SensorSample {
+    SensorSample {
+        k,
+        y,
+        t_pub_ns: now_ns(),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn samples_round_trip_and_wake_the_waiter() {
+    let n = stack("roundtrip");
+    {
+        let plant = Transport::open(&n, "plant").unwrap();
+        let ctl = Transport::open(&n, "controller").unwrap();
+        let rx = ctl.sensor_receiver().unwrap();
+        let mut tx = plant.sensor_sender().unwrap();
+        let waiter = ctl.waiter().unwrap();
+        let l = rx.listener().unwrap();
+        // Nothing sent: the wait times out.
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_millis(5)).unwrap(),
+            Wake::Timeout
+        );
+        for k in 0..3 {
+            assert_eq!(tx.send(sensor(k, k as f64 * 0.5)).unwrap(), k);
+        }
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_secs(1)).unwrap(),
+            Wake::Events(1)
+        );
+        let mut got = Vec::new();
+        assert_eq!(rx.drain_into(&mut got).unwrap(), 3);
+        let seqs: Vec<u64> = got.iter().map(|s| s.seq).collect();
+        assert_eq!(seqs, vec![0, 1, 2]);
+        assert_eq!(got[2].y, 1.0);
+        // The notifications were consumed: the next wait sleeps again.
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_millis(5)).unwrap(),
+            Wake::Timeout
+        );
+    }
+    remove_domain(&n);
+}
+
+#[test]
+fn a_second_controller_is_refused() {
+    let n = stack("onepub");
+    {
+        let a = Transport::open(&n, "controller").unwrap();
+        let b = Transport::open(&n, "controller2").unwrap();
+        let _first = a.command_sender().unwrap();
+        let e = b.command_sender().unwrap_err();
+        assert!(
+            matches!(e, TransportError::PublisherLimit { max: 1, .. }),
+            "{e}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&n.command()) && msg.contains("admits 1"),
+            "{msg}"
+        );
+        // Setpoints admit several publishers.
+        let _s1 = a.setpoint_sender().unwrap();
+        let _s2 = b.setpoint_sender().unwrap();
+    }
+    remove_domain(&n);
+}
+
+#[test]
+fn stacks_do_not_see_each_other() {
+    let n1 = stack("iso1");
+    let n2 = stack("iso2");
+    {
+        let a = Transport::open(&n1, "plant").unwrap();
+        let b = Transport::open(&n2, "controller").unwrap();
+        let _tx = a.sensor_sender().unwrap();
+        assert!(
+            missing_services(&n1, &[ServiceId::Sensor])
+                .unwrap()
+                .is_empty()
+        );
+        assert_eq!(
+            missing_services(&n2, &[ServiceId::Sensor]).unwrap(),
+            vec![n2.sensor()]
+        );
+        let names: Vec<String> = alive_nodes(&n2)
+            .unwrap()
+            .into_iter()
+            .map(|i| i.name)
+            .collect();
+        assert_eq!(names, vec!["controller".to_string()]);
+        drop(b);
+    }
+    remove_domain(&n1);
+    remove_domain(&n2);
+}
+
+#[test]
+fn readiness_marks_live_as_long_as_held() {
+    let n = stack("ready");
+    let ready = [ServiceId::Ready("plant".into())];
+    {
+        let t = Transport::open(&n, "plant").unwrap();
+        assert_eq!(
+            missing_services(&n, &ready).unwrap(),
+            vec![format!("hil/{}/ready/plant", n.stack())]
+        );
+        let mark = t.announce_ready().unwrap();
+        assert!(missing_services(&n, &ready).unwrap().is_empty());
+        drop(mark);
+        assert_eq!(missing_services(&n, &ready).unwrap().len(), 1);
+    }
+    remove_domain(&n);
+}
+
+/// Child half of [`stale_resources_of_a_killed_process_are_removed`]: holds the command
+/// publisher of the stack named in `HIL_TEST_STACK` until it is killed.
+#[test]
+#[ignore = "helper process, started by stale_resources_of_a_killed_process_are_removed"]
+fn child_holds_the_command_publisher() {
+    let n = StackNames::new(&std::env::var("HIL_TEST_STACK").unwrap()).unwrap();
+    let t = Transport::open(&n, "controller").unwrap();
+    let _tx = t.command_sender().unwrap();
+    let _mark = t.announce_ready().unwrap();
+    std::thread::sleep(Duration::from_secs(60));
+}
+
+#[test]
+fn stale_resources_of_a_killed_process_are_removed() {
+    let n = stack("stale");
+    let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--include-ignored",
+            "--exact",
+            "transport::tests::child_holds_the_command_publisher",
+        ])
+        .env("HIL_TEST_STACK", n.stack())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let ready = [ServiceId::Ready("controller".into())];
+    let t0 = now_ns();
+    while !missing_services(&n, &ready).unwrap().is_empty() {
+        assert!(now_ns() - t0 < 10_000_000_000, "child never became ready");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert_eq!(alive_nodes(&n).unwrap().len(), 1);
+    child.kill().unwrap(); // SIGKILL: no destructor runs
+    child.wait().unwrap();
+    assert!(alive_nodes(&n).unwrap().is_empty());
+    let report = remove_stale_nodes(&n).unwrap();
+    assert_eq!(report.failed, vec![]);
+    assert_eq!(
+        report.removed,
+        vec![NodeInfo {
+            name: "controller".into(),
+            pid: child.id() as i32
+        }]
+    );
+    assert!(remove_stale_nodes(&n).unwrap().removed.is_empty());
+    {
+        // The command service admits a new controller again.
+        let t = Transport::open(&n, "controller").unwrap();
+        let _tx = t.command_sender().unwrap();
+    }
+    remove_domain(&n);
+}
