@@ -29,6 +29,7 @@ pub mod seq;
 pub mod services;
 pub mod trajectory;
 pub mod transport;
+pub mod utc;
 
 pub use error::ConfigError;
 pub use scenario::{ReferenceSchedule, Scenario};

@@ -16,6 +16,7 @@
 use anyhow::{Context, Result, bail};
 use hil_common::Scenario;
 use hil_common::duration::parse_duration;
+use hil_common::utc::UtcDateTime;
 use plotters::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -209,9 +210,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
     sc.samples = (dur * args.time_scale / sc.ts).ceil().max(1.0) as u64;
     let dir = match &args.out {
         Some(d) => d.clone(),
-        None => {
-            PathBuf::from("runs").join(format!("soak-{}-{}", chrono_like_now(), std::process::id()))
-        }
+        None => PathBuf::from("runs").join(format!(
+            "soak-{}-{}",
+            UtcDateTime::now().compact(),
+            std::process::id()
+        )),
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     let soak_scenario = dir.join("soak-scenario.toml");
@@ -277,13 +280,6 @@ pub fn main(args: Args) -> Result<ExitCode> {
         );
     }
     code
-}
-
-fn chrono_like_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    secs.to_string()
 }
 
 fn markdown(summary: &[ProcessResources], dir: &Path, dur: f64, warmup: f64) -> String {

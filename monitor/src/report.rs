@@ -14,7 +14,10 @@ use hil_controller::indices::PerformanceIndices;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::SystemTime;
+
+/// The workspace's one UTC formatter, re-exported where it always was.
+pub use hil_common::utc::rfc3339_utc;
 
 /// How the stack keeps time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -679,41 +682,12 @@ fn seconds(s: f64) -> String {
     }
 }
 
-/// `YYYY-MM-DDTHH:MM:SS.mmmZ` of a system time (UTC; the epoch if before it).
-pub fn rfc3339_utc(t: SystemTime) -> String {
-    let d = t.duration_since(UNIX_EPOCH).unwrap_or_default();
-    let secs = d.as_secs();
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, mo, da) = civil_from_days(days as i64);
-    format!(
-        "{y:04}-{mo:02}-{da:02}T{:02}:{:02}:{:02}.{:03}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60,
-        d.subsec_millis()
-    )
-}
-
-/// (year, month, day) of a day count since 1970-01-01 (Howard Hinnant's algorithm).
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    (y, m, d)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::recorder::RecorderConfig;
     use crate::recorder::tests::{Tick, feed};
-    use std::time::Duration;
+    use std::time::{Duration, UNIX_EPOCH};
 
     fn meta() -> RunMeta {
         RunMeta {
@@ -907,10 +881,7 @@ mod tests {
     }
 
     #[test]
-    fn dates_are_utc_civil_dates() {
-        assert_eq!(rfc3339_utc(UNIX_EPOCH), "1970-01-01T00:00:00.000Z");
-        let leap = UNIX_EPOCH + Duration::from_millis(951_782_400_123); // 2000-02-29
-        assert_eq!(rfc3339_utc(leap), "2000-02-29T00:00:00.123Z");
+    fn table_numbers() {
         assert_eq!(num(0.0), "0");
         assert_eq!(num(2.5), "2.5");
         assert_eq!(num(1.5e-7), "1.50000e-7");

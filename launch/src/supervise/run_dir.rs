@@ -3,29 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use hil_common::utc::UtcDateTime;
 
 /// `YYYYmmdd-HHMMSS-<pid>`, UTC.
 pub fn run_id() -> String {
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_secs() as libc::time_t)
-        .unwrap_or(0);
-    // SAFETY: gmtime_r writes into the zeroed tm we own.
-    let tm = unsafe {
-        let mut tm: libc::tm = std::mem::zeroed();
-        libc::gmtime_r(&now, &mut tm);
-        tm
-    };
-    format!(
-        "{:04}{:02}{:02}-{:02}{:02}{:02}-{}",
-        tm.tm_year + 1900,
-        tm.tm_mon + 1,
-        tm.tm_mday,
-        tm.tm_hour,
-        tm.tm_min,
-        tm.tm_sec,
-        std::process::id()
-    )
+    format!("{}-{}", UtcDateTime::now().compact(), std::process::id())
 }
 
 /// Create the run directory (`out`, or `runs/<id>/` under the current directory) and return
