@@ -42,6 +42,18 @@ pub struct PerformanceIndices {
     pub samples: u64,
 }
 
+/// (λ, Ny, d) of the generalized output φ used for `var_phi` (see the module doc); the
+/// scenario's are given by [`crate::law::phi_params`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PhiParams {
+    /// Control weighting λ, dimensionless.
+    pub lambda: f64,
+    /// Prediction horizon Ny, samples.
+    pub ny: usize,
+    /// Delay d, samples.
+    pub d: usize,
+}
+
 /// Running mean and variance (Welford).
 #[derive(Debug, Clone, Copy, Default)]
 struct Welford {
@@ -86,8 +98,9 @@ pub struct IndexAccumulator {
 }
 
 impl IndexAccumulator {
-    /// `lambda` (dimensionless), `ny` and `d` (samples) define φ; `ny >= d`.
-    pub fn new(lambda: f64, ny: usize, d: usize) -> Self {
+    /// An empty accumulator for φ with `phi` (Ny is raised to d if below it).
+    pub fn new(phi: PhiParams) -> Self {
+        let PhiParams { lambda, ny, d } = phi;
         let ny = ny.max(d);
         Self {
             lambda,
@@ -142,8 +155,8 @@ impl IndexAccumulator {
     }
 
     /// Indices of a whole trajectory.
-    pub fn over(rows: &[TrajectoryRow], lambda: f64, ny: usize, d: usize) -> PerformanceIndices {
-        let mut acc = Self::new(lambda, ny, d);
+    pub fn over(rows: &[TrajectoryRow], phi: PhiParams) -> PerformanceIndices {
+        let mut acc = Self::new(phi);
         rows.iter().for_each(|r| acc.push(r));
         acc.finish()
     }
@@ -170,7 +183,14 @@ mod tests {
             row(1, 1.0, 2.0, -0.5, -1.0),
             row(2, 1.0, 1.5, 1.0, 1.5),
         ];
-        let ix = IndexAccumulator::over(&rows, 0.0, 1, 1);
+        let ix = IndexAccumulator::over(
+            &rows,
+            PhiParams {
+                lambda: 0.0,
+                ny: 1,
+                d: 1,
+            },
+        );
         assert_eq!(ix.ise, 1.0 + 1.0 + 0.25);
         assert_eq!(ix.iae, 1.0 + 1.0 + 0.5);
         assert_eq!(ix.isu, 0.25 + 0.25 + 1.0);
@@ -191,7 +211,14 @@ mod tests {
             row(2, 3.0, 5.0, 0.0, 0.0), // φ(2) = 5 − 2 + 2·1 = 5
             row(3, 3.0, 1.0, 0.0, 0.0), // φ(3) = 1 − 3 + 0 = −2
         ];
-        let ix = IndexAccumulator::over(&rows, 2.0, 2, 1);
+        let ix = IndexAccumulator::over(
+            &rows,
+            PhiParams {
+                lambda: 2.0,
+                ny: 2,
+                d: 1,
+            },
+        );
         // variance of {5, −2} = 12.25
         assert!((ix.var_phi - 12.25).abs() < 1e-12, "{}", ix.var_phi);
     }

@@ -4,6 +4,7 @@
 use crate::DesignError;
 use crate::design::design;
 use crate::ident::prbs::Prbs;
+use crate::indices::PhiParams;
 use crate::model::Carma;
 use crate::rst::RstLaw;
 use crate::rst_runtime::RstRuntime;
@@ -240,14 +241,15 @@ pub fn check_stable(model: &Carma, law: &RstLaw) -> Result<(), DesignError> {
     Ok(())
 }
 
-/// (λ, Ny, d) that define the generalized output φ of the scenario's law (see
+/// The (λ, Ny, d) that define the generalized output φ of the scenario's law (see
 /// [`crate::indices`]): UHPC and GPC use their own, GMV/MV Ny = d, PID λ = 0 and Ny = d.
-pub fn phi_params(sc: &Scenario) -> (f64, usize, usize) {
+pub fn phi_params(sc: &Scenario) -> PhiParams {
     let d = sc.model.d;
     let c = &sc.controller;
-    match c.law {
-        LawKind::Uhpc | LawKind::Gpc => (c.lambda, c.ny.unwrap_or(d).max(d), d),
-        LawKind::Gmv | LawKind::Mv => (c.lambda, d, d),
-        LawKind::Pid => (0.0, d, d),
-    }
+    let (lambda, ny) = match c.law {
+        LawKind::Uhpc | LawKind::Gpc => (c.lambda, c.ny.unwrap_or(d).max(d)),
+        LawKind::Gmv | LawKind::Mv => (c.lambda, d),
+        LawKind::Pid => (0.0, d),
+    };
+    PhiParams { lambda, ny, d }
 }

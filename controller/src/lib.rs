@@ -23,6 +23,7 @@ pub mod rst;
 pub mod rst_runtime;
 
 pub use error::DesignError;
+pub use indices::PhiParams;
 pub use law::{ControlOutput, Controller, phi_params};
 pub use model::Carma;
 pub use rst::RstLaw;

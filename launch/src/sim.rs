@@ -69,8 +69,7 @@ pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
     }
     let mut controller = Controller::from_scenario(sc)?;
     let mut plant = Emulator::from_scenario(sc);
-    let (lambda, ny, d) = phi_params(sc);
-    let mut acc = IndexAccumulator::new(lambda, ny, d);
+    let mut acc = IndexAccumulator::new(phi_params(sc));
     let mut rows = Vec::with_capacity(sc.samples as usize);
     let mut u_prev = sc.plant.u0;
     let [lo, hi] = sc

@@ -223,7 +223,8 @@ mod tests {
             },
             monitor_rt: None,
         };
-        Session::create(d, meta, RecorderConfig::new(0.3, (1.0, 3, 1))).unwrap()
+        let phi = meta.phi;
+        Session::create(d, meta, RecorderConfig::new(0.3, phi)).unwrap()
     }
 
     /// Ticks 0..n, one batch per tick (sensor then command); the last one is END_OF_RUN.

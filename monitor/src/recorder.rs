@@ -31,7 +31,7 @@ use hil_common::trajectory::TrajectoryRow;
 
 /// Most rows kept for the plots; beyond, every other one is dropped and the stride doubled.
 pub const PLOT_ROWS: usize = 20_000;
-use hil_controller::indices::{IndexAccumulator, PerformanceIndices};
+use hil_controller::indices::{IndexAccumulator, PerformanceIndices, PhiParams};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -40,12 +40,8 @@ use std::collections::BTreeMap;
 pub struct RecorderConfig {
     /// Sampling period Ts of the scenario, s (row k is at t = k·Ts, whatever the time scale).
     pub ts_s: f64,
-    /// Control weighting λ of the generalized output φ (dimensionless).
-    pub lambda: f64,
-    /// Prediction horizon Ny of φ, samples.
-    pub ny: usize,
-    /// Delay d of φ, samples.
-    pub d: usize,
+    /// (λ, Ny, d) of the generalized output φ.
+    pub phi: PhiParams,
     /// Highest latency the histograms track, ns (larger values saturate and are counted).
     pub max_latency_ns: u64,
     /// How far a half-complete tick may fall behind the newest sample before it is given
@@ -54,14 +50,12 @@ pub struct RecorderConfig {
 }
 
 impl RecorderConfig {
-    /// Period `ts_s` (s) and φ parameters `(λ, Ny, d)` as given by
-    /// `hil_controller::phi_params`; default histogram range and pending window.
-    pub fn new(ts_s: f64, (lambda, ny, d): (f64, usize, usize)) -> Self {
+    /// Period `ts_s` (s) and φ parameters as given by `hil_controller::phi_params`; default
+    /// histogram range and pending window.
+    pub fn new(ts_s: f64, phi: PhiParams) -> Self {
         Self {
             ts_s,
-            lambda,
-            ny,
-            d,
+            phi,
             max_latency_ns: DEFAULT_MAX_NS,
             // The monitor drains the sensor and command queues one after the other, so one
             // stream can run ahead of the other by up to a whole subscriber queue; a shorter
@@ -295,7 +289,7 @@ impl Recorder {
             completed: 0,
             plot_rows: Vec::new(),
             plot_stride: 1,
-            indices: IndexAccumulator::new(cfg.lambda, cfg.ny, cfg.d),
+            indices: IndexAccumulator::new(cfg.phi),
             latencies: Latencies::new(cfg.max_latency_ns),
             prev_sensor: None,
             quality: QualityCounts::default(),
@@ -674,7 +668,14 @@ pub(crate) mod tests {
     }
 
     fn cfg() -> RecorderConfig {
-        RecorderConfig::new(0.3, (0.0, 1, 1))
+        RecorderConfig::new(
+            0.3,
+            PhiParams {
+                lambda: 0.0,
+                ny: 1,
+                d: 1,
+            },
+        )
     }
 
     #[test]

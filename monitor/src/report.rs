@@ -11,6 +11,8 @@ use hil_common::histogram::{LatencyHistogram, Summary, Unit};
 use hil_common::rt::RtObtained;
 use hil_common::samples::{Setpoint, Stats};
 use hil_controller::indices::PerformanceIndices;
+/// (λ, Ny, d) of φ; defined beside the indices, re-exported where it always was.
+pub use hil_controller::indices::PhiParams;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -55,17 +57,6 @@ impl TimeMode {
     }
 }
 
-/// (λ, Ny, d) of the generalized output φ used for `var_phi`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PhiParams {
-    /// Control weighting λ, dimensionless.
-    pub lambda: f64,
-    /// Prediction horizon Ny, samples.
-    pub ny: usize,
-    /// Delay d, samples.
-    pub d: usize,
-}
-
 /// What the report says about the run besides the recorded data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunMeta {
@@ -87,18 +78,14 @@ pub struct RunMeta {
 
 impl RunMeta {
     /// From a scenario, the time mode and `hil_controller::phi_params(scenario)`.
-    pub fn from_scenario(sc: &Scenario, time_mode: TimeMode, phi: (f64, usize, usize)) -> Self {
+    pub fn from_scenario(sc: &Scenario, time_mode: TimeMode, phi: PhiParams) -> Self {
         Self {
             scenario: sc.name.clone(),
             law: sc.controller.law.as_str().to_string(),
             time_mode,
             ts_s: sc.ts,
             expected_samples: sc.samples,
-            phi: PhiParams {
-                lambda: phi.0,
-                ny: phi.1,
-                d: phi.2,
-            },
+            phi,
             monitor_rt: None,
         }
     }
@@ -706,7 +693,7 @@ mod tests {
     }
 
     fn recorded() -> Recorder {
-        let mut rec = Recorder::new(RecorderConfig::new(0.3, (10.0, 2, 1)));
+        let mut rec = Recorder::new(RecorderConfig::new(0.3, meta().phi));
         let ticks: Vec<Tick> = (0..10)
             .map(|k| Tick {
                 k,
@@ -778,7 +765,14 @@ mod tests {
     fn lockstep_report_has_null_period_and_empty_lateness() {
         let mut m = meta();
         m.time_mode = TimeMode::Lockstep;
-        let rec = Recorder::new(RecorderConfig::new(0.3, (0.0, 1, 1)));
+        let rec = Recorder::new(RecorderConfig::new(
+            0.3,
+            PhiParams {
+                lambda: 0.0,
+                ny: 1,
+                d: 1,
+            },
+        ));
         let r = Report::new(
             &m,
             &rec,
