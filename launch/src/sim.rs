@@ -20,6 +20,20 @@ use hil_plant::watchdog::Watchdog;
 use hil_plant::{Emulator, PlantBackend, PlantError};
 use serde::Serialize;
 
+/// Why a scenario cannot be simulated offline.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    /// The plant is hardware (`plant.kind = "modbus"`): there is nothing to simulate offline.
+    #[error(
+        "field `plant.kind` = \"modbus\": a hardware plant cannot be simulated offline: run it \
+         with `hil run`, or simulate a copy of the scenario with kind = \"cstr\""
+    )]
+    HardwarePlant,
+    /// The scenario's law cannot be designed.
+    #[error(transparent)]
+    Design(#[from] DesignError),
+}
+
 /// The outcome of one offline run.
 #[derive(Debug, Clone)]
 pub struct SimResult {
@@ -56,16 +70,11 @@ impl SimResult {
 
 /// Run a validated scenario.
 ///
-/// A Modbus plant (`plant.kind = "modbus"`) is refused: it is the hardware, there is
-/// nothing to simulate offline.
-pub fn simulate(sc: &Scenario) -> Result<SimResult, DesignError> {
+/// A Modbus plant (`plant.kind = "modbus"`) is refused ([`SimError::HardwarePlant`]): it is
+/// the hardware, there is nothing to simulate offline.
+pub fn simulate(sc: &Scenario) -> Result<SimResult, SimError> {
     if !sc.plant.kind.is_emulated() {
-        return Err(DesignError::field(
-            "plant.kind",
-            "\"modbus\"",
-            "a hardware plant cannot be simulated offline: run it with `hil run`, or simulate \
-             a copy of the scenario with kind = \"cstr\"",
-        ));
+        return Err(SimError::HardwarePlant);
     }
     let mut controller = Controller::from_scenario(sc)?;
     let mut plant = Emulator::from_scenario(sc);
