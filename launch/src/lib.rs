@@ -1,5 +1,7 @@
-//! Library side of the `hil` command: the offline simulator shared by `hil simulate` and the
-//! end-to-end tests.
+//! Library side of the `hil` command, shared with the end-to-end tests:
+//!
+//! - [`offline_sim`]: the offline simulator behind `hil simulate`;
+//! - [`ident_experiment`]: the identification experiments and fit behind `hil identify`.
 
-pub mod identify;
-pub mod sim;
+pub mod ident_experiment;
+pub mod offline_sim;

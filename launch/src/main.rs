@@ -1,16 +1,14 @@
 //! `hil`: the one command of the HIL stack.
 //!
-//! Each subcommand lives in its own module with its own `Args`; this file only dispatches.
+//! Each verb lives in its own module of [`cmd`] with its own `Args`; this file only parses
+//! and dispatches.
 
 use clap::{Parser, Subcommand};
 
-mod design;
-mod identify_cmd;
-mod probe;
-mod run;
-mod setpoint;
-mod simulate;
-mod soak;
+mod cmd;
+mod supervise;
+
+use cmd::{bench, design, identify, probe, run, setpoint, simulate, soak};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -33,12 +31,12 @@ enum Cmd {
     /// Run a stack for a long time and sample every process's memory and file descriptors.
     Soak(soak::Args),
     /// Identify a CARMA model (ELS) from an excitation experiment or recorded data.
-    Identify(identify_cmd::Args),
+    Identify(identify::Args),
     /// Read the mapped signals of a Modbus device once (raw registers, engineering values).
     Probe(probe::Args),
     /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`), the
     /// host's timer floor (`jitter`).
-    Bench(hil_bench::Args),
+    Bench(bench::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -49,9 +47,9 @@ fn main() -> std::process::ExitCode {
         Cmd::Run(a) => run::main(a),
         Cmd::Setpoint(a) => setpoint::main(a),
         Cmd::Soak(a) => soak::main(a),
-        Cmd::Identify(a) => identify_cmd::main(a),
+        Cmd::Identify(a) => identify::main(a),
         Cmd::Probe(a) => probe::main(a),
-        Cmd::Bench(a) => hil_bench::main(a),
+        Cmd::Bench(a) => bench::main(a),
     };
     match result {
         Ok(code) => code,

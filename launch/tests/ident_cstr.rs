@@ -4,8 +4,8 @@ use hil_common::Scenario;
 use hil_common::scenario::ExcitationSpec;
 use hil_controller::ident::Orders;
 use hil_controller::ident::els::ElsOptions;
-use hil_launch::identify::{experiments, fit};
-use hil_launch::sim::simulate;
+use hil_launch::ident_experiment::{experiments, fit};
+use hil_launch::offline_sim::simulate;
 
 fn base() -> Scenario {
     // A stabilizing UHPC through the paper's operating range, 1400 samples as in section 5.

@@ -228,7 +228,7 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
     // makes in normal operation of the same scenario (offline): no kick of its own.
     let applied = sensors[&k_re].u_applied;
     let jump = (first.u - applied).abs();
-    let normal = hil_launch::sim::simulate(&sc).unwrap();
+    let normal = hil_launch::offline_sim::simulate(&sc).unwrap();
     let max_du = normal.rows.iter().map(|r| r.du.abs()).fold(0.0, f64::max);
     assert!(
         jump <= max_du,

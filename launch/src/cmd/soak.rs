@@ -233,7 +233,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         let every = Duration::from_secs_f64(args.every);
         std::thread::spawn(move || sampler(stack, every, stop))
     };
-    let code = crate::run::main(crate::run::Args {
+    let code = super::run::main(super::run::Args {
         file: soak_scenario,
         time_scale: Some(args.time_scale),
         lockstep: false,

@@ -55,7 +55,7 @@ pub fn experiments(
 ) -> Result<(Records, Records), String> {
     let (est, val) = experiment_scenarios(sc, excitation);
     let run = |s: &Scenario| -> Result<Records, String> {
-        let r = crate::sim::simulate(s).map_err(|e| e.to_string())?;
+        let r = crate::offline_sim::simulate(s).map_err(|e| e.to_string())?;
         if let (Some(t), Some(why)) = (r.diverged_at_s, r.diverged_reason) {
             return Err(format!(
                 "the experiment diverged at t = {t:.1} s ({why}); lower the amplitude or stabilize the loop"

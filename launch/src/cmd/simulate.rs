@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use hil_common::scenario::LawKind;
 use hil_common::{Scenario, trajectory};
-use hil_launch::sim::simulate;
+use hil_launch::offline_sim::simulate;
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -14,7 +14,7 @@ pub struct Args {
     /// Scenario file (TOML).
     pub scenario: PathBuf,
     /// Override the scenario's law.
-    #[arg(long, value_parser = crate::design::parse_law)]
+    #[arg(long, value_parser = super::design::parse_law)]
     pub law: Option<LawKind>,
     /// Override Ny, samples.
     #[arg(long)]

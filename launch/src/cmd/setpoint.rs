@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(allow_negative_numbers = true)]
     pub value: f64,
     /// Stack name.
-    #[arg(long, default_value = crate::run::DEFAULT_STACK)]
+    #[arg(long, default_value = super::run::DEFAULT_STACK)]
     pub stack: String,
     /// How long to wait for the controller to apply it, seconds.
     #[arg(long, default_value_t = 10.0)]

@@ -29,10 +29,8 @@ use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, alive_nodes, remove_stale_nodes};
 
-#[path = "supervise/mod.rs"]
-mod supervise;
-
-use supervise::stack::{Ending, StackRun};
+use crate::supervise;
+use crate::supervise::stack::{Ending, StackRun};
 
 /// Stack name used for a bare scenario without `--stack`.
 pub const DEFAULT_STACK: &str = "hil";

@@ -7,7 +7,7 @@ use hil_common::scenario::ExcitationSpec;
 use hil_common::trajectory::read_csv;
 use hil_controller::ident::Orders;
 use hil_controller::ident::els::ElsOptions;
-use hil_launch::identify::{IdentReport, Records, experiments, fit};
+use hil_launch::ident_experiment::{IdentReport, Records, experiments, fit};
 use hil_monitor::record::{Sample, read_file};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
@@ -137,7 +137,7 @@ fn live_experiments(
     sc: &Scenario,
     x: ExcitationSpec,
 ) -> Result<(Records, Records)> {
-    let (est, val) = hil_launch::identify::experiment_scenarios(sc, x);
+    let (est, val) = hil_launch::ident_experiment::experiment_scenarios(sc, x);
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let mut out = Vec::new();
@@ -153,7 +153,7 @@ fn live_experiments(
             None => scenario,
         };
         let dir = a.out.join(name);
-        let code = crate::run::main(crate::run::Args {
+        let code = super::run::main(super::run::Args {
             file,
             time_scale: a.time_scale,
             lockstep: false,

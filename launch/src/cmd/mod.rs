@@ -1,0 +1,20 @@
+//! The verbs of `hil`, one module each with its own `Args` and `main`:
+//!
+//! - [`design`]: design a law, print R, S, T and its robustness;
+//! - [`simulate`]: run a scenario offline (`hil_launch::offline_sim` does the work);
+//! - [`run`]: start, supervise and stop a stack (`crate::supervise` holds the plumbing);
+//! - [`setpoint`]: change the setpoint of a running stack;
+//! - [`soak`]: a long run with every process's memory and descriptors sampled;
+//! - [`identify`]: from an experiment or recorded data to a model file
+//!   (`hil_launch::ident_experiment` runs the experiments and the fit);
+//! - [`probe`]: read a Modbus device's mapped signals once;
+//! - [`bench`]: the benchmarks of the `hil-bench` crate.
+
+pub mod bench;
+pub mod design;
+pub mod identify;
+pub mod probe;
+pub mod run;
+pub mod setpoint;
+pub mod simulate;
+pub mod soak;
