@@ -424,9 +424,23 @@ impl Report {
     }
 
     /// The readable summary (`report.md`): run, counts, latency, indices, services,
-    /// processes, plots.
+    /// processes, real-time settings, setpoint changes, plots; one function per section.
     pub fn to_markdown(&self) -> String {
         let mut m = String::new();
+        self.md_run(&mut m);
+        self.md_counts(&mut m);
+        self.md_latency(&mut m);
+        self.md_indices(&mut m);
+        self.md_services(&mut m);
+        self.md_processes(&mut m);
+        self.md_rt(&mut m);
+        self.md_setpoints(&mut m);
+        self.md_plots(&mut m);
+        m
+    }
+
+    /// The title and the run table: law, time mode, periods, start, end, why it ended.
+    fn md_run(&self, m: &mut String) {
         let _ = writeln!(m, "# Run report: {}\n", self.scenario);
         let _ = writeln!(m, "| run | |\n|---|---|");
         let _ = writeln!(m, "| law | {} |", self.law);
@@ -444,7 +458,10 @@ impl Report {
         if let Some(e) = &self.error {
             let _ = writeln!(m, "| error | {} |", e.replace('|', "\\|"));
         }
+    }
 
+    /// `## Counts`: samples, losses, misses by cause, stalls, overruns, flags.
+    fn md_counts(&self, m: &mut String) {
         let _ = writeln!(m, "\n## Counts\n\n| | |\n|---|---|");
         let _ = writeln!(
             m,
@@ -498,7 +515,10 @@ impl Report {
             self.diverged_at_s
                 .map_or("no".to_string(), |t| format!("{t} s"))
         );
+    }
 
+    /// `## Latency`: one row per distribution, and the values clamped to the histograms' range.
+    fn md_latency(&self, m: &mut String) {
         let _ = writeln!(
             m,
             "\n## Latency\n\n| quantity | unit | count | p50 | p90 | p99 | p99.9 | max | mean | min |\n\
@@ -542,7 +562,10 @@ impl Report {
         if !clamped.is_empty() {
             let _ = writeln!(m, "\nClamped values: {}.", clamped.join("; "));
         }
+    }
 
+    /// `## Performance indices` and the φ they use.
+    fn md_indices(&self, m: &mut String) {
         let ix = &self.indices;
         let _ = writeln!(
             m,
@@ -563,7 +586,10 @@ impl Report {
             num(ix.var_y),
             num(ix.var_phi)
         );
+    }
 
+    /// `## Services`: samples received, lost, missed at start, restarts.
+    fn md_services(&self, m: &mut String) {
         let _ = writeln!(
             m,
             "\n## Services\n\n| service | received | lost | missed at start | restarts |\n\
@@ -576,7 +602,10 @@ impl Report {
                 c.received, c.lost, c.missed_at_start, c.restarts
             );
         }
+    }
 
+    /// `## Processes`: the stats of plant and controller (omitted if none came).
+    fn md_processes(&self, m: &mut String) {
         if self.processes.values().any(|p| p.stats.is_some()) {
             let _ = writeln!(
                 m,
@@ -602,7 +631,10 @@ impl Report {
                 );
             }
         }
+    }
 
+    /// `## Real-time settings` of every process that reported any.
+    fn md_rt(&self, m: &mut String) {
         if !self.processes.is_empty() {
             let _ = writeln!(
                 m,
@@ -627,7 +659,10 @@ impl Report {
                 }
             }
         }
+    }
 
+    /// `## Setpoint changes` (omitted if none).
+    fn md_setpoints(&self, m: &mut String) {
         if !self.setpoints.is_empty() {
             let _ = writeln!(
                 m,
@@ -637,12 +672,14 @@ impl Report {
                 let _ = writeln!(m, "| {} | {} |", sp.t_ns, sp.value);
             }
         }
+    }
 
+    /// `## Plots`: the two SVGs.
+    fn md_plots(&self, m: &mut String) {
         let _ = writeln!(
             m,
             "\n## Plots\n\n![trajectory](trajectory.svg)\n\n![latency](latency.svg)"
         );
-        m
     }
 }
 
