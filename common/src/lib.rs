@@ -27,6 +27,7 @@ pub mod seq;
 pub mod services;
 pub mod trajectory;
 pub mod transport;
+pub mod utc;
 
 pub use config::{error, launchfile, modbus_map, scenario};
 pub use error::ConfigError;

@@ -11,10 +11,15 @@ use hil_common::histogram::{LatencyHistogram, Summary, Unit};
 use hil_common::rt::RtObtained;
 use hil_common::samples::{Setpoint, Stats};
 use hil_controller::indices::PerformanceIndices;
+/// (λ, Ny, d) of φ; defined beside the indices, re-exported where it always was.
+pub use hil_controller::indices::PhiParams;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::time::{SystemTime, UNIX_EPOCH};
+use std::time::SystemTime;
+
+/// The workspace's one UTC formatter, re-exported where it always was.
+pub use hil_common::utc::rfc3339_utc;
 
 /// How the stack keeps time.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -52,17 +57,6 @@ impl TimeMode {
     }
 }
 
-/// (λ, Ny, d) of the generalized output φ used for `var_phi`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct PhiParams {
-    /// Control weighting λ, dimensionless.
-    pub lambda: f64,
-    /// Prediction horizon Ny, samples.
-    pub ny: usize,
-    /// Delay d, samples.
-    pub d: usize,
-}
-
 /// What the report says about the run besides the recorded data.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunMeta {
@@ -84,18 +78,14 @@ pub struct RunMeta {
 
 impl RunMeta {
     /// From a scenario, the time mode and `hil_controller::phi_params(scenario)`.
-    pub fn from_scenario(sc: &Scenario, time_mode: TimeMode, phi: (f64, usize, usize)) -> Self {
+    pub fn from_scenario(sc: &Scenario, time_mode: TimeMode, phi: PhiParams) -> Self {
         Self {
             scenario: sc.name.clone(),
             law: sc.controller.law.as_str().to_string(),
             time_mode,
             ts_s: sc.ts,
             expected_samples: sc.samples,
-            phi: PhiParams {
-                lambda: phi.0,
-                ny: phi.1,
-                d: phi.2,
-            },
+            phi,
             monitor_rt: None,
         }
     }
@@ -434,9 +424,23 @@ impl Report {
     }
 
     /// The readable summary (`report.md`): run, counts, latency, indices, services,
-    /// processes, plots.
+    /// processes, real-time settings, setpoint changes, plots; one function per section.
     pub fn to_markdown(&self) -> String {
         let mut m = String::new();
+        self.md_run(&mut m);
+        self.md_counts(&mut m);
+        self.md_latency(&mut m);
+        self.md_indices(&mut m);
+        self.md_services(&mut m);
+        self.md_processes(&mut m);
+        self.md_rt(&mut m);
+        self.md_setpoints(&mut m);
+        self.md_plots(&mut m);
+        m
+    }
+
+    /// The title and the run table: law, time mode, periods, start, end, why it ended.
+    fn md_run(&self, m: &mut String) {
         let _ = writeln!(m, "# Run report: {}\n", self.scenario);
         let _ = writeln!(m, "| run | |\n|---|---|");
         let _ = writeln!(m, "| law | {} |", self.law);
@@ -454,7 +458,10 @@ impl Report {
         if let Some(e) = &self.error {
             let _ = writeln!(m, "| error | {} |", e.replace('|', "\\|"));
         }
+    }
 
+    /// `## Counts`: samples, losses, misses by cause, stalls, overruns, flags.
+    fn md_counts(&self, m: &mut String) {
         let _ = writeln!(m, "\n## Counts\n\n| | |\n|---|---|");
         let _ = writeln!(
             m,
@@ -508,7 +515,10 @@ impl Report {
             self.diverged_at_s
                 .map_or("no".to_string(), |t| format!("{t} s"))
         );
+    }
 
+    /// `## Latency`: one row per distribution, and the values clamped to the histograms' range.
+    fn md_latency(&self, m: &mut String) {
         let _ = writeln!(
             m,
             "\n## Latency\n\n| quantity | unit | count | p50 | p90 | p99 | p99.9 | max | mean | min |\n\
@@ -552,7 +562,10 @@ impl Report {
         if !clamped.is_empty() {
             let _ = writeln!(m, "\nClamped values: {}.", clamped.join("; "));
         }
+    }
 
+    /// `## Performance indices` and the φ they use.
+    fn md_indices(&self, m: &mut String) {
         let ix = &self.indices;
         let _ = writeln!(
             m,
@@ -573,7 +586,10 @@ impl Report {
             num(ix.var_y),
             num(ix.var_phi)
         );
+    }
 
+    /// `## Services`: samples received, lost, missed at start, restarts.
+    fn md_services(&self, m: &mut String) {
         let _ = writeln!(
             m,
             "\n## Services\n\n| service | received | lost | missed at start | restarts |\n\
@@ -586,7 +602,10 @@ impl Report {
                 c.received, c.lost, c.missed_at_start, c.restarts
             );
         }
+    }
 
+    /// `## Processes`: the stats of plant and controller (omitted if none came).
+    fn md_processes(&self, m: &mut String) {
         if self.processes.values().any(|p| p.stats.is_some()) {
             let _ = writeln!(
                 m,
@@ -612,7 +631,10 @@ impl Report {
                 );
             }
         }
+    }
 
+    /// `## Real-time settings` of every process that reported any.
+    fn md_rt(&self, m: &mut String) {
         if !self.processes.is_empty() {
             let _ = writeln!(
                 m,
@@ -637,7 +659,10 @@ impl Report {
                 }
             }
         }
+    }
 
+    /// `## Setpoint changes` (omitted if none).
+    fn md_setpoints(&self, m: &mut String) {
         if !self.setpoints.is_empty() {
             let _ = writeln!(
                 m,
@@ -647,12 +672,14 @@ impl Report {
                 let _ = writeln!(m, "| {} | {} |", sp.t_ns, sp.value);
             }
         }
+    }
 
+    /// `## Plots`: the two SVGs.
+    fn md_plots(&self, m: &mut String) {
         let _ = writeln!(
             m,
             "\n## Plots\n\n![trajectory](trajectory.svg)\n\n![latency](latency.svg)"
         );
-        m
     }
 }
 
@@ -679,41 +706,12 @@ fn seconds(s: f64) -> String {
     }
 }
 
-/// `YYYY-MM-DDTHH:MM:SS.mmmZ` of a system time (UTC; the epoch if before it).
-pub fn rfc3339_utc(t: SystemTime) -> String {
-    let d = t.duration_since(UNIX_EPOCH).unwrap_or_default();
-    let secs = d.as_secs();
-    let (days, rem) = (secs / 86_400, secs % 86_400);
-    let (y, mo, da) = civil_from_days(days as i64);
-    format!(
-        "{y:04}-{mo:02}-{da:02}T{:02}:{:02}:{:02}.{:03}Z",
-        rem / 3600,
-        rem % 3600 / 60,
-        rem % 60,
-        d.subsec_millis()
-    )
-}
-
-/// (year, month, day) of a day count since 1970-01-01 (Howard Hinnant's algorithm).
-fn civil_from_days(z: i64) -> (i64, u32, u32) {
-    let z = z + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    (y, m, d)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::recorder::RecorderConfig;
     use crate::recorder::tests::{Tick, feed};
-    use std::time::Duration;
+    use std::time::{Duration, UNIX_EPOCH};
 
     fn meta() -> RunMeta {
         RunMeta {
@@ -732,7 +730,7 @@ mod tests {
     }
 
     fn recorded() -> Recorder {
-        let mut rec = Recorder::new(RecorderConfig::new(0.3, (10.0, 2, 1)));
+        let mut rec = Recorder::new(RecorderConfig::new(0.3, meta().phi));
         let ticks: Vec<Tick> = (0..10)
             .map(|k| Tick {
                 k,
@@ -804,7 +802,14 @@ mod tests {
     fn lockstep_report_has_null_period_and_empty_lateness() {
         let mut m = meta();
         m.time_mode = TimeMode::Lockstep;
-        let rec = Recorder::new(RecorderConfig::new(0.3, (0.0, 1, 1)));
+        let rec = Recorder::new(RecorderConfig::new(
+            0.3,
+            PhiParams {
+                lambda: 0.0,
+                ny: 1,
+                d: 1,
+            },
+        ));
         let r = Report::new(
             &m,
             &rec,
@@ -907,10 +912,7 @@ mod tests {
     }
 
     #[test]
-    fn dates_are_utc_civil_dates() {
-        assert_eq!(rfc3339_utc(UNIX_EPOCH), "1970-01-01T00:00:00.000Z");
-        let leap = UNIX_EPOCH + Duration::from_millis(951_782_400_123); // 2000-02-29
-        assert_eq!(rfc3339_utc(leap), "2000-02-29T00:00:00.123Z");
+    fn table_numbers() {
         assert_eq!(num(0.0), "0");
         assert_eq!(num(2.5), "2.5");
         assert_eq!(num(1.5e-7), "1.50000e-7");

@@ -16,6 +16,7 @@
 use anyhow::{Context, Result, bail};
 use hil_common::Scenario;
 use hil_common::duration::parse_duration;
+use hil_common::utc::UtcDateTime;
 use plotters::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -212,9 +213,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
     sc.samples = (dur * args.time_scale / sc.ts).ceil().max(1.0) as u64;
     let dir = match &args.out {
         Some(d) => d.clone(),
-        None => {
-            PathBuf::from("runs").join(format!("soak-{}-{}", chrono_like_now(), std::process::id()))
-        }
+        None => PathBuf::from("runs").join(format!(
+            "soak-{}-{}",
+            UtcDateTime::now().compact(),
+            std::process::id()
+        )),
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     let soak_scenario = dir.join("soak-scenario.toml");
@@ -233,7 +236,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         let every = Duration::from_secs_f64(args.every);
         std::thread::spawn(move || sampler(stack, every, stop))
     };
-    let code = crate::run::main(crate::run::Args {
+    let code = super::run::main(super::run::Args {
         file: soak_scenario,
         time_scale: Some(args.time_scale),
         lockstep: false,
@@ -288,13 +291,6 @@ pub fn main(args: Args) -> Result<ExitCode> {
         );
     }
     code
-}
-
-fn chrono_like_now() -> String {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    secs.to_string()
 }
 
 /// The timing of a soak, from the run's report and the plant's log: what a reader needs to
