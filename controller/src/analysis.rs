@@ -101,6 +101,40 @@ impl ClosedLoop {
         }
     }
 
+    /// L and S_o at ω (rad/sample) without the reference side: the same arithmetic as
+    /// [`Self::at`] for these two, without evaluating T (GPC's T has Ny coefficients).
+    fn loop_at(&self, omega: f64) -> (Complex<f64>, Complex<f64>) {
+        let qinv = Complex::from_polar(1.0, -omega);
+        let delay = Complex::from_polar(1.0, -omega * self.d as f64);
+        let a = self.a.eval_qinv(qinv);
+        let b = self.b.eval_qinv(qinv) * delay;
+        let r = self.r_u.eval_qinv(qinv);
+        let s = self.s.eval_qinv(qinv);
+        let p = self.p.eval_qinv(qinv);
+        (b * s / (a * r), a * r / p)
+    }
+
+    /// [`Self::at`] and the value of T at ω, for callers that reuse T (the same arithmetic).
+    fn at_with_t(&self, omega: f64) -> (FreqPoint, Complex<f64>) {
+        let qinv = Complex::from_polar(1.0, -omega);
+        let delay = Complex::from_polar(1.0, -omega * self.d as f64);
+        let lead = Complex::from_polar(1.0, omega * self.t_lead as f64);
+        let a = self.a.eval_qinv(qinv);
+        let b = self.b.eval_qinv(qinv) * delay;
+        let r = self.r_u.eval_qinv(qinv);
+        let s = self.s.eval_qinv(qinv);
+        let p = self.p.eval_qinv(qinv);
+        let t = self.t.eval_qinv(qinv);
+        let pt = FreqPoint {
+            omega,
+            l: b * s / (a * r),
+            s_o: a * r / p,
+            t_cl: b * t * lead / p,
+            s_i: b * r / p,
+        };
+        (pt, t)
+    }
+
     /// Closed-loop poles (roots of P in the z-plane).
     pub fn poles(&self) -> Vec<Complex<f64>> {
         self.p.roots()
@@ -195,10 +229,14 @@ pub fn analyze(model: &Carma, law: &RstLaw) -> Analysis {
 pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
     let n = GRID_POINTS;
     let grid: Vec<f64> = (0..=n).map(|i| PI * i as f64 / n as f64).collect();
-    let pts: Vec<FreqPoint> = grid.iter().map(|&w| cl.at(w)).collect();
+    // T is evaluated once per grid point (GPC's T has Ny coefficients): the points keep it
+    // for the peaks without the delay, and the refinements below that do not need T use
+    // `loop_at`, which computes L and S_o exactly as `at` does.
+    let (pts, t_grid): (Vec<FreqPoint>, Vec<Complex<f64>>) =
+        grid.iter().map(|&w| cl.at_with_t(w)).unzip();
 
-    let (ms, ms_omega) = peak(cl, &grid, &pts, |p| p.s_o.norm());
-    let (mt, mt_omega) = peak(cl, &grid, &pts, |p| p.t_cl.norm());
+    let (ms, ms_omega) = peak(&grid, &pts, |p| p.s_o.norm(), |w| cl.loop_at(w).1.norm());
+    let (mt, mt_omega) = peak(&grid, &pts, |p| p.t_cl.norm(), |w| cl.at(w).t_cl.norm());
 
     // Phase crossovers: Im L changes sign with Re L < 0 (skip ω = 0 where L may be infinite).
     let mut gm_db = f64::INFINITY;
@@ -210,8 +248,8 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
         let (w0, w1) = (grid[i], grid[i + 1]);
         let (l0, l1) = (pts[i].l, pts[i + 1].l);
         if l0.im == 0.0 || l0.im.signum() != l1.im.signum() {
-            let w = bisect(w0, w1, |w| cl.at(w).l.im);
-            let l = cl.at(w).l;
+            let w = bisect(w0, w1, |w| cl.loop_at(w).0.im);
+            let l = cl.loop_at(w).0;
             if l.re < 0.0 {
                 let g = -20.0 * l.norm().log10();
                 if g >= 0.0 && g < gm_db {
@@ -224,8 +262,8 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
         }
         let (m0, m1) = (l0.norm() - 1.0, l1.norm() - 1.0);
         if m0 == 0.0 || m0.signum() != m1.signum() {
-            let w = bisect(w0, w1, |w| cl.at(w).l.norm() - 1.0);
-            let l = cl.at(w).l;
+            let w = bisect(w0, w1, |w| cl.loop_at(w).0.norm() - 1.0);
+            let l = cl.loop_at(w).0;
             let pm = 180.0 + l.arg().to_degrees();
             let pm = if pm > 180.0 { pm - 360.0 } else { pm };
             if pm < pm_deg {
@@ -235,7 +273,7 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
         }
     }
 
-    let (ms_without_delay, mt_without_delay) = peaks_without_delay(cl, &grid);
+    let (ms_without_delay, mt_without_delay) = peaks_without_delay(cl, &grid, &t_grid);
     // The endpoints: L(e^{jω}) is real at ω = π (and at ω = 0 when finite, positional laws),
     // where the sign test above cannot see a crossing because Im L is only round-off there.
     let mut endpoints = vec![PI];
@@ -243,7 +281,7 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
         endpoints.push(0.0);
     }
     for w in endpoints {
-        let l = cl.at(w).l;
+        let l = cl.loop_at(w).0;
         if l.re < 0.0 && l.im.abs() <= 1e-9 * l.norm() {
             let g = -20.0 * l.norm().log10();
             if g >= 0.0 && g < gm_db {
@@ -283,24 +321,28 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
     }
 }
 
-/// Peaks of |S_o| and |T_cl| with the delay dropped from B·S (the paper's Table 3 convention).
-fn peaks_without_delay(cl: &ClosedLoop, grid: &[f64]) -> (f64, f64) {
+/// Peaks of |S_o| and |T_cl| with the delay dropped from B·S (the paper's Table 3 convention);
+/// `t_grid` holds T(e^{-jω}) at the grid points.
+fn peaks_without_delay(cl: &ClosedLoop, grid: &[f64], t_grid: &[Complex<f64>]) -> (f64, f64) {
     let p0 = (&(&cl.a * &cl.r_u) + &(&cl.b * &cl.s)).normalized();
-    grid.iter().fold((0.0f64, 0.0f64), |(ms, mt), &w| {
-        let q = Complex::from_polar(1.0, -w);
-        let p = p0.eval_qinv(q);
-        let so = (cl.a.eval_qinv(q) * cl.r_u.eval_qinv(q) / p).norm();
-        let t = (cl.b.eval_qinv(q) * cl.t.eval_qinv(q) / p).norm();
-        (ms.max(so), mt.max(t))
-    })
+    grid.iter()
+        .zip(t_grid)
+        .fold((0.0f64, 0.0f64), |(ms, mt), (&w, &tq)| {
+            let q = Complex::from_polar(1.0, -w);
+            let p = p0.eval_qinv(q);
+            let so = (cl.a.eval_qinv(q) * cl.r_u.eval_qinv(q) / p).norm();
+            let t = (cl.b.eval_qinv(q) * tq / p).norm();
+            (ms.max(so), mt.max(t))
+        })
 }
 
-/// Maximum of `f` over the grid, refined by golden-section search around the best point.
+/// Maximum of `f` over the grid, refined by golden-section search around the best point;
+/// `at` evaluates the same quantity at any ω.
 fn peak(
-    cl: &ClosedLoop,
     grid: &[f64],
     pts: &[FreqPoint],
     f: impl Fn(&FreqPoint) -> f64,
+    at: impl Fn(f64) -> f64,
 ) -> (f64, f64) {
     let (mut best, mut bi) = (f64::NEG_INFINITY, 0);
     for (i, p) in pts.iter().enumerate() {
@@ -317,14 +359,14 @@ fn peak(
     for _ in 0..80 {
         let c = b - g * (b - a);
         let d = a + g * (b - a);
-        if f(&cl.at(c)) > f(&cl.at(d)) {
+        if at(c) > at(d) {
             b = d;
         } else {
             a = c;
         }
     }
     let w = 0.5 * (a + b);
-    let v = f(&cl.at(w));
+    let v = at(w);
     if v > best { (v, w) } else { (best, grid[bi]) }
 }
 
@@ -361,7 +403,7 @@ pub fn bode_integral(cl: &ClosedLoop, incremental: bool) -> f64 {
     let f = |w: f64| {
         // At ω = 0 the smooth integrand is evaluated at its limit (ω → 0⁺).
         let w = if incremental { w.max(1e-9) } else { w };
-        let so = cl.at(w).s_o.norm();
+        let so = cl.loop_at(w).1.norm();
         if incremental {
             (so / (2.0 * (w / 2.0).sin())).ln()
         } else {
