@@ -23,7 +23,8 @@ pub enum ReferenceForm {
 }
 
 /// Relative tolerance below which a trailing coefficient of UHPC's R counts as an
-/// analytically-zero term carrying only round-off (see [`RstLaw::r`]).
+/// analytically-zero term carrying only round-off (see [`RstLaw::r`]); beyond
+/// `design::uhpc::r_len` coefficients the tail is dropped by structure whatever its size.
 pub const TRIM_REL_TOL: f64 = 1e-9;
 
 /// PID gains (continuous-time parametrization, discretized in `design::pid`).
@@ -54,8 +55,8 @@ pub struct RstLaw {
     pub d: usize,
     /// Δu form (eq 23) or u form (eq 22).
     pub incremental: bool,
-    /// R as applied: R as written with its analytically-zero tail trimmed
-    /// (`|r_i| <= TRIM_REL_TOL · max|r|`).
+    /// R as applied: R as written with its analytically-zero tail trimmed (UHPC: cut to
+    /// `design::uhpc::r_len` coefficients, then `|r_i| <= TRIM_REL_TOL · max|r|`).
     pub r: Poly,
     /// R as written, e.g. HE + λC − q^-d FJ for UHPC with all its Ny + n − 1 coefficients.
     pub r_full: Poly,

@@ -28,7 +28,7 @@ pub fn design_uhpc(
     check_lambda(lambda)?;
     let p = uhpc::predictor_state_space(model, ny)?;
     let r_full = uhpc::r_polynomial(&p, &model.c, lambda, model.d);
-    let r = r_full.trimmed(TRIM_REL_TOL);
+    let r = uhpc::r_applied(&r_full, model, TRIM_REL_TOL);
     if r.coeff(0).abs() < 1e-300 {
         return Err(DesignError::field(
             "controller.lambda",

@@ -85,6 +85,29 @@ pub fn check_horizon(model: &Carma, ny: usize) -> Result<(), DesignError> {
     Ok(())
 }
 
+/// Number of coefficients of R = HE + λC − q^-d FJ that are not analytically zero:
+/// max(deg B + d, deg C + 1), whatever the horizon.
+///
+/// From eqs (6) and (8), q^-Ny F = C − A E and q^-(Ny−d) H = B − A J, so
+/// q^-(Ny−d) (HE − q^-d FJ) = (B − AJ) E − (C − AE) J = BE − CJ, i.e.
+/// HE − q^-d FJ = q^(Ny−d) (BE − CJ). As deg(BE) = deg B + Ny − 1 and
+/// deg(CJ) = deg C + Ny − d − 1, HE − q^-d FJ has degree at most
+/// max(deg B + d − 1, deg C − 1), and with λC R has degree at most max(deg B + d − 1, deg C).
+/// As written R has Ny + n − 1 coefficients: the others carry only the round-off of the
+/// cancellation in HE − q^-d FJ, which grows with Ny (with the terms it cancels).
+pub fn r_len(model: &Carma) -> usize {
+    let deg = |p: &Poly| p.normalized().degree();
+    (deg(&model.b) + model.d).max(deg(&model.c) + 1)
+}
+
+/// R as applied: R as written cut to [`r_len`] coefficients (its analytically-zero tail,
+/// dropped by structure so that no amount of round-off can keep it), then its trailing
+/// coefficients with `|r_i| <= rel_tol · max|r|` dropped as before.
+pub fn r_applied(r_full: &Poly, model: &Carma, rel_tol: f64) -> Poly {
+    let n = r_len(model).min(r_full.len());
+    Poly::new(&r_full.coeffs()[..n]).trimmed(rel_tol)
+}
+
 /// R = HE + λC − q^-d FJ as written (section 4), before trimming.
 pub fn r_polynomial(p: &Predictor, c: &Poly, lambda: f64, d: usize) -> Poly {
     let he = &p.h * &p.e;
