@@ -52,6 +52,7 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
     for _ in 1..ny {
         e.push(v[0]);
         ss.a.mul_to(&v, &mut tmp);
+        flush_subnormals(&mut tmp);
         std::mem::swap(&mut v, &mut tmp);
     }
     // Now v = 𝐀^{Ny−1}𝚪.
@@ -62,6 +63,7 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
     for _ in 0..ny - d {
         j.push(w[0]);
         ss.a.mul_to(&w, &mut tmp);
+        flush_subnormals(&mut tmp);
         std::mem::swap(&mut w, &mut tmp);
     }
     let h = Poly::new(w.iter().copied().collect::<Vec<_>>());
@@ -70,6 +72,22 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
         f,
         h,
         j: Poly::new(j),
+    }
+}
+
+/// Set the subnormal entries of `v` (0 < |x| < 2.2·10^-308) to zero.
+///
+/// On a stable positional model 𝐀^i𝚪 and 𝐀^i𝐁 decay geometrically and, at long horizons,
+/// end in the subnormal range, where round-off can keep them alive for ever and every
+/// operation on them is about a hundred times slower (UHPC at Ny = 10^6 on a 20th-order
+/// model: seconds instead of a fraction of one). Such entries carry no digit of E, F, H or
+/// J relative to their leading coefficients (1 and b_0); only values that were already
+/// below 2.2·10^-308 change.
+fn flush_subnormals(v: &mut DVector<f64>) {
+    for x in v.iter_mut() {
+        if x.is_subnormal() {
+            *x = 0.0;
+        }
     }
 }
 
