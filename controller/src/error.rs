@@ -15,6 +15,21 @@ pub enum DesignError {
         /// What is wrong with it.
         reason: String,
     },
+    /// A size beyond what the design computes in bounded time and memory
+    /// (see [`crate::limits`]).
+    #[error("field `{field}`{} = {value}: at most {limit} ({reason})", flag_suffix(*.flag))]
+    TooLarge {
+        /// Dotted field name (`controller.ny`, `model.a`, ...).
+        field: String,
+        /// The command-line flag that sets it, where there is one (`--ny`).
+        flag: Option<&'static str>,
+        /// The rejected value.
+        value: String,
+        /// The largest accepted value.
+        limit: String,
+        /// Which limit (its constant's name) and why it exists.
+        reason: String,
+    },
     /// A configuration error from the scenario file.
     #[error("{0}")]
     Config(String),
@@ -34,4 +49,8 @@ impl DesignError {
     pub fn new(msg: impl Into<String>) -> Self {
         DesignError::Config(msg.into())
     }
+}
+
+fn flag_suffix(flag: Option<&'static str>) -> String {
+    flag.map(|f| format!(" ({f})")).unwrap_or_default()
 }

@@ -7,6 +7,7 @@
 //!   GMV/MV, GPC and PID, all in RST form ([`rst`]);
 //! - [`rst_runtime`]: one RST iteration per tick with limits and anti-windup;
 //! - [`indices`]: ISE, IAE, ISU, TVC and variances (eqs 33-36);
+//! - [`limits`]: the largest horizons, orders and delays the design accepts;
 //! - [`law`]: the scenario's law as processes and simulator step it ([`Controller`]);
 //! - [`process`]: the controller process's loop, its wake strategies and its edges.
 
@@ -16,6 +17,7 @@ pub mod error;
 pub mod ident;
 pub mod indices;
 pub mod law;
+pub mod limits;
 pub mod model;
 pub mod poly;
 pub mod process;

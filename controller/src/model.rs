@@ -25,11 +25,13 @@ impl Carma {
         Self::from_spec(&ModelSpec::default()).expect("the paper's model is valid")
     }
 
-    /// Validate a model spec: monic A and C, B not zero, d >= 1, C stable (the MVP of eq 11
-    /// divides by C, so a C with a root on or outside the unit circle is refused).
+    /// Validate a model spec: monic A and C, B not zero, d >= 1, orders and delay within
+    /// [`crate::limits`], C stable (the MVP of eq 11 divides by C, so a C with a root on or
+    /// outside the unit circle is refused).
     pub fn from_spec(spec: &ModelSpec) -> Result<Self, DesignError> {
         spec.validate("model")
             .map_err(|e| DesignError::new(e.to_string()))?;
+        crate::limits::check_model(spec.a.len(), spec.b.len(), spec.c.len(), spec.d)?;
         let c = Poly::new(spec.c.clone());
         let rho = c.spectral_radius();
         if rho >= 1.0 {

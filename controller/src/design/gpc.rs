@@ -13,6 +13,7 @@
 //! R = 1 + q^-1 Σ K_j Γ_j, S = Σ K_j F_j, T = [K_1 … K_Ny] on y_r(k+1 … k+Ny).
 
 use crate::DesignError;
+use crate::limits;
 use crate::model::Carma;
 use crate::poly::Poly;
 use crate::rst::{ReferenceForm, RstLaw};
@@ -20,7 +21,11 @@ use hil_common::scenario::LawKind;
 use nalgebra::{DMatrix, DVector};
 
 /// Design GPC with horizons `ny`, `nu` (<= ny) and weighting `lambda` >= 0.
+///
+/// Ny and Ny·Nu are bounded by [`limits::MAX_GPC_NY`] and [`limits::MAX_GPC_NY_NU`] (G is
+/// Ny×Nu), the model by [`limits::check_model`].
 pub fn design_gpc(model: &Carma, ny: usize, nu: usize, lambda: f64) -> Result<RstLaw, DesignError> {
+    limits::check_carma(model)?;
     if ny < model.d {
         return Err(DesignError::field(
             "controller.ny",
@@ -35,6 +40,7 @@ pub fn design_gpc(model: &Carma, ny: usize, nu: usize, lambda: f64) -> Result<Rs
             format!("must satisfy 1 <= Nu <= Ny = {ny}"),
         ));
     }
+    limits::check_gpc_horizons(ny, nu, false)?;
     if !model.incremental {
         return Err(DesignError::field(
             "model.incremental",

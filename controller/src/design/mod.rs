@@ -102,6 +102,9 @@ pub fn design(model: &Carma, spec: &ControllerSpec, ts: f64) -> Result<RstLaw, D
         LawKind::Gpc => {
             check_lambda(spec.lambda)?;
             let ny = need_ny("gpc")?;
+            if spec.nu.is_none() && ny >= model.d {
+                crate::limits::check_gpc_horizons(ny, ny, true)?;
+            }
             gpc::design_gpc(model, ny, spec.nu.unwrap_or(ny), spec.lambda)
         }
         LawKind::Pid => {

@@ -18,6 +18,7 @@
 
 use super::statespace::StateSpace;
 use crate::DesignError;
+use crate::limits;
 use crate::model::Carma;
 use crate::poly::Poly;
 use nalgebra::DVector;
@@ -91,8 +92,10 @@ fn flush_subnormals(v: &mut DVector<f64>) {
     }
 }
 
-/// Ny must be at least the delay d.
+/// Ny must be at least the delay d and at most [`limits::MAX_NY`]; the model's orders and
+/// delay within [`limits::check_model`].
 pub fn check_horizon(model: &Carma, ny: usize) -> Result<(), DesignError> {
+    limits::check_carma(model)?;
     if ny < model.d {
         return Err(DesignError::field(
             "controller.ny",
@@ -100,7 +103,7 @@ pub fn check_horizon(model: &Carma, ny: usize) -> Result<(), DesignError> {
             format!("the horizon must be >= the delay d = {}", model.d),
         ));
     }
-    Ok(())
+    limits::check_uhpc_horizon(ny)
 }
 
 /// Number of coefficients of R = HE + λC − q^-d FJ that are not analytically zero:

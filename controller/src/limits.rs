@@ -1,0 +1,144 @@
+//! Upper bounds on the sizes a user controls in the design path (horizons, model orders,
+//! delays, identification orders), so that every design and its analysis finishes in about
+//! a second and a few hundred MiB at most, and an out-of-range size is refused with an error
+//! naming the field, the value and the limit instead of aborting on an allocation or
+//! running for minutes.
+//!
+//! What each size costs (n: state dimension, max(deg ΔA, len B, deg C) <= order + 1):
+//!
+//! - UHPC/GMV/MV (`design::uhpc`): Ny matrix-vector products of size n, O(Ny·n²) time and a
+//!   few vectors of Ny coefficients (E, J, R as written); the analysis works on R with its
+//!   analytically-zero tail trimmed, whose length does not depend on Ny.
+//! - GPC (`design::gpc`): the Ny×Nu step-response matrix G and its transpose, GᵀG (Nu×Nu,
+//!   O(Ny·Nu²) time) and its Cholesky factor (O(Nu³)); the analysis evaluates the Ny preview
+//!   gains T on the 8,193 frequencies of its grid, O(Ny) per frequency.
+//! - The model: the roots of C and of the closed-loop characteristic polynomial (degree
+//!   about order + delay) are eigenvalues of companion matrices, O(degree³).
+//! - Identification (`ident`): θ has na + nb + 1 + nc parameters; ELS updates their
+//!   covariance matrix at every sample, O(params²) per sample.
+//!
+//! The times below are wall clock of the release `hil design` (design and analysis, 2 cores
+//! shared with other builds, load average about 6), the memory its peak resident set.
+
+use crate::DesignError;
+use crate::model::Carma;
+
+/// Largest output horizon Ny of UHPC, samples (`controller.ny`, `--ny`).
+///
+/// `hil design --law uhpc --ny 1000000 --lambda 1` takes 0.13 s and 52 MB on the paper's
+/// model, 0.4 to 0.9 s on 20th-order models ([`MAX_MODEL_ORDER`], d up to [`MAX_DELAY`]).
+pub const MAX_NY: usize = 1_000_000;
+
+/// Largest output horizon Ny of GPC, samples (`controller.ny`, `--ny`).
+///
+/// The analysis evaluates the Ny preview gains on every frequency of its grid:
+/// `hil design --law gpc --ny 20000 --nu 50 --lambda 1` takes 0.5 to 0.9 s and 45 MB.
+pub const MAX_GPC_NY: usize = 20_000;
+
+/// Largest Ny·Nu of GPC, entries of the step-response matrix G (`controller.nu`, `--nu`;
+/// Nu defaults to Ny). G and its transpose take 16 MB at the limit, GᵀG at most
+/// 8 MB (Nu <= 1000 since Nu <= Ny); `hil design --law gpc --ny 1000 --lambda 1`
+/// (Nu = Ny = 1000, O(Ny·Nu²) = 10^9) takes 0.2 to 0.4 s and 32 MB.
+pub const MAX_GPC_NY_NU: usize = 1_000_000;
+
+/// Largest order of each model polynomial (`model.a`, `model.b`, `model.c`: coefficients
+/// after the leading one; B's b_0 … b_nb count nb + 1), so at most `MAX_MODEL_ORDER + 1`
+/// coefficients each.
+pub const MAX_MODEL_ORDER: usize = 20;
+
+/// Largest model delay d, samples (`model.d`; identification `--d`). GMV/MV have Ny = d,
+/// and the degree of the closed loop, whose roots the analysis computes, grows with d.
+pub const MAX_DELAY: usize = 100;
+
+/// Largest identification order of each polynomial (`--na`, `--nb`, `--nc`).
+pub const MAX_IDENT_ORDER: usize = MAX_MODEL_ORDER;
+
+/// `field (flag) = value: at most limit`.
+fn too_large(
+    field: &str,
+    flag: Option<&'static str>,
+    value: impl ToString,
+    limit: impl ToString,
+    reason: impl Into<String>,
+) -> DesignError {
+    DesignError::TooLarge {
+        field: field.into(),
+        flag,
+        value: value.to_string(),
+        limit: limit.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// UHPC/GMV/MV horizon: Ny <= [`MAX_NY`].
+pub fn check_uhpc_horizon(ny: usize) -> Result<(), DesignError> {
+    if ny > MAX_NY {
+        return Err(too_large(
+            "controller.ny",
+            Some("--ny"),
+            ny,
+            MAX_NY,
+            "MAX_NY: the design takes O(Ny) time and memory; R's tail beyond the model's orders is zero for every Ny, so the law hardly changes at such horizons",
+        ));
+    }
+    Ok(())
+}
+
+/// GPC horizons: Ny <= [`MAX_GPC_NY`] and Ny·Nu <= [`MAX_GPC_NY_NU`]; `nu_defaulted` tells
+/// that Nu was not given and took the value of Ny.
+pub fn check_gpc_horizons(ny: usize, nu: usize, nu_defaulted: bool) -> Result<(), DesignError> {
+    if ny > MAX_GPC_NY {
+        return Err(too_large(
+            "controller.ny",
+            Some("--ny"),
+            ny,
+            MAX_GPC_NY,
+            "MAX_GPC_NY: GPC's preview gains have Ny coefficients, evaluated at every frequency of the analysis",
+        ));
+    }
+    let max_nu = MAX_GPC_NY_NU / ny.max(1);
+    if nu > max_nu {
+        let why = format!(
+            "MAX_GPC_NY_NU: GPC's matrix G is Ny×Nu and Ny·Nu must be <= {MAX_GPC_NY_NU}, so Nu <= {max_nu} for Ny = {ny}{}",
+            if nu_defaulted {
+                "; Nu defaults to Ny: give a smaller Nu"
+            } else {
+                ""
+            }
+        );
+        return Err(too_large("controller.nu", Some("--nu"), nu, max_nu, why));
+    }
+    Ok(())
+}
+
+/// Orders of A, B, C at most [`MAX_MODEL_ORDER`], the delay at most [`MAX_DELAY`].
+pub fn check_model(a_len: usize, b_len: usize, c_len: usize, d: usize) -> Result<(), DesignError> {
+    for (field, len) in [("model.a", a_len), ("model.b", b_len), ("model.c", c_len)] {
+        let order = len.saturating_sub(1);
+        if order > MAX_MODEL_ORDER {
+            return Err(too_large(
+                field,
+                None,
+                format!("order {order} ({len} coefficients)"),
+                format!("order {MAX_MODEL_ORDER}"),
+                "MAX_MODEL_ORDER: the design is O(Ny·order²) and the analysis finds the roots of polynomials of about that degree",
+            ));
+        }
+    }
+    if d > MAX_DELAY {
+        return Err(too_large(
+            "model.d",
+            None,
+            d,
+            MAX_DELAY,
+            "MAX_DELAY: GMV's horizon is the delay and the closed loop's degree grows with it",
+        ));
+    }
+    Ok(())
+}
+
+/// [`check_model`] on a built model (its fields are public, so a model need not come
+/// through `Carma::from_spec`).
+pub fn check_carma(model: &Carma) -> Result<(), DesignError> {
+    check_model(model.a.len(), model.b.len(), model.c.len(), model.d)
+}
