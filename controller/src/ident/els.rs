@@ -20,9 +20,14 @@ pub struct ElsOptions {
     pub forgetting: f64,
     /// Initial covariance P(0) = p0·I, p0 > 0.
     pub p0: f64,
-    /// Passes over the data (the C estimate improves with a second pass over short data).
+    /// Passes over the data (the C estimate improves with a second pass over short data);
+    /// 0 counts as 1, at most [`MAX_ELS_PASSES`].
     pub passes: usize,
 }
+
+/// Largest number of ELS passes over the data ([`ElsOptions::passes`]); each costs
+/// O(samples · params²).
+pub const MAX_ELS_PASSES: usize = 100;
 
 impl Default for ElsOptions {
     fn default() -> Self {
@@ -54,6 +59,13 @@ pub fn els(
             field: "p0",
             value: opt.p0.to_string(),
             reason: "must be > 0",
+        });
+    }
+    if opt.passes > MAX_ELS_PASSES {
+        return Err(IdentError::Invalid {
+            field: "passes",
+            value: opt.passes.to_string(),
+            reason: "at most MAX_ELS_PASSES = 100",
         });
     }
     let n = orders.n_params();

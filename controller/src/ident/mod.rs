@@ -30,13 +30,17 @@ pub struct Orders {
 }
 
 impl Orders {
-    /// Number of parameters θ = [a_1 … a_na, b_0 … b_nb, c_1 … c_nc].
+    /// Number of parameters θ = [a_1 … a_na, b_0 … b_nb, c_1 … c_nc] (saturating: orders
+    /// beyond [`check_orders`]' limits do not overflow before they are refused).
     pub fn n_params(&self) -> usize {
-        self.na + self.nb + 1 + self.nc
+        self.na
+            .saturating_add(self.nb)
+            .saturating_add(1)
+            .saturating_add(self.nc)
     }
-    /// Samples of history a regressor needs.
+    /// Samples of history a regressor needs (saturating, as [`Self::n_params`]).
     pub fn lag(&self) -> usize {
-        self.na.max(self.d + self.nb).max(self.nc)
+        self.na.max(self.d.saturating_add(self.nb)).max(self.nc)
     }
 }
 
@@ -77,6 +81,21 @@ pub enum IdentError {
         /// Variance of u.
         variance: f64,
     },
+    /// An order or the delay is larger than the identification accepts
+    /// ([`crate::limits::MAX_IDENT_ORDER`], [`crate::limits::MAX_DELAY`]).
+    #[error("field `{field}` ({flag}) = {value}: at most {limit} ({reason})")]
+    TooLarge {
+        /// Option name (`na`, `nb`, `nc`, `d`).
+        field: &'static str,
+        /// The command-line flag of `hil identify` that sets it.
+        flag: &'static str,
+        /// Its value.
+        value: usize,
+        /// The largest accepted value.
+        limit: usize,
+        /// Which limit and why.
+        reason: &'static str,
+    },
     /// The orders or options are out of range.
     #[error("field `{field}` = {value}: {reason}")]
     Invalid {
@@ -89,8 +108,40 @@ pub enum IdentError {
     },
 }
 
-/// Check data before any fit: equal lengths, finite, enough samples, a varying input.
+/// Orders at most [`crate::limits::MAX_IDENT_ORDER`] and the delay at most
+/// [`crate::limits::MAX_DELAY`], checked before anything is sized from them.
+pub fn check_orders(orders: Orders) -> Result<(), IdentError> {
+    use crate::limits::{MAX_DELAY, MAX_IDENT_ORDER};
+    const ORDER: &str = "MAX_IDENT_ORDER: ELS updates a covariance matrix of (na + nb + 1 + nc)² entries at every sample, and the design accepts models up to this order";
+    for (field, flag, value, limit, reason) in [
+        ("na", "--na", orders.na, MAX_IDENT_ORDER, ORDER),
+        ("nb", "--nb", orders.nb, MAX_IDENT_ORDER, ORDER),
+        ("nc", "--nc", orders.nc, MAX_IDENT_ORDER, ORDER),
+        (
+            "d",
+            "--d",
+            orders.d,
+            MAX_DELAY,
+            "MAX_DELAY: the design accepts delays up to this many samples",
+        ),
+    ] {
+        if value > limit {
+            return Err(IdentError::TooLarge {
+                field,
+                flag,
+                value,
+                limit,
+                reason,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Check data before any fit: orders within their limits ([`check_orders`]), equal
+/// lengths, finite, enough samples, a varying input.
 pub fn check_data(u: &[f64], y: &[f64], orders: Orders) -> Result<(), IdentError> {
+    check_orders(orders)?;
     if u.len() != y.len() {
         return Err(IdentError::LengthMismatch {
             u: u.len(),
