@@ -28,7 +28,7 @@ pub fn design_uhpc(
     check_lambda(lambda)?;
     let p = uhpc::predictor_state_space(model, ny)?;
     let r_full = uhpc::r_polynomial(&p, &model.c, lambda, model.d);
-    let r = r_full.trimmed(TRIM_REL_TOL);
+    let r = uhpc::r_applied(&r_full, model, TRIM_REL_TOL);
     if r.coeff(0).abs() < 1e-300 {
         return Err(DesignError::field(
             "controller.lambda",
@@ -102,6 +102,9 @@ pub fn design(model: &Carma, spec: &ControllerSpec, ts: f64) -> Result<RstLaw, D
         LawKind::Gpc => {
             check_lambda(spec.lambda)?;
             let ny = need_ny("gpc")?;
+            if spec.nu.is_none() && ny >= model.d {
+                crate::limits::check_gpc_horizons(ny, ny, true)?;
+            }
             gpc::design_gpc(model, ny, spec.nu.unwrap_or(ny), spec.lambda)
         }
         LawKind::Pid => {

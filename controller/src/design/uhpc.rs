@@ -18,6 +18,7 @@
 
 use super::statespace::StateSpace;
 use crate::DesignError;
+use crate::limits;
 use crate::model::Carma;
 use crate::poly::Poly;
 use nalgebra::DVector;
@@ -52,6 +53,7 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
     for _ in 1..ny {
         e.push(v[0]);
         ss.a.mul_to(&v, &mut tmp);
+        flush_subnormals(&mut tmp);
         std::mem::swap(&mut v, &mut tmp);
     }
     // Now v = 𝐀^{Ny−1}𝚪.
@@ -62,6 +64,7 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
     for _ in 0..ny - d {
         j.push(w[0]);
         ss.a.mul_to(&w, &mut tmp);
+        flush_subnormals(&mut tmp);
         std::mem::swap(&mut w, &mut tmp);
     }
     let h = Poly::new(w.iter().copied().collect::<Vec<_>>());
@@ -73,8 +76,26 @@ pub fn predictor_from(ss: &StateSpace, ny: usize, d: usize) -> Predictor {
     }
 }
 
-/// Ny must be at least the delay d.
+/// Set the subnormal entries of `v` (0 < |x| < 2.2·10^-308) to zero.
+///
+/// On a stable positional model 𝐀^i𝚪 and 𝐀^i𝐁 decay geometrically and, at long horizons,
+/// end in the subnormal range, where round-off can keep them alive for ever and every
+/// operation on them is about a hundred times slower (UHPC at Ny = 10^6 on a 20th-order
+/// model: seconds instead of a fraction of one). Such entries carry no digit of E, F, H or
+/// J relative to their leading coefficients (1 and b_0); only values that were already
+/// below 2.2·10^-308 change.
+fn flush_subnormals(v: &mut DVector<f64>) {
+    for x in v.iter_mut() {
+        if x.is_subnormal() {
+            *x = 0.0;
+        }
+    }
+}
+
+/// Ny must be at least the delay d and at most [`limits::MAX_NY`]; the model's orders and
+/// delay within [`limits::check_model`].
 pub fn check_horizon(model: &Carma, ny: usize) -> Result<(), DesignError> {
+    limits::check_carma(model)?;
     if ny < model.d {
         return Err(DesignError::field(
             "controller.ny",
@@ -82,7 +103,30 @@ pub fn check_horizon(model: &Carma, ny: usize) -> Result<(), DesignError> {
             format!("the horizon must be >= the delay d = {}", model.d),
         ));
     }
-    Ok(())
+    limits::check_uhpc_horizon(ny)
+}
+
+/// Number of coefficients of R = HE + λC − q^-d FJ that are not analytically zero:
+/// max(deg B + d, deg C + 1), whatever the horizon.
+///
+/// From eqs (6) and (8), q^-Ny F = C − A E and q^-(Ny−d) H = B − A J, so
+/// q^-(Ny−d) (HE − q^-d FJ) = (B − AJ) E − (C − AE) J = BE − CJ, i.e.
+/// HE − q^-d FJ = q^(Ny−d) (BE − CJ). As deg(BE) = deg B + Ny − 1 and
+/// deg(CJ) = deg C + Ny − d − 1, HE − q^-d FJ has degree at most
+/// max(deg B + d − 1, deg C − 1), and with λC R has degree at most max(deg B + d − 1, deg C).
+/// As written R has Ny + n − 1 coefficients: the others carry only the round-off of the
+/// cancellation in HE − q^-d FJ, which grows with Ny (with the terms it cancels).
+pub fn r_len(model: &Carma) -> usize {
+    let deg = |p: &Poly| p.normalized().degree();
+    (deg(&model.b) + model.d).max(deg(&model.c) + 1)
+}
+
+/// R as applied: R as written cut to [`r_len`] coefficients (its analytically-zero tail,
+/// dropped by structure so that no amount of round-off can keep it), then its trailing
+/// coefficients with `|r_i| <= rel_tol · max|r|` dropped as before.
+pub fn r_applied(r_full: &Poly, model: &Carma, rel_tol: f64) -> Poly {
+    let n = r_len(model).min(r_full.len());
+    Poly::new(&r_full.coeffs()[..n]).trimmed(rel_tol)
 }
 
 /// R = HE + λC − q^-d FJ as written (section 4), before trimming.
