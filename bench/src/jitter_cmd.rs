@@ -73,7 +73,16 @@ pub fn main(args: JitterArgs) -> anyhow::Result<ExitCode> {
     }
     // `measure` ticks on this thread: the real-time settings apply to it first, as a loop
     // process applies them before its loop (a shortfall is one warning line on stderr).
-    args.rt.apply("hil bench jitter", true)?;
+    // With --json, stdout holds the JSON object alone: the settings obtained go to stderr.
+    let rt = hil_common::rt::apply(&args.rt.settings()?, true)?;
+    for w in &rt.warnings {
+        eprintln!("hil bench jitter: warning: {w}");
+    }
+    if args.json {
+        eprintln!("hil bench jitter: rt: {rt}");
+    } else {
+        println!("hil bench jitter: rt: {rt}");
+    }
     let report = measure(&cfg);
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
