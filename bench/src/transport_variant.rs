@@ -31,6 +31,7 @@
 //! `update_connections` per receive or timeout handling: the floor the stack's own code is
 //! measured against.
 
+use std::error::Error;
 use std::fmt::Debug;
 use std::time::Duration;
 
@@ -45,7 +46,7 @@ use iceoryx2_cal::shm_allocator::bump_allocator::BumpAllocator;
 use iceoryx2_cal::shm_allocator::pool_allocator::PoolAllocator;
 
 use hil_common::services::StackNames;
-use hil_common::transport::TransportError;
+use hil_common::transport::{SourceError, TransportError};
 
 type Result<T> = std::result::Result<T, TransportError>;
 
@@ -121,10 +122,11 @@ impl<
     }
 }
 
-fn err(service: &str, what: &str, e: impl Debug) -> TransportError {
+fn err(service: &str, what: &str, e: impl Error + Send + Sync + 'static) -> TransportError {
     TransportError::Service {
         service: service.into(),
-        reason: format!("{what}: {e:?}"),
+        step: Some(what.into()),
+        source: e.into(),
     }
 }
 
@@ -155,7 +157,7 @@ impl<
             .map_err(|e| TransportError::Node {
                 stack: names.stack().into(),
                 role: role.into(),
-                reason: format!("{e:?}"),
+                source: e.into(),
             })?;
         let svc = |name: &str| ServiceName::new(name).map_err(|e| err(name, "service name", e));
         let out_svc = node
@@ -203,16 +205,20 @@ impl<
 
     /// Publish `value` zero-copy, then notify the other side.
     pub fn send(&self, value: Out) -> Result<()> {
-        let send_err = |e: &dyn Debug| TransportError::Send {
+        let send_err = |source: SourceError| TransportError::Send {
             service: "bare".into(),
-            reason: format!("{e:?}"),
+            step: None,
+            source,
         };
-        let sample = self.publisher.loan_uninit().map_err(|e| send_err(&e))?;
+        let sample = self
+            .publisher
+            .loan_uninit()
+            .map_err(|e| send_err(e.into()))?;
         sample
             .write_payload(value)
             .send()
-            .map_err(|e| send_err(&e))?;
-        self.notifier.notify().map_err(|e| send_err(&e))?;
+            .map_err(|e| send_err(e.into()))?;
+        self.notifier.notify().map_err(|e| send_err(e.into()))?;
         Ok(())
     }
 
@@ -223,7 +229,8 @@ impl<
             Ok(None) => Ok(None),
             Err(e) => Err(TransportError::Receive {
                 service: "bare".into(),
-                reason: format!("{e:?}"),
+                step: None,
+                source: e.into(),
             }),
         }
     }
@@ -247,8 +254,11 @@ impl<
     }
 }
 
-fn wait_err(e: impl Debug) -> TransportError {
-    TransportError::Wait(format!("{e:?}"))
+fn wait_err(e: impl Error + Send + Sync + 'static) -> TransportError {
+    TransportError::Wait {
+        step: None,
+        source: e.into(),
+    }
 }
 
 /// A WaitSet for a [`DefaultPort`] (signal handling disabled), as in the iceoryx2 notes'

@@ -3,9 +3,10 @@
 
 use std::fmt::Debug;
 
-use iceoryx2::node::NodeView;
+use iceoryx2::node::{NodeCleanupFailure, NodeView};
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use thiserror::Error;
 
 use super::{Result, Transport, TransportError, service_name};
 use crate::services::{Pattern, ServiceId, StackNames};
@@ -51,7 +52,7 @@ pub fn missing_services(names: &StackNames, services: &[ServiceId]) -> Result<Ve
         )
         .map_err(|e| TransportError::Query {
             service: full.clone(),
-            reason: format!("{e:?}"),
+            source: e,
         })?;
         if !exists {
             missing.push(full);
@@ -75,7 +76,16 @@ pub struct StaleCleanup {
     /// Dead nodes whose resources were removed.
     pub removed: Vec<NodeInfo>,
     /// Dead nodes whose resources could not be removed, with the reason.
-    pub failed: Vec<(NodeInfo, String)>,
+    pub failed: Vec<(NodeInfo, CleanupFailure)>,
+}
+
+/// Why the resources of a dead node could not be removed: iceoryx2's error, displayed in
+/// its debug form (e.g. `InsufficientPermissions`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[error("{source:?}")]
+pub struct CleanupFailure {
+    /// iceoryx2's error.
+    pub source: NodeCleanupFailure,
 }
 
 fn node_info<V: NodeView>(v: &V) -> NodeInfo {
@@ -102,7 +112,7 @@ pub fn alive_nodes(names: &StackNames) -> Result<Vec<NodeInfo>> {
     })
     .map_err(|e| TransportError::Nodes {
         stack: names.stack().into(),
-        reason: format!("{e:?}"),
+        source: e,
     })?;
     Ok(alive)
 }
@@ -116,14 +126,14 @@ pub fn remove_stale_nodes(names: &StackNames) -> Result<StaleCleanup> {
             let info = node_info(&v);
             match v.try_remove_stale_resources() {
                 Ok(()) => report.removed.push(info),
-                Err(e) => report.failed.push((info, format!("{e:?}"))),
+                Err(source) => report.failed.push((info, CleanupFailure { source })),
             }
         }
         CallbackProgression::Continue
     })
     .map_err(|e| TransportError::Nodes {
         stack: names.stack().into(),
-        reason: format!("{e:?}"),
+        source: e,
     })?;
     Ok(report)
 }

@@ -48,9 +48,10 @@ mod signals;
 mod waiting;
 
 pub use admin::{
-    NodeInfo, ReadyMark, StaleCleanup, alive_nodes, missing_services, remove_stale_nodes,
+    CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, missing_services,
+    remove_stale_nodes,
 };
-pub use error::TransportError;
+pub use error::{SourceError, TransportError};
 pub use ports::{EventListener, Receiver, Sender, Sequenced};
 pub use signals::ShutdownFlag;
 pub use waiting::{Armed, Waiter, Wake};
@@ -60,7 +61,8 @@ type Result<T> = std::result::Result<T, TransportError>;
 fn service_name(full: &str) -> Result<ServiceName> {
     ServiceName::new(full).map_err(|e| TransportError::Service {
         service: full.into(),
-        reason: format!("invalid service name: {e:?}"),
+        step: Some("invalid service name".into()),
+        source: e.into(),
     })
 }
 
@@ -88,18 +90,18 @@ impl Transport {
     /// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, defaulting to `Warn`.
     pub fn open(names: &StackNames, role: &str) -> Result<Self> {
         set_log_level_from_env_or(LogLevel::Warn);
-        let node_err = |reason: String| TransportError::Node {
+        let node_err = |source: SourceError| TransportError::Node {
             stack: names.stack().into(),
             role: role.into(),
-            reason,
+            source,
         };
-        let node_name = NodeName::new(role).map_err(|e| node_err(format!("{e:?}")))?;
+        let node_name = NodeName::new(role).map_err(|e| node_err(e.into()))?;
         let node = NodeBuilder::new()
             .name(&node_name)
             .config(&names.iceoryx_config())
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| node_err(format!("{e:?}")))?;
+            .map_err(|e| node_err(e.into()))?;
         Ok(Self {
             names: names.clone(),
             role: role.into(),
@@ -129,7 +131,8 @@ impl Transport {
             .open_or_create()
             .map_err(|e| TransportError::Service {
                 service: full.clone(),
-                reason: format!("{e:?}"),
+                step: None,
+                source: e.into(),
             })?;
         Ok((full, svc, qos))
     }
@@ -143,7 +146,8 @@ impl Transport {
             .open_or_create()
             .map_err(|e| TransportError::Service {
                 service: full.clone(),
-                reason: format!("{e:?}"),
+                step: None,
+                source: e.into(),
             })?;
         Ok((full, ev))
     }

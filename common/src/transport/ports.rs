@@ -14,7 +14,7 @@ use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
-use super::{Result, Transport, TransportError};
+use super::{Result, SourceError, Transport, TransportError};
 use crate::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
 use crate::services::ServiceId;
 
@@ -51,7 +51,7 @@ impl Transport {
             e => TransportError::Port {
                 service: service.clone(),
                 port: "publisher",
-                reason: format!("{e:?}"),
+                source: e.into(),
             },
         })?;
         let notifier = match event {
@@ -63,7 +63,7 @@ impl Transport {
                         .map_err(|e| TransportError::Port {
                             service: ev_name,
                             port: "notifier",
-                            reason: format!("{e:?}"),
+                            source: e.into(),
                         })?,
                 )
             }
@@ -93,7 +93,7 @@ impl Transport {
             e => TransportError::Port {
                 service: service.clone(),
                 port: "subscriber",
-                reason: format!("{e:?}"),
+                source: e.into(),
             },
         })?;
         let listener = match event {
@@ -106,7 +106,7 @@ impl Transport {
                         .map_err(|e| TransportError::Port {
                             service: ev_name.clone(),
                             port: "listener",
-                            reason: format!("{e:?}"),
+                            source: e.into(),
                         })?,
                     service: ev_name,
                 })
@@ -154,23 +154,24 @@ impl<T: Sequenced> Sender<T> {
     pub fn send(&mut self, mut value: T) -> Result<u64> {
         let seq = self.next_seq;
         value.set_seq(seq);
-        let err = |reason: String| TransportError::Send {
+        let err = |step: Option<&str>, source: SourceError| TransportError::Send {
             service: self.service.clone(),
-            reason,
+            step: step.map(String::from),
+            source,
         };
         let sample = self
             .publisher
             .loan_uninit()
-            .map_err(|e| err(format!("{e:?}")))?;
+            .map_err(|e| err(None, e.into()))?;
         sample
             .write_payload(value)
             .send()
-            .map_err(|e| err(format!("{e:?}")))?;
+            .map_err(|e| err(None, e.into()))?;
         self.next_seq += 1;
         if let Some(n) = &self.notifier {
             // A missed event deadline is reported but the notification is delivered; this
             // stack sets no deadline, so any error here is real.
-            n.notify().map_err(|e| err(format!("notify: {e:?}")))?;
+            n.notify().map_err(|e| err(Some("notify"), e.into()))?;
         }
         Ok(seq)
     }
@@ -182,7 +183,8 @@ impl<T: Sequenced> Sender<T> {
         if let Some(n) = &self.notifier {
             n.notify().map_err(|e| TransportError::Send {
                 service: self.service.clone(),
-                reason: format!("notify: {e:?}"),
+                step: Some("notify".into()),
+                source: e.into(),
             })?;
         }
         Ok(())
@@ -195,7 +197,8 @@ impl<T: Sequenced> Sender<T> {
             .update_connections()
             .map_err(|e| TransportError::Send {
                 service: self.service.clone(),
-                reason: format!("update_connections: {e:?}"),
+                step: Some("update_connections".into()),
+                source: e.into(),
             })
     }
 }
@@ -226,7 +229,8 @@ impl EventListener {
             .timed_wait(|_| {}, timeout)
             .map_err(|e| TransportError::Receive {
                 service: self.service.clone(),
-                reason: format!("{e:?}"),
+                step: None,
+                source: e.into(),
             })
     }
 
@@ -236,7 +240,8 @@ impl EventListener {
             .try_wait(|_| {})
             .map_err(|e| TransportError::Receive {
                 service: self.service.clone(),
-                reason: format!("{e:?}"),
+                step: None,
+                source: e.into(),
             })
     }
 }
@@ -274,7 +279,8 @@ impl<T: Sequenced> Receiver<T> {
             Ok(None) => Ok(None),
             Err(e) => Err(TransportError::Receive {
                 service: self.service.clone(),
-                reason: format!("{e:?}"),
+                step: None,
+                source: e.into(),
             }),
         }
     }
@@ -287,7 +293,8 @@ impl<T: Sequenced> Receiver<T> {
             .update_connections()
             .map_err(|e| TransportError::Receive {
                 service: self.service.clone(),
-                reason: format!("update_connections: {e:?}"),
+                step: Some("update_connections".into()),
+                source: e.into(),
             })?;
         let before = out.len();
         while let Some(v) = self.try_recv()? {

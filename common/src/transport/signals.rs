@@ -24,10 +24,7 @@ impl ShutdownFlag {
             last: Arc::new(AtomicI32::new(0)),
         };
         for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            let err = |e: std::io::Error| TransportError::Signal {
-                signal,
-                reason: e.to_string(),
-            };
+            let err = |e: std::io::Error| TransportError::Signal { signal, source: e };
             // Record which signal came first, then raise the flag (actions run in order).
             let last = Arc::clone(&flag.last);
             // SAFETY: the action is a single atomic store, which is async-signal-safe.

@@ -191,3 +191,34 @@ fn stale_resources_of_a_killed_process_are_removed() {
     }
     remove_domain(&n);
 }
+
+#[test]
+fn errors_keep_iceoryx2s_error_as_their_source() {
+    use iceoryx2::node::NodeListFailure;
+    use iceoryx2::port::notifier::NotifierNotifyError;
+    use std::error::Error;
+
+    let e = TransportError::Send {
+        service: "hil/s/sensor".into(),
+        step: Some("notify".into()),
+        source: NotifierNotifyError::MissedDeadline.into(),
+    };
+    assert_eq!(
+        e.to_string(),
+        "cannot send on `hil/s/sensor`: notify: MissedDeadline"
+    );
+    let source = e.source().expect("a source");
+    assert_eq!(
+        source.downcast_ref::<NotifierNotifyError>(),
+        Some(&NotifierNotifyError::MissedDeadline)
+    );
+    let e = TransportError::Nodes {
+        stack: "s".into(),
+        source: NodeListFailure::Interrupt,
+    };
+    assert_eq!(
+        e.to_string(),
+        "cannot list the iceoryx2 nodes of stack `s`: Interrupt"
+    );
+    assert!(e.source().unwrap().is::<NodeListFailure>());
+}

@@ -39,7 +39,10 @@ impl Waiter {
         let ws = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| TransportError::Wait(format!("{e:?}")))?;
+            .map_err(|e| TransportError::Wait {
+                step: None,
+                source: e.into(),
+            })?;
         Ok(Self { ws })
     }
 
@@ -49,11 +52,12 @@ impl Waiter {
         assert!(listeners.len() <= 64, "at most 64 listeners per waiter");
         let mut guards = Vec::with_capacity(listeners.len());
         for l in listeners {
-            guards.push(
-                self.ws
-                    .attach_notification(&l.listener)
-                    .map_err(|e| TransportError::Wait(format!("attach `{}`: {e:?}", l.service)))?,
-            );
+            guards.push(self.ws.attach_notification(&l.listener).map_err(|e| {
+                TransportError::Wait {
+                    step: Some(format!("attach `{}`", l.service)),
+                    source: e.into(),
+                }
+            })?);
         }
         Ok(Armed {
             ws: &self.ws,
@@ -108,7 +112,10 @@ impl Armed<'_, '_> {
                 },
                 timeout,
             )
-            .map_err(|e| TransportError::Wait(format!("{e:?}")))?;
+            .map_err(|e| TransportError::Wait {
+                step: None,
+                source: e.into(),
+            })?;
         if let Some(e) = drain_err {
             return Err(e);
         }
