@@ -4,15 +4,14 @@
 //! `hil/demo/sensor`, `hil/demo/sensor_event`, `hil/demo/command`, `hil/demo/command_event`,
 //! `hil/demo/setpoint`, `hil/demo/stats` and one readiness mark per process,
 //! `hil/demo/ready/<role>`. On top of the names, each stack gets its own iceoryx2 domain
-//! ([`StackNames::iceoryx_config`]): the `global.prefix` (all files in /dev/shm and the
-//! root path) and the root path are derived from the stack name, so two stacks on one
-//! host never see each other, even with identical service names.
+//! ([`StackNames::iceoryx_config`], built in `transport`, the module that names iceoryx2
+//! types): the `global.prefix` (all files in /dev/shm and the root path) and the root path
+//! are derived from the stack name, so two stacks on one host never see each other, even
+//! with identical service names.
 //!
 //! The QoS of every service is fixed here ([`Qos`]) and used by every process, because
 //! opening a service with other values than it was created with fails.
 
-use iceoryx2::config::Config;
-use iceoryx2::prelude::{FileName, Path, SemanticString};
 use thiserror::Error;
 
 /// Longest accepted stack name, characters.
@@ -264,25 +263,12 @@ impl StackNames {
     pub fn iox_root_path(&self) -> String {
         format!("{IOX_ROOT}/{}/", self.stack)
     }
-
-    /// The iceoryx2 configuration of this stack: defaults (no config file lookup) with the
-    /// stack's own prefix and root path. Every process and every helper of the stack uses it.
-    pub fn iceoryx_config(&self) -> Config {
-        let mut c = Config::default();
-        // The stack name is validated ([A-Za-z0-9_-], <= 48 chars), so both are valid names.
-        c.global.prefix = FileName::new(self.iox_prefix().as_bytes())
-            .expect("a validated stack name gives a valid iceoryx2 prefix");
-        c.global.set_root_path(
-            &Path::new(self.iox_root_path().as_bytes())
-                .expect("a validated stack name gives a valid iceoryx2 root path"),
-        );
-        c
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use iceoryx2::prelude::SemanticString;
 
     #[test]
     fn names_derive_from_the_stack() {

@@ -3,8 +3,9 @@
 //! Everything a process needs to talk to its stack goes through [`Transport`] (one node per
 //! process), typed [`Sender`]s (publisher + notifier: "send, then notify") and
 //! [`Receiver`]s (subscriber + listener), a [`Waiter`] that sleeps on one or more event
-//! listeners with a timeout, and the launcher's helpers [`missing_services`],
-//! [`alive_nodes`] and [`remove_stale_nodes`]. A later network link (Zenoh) implements the
+//! listeners with a timeout, the launcher's helpers [`missing_services`],
+//! [`alive_nodes`] and [`remove_stale_nodes`], and [`remove_domain`] for tests and
+//! benchmarks. A later network link (Zenoh) implements the
 //! same surface; nothing outside this module names an iceoryx2 type.
 //!
 //! # Signals
@@ -29,6 +30,8 @@
 //! - `waiting.rs`: [`Waiter`], [`Armed`] and [`Wake`];
 //! - `admin.rs`: readiness marks ([`ReadyMark`], [`missing_services`]) and the nodes of a
 //!   stack ([`alive_nodes`], [`remove_stale_nodes`]);
+//! - `domain.rs`: a stack's own iceoryx2 domain (`StackNames::iceoryx_config`,
+//!   [`remove_domain`]);
 //! - `signals.rs`: [`ShutdownFlag`];
 //! - `error.rs`: [`TransportError`].
 
@@ -42,6 +45,7 @@ use crate::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
 use crate::services::{Qos, ServiceId, StackNames};
 
 mod admin;
+mod domain;
 mod error;
 mod ports;
 mod signals;
@@ -51,6 +55,7 @@ pub use admin::{
     CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, missing_services,
     remove_stale_nodes,
 };
+pub use domain::remove_domain;
 pub use error::{SourceError, TransportError};
 pub use ports::{EventListener, Receiver, Sender, Sequenced};
 pub use signals::ShutdownFlag;

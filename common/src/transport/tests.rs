@@ -10,18 +10,6 @@ fn stack(test: &str) -> StackNames {
     StackNames::new(&format!("t{}_{test}", std::process::id())).unwrap()
 }
 
-/// Remove what a test stack leaves on the host (the /dev/shm node counter and the root path).
-fn remove_domain(n: &StackNames) {
-    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
-        for e in dir.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&n.iox_prefix()) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-    let _ = std::fs::remove_dir_all(n.iox_root_path());
-}
-
 fn sensor(k: u64, y: f64) -> SensorSample {
     SensorSample {
         k,
