@@ -21,6 +21,8 @@ use hil_common::histogram::LatencyHistogram;
 use hil_common::samples::{SensorSample, sensor_flags};
 use hil_common::services::StackNames;
 use hil_common::transport::Transport;
+// Re-exported for `scale`, which takes it from here.
+pub use hil_common::transport::remove_domain;
 use hil_plant::backend::PlantBackend;
 use hil_plant::emulator::Emulator;
 
@@ -199,21 +201,6 @@ impl Drop for Scratch {
         remove_domain(&self.names);
         let _ = std::fs::remove_dir_all(&self.dir);
     }
-}
-
-/// Remove the stack's iceoryx2 files: `/dev/shm/<prefix>*` and its root path.
-pub fn remove_domain(names: &StackNames) {
-    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
-        for e in dir.flatten() {
-            if e.file_name()
-                .to_string_lossy()
-                .starts_with(&names.iox_prefix())
-            {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-    let _ = std::fs::remove_dir_all(names.iox_root_path());
 }
 
 /// The pong child: its pid and the address it announced.

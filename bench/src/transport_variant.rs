@@ -354,17 +354,7 @@ where
 mod tests {
     use super::*;
     use hil_common::samples::{ActuatorCommand, SensorSample};
-
-    fn remove_domain(n: &StackNames) {
-        if let Ok(dir) = std::fs::read_dir("/dev/shm") {
-            for e in dir.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&n.iox_prefix()) {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-        let _ = std::fs::remove_dir_all(n.iox_root_path());
-    }
+    use hil_common::transport::remove_domain;
 
     fn round_trip<S: Service>(test: &str) {
         let n = StackNames::new(&format!("t{}_{test}", std::process::id())).unwrap();

@@ -110,18 +110,7 @@ impl SampleSource for StackSource {
 mod tests {
     use super::*;
     use hil_common::samples::{sensor_flags, stats_source};
-
-    /// Remove what a test stack leaves on the host (/dev/shm files and the root path).
-    fn remove_domain(n: &StackNames) {
-        if let Ok(dir) = std::fs::read_dir("/dev/shm") {
-            for e in dir.flatten() {
-                if e.file_name().to_string_lossy().starts_with(&n.iox_prefix()) {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-        let _ = std::fs::remove_dir_all(n.iox_root_path());
-    }
+    use hil_common::transport::remove_domain;
 
     #[test]
     fn every_service_reaches_the_monitor_in_order() {

@@ -72,16 +72,6 @@ impl Drop for StackDir {
         } else {
             let _ = std::fs::remove_dir_all(&self.dir);
         }
-        if let Ok(entries) = std::fs::read_dir("/dev/shm") {
-            for e in entries.flatten() {
-                if e.file_name()
-                    .to_string_lossy()
-                    .starts_with(&self.names.iox_prefix())
-                {
-                    let _ = std::fs::remove_file(e.path());
-                }
-            }
-        }
-        let _ = std::fs::remove_dir_all(self.names.iox_root_path());
+        hil_common::transport::remove_domain(&self.names);
     }
 }
