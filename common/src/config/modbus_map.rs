@@ -36,6 +36,8 @@
 //!
 //! Every error names the file, the field (`plant.modbus.u.kind`) and the value.
 
+use std::fmt::Display;
+
 use serde::{Deserialize, Serialize};
 
 use crate::config::error::ConfigError;
@@ -226,25 +228,29 @@ impl ModbusSpec {
 
     /// Check the map; `at` is the dotted path of the table (`plant.modbus`, or empty).
     pub fn validate(&self, origin: &str, at: &str) -> Result<(), ConfigError> {
-        let field = |name: &str| {
-            if at.is_empty() {
-                name.to_string()
-            } else {
-                format!("{at}.{name}")
-            }
-        };
-        let bad = |name: &str, value: String, why: &str| {
-            Err(ConfigError::invalid(origin, &field(name), value, why))
-        };
+        let table = Table { origin, at };
+        self.validate_link(&table)?;
+        self.validate_limits(&table)?;
+        for (name, s) in [("y", &self.y), ("u", &self.u)] {
+            s.validate(origin, &table.field(name))?;
+        }
+        self.validate_written_kinds(&table)?;
+        self.validate_raw_limits(&table)?;
+        self.validate_no_overlap(&table)
+    }
+
+    /// A device to reach (host, port 1..=65535) and positive link times, ms, the longest
+    /// backoff no shorter than the first.
+    fn validate_link(&self, table: &Table) -> Result<(), ConfigError> {
         if self.host.trim().is_empty() {
-            return bad(
+            return table.invalid(
                 "host",
                 format!("{:?}", self.host),
                 "must name the device (IP address or host name)",
             );
         }
         if self.port == 0 {
-            return bad("port", "0".into(), "must be a TCP port 1..=65535");
+            return table.invalid("port", 0, "must be a TCP port 1..=65535");
         }
         for (name, v) in [
             ("timeout_ms", self.timeout_ms),
@@ -252,59 +258,67 @@ impl ModbusSpec {
             ("backoff_max_ms", self.backoff_max_ms),
         ] {
             if !(v.is_finite() && v > 0.0) {
-                return bad(name, v.to_string(), "must be a positive number of ms");
+                return table.invalid(name, v, "must be a positive number of ms");
             }
         }
         if self.backoff_max_ms < self.backoff_initial_ms {
-            return bad(
+            return table.invalid(
                 "backoff_max_ms",
-                self.backoff_max_ms.to_string(),
+                self.backoff_max_ms,
                 &format!(
                     "must be >= backoff_initial_ms = {}",
                     self.backoff_initial_ms
                 ),
             );
         }
+        Ok(())
+    }
+
+    /// Finite actuator limits (engineering units of u), `u_min < u_max`.
+    fn validate_limits(&self, table: &Table) -> Result<(), ConfigError> {
         for (name, v) in [("u_min", self.u_min), ("u_max", self.u_max)] {
             if !v.is_finite() {
-                return bad(name, v.to_string(), "must be finite");
+                return table.invalid(name, v, "must be finite");
             }
         }
         if self.u_min >= self.u_max {
-            return bad(
+            return table.invalid(
                 "u_min",
-                self.u_min.to_string(),
+                self.u_min,
                 &format!("must be < u_max = {}", self.u_max),
             );
         }
-        for (name, s) in [("y", &self.y), ("u", &self.u)] {
-            validate_signal(s, &field(name), origin)?;
-        }
+        Ok(())
+    }
+
+    /// The actuator and the heartbeat are written: both must be holding registers.
+    fn validate_written_kinds(&self, table: &Table) -> Result<(), ConfigError> {
         if self.u.kind != RegisterKind::Holding {
-            return bad(
+            return table.invalid(
                 "u.kind",
                 format!("{:?}", self.u.kind.as_str()),
                 "the actuator is written: it must be a holding register (input registers are read-only)",
             );
         }
         match self.heartbeat.kind {
-            RegisterKind::Holding => {}
-            k => {
-                return bad(
-                    "heartbeat.kind",
-                    format!("{:?}", k.as_str()),
-                    "the heartbeat is written: it must be a holding register",
-                );
-            }
+            RegisterKind::Holding => Ok(()),
+            k => table.invalid(
+                "heartbeat.kind",
+                format!("{:?}", k.as_str()),
+                "the heartbeat is written: it must be a holding register",
+            ),
         }
-        // Both limits must be representable in u's raw type (after the inverse scaling).
+    }
+
+    /// Both limits must be representable in u's raw type (after the inverse scaling).
+    fn validate_raw_limits(&self, table: &Table) -> Result<(), ConfigError> {
         for (name, v) in [("u_min", self.u_min), ("u_max", self.u_max)] {
             let raw = self.u.to_raw(v);
             let (lo, hi) = self.u.data_type.raw_range();
             if !(lo..=hi).contains(&raw.round()) {
-                return bad(
+                return table.invalid(
                     name,
-                    v.to_string(),
+                    v,
                     &format!(
                         "is raw {raw} in u's register, outside the {} range [{lo}, {hi}]",
                         self.u.data_type.as_str()
@@ -312,7 +326,11 @@ impl ModbusSpec {
                 );
             }
         }
-        // No two signals may share a register of the same table.
+        Ok(())
+    }
+
+    /// No two signals may share a register of the same table.
+    fn validate_no_overlap(&self, table: &Table) -> Result<(), ConfigError> {
         let hb = u32::from(self.heartbeat.address);
         let spans = [
             ("y", self.y.kind, self.y.registers()),
@@ -324,9 +342,9 @@ impl ModbusSpec {
                 let (na, ka, ra) = &spans[i];
                 let (nb, kb, rb) = &spans[j];
                 if ka == kb && ra.start < rb.end && rb.start < ra.end {
-                    return bad(
+                    return table.invalid(
                         &format!("{nb}.address"),
-                        rb.start.to_string(),
+                        rb.start,
                         &format!(
                             "{nb} (registers {}..={}) overlaps {na} (registers {}..={}) in the {} table",
                             rb.start,
@@ -343,54 +361,80 @@ impl ModbusSpec {
     }
 }
 
-fn validate_signal(s: &SignalSpec, at: &str, origin: &str) -> Result<(), ConfigError> {
-    let bad = |name: &str, value: String, why: &str| {
+/// Where a map is: its file and the dotted path of its table (empty at the top level).
+struct Table<'a> {
+    origin: &'a str,
+    at: &'a str,
+}
+
+impl Table<'_> {
+    /// The dotted name of key `name` of this table.
+    fn field(&self, name: &str) -> String {
+        if self.at.is_empty() {
+            name.to_string()
+        } else {
+            format!("{}.{name}", self.at)
+        }
+    }
+
+    /// Refuse key `name` = `value` of this table: `reason` says what was expected.
+    fn invalid<T>(&self, name: &str, value: impl Display, reason: &str) -> Result<T, ConfigError> {
         Err(ConfigError::invalid(
-            origin,
-            &format!("{at}.{name}"),
-            value,
-            why,
+            self.origin,
+            &self.field(name),
+            value.to_string(),
+            reason,
         ))
-    };
-    if matches!(s.kind, RegisterKind::Coil | RegisterKind::DiscreteInput) {
-        return bad(
-            "kind",
-            format!("{:?}", s.kind.as_str()),
-            "a coil or discrete input holds one bit; an analog signal needs `input` or `holding` registers",
-        );
     }
-    if s.registers().end > 1 << 16 {
-        return bad(
-            "address",
-            s.address.to_string(),
-            &format!(
-                "a {} needs {} registers: the last one would be past 65535",
-                s.data_type.as_str(),
-                s.data_type.words()
-            ),
-        );
+}
+
+impl SignalSpec {
+    /// Check one analog signal (`y` or `u`) at dotted path `at`: a register kind of 16-bit
+    /// words, registers within the address space, a finite non-zero scale (engineering
+    /// units per raw unit), a finite offset (engineering units), and a word order only
+    /// where there are two words.
+    fn validate(&self, origin: &str, at: &str) -> Result<(), ConfigError> {
+        let table = Table { origin, at };
+        if matches!(self.kind, RegisterKind::Coil | RegisterKind::DiscreteInput) {
+            return table.invalid(
+                "kind",
+                format!("{:?}", self.kind.as_str()),
+                "a coil or discrete input holds one bit; an analog signal needs `input` or `holding` registers",
+            );
+        }
+        if self.registers().end > 1 << 16 {
+            return table.invalid(
+                "address",
+                self.address,
+                &format!(
+                    "a {} needs {} registers: the last one would be past 65535",
+                    self.data_type.as_str(),
+                    self.data_type.words()
+                ),
+            );
+        }
+        if !(self.scale.is_finite() && self.scale != 0.0) {
+            return table.invalid(
+                "scale",
+                self.scale,
+                "must be finite and non-zero (the command write divides by it)",
+            );
+        }
+        if !self.offset.is_finite() {
+            return table.invalid("offset", self.offset, "must be finite");
+        }
+        if self.data_type.words() == 1 && self.word_order != WordOrder::Big {
+            return table.invalid(
+                "word_order",
+                "\"little\"",
+                &format!(
+                    "a {} has one register: word order applies to 32-bit types",
+                    self.data_type.as_str()
+                ),
+            );
+        }
+        Ok(())
     }
-    if !(s.scale.is_finite() && s.scale != 0.0) {
-        return bad(
-            "scale",
-            s.scale.to_string(),
-            "must be finite and non-zero (the command write divides by it)",
-        );
-    }
-    if !s.offset.is_finite() {
-        return bad("offset", s.offset.to_string(), "must be finite");
-    }
-    if s.data_type.words() == 1 && s.word_order != WordOrder::Big {
-        return bad(
-            "word_order",
-            "\"little\"".into(),
-            &format!(
-                "a {} has one register: word order applies to 32-bit types",
-                s.data_type.as_str()
-            ),
-        );
-    }
-    Ok(())
 }
 
 #[cfg(test)]
