@@ -10,18 +10,6 @@ fn stack(test: &str) -> StackNames {
     StackNames::new(&format!("t{}_{test}", std::process::id())).unwrap()
 }
 
-/// Remove what a test stack leaves on the host (the /dev/shm node counter and the root path).
-fn remove_domain(n: &StackNames) {
-    if let Ok(dir) = std::fs::read_dir("/dev/shm") {
-        for e in dir.flatten() {
-            if e.file_name().to_string_lossy().starts_with(&n.iox_prefix()) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-    let _ = std::fs::remove_dir_all(n.iox_root_path());
-}
-
 fn sensor(k: u64, y: f64) -> SensorSample {
     SensorSample {
         k,
@@ -190,4 +178,35 @@ fn stale_resources_of_a_killed_process_are_removed() {
         let _tx = t.command_sender().unwrap();
     }
     remove_domain(&n);
+}
+
+#[test]
+fn errors_keep_iceoryx2s_error_as_their_source() {
+    use iceoryx2::node::NodeListFailure;
+    use iceoryx2::port::notifier::NotifierNotifyError;
+    use std::error::Error;
+
+    let e = TransportError::Send {
+        service: "hil/s/sensor".into(),
+        step: Some("notify".into()),
+        source: NotifierNotifyError::MissedDeadline.into(),
+    };
+    assert_eq!(
+        e.to_string(),
+        "cannot send on `hil/s/sensor`: notify: MissedDeadline"
+    );
+    let source = e.source().expect("a source");
+    assert_eq!(
+        source.downcast_ref::<NotifierNotifyError>(),
+        Some(&NotifierNotifyError::MissedDeadline)
+    );
+    let e = TransportError::Nodes {
+        stack: "s".into(),
+        source: NodeListFailure::Interrupt,
+    };
+    assert_eq!(
+        e.to_string(),
+        "cannot list the iceoryx2 nodes of stack `s`: Interrupt"
+    );
+    assert!(e.source().unwrap().is::<NodeListFailure>());
 }
