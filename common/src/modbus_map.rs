@@ -8,11 +8,11 @@
 //!
 //! ```toml
 //! host = "192.0.2.10"     # IP address or host name of the PLC / remote I/O
-//! port = 502
+//! port = 502              # optional, default 502 (the Modbus TCP port)
 //! unit_id = 1             # optional, default 1
-//! timeout_ms = 50         # one tick's whole exchange (connect included), ms
-//! backoff_initial_ms = 100    # first wait before a reconnect, ms (doubles each failure)
-//! backoff_max_ms = 5000       # longest wait between reconnects, ms
+//! timeout_ms = 50         # optional, default 50: one tick's whole exchange (connect included), ms
+//! backoff_initial_ms = 100    # optional, default 100: first wait before a reconnect, ms (doubles each failure)
+//! backoff_max_ms = 5000       # optional, default 5000: longest wait between reconnects, ms
 //! u_min = -2.0            # the actuator never receives less (engineering units of u)
 //! u_max = 8.0             # ... nor more
 //!
@@ -157,6 +157,28 @@ fn default_unit_id() -> u8 {
     1
 }
 
+/// Default `port`: 502, the registered Modbus TCP port.
+pub const DEFAULT_PORT: u16 = 502;
+/// Default `timeout_ms`: 50 ms for one tick's whole exchange with the device.
+pub const DEFAULT_TIMEOUT_MS: f64 = 50.0;
+/// Default `backoff_initial_ms`: 100 ms before the first reconnect attempt.
+pub const DEFAULT_BACKOFF_INITIAL_MS: f64 = 100.0;
+/// Default `backoff_max_ms`: 5000 ms at most between two reconnect attempts.
+pub const DEFAULT_BACKOFF_MAX_MS: f64 = 5000.0;
+
+fn default_port() -> u16 {
+    DEFAULT_PORT
+}
+fn default_timeout_ms() -> f64 {
+    DEFAULT_TIMEOUT_MS
+}
+fn default_backoff_initial_ms() -> f64 {
+    DEFAULT_BACKOFF_INITIAL_MS
+}
+fn default_backoff_max_ms() -> f64 {
+    DEFAULT_BACKOFF_MAX_MS
+}
+
 impl SignalSpec {
     /// Registers `[address, address + words)` it occupies.
     pub fn registers(&self) -> std::ops::Range<u32> {
@@ -192,16 +214,23 @@ pub struct HeartbeatSpec {
 pub struct ModbusSpec {
     /// IP address or host name of the device.
     pub host: String,
-    /// TCP port (502 is the standard one).
+    /// TCP port; optional, default 502 ([`DEFAULT_PORT`], the standard one).
+    #[serde(default = "default_port")]
     pub port: u16,
-    /// Unit identifier (slave id) in every request header.
+    /// Unit identifier (slave id) in every request header; optional, default 1.
     #[serde(default = "default_unit_id")]
     pub unit_id: u8,
-    /// Longest time one tick may spend on the device (connect, write, read, heartbeat), ms.
+    /// Longest time one tick may spend on the device (connect, write, read, heartbeat), ms;
+    /// optional, default 50 ms ([`DEFAULT_TIMEOUT_MS`]).
+    #[serde(default = "default_timeout_ms")]
     pub timeout_ms: f64,
-    /// Wait before the first reconnect attempt after a failure, ms; doubles per failure.
+    /// Wait before the first reconnect attempt after a failure, ms; doubles per failure;
+    /// optional, default 100 ms ([`DEFAULT_BACKOFF_INITIAL_MS`]).
+    #[serde(default = "default_backoff_initial_ms")]
     pub backoff_initial_ms: f64,
-    /// Longest wait between two reconnect attempts, ms.
+    /// Longest wait between two reconnect attempts, ms; optional, default 5000 ms
+    /// ([`DEFAULT_BACKOFF_MAX_MS`]).
+    #[serde(default = "default_backoff_max_ms")]
     pub backoff_max_ms: f64,
     /// Lowest command the actuator may receive, engineering units of u.
     pub u_min: f64,
@@ -260,7 +289,7 @@ impl ModbusSpec {
                 "backoff_max_ms",
                 self.backoff_max_ms.to_string(),
                 &format!(
-                    "must be >= backoff_initial_ms = {}",
+                    "must be >= backoff_initial_ms = {} (backoff_max_ms defaults to {DEFAULT_BACKOFF_MAX_MS} ms)",
                     self.backoff_initial_ms
                 ),
             );
@@ -441,6 +470,35 @@ address = 10
         assert_eq!(m.y.registers(), 0..2);
         assert_eq!(m.u.to_raw(1.5), 1500.0);
         assert_eq!(m.u.to_engineering(1500.0), 1.5);
+    }
+
+    #[test]
+    fn the_link_knobs_take_their_documented_defaults() {
+        let mut text = MAP.to_string();
+        for line in [
+            "port = 5020\n",
+            "timeout_ms = 20\n",
+            "backoff_initial_ms = 50\n",
+            "backoff_max_ms = 1000\n",
+        ] {
+            assert!(text.contains(line), "{line}");
+            text = text.replacen(line, "", 1);
+        }
+        let m = ModbusSpec::from_toml_str(&text, "map.toml").unwrap();
+        assert_eq!((m.port, m.unit_id), (502, 1));
+        assert_eq!(
+            (m.timeout_ms, m.backoff_initial_ms, m.backoff_max_ms),
+            (50.0, 100.0, 5000.0)
+        );
+        // A first wait longer than the default maximum names the default.
+        let e =
+            ModbusSpec::from_toml_str(&format!("backoff_initial_ms = 9000\n{text}"), "map.toml")
+                .unwrap_err()
+                .to_string();
+        assert!(
+            e.contains("`backoff_max_ms` = 5000") && e.contains("defaults to 5000 ms"),
+            "{e}"
+        );
     }
 
     #[test]
