@@ -165,6 +165,9 @@ pub const DEFAULT_TIMEOUT_MS: f64 = 50.0;
 pub const DEFAULT_BACKOFF_INITIAL_MS: f64 = 100.0;
 /// Default `backoff_max_ms`: 5000 ms at most between two reconnect attempts.
 pub const DEFAULT_BACKOFF_MAX_MS: f64 = 5000.0;
+/// Largest `timeout_ms`, `backoff_initial_ms` and `backoff_max_ms`: 86,400,000 ms (one
+/// day), so that every one converts to a `Duration` and adds to an `Instant`.
+pub const MAX_LINK_MS: f64 = 86_400_000.0;
 
 fn default_port() -> u16 {
     DEFAULT_PORT
@@ -282,6 +285,13 @@ impl ModbusSpec {
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(name, v.to_string(), "must be a positive number of ms");
+            }
+            if v > MAX_LINK_MS {
+                return bad(
+                    name,
+                    v.to_string(),
+                    &format!("at most {MAX_LINK_MS} ms (MAX_LINK_MS, one day)"),
+                );
             }
         }
         if self.backoff_max_ms < self.backoff_initial_ms {
@@ -539,6 +549,11 @@ address = 10
             &["`u.scale` = 0", "non-zero"],
         );
         refused("timeout_ms = 20", "timeout_ms = 0", &["`timeout_ms` = 0"]);
+        refused(
+            "backoff_max_ms = 1000",
+            "backoff_max_ms = 1e300",
+            &["`backoff_max_ms` = 1000000", "at most 86400000 ms"],
+        );
         refused(
             "backoff_max_ms = 1000",
             "backoff_max_ms = 10",

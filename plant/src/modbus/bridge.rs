@@ -36,6 +36,10 @@ pub enum BridgeError {
     /// The actuator limits admit no register value.
     #[error("plant.modbus: {0}")]
     Limits(#[from] Unrepresentable),
+    /// The map is invalid (a bridge built from a spec that did not come through a scenario's
+    /// or a map file's validation).
+    #[error("{0}")]
+    Invalid(#[from] hil_common::ConfigError),
     /// The I/O runtime could not start.
     #[error("cannot start the Modbus I/O runtime: {0}")]
     Runtime(#[from] std::io::Error),
@@ -69,7 +73,8 @@ impl ModbusPlant {
     }
 
     /// A bridge for `spec`: period `ts` (s), plausible y in `y_range`, `y0` reported until
-    /// the first good read, `u0` held if the first command is NaN.
+    /// the first good read, `u0` held if the first command is NaN. The spec is validated
+    /// first (`plant.modbus`), so that no value of it can panic the bridge.
     pub fn new(
         spec: ModbusSpec,
         ts: f64,
@@ -77,6 +82,7 @@ impl ModbusPlant {
         y0: f64,
         u0: f64,
     ) -> Result<Self, BridgeError> {
+        spec.validate("modbus map", "plant.modbus")?;
         let ms = |v: f64| Duration::from_secs_f64(v / 1e3);
         let link = Link::new(
             &spec.host,
