@@ -27,6 +27,7 @@ pub mod samples;
 pub mod scenario;
 pub mod seq;
 pub mod services;
+pub mod time_mode;
 pub mod trajectory;
 pub mod transport;
 pub mod utc;
