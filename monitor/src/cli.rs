@@ -2,6 +2,7 @@
 
 use crate::report::TimeMode;
 use clap::Parser;
+use hil_common::time_mode::{TimeModeArgs, TimeScaleError};
 use std::path::PathBuf;
 
 /// Records every sample of a running stack and writes trajectory.csv, samples.bin,
@@ -18,40 +19,19 @@ pub struct Args {
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// The stack runs Ts / N seconds per tick.
-    #[arg(long, value_name = "N", default_value_t = 1.0, value_parser = positive_scale)]
-    pub time_scale: f64,
-    /// The stack runs in lockstep (no clock).
-    #[arg(long, conflicts_with = "time_scale")]
-    pub lockstep: bool,
+    /// The stack's time mode: `--time-scale N` (Ts / N per tick) or `--lockstep`; real
+    /// time without either.
+    #[command(flatten)]
+    pub time: TimeModeArgs,
     /// The monitor's own real-time settings (normal priority by default).
     #[command(flatten)]
     pub rt: hil_common::rt::RtArgs,
 }
 
-fn positive_scale(s: &str) -> Result<f64, String> {
-    let v: f64 = s
-        .parse()
-        .map_err(|e| format!("`{s}` is not a number: {e}"))?;
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(format!(
-            "the time scale must be a finite number > 0, not `{s}`"
-        ))
-    }
-}
-
 impl Args {
     /// The time mode these flags select.
-    pub fn time_mode(&self) -> TimeMode {
-        if self.lockstep {
-            TimeMode::Lockstep
-        } else {
-            TimeMode::RealTime {
-                time_scale: self.time_scale,
-            }
-        }
+    pub fn time_mode(&self) -> Result<TimeMode, TimeScaleError> {
+        self.time.time_mode()
     }
 }
 
@@ -77,17 +57,14 @@ mod tests {
 
     #[test]
     fn time_flags() {
-        assert_eq!(
-            parse(&[]).unwrap().time_mode(),
-            TimeMode::RealTime { time_scale: 1.0 }
-        );
+        assert_eq!(parse(&[]).unwrap().time_mode(), Ok(TimeMode::Realtime));
         assert_eq!(
             parse(&["--time-scale", "300"]).unwrap().time_mode(),
-            TimeMode::RealTime { time_scale: 300.0 }
+            Ok(TimeMode::Scaled(300.0))
         );
         assert_eq!(
             parse(&["--lockstep"]).unwrap().time_mode(),
-            TimeMode::Lockstep
+            Ok(TimeMode::Lockstep)
         );
         assert!(parse(&["--lockstep", "--time-scale", "2"]).is_err());
         assert!(parse(&["--time-scale", "0"]).is_err());

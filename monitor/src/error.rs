@@ -39,6 +39,9 @@ pub enum MonitorError {
     /// The stack could not be reached over iceoryx2 (or its name is invalid).
     #[error("transport: {0}")]
     Transport(#[from] hil_common::transport::TransportError),
+    /// A time scale that cannot work.
+    #[error(transparent)]
+    TimeMode(#[from] hil_common::time_mode::TimeScaleError),
     /// A real-time setting was refused, or could not be obtained with `--rt-required`.
     #[error("real-time settings: {0}")]
     Rt(#[from] hil_common::rt::RtError),

@@ -213,7 +213,7 @@ mod tests {
         let meta = RunMeta {
             scenario: "synthetic".into(),
             law: "gpc".into(),
-            time_mode: TimeMode::RealTime { time_scale: 100.0 },
+            time_mode: TimeMode::Scaled(100.0),
             ts_s: 0.3,
             expected_samples: n,
             phi: PhiParams {

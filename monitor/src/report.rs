@@ -10,6 +10,8 @@ use hil_common::Scenario;
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
 use hil_common::rt::RtObtained;
 use hil_common::samples::{Setpoint, Stats};
+/// How the stack keeps time: the workspace's one [`TimeMode`], re-exported where it was.
+pub use hil_common::time_mode::TimeMode;
 use hil_controller::indices::PerformanceIndices;
 /// (λ, Ny, d) of φ; defined beside the indices, re-exported where it always was.
 pub use hil_controller::indices::PhiParams;
@@ -20,42 +22,6 @@ use std::time::SystemTime;
 
 /// The workspace's one UTC formatter, re-exported where it always was.
 pub use hil_common::utc::rfc3339_utc;
-
-/// How the stack keeps time.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case", tag = "mode")]
-pub enum TimeMode {
-    /// Ticks on CLOCK_MONOTONIC every Ts / `time_scale` seconds.
-    RealTime {
-        /// Speed-up factor (1 = the scenario's own period).
-        time_scale: f64,
-    },
-    /// No clock: the plant steps when the command for the previous tick has arrived.
-    Lockstep,
-}
-
-impl TimeMode {
-    /// `real-time` or `lockstep`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            TimeMode::RealTime { .. } => "real-time",
-            TimeMode::Lockstep => "lockstep",
-        }
-    }
-
-    /// The speed-up factor, if the stack keeps time.
-    pub fn time_scale(&self) -> Option<f64> {
-        match *self {
-            TimeMode::RealTime { time_scale } => Some(time_scale),
-            TimeMode::Lockstep => None,
-        }
-    }
-
-    /// Wall-clock period for a scenario period `ts_s`, s (`None` in lockstep).
-    pub fn period_s(&self, ts_s: f64) -> Option<f64> {
-        self.time_scale().map(|s| ts_s / s)
-    }
-}
 
 /// What the report says about the run besides the recorded data.
 #[derive(Debug, Clone, PartialEq)]
@@ -182,9 +148,9 @@ pub struct Report {
     pub scenario: String,
     /// Control law.
     pub law: String,
-    /// `real-time` or `lockstep`.
+    /// `real-time`, `scaled` or `lockstep` ([`TimeMode::name`]).
     pub time_mode: String,
-    /// Speed-up factor (null in lockstep).
+    /// Speed-up factor: 1 in real time, null in lockstep.
     pub time_scale: Option<f64>,
     /// Scenario sampling period Ts, s.
     pub ts_s: f64,
@@ -396,6 +362,13 @@ impl Report {
         serde_json::to_string_pretty(self)
     }
 
+    /// How the run kept time, for people: `real time (0.3 s period)`, `scaled ×300 (1 ms
+    /// period)`, `lockstep` ([`TimeMode::label`]); the name as written if it is none of those.
+    pub fn time_mode_label(&self) -> String {
+        TimeMode::from_name(&self.time_mode, self.time_scale)
+            .map_or_else(|| self.time_mode.clone(), |m| m.label(self.ts_s))
+    }
+
     /// One line for stdout.
     pub fn one_line(&self) -> String {
         let s2c = &self.latency.sensor_to_command_us.summary;
@@ -412,7 +385,7 @@ impl Report {
              ISE {:.6}, IAE {:.6}, end: {}",
             self.scenario,
             self.law,
-            self.time_mode,
+            self.time_mode_label(),
             self.samples,
             self.expected_samples,
             self.lost_samples,
@@ -444,7 +417,7 @@ impl Report {
         let _ = writeln!(m, "# Run report: {}\n", self.scenario);
         let _ = writeln!(m, "| run | |\n|---|---|");
         let _ = writeln!(m, "| law | {} |", self.law);
-        let _ = writeln!(m, "| time mode | {} |", self.time_mode);
+        let _ = writeln!(m, "| time mode | {} |", self.time_mode_label());
         if let Some(s) = self.time_scale {
             let _ = writeln!(m, "| time scale | {s} |");
         }
@@ -717,7 +690,7 @@ mod tests {
         RunMeta {
             scenario: "fig3".into(),
             law: "uhpc".into(),
-            time_mode: TimeMode::RealTime { time_scale: 30.0 },
+            time_mode: TimeMode::Scaled(30.0),
             ts_s: 0.3,
             expected_samples: 10,
             phi: PhiParams {
@@ -763,7 +736,7 @@ mod tests {
         assert!(v["diverged_at_s"].is_null());
         assert_eq!(v["scenario"], "fig3");
         assert_eq!(v["law"], "uhpc");
-        assert_eq!(v["time_mode"], "real-time");
+        assert_eq!(v["time_mode"], "scaled");
         assert_eq!(v["time_scale"], 30.0);
         assert!((v["period_s"].as_f64().unwrap() - 0.01).abs() < 1e-15);
         assert_eq!(v["end_reason"], "end-of-run");
@@ -831,12 +804,58 @@ mod tests {
     }
 
     #[test]
+    fn time_modes_are_named_and_labelled() {
+        let rec = Recorder::new(RecorderConfig::new(0.3, meta().phi));
+        let now = SystemTime::now();
+        for (mode, name, scale, label) in [
+            (
+                TimeMode::Realtime,
+                "real-time",
+                serde_json::json!(1.0),
+                "real time (0.3 s period)",
+            ),
+            (
+                TimeMode::Scaled(300.0),
+                "scaled",
+                serde_json::json!(300.0),
+                "scaled ×300 (1 ms period)",
+            ),
+            (
+                TimeMode::Lockstep,
+                "lockstep",
+                serde_json::Value::Null,
+                "lockstep",
+            ),
+        ] {
+            let mut m = meta();
+            m.time_mode = mode;
+            let r = Report::new(&m, &rec, EndReason::EndOfRun, None, now, now);
+            let v: serde_json::Value = serde_json::from_str(&r.to_json().unwrap()).unwrap();
+            assert_eq!(v["time_mode"], name);
+            assert_eq!(v["time_scale"], scale);
+            assert_eq!(r.time_mode_label(), label);
+            assert!(
+                r.to_markdown()
+                    .contains(&format!("| time mode | {label} |"))
+            );
+            assert!(
+                r.one_line().contains(&format!("(uhpc, {label})")),
+                "{}",
+                r.one_line()
+            );
+        }
+    }
+
+    #[test]
     fn markdown_has_the_tables() {
         let now = SystemTime::now();
         let md =
             Report::new(&meta(), &recorded(), EndReason::EndOfRun, None, now, now).to_markdown();
         for needle in [
             "# Run report: fig3",
+            "| time mode | scaled ×30 (10 ms period) |",
+            "| time scale | 30 |",
+            "| wall-clock period | 10 ms |",
             "| samples (complete rows) | 10 of 10 |",
             "| sensor to command | µs | 10 | 25.0 |",
             "| tick lateness | µs | 10 | 50.0 |",

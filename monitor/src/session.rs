@@ -134,7 +134,9 @@ impl Session {
         keep(self.write(files::REPORT_MD, report.to_markdown()));
         let title = format!(
             "{}: {} ({})",
-            self.meta.scenario, self.meta.law, report.time_mode
+            self.meta.scenario,
+            self.meta.law,
+            self.meta.time_mode.label(self.meta.ts_s)
         );
         keep(
             plot_trajectory(

@@ -36,7 +36,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     let scenario = Scenario::from_file(&args.scenario)?;
     let names = StackNames::new(&args.stack).map_err(TransportError::from)?;
     let phi = hil_controller::phi_params(&scenario);
-    let mode = args.time_mode();
+    let mode = args.time_mode()?;
     let mut meta = RunMeta::from_scenario(&scenario, mode, phi);
     meta.monitor_rt = Some(rt);
     let mut session = Session::create(&args.out, meta, RecorderConfig::new(scenario.ts, phi))?;
