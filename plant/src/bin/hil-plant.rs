@@ -19,6 +19,7 @@ use hil_common::Scenario;
 use hil_common::clock::MonotonicClock;
 use hil_common::scenario::PlantKind;
 use hil_common::services::StackNames;
+use hil_common::time_mode::{TimeModeArgs, TimeScaleError};
 use hil_common::transport::{ShutdownFlag, Transport};
 use hil_plant::Emulator;
 use hil_plant::modbus::ModbusPlant;
@@ -41,12 +42,9 @@ struct Args {
     /// Stack name (services hil/NAME/*).
     #[arg(long)]
     stack: String,
-    /// Run N times faster than real time (the period is ts / N; 300 gives 1 ms at 0.3 s).
-    #[arg(long, conflicts_with = "lockstep")]
-    time_scale: Option<f64>,
-    /// No clock: tick k+1 as soon as the command of tick k arrived.
-    #[arg(long)]
-    lockstep: bool,
+    /// `--time-scale N` (the period is ts / N) or `--lockstep`; real time without either.
+    #[command(flatten)]
+    time: TimeModeArgs,
     /// Guard before each tick, µs: a command must arrive by t_{k+1} − guard to be applied
     /// at t_{k+1}. Default: a tenth of the period.
     #[arg(long)]
@@ -67,14 +65,13 @@ struct Args {
 }
 
 impl Args {
-    fn timing_flags(&self) -> TimingFlags {
-        TimingFlags {
-            lockstep: self.lockstep,
+    fn timing_flags(&self) -> Result<TimingFlags, TimeScaleError> {
+        Ok(TimingFlags {
+            time: self.time.time_mode()?,
             lockstep_timeout_s: self.lockstep_timeout_s,
-            time_scale: self.time_scale,
             guard_us: self.guard_us,
             spin_us: self.spin_us,
-        }
+        })
     }
 }
 
@@ -82,7 +79,7 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     args.rt.apply("hil-plant", true)?;
     let sc = Scenario::from_file(&args.scenario)?;
     let overrun = sc.plant.overrun_policy();
-    let timing = args.timing_flags().resolve(sc.ts, overrun)?;
+    let timing = args.timing_flags()?.resolve(sc.ts, overrun)?;
     match sc.plant.kind {
         PlantKind::Modbus => {
             let spec = sc

@@ -3,18 +3,17 @@
 use hil_common::clock::{NS_PER_S, scaled_period_ns};
 use hil_common::modbus_map::ModbusSpec;
 use hil_common::scenario::OverrunPolicy;
+use hil_common::time_mode::{TimeMode, TimeScaleError, check_time_scale};
 
 use super::schedule::{Clocked, Timing, start_lead_ns};
 
 /// The timing flags of `hil-plant`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimingFlags {
-    /// `--lockstep`.
-    pub lockstep: bool,
+    /// `--time-scale N` or `--lockstep` (neither: real time).
+    pub time: TimeMode,
     /// `--lockstep-timeout-s`, seconds.
     pub lockstep_timeout_s: f64,
-    /// `--time-scale` (none: real time).
-    pub time_scale: Option<f64>,
     /// `--guard-us` (none: a tenth of the period), µs.
     pub guard_us: Option<u64>,
     /// `--spin-us`, µs.
@@ -34,6 +33,9 @@ pub enum TimingError {
         /// What it must be.
         limit: String,
     },
+    /// The time scale is not finite and > 0.
+    #[error(transparent)]
+    TimeScale(#[from] TimeScaleError),
     /// A Modbus device keeps its own time.
     #[error(
         "a Modbus plant runs on the device's own clock: run it in real time or with \\
@@ -66,23 +68,11 @@ fn flag(flag: &'static str, value: impl ToString, limit: impl ToString) -> Timin
 impl TimingFlags {
     /// The loop's timing for a plant sampled every `period_s` seconds with `overrun`.
     pub fn resolve(&self, period_s: f64, overrun: OverrunPolicy) -> Result<Timing, TimingError> {
-        if self.lockstep {
-            let t = self.lockstep_timeout_s;
-            if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
-                return Err(flag(
-                    "lockstep-timeout-s",
-                    t,
-                    "must be a positive number of seconds, at most 86400",
-                ));
-            }
-            return Ok(Timing::Lockstep {
-                timeout_ns: (t * NS_PER_S as f64) as u64,
-            });
-        }
-        let scale = self.time_scale.unwrap_or(1.0);
-        if !(scale.is_finite() && scale > 0.0) {
-            return Err(flag("time-scale", scale, "must be a finite number > 0"));
-        }
+        let scale = match self.time {
+            TimeMode::Realtime => 1.0,
+            TimeMode::Scaled(n) => check_time_scale("--time-scale", n)?,
+            TimeMode::Lockstep => return self.lockstep(),
+        };
         let period_ns = scaled_period_ns(period_s, scale);
         if period_ns < 10_000 {
             return Err(flag(
@@ -125,6 +115,21 @@ impl TimingFlags {
             overrun,
         }))
     }
+
+    /// Lockstep: only the timeout to check.
+    fn lockstep(&self) -> Result<Timing, TimingError> {
+        let t = self.lockstep_timeout_s;
+        if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
+            return Err(flag(
+                "lockstep-timeout-s",
+                t,
+                "must be a positive number of seconds, at most 86400",
+            ));
+        }
+        Ok(Timing::Lockstep {
+            timeout_ns: (t * NS_PER_S as f64) as u64,
+        })
+    }
 }
 
 /// A device keeps its own time: no lockstep, and the two exchanges of a tick (the command
@@ -153,9 +158,8 @@ mod tests {
 
     fn flags() -> TimingFlags {
         TimingFlags {
-            lockstep: false,
+            time: TimeMode::Scaled(300.0),
             lockstep_timeout_s: 10.0,
-            time_scale: Some(300.0),
             guard_us: None,
             spin_us: 0,
         }
@@ -178,11 +182,11 @@ mod tests {
     fn bad_flags_name_the_flag_and_the_limit() {
         let bad = [
             TimingFlags {
-                time_scale: Some(0.0),
+                time: TimeMode::Scaled(0.0),
                 ..flags()
             },
             TimingFlags {
-                time_scale: Some(1e9),
+                time: TimeMode::Scaled(1e9),
                 ..flags()
             },
             TimingFlags {
@@ -198,7 +202,7 @@ mod tests {
                 ..flags()
             },
             TimingFlags {
-                lockstep: true,
+                time: TimeMode::Lockstep,
                 lockstep_timeout_s: -1.0,
                 ..flags()
             },
