@@ -69,15 +69,16 @@ pub struct Args {
     /// launch file. The runs go to OUT/estimation and OUT/validation.
     #[arg(long)]
     pub live: bool,
-    /// Live experiments: run N times faster than real time (not for hardware).
-    #[arg(long)]
-    pub time_scale: Option<f64>,
     /// Live experiments: stack name.
     #[arg(long, default_value = "identify")]
     pub stack: String,
     /// Output directory: model.toml, identify.json, identify.md, fit.svg.
     #[arg(long)]
     pub out: PathBuf,
+    /// Time mode of the live experiments (a scale or lockstep: not for hardware); last,
+    /// because its help heading also heads the arguments after it.
+    #[command(flatten, next_help_heading = "Time mode of the live experiments")]
+    pub time: hil_common::time_mode::TimeModeArgs,
 }
 
 /// Load recorded u, y from a `trajectory.csv` or a `samples.bin`.
@@ -155,8 +156,7 @@ fn live_experiments(
         let dir = a.out.join(name);
         let code = super::run::main(super::run::Args {
             file,
-            time_scale: a.time_scale,
-            lockstep: false,
+            time: a.time,
             out: Some(dir.clone()),
             stack: Some(a.stack.clone()),
             rt: Default::default(),

@@ -24,9 +24,10 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use hil_common::Scenario;
-use hil_common::launchfile::{LaunchFile, TimeMode, looks_like_launch_file};
+use hil_common::launchfile::{self, LaunchFile, looks_like_launch_file};
 use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
+use hil_common::time_mode::{TimeMode, TimeModeArgs};
 use hil_common::transport::{ShutdownFlag, alive_nodes, remove_stale_nodes};
 
 use crate::supervise;
@@ -40,12 +41,9 @@ pub const DEFAULT_STACK: &str = "hil";
 pub struct Args {
     /// Launch file, or a bare scenario file (TOML).
     pub file: PathBuf,
-    /// Run N times faster than real time (the period is ts / N).
-    #[arg(long, conflicts_with = "lockstep")]
-    pub time_scale: Option<f64>,
-    /// No clock: the plant ticks as soon as the controller answered.
-    #[arg(long)]
-    pub lockstep: bool,
+    /// Time mode (overrides the launch file's `[time]`).
+    #[command(flatten)]
+    pub time: TimeModeArgs,
     /// Run directory (default: runs/<date-time>-<pid>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -73,16 +71,32 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
         StackNames::new(stack).with_context(|| "--stack".to_string())?;
         launch.stack = stack.clone();
     }
-    if let Some(n) = args.time_scale {
-        launch.time = TimeMode::scaled(n, "command line", "--time-scale")?;
-    }
-    if args.lockstep {
-        launch.time = TimeMode::Lockstep;
+    if let Some(mode) = args.time.chosen()? {
+        launch.time = to_launch_time(mode);
     }
     launch
         .resolve_rt(&args.rt.to_table())
         .map_err(|e| anyhow::anyhow!("real-time settings: {e}"))?;
     Ok((launch, is_launch))
+}
+
+/// `hil_common::launchfile::TimeMode` is still its own type, with the same three modes,
+/// until it becomes a re-export of `hil_common::time_mode::TimeMode`; meanwhile these two
+/// convert (and go once it is one type).
+fn to_launch_time(m: TimeMode) -> launchfile::TimeMode {
+    match m {
+        TimeMode::Realtime => launchfile::TimeMode::Realtime,
+        TimeMode::Scaled(n) => launchfile::TimeMode::Scaled(n),
+        TimeMode::Lockstep => launchfile::TimeMode::Lockstep,
+    }
+}
+
+fn from_launch_time(m: launchfile::TimeMode) -> TimeMode {
+    match m {
+        launchfile::TimeMode::Realtime => TimeMode::Realtime,
+        launchfile::TimeMode::Scaled(n) => TimeMode::Scaled(n),
+        launchfile::TimeMode::Lockstep => TimeMode::Lockstep,
+    }
 }
 
 /// Entry point of `hil run`.
@@ -138,9 +152,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     println!(
-        "hil run: stack `{}`, {:?}, run directory {}",
+        "hil run: stack `{}`, {}, run directory {}",
         names.stack(),
-        launch.time,
+        from_launch_time(launch.time).label(sc.ts),
         dir.display()
     );
     for p in &launch.processes {

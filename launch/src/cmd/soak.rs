@@ -16,6 +16,7 @@
 use anyhow::{Context, Result, bail};
 use hil_common::Scenario;
 use hil_common::duration::parse_duration;
+use hil_common::time_mode::{TimeModeArgs, check_time_scale, parse_time_scale};
 use hil_common::utc::UtcDateTime;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -35,7 +36,7 @@ pub struct Args {
     #[arg(long, value_parser = parse_duration)]
     pub duration: Duration,
     /// Run N times faster than real time (300 gives 1 ms at Ts = 0.3 s).
-    #[arg(long, default_value_t = 300.0)]
+    #[arg(long, value_name = "N", default_value_t = 300.0, value_parser = parse_time_scale)]
     pub time_scale: f64,
     /// Stack name.
     #[arg(long, default_value = "soak")]
@@ -191,12 +192,7 @@ pub fn summarize(samples: &[ResourceSample], warmup_s: f64) -> Vec<ProcessResour
 
 /// Entry point of `hil soak`.
 pub fn main(args: Args) -> Result<ExitCode> {
-    if !(args.time_scale.is_finite() && args.time_scale > 0.0) {
-        bail!(
-            "command line: field `--time-scale` = {}: must be a number > 0",
-            args.time_scale
-        );
-    }
+    check_time_scale("--time-scale", args.time_scale)?;
     if !(args.every.is_finite() && args.every > 0.0) {
         bail!(
             "command line: field `--every` = {}: must be a number of seconds > 0",
@@ -235,8 +231,10 @@ pub fn main(args: Args) -> Result<ExitCode> {
     };
     let code = super::run::main(super::run::Args {
         file: soak_scenario,
-        time_scale: Some(args.time_scale),
-        lockstep: false,
+        time: TimeModeArgs {
+            time_scale: Some(args.time_scale),
+            lockstep: false,
+        },
         out: Some(dir.clone()),
         stack: Some(args.stack.clone()),
         rt: args.rt.clone(),
