@@ -25,6 +25,7 @@ pub mod rt;
 pub mod samples;
 pub mod seq;
 pub mod services;
+pub mod time_mode;
 pub mod trajectory;
 pub mod transport;
 pub mod utc;

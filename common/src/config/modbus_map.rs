@@ -293,9 +293,9 @@ impl ModbusSpec {
                 return table.invalid(name, v, "must be a positive number of ms");
             }
             if v > MAX_LINK_MS {
-                return bad(
+                return table.invalid(
                     name,
-                    v.to_string(),
+                    v,
                     &format!("at most {MAX_LINK_MS} ms (MAX_LINK_MS, one day)"),
                 );
             }

@@ -25,9 +25,10 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use hil_common::Scenario;
-use hil_common::launchfile::{LaunchFile, TimeMode, looks_like_launch_file};
+use hil_common::launchfile::{LaunchFile, looks_like_launch_file};
 use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
+use hil_common::time_mode::{TimeMode, TimeModeArgs};
 use hil_common::transport::{ShutdownFlag, alive_nodes, remove_stale_nodes};
 
 use crate::supervise;
@@ -41,12 +42,9 @@ pub const DEFAULT_STACK: &str = "hil";
 pub struct Args {
     /// Launch file, or a bare scenario file (TOML).
     pub file: PathBuf,
-    /// Run N times faster than real time (the period is ts / N).
-    #[arg(long, conflicts_with = "lockstep")]
-    pub time_scale: Option<f64>,
-    /// No clock: the plant ticks as soon as the controller answered.
-    #[arg(long)]
-    pub lockstep: bool,
+    /// Time mode (overrides the launch file's `[time]`).
+    #[command(flatten)]
+    pub time: TimeModeArgs,
     /// Run directory (default: runs/<date-time>-<pid>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -78,11 +76,8 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
         StackNames::new(stack).with_context(|| "--stack".to_string())?;
         launch.stack = stack.clone();
     }
-    if let Some(n) = args.time_scale {
-        launch.time = TimeMode::scaled(n, "command line", "--time-scale")?;
-    }
-    if args.lockstep {
-        launch.time = TimeMode::Lockstep;
+    if let Some(mode) = args.time.chosen()? {
+        launch.time = mode;
     }
     launch
         .resolve_rt(&args.rt.to_table())
@@ -143,9 +138,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     println!(
-        "hil run: stack `{}`, {:?}, run directory {}",
+        "hil run: stack `{}`, {}, run directory {}",
         names.stack(),
-        launch.time,
+        launch.time.label(sc.ts),
         dir.display()
     );
     for p in &launch.processes {

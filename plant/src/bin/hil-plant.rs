@@ -19,6 +19,7 @@ use hil_common::Scenario;
 use hil_common::clock::MonotonicClock;
 use hil_common::scenario::PlantKind;
 use hil_common::services::StackNames;
+use hil_common::time_mode::{TimeModeArgs, TimeScaleError};
 use hil_common::transport::{ShutdownFlag, Transport};
 use hil_plant::Emulator;
 use hil_plant::modbus::ModbusPlant;
@@ -41,9 +42,20 @@ struct Args {
     /// Stack name (services hil/NAME/*).
     #[arg(long)]
     stack: String,
-    /// The clock: real time, scaled or lockstep; the guard; the spin.
+    /// `--time-scale N` (the period is ts / N) or `--lockstep`; real time without either.
     #[command(flatten)]
-    timing: TimingFlags,
+    time: TimeModeArgs,
+    /// Guard before each tick, µs: a command must arrive by t_{k+1} − guard to be applied
+    /// at t_{k+1}. Default: a tenth of the period.
+    #[arg(long)]
+    guard_us: Option<u64>,
+    /// Lockstep only: give up when no command arrives for this long, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    lockstep_timeout_s: f64,
+    /// Sleep until this long before each tick, then spin to the exact instant, µs (0: sleep
+    /// to the tick; the wake-up latency of an idle CPU then adds to the tick lateness).
+    #[arg(long, default_value_t = 0)]
+    spin_us: u64,
     /// Directory for the backend's exit report (`modbus.json` for a Modbus plant).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -52,11 +64,22 @@ struct Args {
     rt: hil_common::rt::RtArgs,
 }
 
+impl Args {
+    fn timing_flags(&self) -> Result<TimingFlags, TimeScaleError> {
+        Ok(TimingFlags {
+            time: self.time.time_mode()?,
+            lockstep_timeout_s: self.lockstep_timeout_s,
+            guard_us: self.guard_us,
+            spin_us: self.spin_us,
+        })
+    }
+}
+
 fn run(args: Args) -> anyhow::Result<ExitCode> {
     args.rt.apply("hil-plant", true)?;
     let sc = Scenario::from_file(&args.scenario)?;
     let overrun = sc.plant.overrun_policy();
-    let timing = args.timing.resolve(sc.ts, overrun)?;
+    let timing = args.timing_flags()?.resolve(sc.ts, overrun)?;
     match sc.plant.kind {
         PlantKind::Modbus => {
             let spec = sc
@@ -101,8 +124,23 @@ fn run_with<P: ProcessBackend>(
     // controller's command publisher, before the clock starts.
     sensor.notify()?;
     commands.drain_into(&mut Vec::new())?;
-    let stack = names.stack();
-    println!("hil-plant: stack `{stack}`, {} ticks, {timing}", sc.samples);
+    match timing {
+        Timing::Clocked(c) => println!(
+            "hil-plant: stack `{}`, {} ticks, period {} µs, guard {} µs, overrun {}",
+            names.stack(),
+            sc.samples,
+            c.period_ns / 1_000,
+            c.guard_ns / 1_000,
+            c.overrun.as_str()
+        ),
+        Timing::Lockstep { .. } => {
+            println!(
+                "hil-plant: stack `{}`, {} ticks, lockstep",
+                names.stack(),
+                sc.samples
+            )
+        }
+    }
     let listener = commands
         .listener()
         .context("the command receiver has a listener")?;

@@ -3,28 +3,20 @@
 use hil_common::clock::{NS_PER_S, scaled_period_ns};
 use hil_common::modbus_map::ModbusSpec;
 use hil_common::scenario::OverrunPolicy;
+use hil_common::time_mode::{TimeMode, TimeScaleError, check_time_scale};
 
 use super::schedule::{Clocked, Timing, start_lead_ns};
 
-/// The timing flags of `hil-plant` (flattened into its arguments).
-#[derive(Debug, Clone, Copy, PartialEq, clap::Args)]
+/// The timing flags of `hil-plant`.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TimingFlags {
-    /// No clock: tick k+1 as soon as the command of tick k arrived.
-    #[arg(long)]
-    pub lockstep: bool,
-    /// Lockstep only: give up when no command arrives for this long, seconds.
-    #[arg(long, default_value_t = 10.0)]
+    /// `--time-scale N` or `--lockstep` (neither: real time).
+    pub time: TimeMode,
+    /// `--lockstep-timeout-s`, seconds.
     pub lockstep_timeout_s: f64,
-    /// Run N times faster than real time (the period is ts / N; 300 gives 1 ms at 0.3 s).
-    #[arg(long, conflicts_with = "lockstep")]
-    pub time_scale: Option<f64>,
-    /// Guard before each tick, µs: a command must arrive by t_{k+1} − guard to be applied
-    /// at t_{k+1}. Default: a tenth of the period.
-    #[arg(long)]
+    /// `--guard-us` (none: a tenth of the period), µs.
     pub guard_us: Option<u64>,
-    /// Sleep until this long before each tick, then spin to the exact instant, µs (0: sleep
-    /// to the tick; the wake-up latency of an idle CPU then adds to the tick lateness).
-    #[arg(long, default_value_t = 0)]
+    /// `--spin-us`, µs.
     pub spin_us: u64,
 }
 
@@ -41,6 +33,9 @@ pub enum TimingError {
         /// What it must be.
         limit: String,
     },
+    /// The time scale is not finite and > 0.
+    #[error(transparent)]
+    TimeScale(#[from] TimeScaleError),
     /// A Modbus device keeps its own time.
     #[error(
         "a Modbus plant runs on the device's own clock: run it in real time or with \\
@@ -73,23 +68,11 @@ fn flag(flag: &'static str, value: impl ToString, limit: impl ToString) -> Timin
 impl TimingFlags {
     /// The loop's timing for a plant sampled every `period_s` seconds with `overrun`.
     pub fn resolve(&self, period_s: f64, overrun: OverrunPolicy) -> Result<Timing, TimingError> {
-        if self.lockstep {
-            let t = self.lockstep_timeout_s;
-            if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
-                return Err(flag(
-                    "lockstep-timeout-s",
-                    t,
-                    "must be a positive number of seconds, at most 86400",
-                ));
-            }
-            return Ok(Timing::Lockstep {
-                timeout_ns: (t * NS_PER_S as f64) as u64,
-            });
-        }
-        let scale = self.time_scale.unwrap_or(1.0);
-        if !(scale.is_finite() && scale > 0.0) {
-            return Err(flag("time-scale", scale, "must be a finite number > 0"));
-        }
+        let scale = match self.time {
+            TimeMode::Realtime => 1.0,
+            TimeMode::Scaled(n) => check_time_scale("--time-scale", n)?,
+            TimeMode::Lockstep => return self.lockstep(),
+        };
         let period_ns = scaled_period_ns(period_s, scale);
         if period_ns < 10_000 {
             return Err(flag(
@@ -132,6 +115,21 @@ impl TimingFlags {
             overrun,
         }))
     }
+
+    /// Lockstep: only the timeout to check.
+    fn lockstep(&self) -> Result<Timing, TimingError> {
+        let t = self.lockstep_timeout_s;
+        if !(t.is_finite() && t > 0.0 && t <= 86_400.0) {
+            return Err(flag(
+                "lockstep-timeout-s",
+                t,
+                "must be a positive number of seconds, at most 86400",
+            ));
+        }
+        Ok(Timing::Lockstep {
+            timeout_ns: (t * NS_PER_S as f64) as u64,
+        })
+    }
 }
 
 /// A device keeps its own time: no lockstep, and the two exchanges of a tick (the command
@@ -160,9 +158,8 @@ mod tests {
 
     fn flags() -> TimingFlags {
         TimingFlags {
-            lockstep: false,
+            time: TimeMode::Scaled(300.0),
             lockstep_timeout_s: 10.0,
-            time_scale: Some(300.0),
             guard_us: None,
             spin_us: 0,
         }
@@ -185,11 +182,11 @@ mod tests {
     fn bad_flags_name_the_flag_and_the_limit() {
         let bad = [
             TimingFlags {
-                time_scale: Some(0.0),
+                time: TimeMode::Scaled(0.0),
                 ..flags()
             },
             TimingFlags {
-                time_scale: Some(1e9),
+                time: TimeMode::Scaled(1e9),
                 ..flags()
             },
             TimingFlags {
@@ -205,7 +202,7 @@ mod tests {
                 ..flags()
             },
             TimingFlags {
-                lockstep: true,
+                time: TimeMode::Lockstep,
                 lockstep_timeout_s: -1.0,
                 ..flags()
             },

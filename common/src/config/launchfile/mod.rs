@@ -65,41 +65,8 @@ use schema::LaunchToml;
 /// Default time a process may take to become ready, seconds.
 pub const DEFAULT_READY_TIMEOUT_S: f64 = 10.0;
 
-/// How the stack keeps time.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum TimeMode {
-    /// Ticks every `ts` seconds of wall-clock time.
-    Realtime,
-    /// Ticks every `ts / scale` seconds.
-    Scaled(f64),
-    /// No clock: the plant ticks as soon as the command of the previous tick arrived.
-    Lockstep,
-}
-
-impl TimeMode {
-    /// The command-line flags that select this mode in the monitor and the plant.
-    pub fn flags(&self) -> Vec<String> {
-        match *self {
-            TimeMode::Realtime => vec![],
-            TimeMode::Scaled(n) => vec!["--time-scale".into(), n.to_string()],
-            TimeMode::Lockstep => vec!["--lockstep".into()],
-        }
-    }
-
-    /// Check a time scale: finite and > 0.
-    pub fn scaled(scale: f64, origin: &str, field: &str) -> Result<Self, ConfigError> {
-        if scale.is_finite() && scale > 0.0 {
-            Ok(TimeMode::Scaled(scale))
-        } else {
-            Err(ConfigError::invalid(
-                origin,
-                field,
-                scale.to_string(),
-                "the time scale must be a finite number > 0",
-            ))
-        }
-    }
-}
+/// How the stack keeps time (one type for the whole workspace).
+pub use crate::time_mode::TimeMode;
 
 /// The three processes of a stack.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
