@@ -203,7 +203,7 @@ impl<T: Sequenced> Sender<T> {
     }
 }
 
-/// Listener of one event service, to be passed to [`Waiter::wait`].
+/// Listener of one event service, to be passed to [`Waiter::wait`](super::Waiter::wait).
 pub struct EventListener {
     /// Full name of the event service (a waiter names it in errors).
     pub(super) service: String,

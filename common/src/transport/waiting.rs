@@ -15,7 +15,7 @@ pub enum Wake {
     Events(u64),
     /// The timeout passed without a notification.
     Timeout,
-    /// A signal interrupted the wait (check the [`ShutdownFlag`]).
+    /// A signal interrupted the wait (check the [`ShutdownFlag`](super::ShutdownFlag)).
     Interrupted,
 }
 
