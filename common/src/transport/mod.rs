@@ -5,8 +5,9 @@
 //! [`Receiver`]s (subscriber + listener), a [`Waiter`] that sleeps on one or more event
 //! listeners with a timeout, the launcher's helpers [`missing_services`],
 //! [`alive_nodes`] and [`remove_stale_nodes`], and [`remove_domain`] for tests and
-//! benchmarks. A later network link (Zenoh) implements the
-//! same surface; nothing outside this module names an iceoryx2 type.
+//! benchmarks. A later network link (Zenoh) implements the same surface; nothing outside
+//! this module names an iceoryx2 type (but for the `ZeroCopySend` derive of the samples),
+//! and iceoryx2's errors reach callers only as the sources of a [`TransportError`].
 //!
 //! # Signals
 //!
