@@ -196,10 +196,12 @@ fn period_text(ns: u64) -> String {
 /// The launch file's `[time]` table: the serde form of a [`TimeMode`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct TimeTable {
-    mode: String,
+pub(crate) struct TimeTable {
+    /// `realtime`, `scaled` or `lockstep`.
+    pub(crate) mode: String,
+    /// The time scale of `scaled`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    scale: Option<f64>,
+    pub(crate) scale: Option<f64>,
 }
 
 impl From<TimeMode> for TimeTable {

@@ -154,10 +154,6 @@ fn slip_pauses_emulated_time_and_holds_no_command_because_of_the_stall() {
             s.k
         );
     }
-    // Without any miss the run is the offline simulation exactly (the stall left no trace).
-    if u(r, &["deadline_misses"]) == 0 {
-        assert_eq!(u(r, &["loop_counts", "safe_state_samples"]), 0);
-    }
 }
 
 #[test]

@@ -32,14 +32,8 @@ pub(super) struct LaunchToml {
     rt: RtTable,
 }
 
-/// The `[time]` table.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TimeToml {
-    mode: String,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    scale: Option<f64>,
-}
+/// The `[time]` table: the serde form of [`TimeMode`], one type for the workspace.
+use crate::time_mode::TimeTable as TimeToml;
 
 /// One `[[process]]` table.
 #[derive(Debug, Serialize, Deserialize)]
@@ -69,7 +63,7 @@ impl LaunchToml {
         Self {
             stack: launch.stack.clone(),
             scenario: scenario.into(),
-            time: Some(TimeToml::from_mode(launch.time)),
+            time: Some(TimeToml::from(launch.time)),
             ready_timeout_s: Some(launch.ready_timeout_s),
             process: launch
                 .processes
@@ -111,21 +105,6 @@ impl LaunchToml {
             stack: self.stack,
             rt: self.rt,
         })
-    }
-}
-
-impl TimeToml {
-    /// The table of a time mode.
-    fn from_mode(time: TimeMode) -> Self {
-        let (mode, scale) = match time {
-            TimeMode::Realtime => ("realtime", None),
-            TimeMode::Scaled(n) => ("scaled", Some(n)),
-            TimeMode::Lockstep => ("lockstep", None),
-        };
-        Self {
-            mode: mode.into(),
-            scale,
-        }
     }
 }
 
