@@ -5,9 +5,12 @@
 //! z-plane, i.e. the roots of `p[0] z^n + p[1] z^(n-1) + ... + p[n]`, so that `|root| < 1`
 //! means stable.
 
-use nalgebra::{Complex, DMatrix};
+use nalgebra::{Complex, DMatrix, Schur};
 use std::fmt;
 use std::ops::{Add, Mul, Neg, Sub};
+
+/// QR iterations allowed per root in [`Poly::roots`] (LAPACK's `dhseqr` allows 30).
+pub const ROOTS_MAX_ITER_PER_DEGREE: usize = 30;
 
 /// A real polynomial in q^-1.
 #[derive(Clone, PartialEq, Default)]
@@ -163,14 +166,31 @@ impl Poly {
         for i in 1..n {
             m[(i, i - 1)] = 1.0;
         }
-        let mut r: Vec<Complex<f64>> = m.complex_eigenvalues().iter().copied().collect();
+        // nalgebra's `complex_eigenvalues` iterates without bound, for ever on a matrix with
+        // a NaN or an infinity (a law designed with λ = 1e300, say): the same Schur
+        // decomposition with LAPACK's cap of 30 QR iterations per eigenvalue, and n NaN roots
+        // when it does not converge or the coefficients are not finite.
+        let nan = || vec![Complex::new(f64::NAN, f64::NAN); n];
+        if m.iter().any(|v| !v.is_finite()) {
+            return nan();
+        }
+        let Some(schur) = Schur::try_new(m, f64::EPSILON, ROOTS_MAX_ITER_PER_DEGREE * n) else {
+            return nan();
+        };
+        let mut r: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
         r.sort_by(|a, b| b.norm().total_cmp(&a.norm()).then(a.re.total_cmp(&b.re)));
         r
     }
 
-    /// Largest root magnitude (0 for no roots).
+    /// Largest root magnitude (0 for no roots; +∞ if the roots could not be computed).
     pub fn spectral_radius(&self) -> f64 {
-        self.roots().iter().fold(0.0, |m, r| m.max(r.norm()))
+        self.roots().iter().fold(0.0, |m, r| {
+            if r.norm().is_nan() {
+                f64::INFINITY
+            } else {
+                m.max(r.norm())
+            }
+        })
     }
 
     /// Polynomial division of `self` by a monic `a` to `n` terms: the first `n` coefficients
@@ -307,6 +327,21 @@ mod tests {
         // 1 / (1 − 0.5 q^-1) = 1 + 0.5 q^-1 + 0.25 q^-2 + ...
         let s = Poly::one().series_div(&Poly::new([1.0, -0.5]), 4);
         assert_eq!(s, vec![1.0, 0.5, 0.25, 0.125]);
+    }
+
+    #[test]
+    fn roots_of_non_finite_coefficients_are_nan_not_a_hang() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let p = Poly::new([1.0, bad, 0.5, 0.25]);
+            let r = p.roots();
+            assert_eq!(r.len(), 3);
+            assert!(r.iter().all(|z| z.re.is_nan()), "{bad}: {r:?}");
+            assert_eq!(p.spectral_radius(), f64::INFINITY);
+        }
+        // Finite but extreme coefficients still give roots.
+        assert_eq!(Poly::new([1.0, f64::MAX, 0.5]).roots().len(), 2);
+        // 1e300 / 1e-300 overflows in the companion matrix.
+        assert!(Poly::new([1e-300, 1e300, 1.0]).roots()[0].re.is_nan());
     }
 
     #[test]
