@@ -17,28 +17,31 @@
 //! - Identification (`ident`): θ has na + nb + 1 + nc parameters; ELS updates their
 //!   covariance matrix at every sample, O(params²) per sample.
 //!
-//! The times below are wall clock of the release `hil design` (design and analysis, 2 cores
-//! shared with other builds, load average about 6), the memory its peak resident set.
+//! The times below are wall clock of the release `hil design` (design and analysis) on the
+//! 2-core development machine while a release build ran beside it, the memory its peak
+//! resident set; "order-20 models" are A of order 20, B of 21 coefficients, d = 1 or 100.
 
 use crate::DesignError;
 use crate::model::Carma;
 
 /// Largest output horizon Ny of UHPC, samples (`controller.ny`, `--ny`).
 ///
-/// `hil design --law uhpc --ny 1000000 --lambda 1` takes 0.13 s and 52 MB on the paper's
-/// model, 0.4 to 0.9 s on 20th-order models ([`MAX_MODEL_ORDER`], d up to [`MAX_DELAY`]).
+/// `hil design --law uhpc --ny 1000000 --lambda 1` takes 0.1 to 0.2 s and 52 MB on the
+/// paper's model, 0.4 to 1.4 s and 52 MB on order-20 models ([`MAX_MODEL_ORDER`], d up to
+/// [`MAX_DELAY`]).
 pub const MAX_NY: usize = 1_000_000;
 
 /// Largest output horizon Ny of GPC, samples (`controller.ny`, `--ny`).
 ///
 /// The analysis evaluates the Ny preview gains on every frequency of its grid:
-/// `hil design --law gpc --ny 20000 --nu 50 --lambda 1` takes 0.5 to 0.9 s and 45 MB.
+/// `hil design --law gpc --ny 20000 --nu 50 --lambda 1` takes 0.6 to 0.9 s and 24 MB on the
+/// paper's model, 1.3 to 1.5 s and 45 MB on an order-20 model with d = 100.
 pub const MAX_GPC_NY: usize = 20_000;
 
 /// Largest Ny·Nu of GPC, entries of the step-response matrix G (`controller.nu`, `--nu`;
 /// Nu defaults to Ny). G and its transpose take 16 MB at the limit, GᵀG at most
 /// 8 MB (Nu <= 1000 since Nu <= Ny); `hil design --law gpc --ny 1000 --lambda 1`
-/// (Nu = Ny = 1000, O(Ny·Nu²) = 10^9) takes 0.2 to 0.4 s and 32 MB.
+/// (Nu = Ny = 1000, O(Ny·Nu²) = 10^9) takes 0.4 s and 31 MB.
 pub const MAX_GPC_NY_NU: usize = 1_000_000;
 
 /// Largest order of each model polynomial (`model.a`, `model.b`, `model.c`: coefficients
