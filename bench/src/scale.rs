@@ -4,6 +4,7 @@
 //! ```text
 //! hil bench scale [--scenario FILE] [--fast-stacks 1,2,3,4,6,8] [--fast-samples 5000] [--fast-time-scale 300]
 //!                 [--slow-stacks 1,8,16] [--slow-samples 100] [--out DIR]
+//!                 [--rt fifo:50] [--lock-memory] [--cpus ..]   (passed to every `hil run`)
 //! ```
 //!
 //! For each period (1 ms = `--time-scale 300`, then 0.3 s = real time) and each N of its
@@ -55,6 +56,13 @@ pub struct ScaleArgs {
     /// Output directory of scale.json.
     #[arg(long, default_value = "target/bench")]
     pub out: PathBuf,
+    /// Pause between two stack starts, ms (0: all at once). With a ramp, give the stacks
+    /// enough ticks to overlap: every stack must still run when the last one starts.
+    #[arg(long, default_value_t = 0)]
+    pub ramp_ms: u64,
+    /// Real-time settings of every stack's loop processes (passed to each `hil run`).
+    #[command(flatten)]
+    pub rt: hil_common::rt::RtArgs,
 }
 
 /// One process of one stack, sampled while it ran.
@@ -110,6 +118,8 @@ pub struct Step {
     pub wall_s: f64,
     /// Deadline misses of all stacks.
     pub deadline_misses: u64,
+    /// Stacks that ended without a report (their `hil run` error went to stderr).
+    pub failed_stacks: usize,
     /// Load average when the step started.
     pub load_before: String,
     /// Each stack.
@@ -238,6 +248,8 @@ fn step(
     samples: u64,
     scenario: &Path,
     work: &Path,
+    rt_args: &[String],
+    ramp_ms: u64,
 ) -> anyhow::Result<Step> {
     let exe = crate::self_exe()?;
     let period_s = 0.3 / time_scale;
@@ -255,20 +267,26 @@ fn step(
             .arg(names.stack())
             .arg("--out")
             .arg(&out)
+            .args(rt_args)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
-            .stderr(Stdio::null())
+            .stderr(std::fs::File::create(work.join(format!("{}.stderr", names.stack())))?)
             .spawn()
             .context("cannot start hil run")?;
+        if ramp_ms > 0 && i + 1 < n {
+            std::thread::sleep(Duration::from_millis(ramp_ms));
+        }
         running.push(Running {
             names,
             pid: child.id() as i32,
             out,
         });
     }
-    // Two snapshots in the steady state (the processes start within ~100 ms).
+    // Two snapshots in the steady state (the processes start within ~100 ms of the last
+    // start).
+    let started = now_ns();
     let wait_until = |frac: f64| {
-        let t = t0 + 200_000_000 + (expected_ns as f64 * frac) as u64;
+        let t = started + 200_000_000 + ((t0 + expected_ns).saturating_sub(started) as f64 * frac) as u64;
         hil_common::clock::sleep_until_ns(t);
     };
     wait_until(0.4);
@@ -352,12 +370,22 @@ fn step(
         remove_domain(&r.names);
         let _ = std::fs::remove_dir_all(&r.out);
     }
-    if let Some(bad) = rows.iter().find(|r| r.exit_code != 0 && r.samples == 0) {
-        bail!(
-            "stack `{}` failed (exit {}) without a report",
-            bad.stack,
-            bad.exit_code
+    let failed: Vec<String> = rows
+        .iter()
+        .filter(|r| r.exit_code != 0 && r.samples == 0)
+        .map(|r| r.stack.clone())
+        .collect();
+    for bad in rows.iter().filter(|r| failed.contains(&r.stack)).take(3) {
+        let err = std::fs::read_to_string(work.join(format!("{}.stderr", bad.stack)))
+            .unwrap_or_default();
+        let why = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+        eprintln!(
+            "hil bench scale: stack `{}` failed (exit {}) without a report: {why}",
+            bad.stack, bad.exit_code
         );
+    }
+    for r in &running {
+        let _ = std::fs::remove_file(work.join(format!("{}.stderr", r.names.stack())));
     }
     Ok(Step {
         period_ms: period_s * 1e3,
@@ -365,6 +393,7 @@ fn step(
         stacks: n,
         wall_s,
         deadline_misses: rows.iter().map(|r| r.deadline_misses).sum(),
+        failed_stacks: failed.len(),
         load_before,
         rows,
     })
@@ -394,9 +423,21 @@ fn print_step(s: &Step) {
         "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} % | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
         s.period_ms,
         s.stacks,
-        s.deadline_misses,
+        if s.failed_stacks > 0 {
+            format!("{} ({} stacks failed)", s.deadline_misses, s.failed_stacks)
+        } else {
+            s.deadline_misses.to_string()
+        },
         mean(&|r| r.cpu_us_per_tick),
-        mean(&|r| r.sensor_to_command_p99_us),
+        {
+            let v: Vec<f64> = s
+                .rows
+                .iter()
+                .map(|r| r.sensor_to_command_p99_us)
+                .filter(|x| x.is_finite())
+                .collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        },
         pc,
         cc,
         mc,
@@ -430,6 +471,7 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         "\n| period | stacks | misses | CPU µs/tick/stack | s→c p99 µs | CPU plant/ctl/mon/hil | RSS plant/ctl/mon/hil | shm/stack | shm alloc KiB | load before |"
     );
     println!("|---|---:|---:|---:|---:|---|---|---:|---:|---|");
+    let rt_args = args.rt.settings()?.to_args();
     let mut steps = Vec::new();
     let mut best = BTreeMap::new();
     for (time_scale, samples, counts) in [
@@ -445,10 +487,10 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         let mut missed = false;
         let mut key = String::new();
         for &n in counts.iter() {
-            let s = step(n, time_scale, samples, &scenario, &work)?;
+            let s = step(n, time_scale, samples, &scenario, &work, &rt_args, args.ramp_ms)?;
             print_step(&s);
             key = format!("{}", s.period_ms);
-            missed |= s.deadline_misses > 0;
+            missed |= s.deadline_misses > 0 || s.failed_stacks > 0;
             if !missed {
                 ok = Some(n);
             }

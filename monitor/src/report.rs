@@ -4,7 +4,9 @@
 //! Latencies are in the unit their field name ends with (`_us`, `_ns`); an entry with
 //! `count == 0` had nothing to measure (e.g. tick lateness in lockstep) and reads 0.
 
-use crate::recorder::{LoopCounts, ProcessStats, QualityCounts, Recorder, source_name};
+use crate::recorder::{
+    GapSummary, LoopCounts, ProcessStats, QualityCounts, Recorder, TripCauses, source_name,
+};
 use crate::seq::ServiceCounts;
 use hil_common::Scenario;
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
@@ -182,6 +184,10 @@ pub struct Report {
     pub deadline_misses_by_cause: MissesByCause,
     /// Host stalls the plant saw (waits that returned half a period or more late).
     pub host_stalls: HostStalls,
+    /// Watchdog trips (from the sensor flags) by the stall they coincide with.
+    pub watchdog_trips_by_cause: TripCauses,
+    /// Wake-up gaps of the plant and the controller seen in their time stamps.
+    pub wake_gaps: WakeGaps,
     /// Ticks the plant skipped (`overrun = "skip"`).
     pub skipped_ticks: u64,
     /// The plant's overrun policy (null in lockstep).
@@ -230,6 +236,16 @@ impl MissesByCause {
             command_late: t.misses_command_late,
         })
     }
+}
+
+/// Wake-up gaps per loop process (`report.json` `wake_gaps`): consecutive time stamps of
+/// one process more than 1.5 periods apart (see the recorder's `gaps` module).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct WakeGaps {
+    /// From the sensor samples' publish times.
+    pub plant: GapSummary,
+    /// From the commands' receive times.
+    pub controller: GapSummary,
 }
 
 /// Host stalls seen by the plant (`report.json` `host_stalls`).
@@ -309,6 +325,11 @@ impl Report {
             deadline_misses: rec.deadline_misses(),
             deadline_misses_by_cause: MissesByCause::of(rec),
             host_stalls: HostStalls::of(rec),
+            watchdog_trips_by_cause: rec.trip_causes(),
+            wake_gaps: {
+                let (plant, controller) = rec.wake_gaps();
+                WakeGaps { plant, controller }
+            },
             skipped_ticks: plant_totals(rec).map_or(0, |t| t.skipped_ticks),
             overrun: plant_last(rec).and_then(|st| overrun_name(st.overrun_policy)),
             safe_value_applied: plant_last(rec)
@@ -453,6 +474,26 @@ impl Report {
             m,
             "| host stalls | {} (longest {:.0} µs, total {:.0} µs) |",
             self.host_stalls.count, self.host_stalls.longest_us, self.host_stalls.total_us
+        );
+        let w = &self.watchdog_trips_by_cause;
+        let _ = writeln!(
+            m,
+            "| watchdog trips | {} ({} during a plant stall, {} during a controller stall, {} unexplained{}) |",
+            w.trips,
+            w.plant_stall,
+            w.controller_stall,
+            w.unexplained,
+            if w.unclassified > 0 {
+                format!(", {} unclassified", w.unclassified)
+            } else {
+                String::new()
+            }
+        );
+        let g = &self.wake_gaps;
+        let _ = writeln!(
+            m,
+            "| wake-up gaps > 1.5 periods | plant {} (longest {:.0} µs beyond the period), controller {} (longest {:.0} µs) |",
+            g.plant.count, g.plant.longest_us, g.controller.count, g.controller.longest_us
         );
         if let Some(o) = &self.overrun {
             let _ = writeln!(

@@ -124,6 +124,20 @@ fn common_checks(r: &Value) {
     );
     assert!(r["diverged_at_s"].is_null());
     assert_eq!(u(r, &["lost_samples"]), 0);
+    // The monitor sees the same stall from the outside: a gap in the plant's publish times.
+    assert!(u(r, &["wake_gaps", "plant", "count"]) >= 1, "{r}");
+    let gap_ms = f(r, &["wake_gaps", "plant", "longest_us"]) / 1e3;
+    assert!(
+        gap_ms >= (STOP_MS - 3 * PERIOD_MS) as f64,
+        "longest plant gap {gap_ms} ms"
+    );
+    // Every watchdog trip is classified.
+    let t = &r["watchdog_trips_by_cause"];
+    assert_eq!(
+        u(t, &["trips"]),
+        u(t, &["plant_stall"]) + u(t, &["controller_stall"]) + u(t, &["unexplained"]),
+        "{t}"
+    );
 }
 
 #[test]

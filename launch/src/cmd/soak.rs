@@ -313,6 +313,11 @@ pub struct Timing {
     pub longest_stall_us: f64,
     /// Watchdog trips to the safe state.
     pub watchdog_trips: u64,
+    /// The trips seen in the record by the stall they coincide with (`report.json`
+    /// `watchdog_trips_by_cause`).
+    pub trips_by_cause: serde_json::Value,
+    /// Wake-up gaps of the plant and the controller (`report.json` `wake_gaps`).
+    pub wake_gaps: serde_json::Value,
     /// Plant time of the divergence, s (none: the plant did not diverge).
     pub diverged_at_s: Option<f64>,
     /// The plant's own words on the divergence (from plant.log).
@@ -344,6 +349,8 @@ impl Timing {
             host_stalls: n(&r["host_stalls"]["count"]),
             longest_stall_us: r["host_stalls"]["longest_us"].as_f64().unwrap_or(0.0),
             watchdog_trips: n(&plant["totals"]["watchdog_trips"]),
+            trips_by_cause: r["watchdog_trips_by_cause"].clone(),
+            wake_gaps: r["wake_gaps"].clone(),
             diverged_at_s: r["diverged_at_s"].as_f64(),
             divergence,
         })
@@ -356,9 +363,21 @@ impl Timing {
             (Some(t), None) => format!("; DIVERGED at t = {t} s"),
             _ => "; no divergence".to_string(),
         };
+        let c = &self.trips_by_cause;
+        let n = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+        let trips = if self.watchdog_trips > 0 {
+            format!(
+                " ({} during a plant stall, {} during a controller stall, {} unexplained)",
+                n(&c["plant_stall"]),
+                n(&c["controller_stall"]),
+                n(&c["unexplained"])
+            )
+        } else {
+            String::new()
+        };
         format!(
             "timing: {}/{} samples, {} lost, {} deadline misses ({} plant late, {} command late), \
-             {} host stalls (longest {:.0} µs), {} watchdog trips{end}",
+             {} host stalls (longest {:.0} µs), {} watchdog trips{trips}{end}",
             self.samples,
             self.expected_samples,
             self.lost_samples,

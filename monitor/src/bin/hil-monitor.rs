@@ -39,7 +39,9 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     let mode = args.time_mode()?;
     let mut meta = RunMeta::from_scenario(&scenario, mode, phi);
     meta.monitor_rt = Some(rt);
-    let mut session = Session::create(&args.out, meta, RecorderConfig::new(scenario.ts, phi))?;
+    let period_ns = mode.period_s(scenario.ts).map(|p| (p * 1e9).round() as u64);
+    let cfg = RecorderConfig::new(scenario.ts, phi).with_period_ns(period_ns);
+    let mut session = Session::create(&args.out, meta, cfg)?;
 
     let end = match StackSource::open(&names) {
         Ok(mut source) => {

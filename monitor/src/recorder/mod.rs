@@ -26,6 +26,7 @@
 //! `counts` (quality bits and flags), `process_stats` (the peers' stats over restarts).
 
 mod counts;
+mod gaps;
 mod latencies;
 mod process_stats;
 mod rows;
@@ -33,6 +34,7 @@ mod rows;
 pub(crate) mod tests;
 
 pub use counts::{LoopCounts, QualityCounts};
+pub use gaps::{GapSummary, TripCauses};
 pub use latencies::Latencies;
 pub use process_stats::{ProcessStats, ProcessTotals, source_name};
 pub use rows::PLOT_ROWS;
@@ -59,6 +61,9 @@ pub struct RecorderConfig {
     /// How far a half-complete tick may fall behind the newest sample before it is given
     /// up, ticks.
     pub pending_ticks: u64,
+    /// Wall-clock period Ts / time scale, ns (None in lockstep): the wake-up gaps of the
+    /// plant and the controller are measured against it.
+    pub period_ns: Option<u64>,
 }
 
 impl RecorderConfig {
@@ -77,7 +82,13 @@ impl RecorderConfig {
                 .subscriber_buffer
                 .max(hil_common::services::Qos::COMMAND.subscriber_buffer)
                 as u64,
+            period_ns: None,
         }
+    }
+
+    /// The same, measuring wake-up gaps against a wall-clock period of `period_ns`.
+    pub fn with_period_ns(self, period_ns: Option<u64>) -> Self {
+        Self { period_ns, ..self }
     }
 }
 
@@ -92,6 +103,7 @@ pub struct Recorder {
     pairing: Pairing,
     trajectory: Trajectory,
     latencies: Latencies,
+    gaps: gaps::Gaps,
     prev_sensor: Option<SensorSample>,
     quality: QualityCounts,
     /// The flag counts (the pairing counts incomplete ticks and late samples).
@@ -117,6 +129,7 @@ impl Recorder {
             pairing: Pairing::new(cfg.pending_ticks),
             trajectory: Trajectory::new(cfg.ts_s, cfg.phi),
             latencies: Latencies::new(cfg.max_latency_ns),
+            gaps: gaps::Gaps::new(cfg.period_ns),
             prev_sensor: None,
             quality: QualityCounts::default(),
             loops: LoopCounts::default(),
@@ -156,6 +169,7 @@ impl Recorder {
             self.end_of_run_k = Some(s.k);
         }
         self.latencies.on_sensor(s, self.prev_sensor.as_ref());
+        self.gaps.on_sensor(s);
         self.prev_sensor = Some(*s);
         if let Some(c) = self.pairing.sensor(s) {
             self.complete(s, &c);
@@ -167,6 +181,7 @@ impl Recorder {
         self.command_seq.observe(c.seq);
         self.saw_time(c.t_send_ns);
         self.latencies.on_command(c);
+        self.gaps.on_command(c);
         self.loops.count_command(c);
         self.max_command_k = Some(self.max_command_k.map_or(c.k, |m| m.max(c.k)));
         if let Some(s) = self.pairing.command(c) {
@@ -224,6 +239,16 @@ impl Recorder {
     /// The latency histograms.
     pub fn latencies(&self) -> &Latencies {
         &self.latencies
+    }
+
+    /// Wake-up gaps of (plant, controller), measured from their time stamps.
+    pub fn wake_gaps(&self) -> (GapSummary, GapSummary) {
+        (self.gaps.plant(), self.gaps.controller())
+    }
+
+    /// The watchdog trips seen in the sensor flags, by the stall they coincide with.
+    pub fn trip_causes(&self) -> TripCauses {
+        self.gaps.trip_causes()
     }
 
     /// Counters of every service; stats are per source (`stats/plant`, `stats/controller`).
