@@ -37,9 +37,10 @@ pub struct ScaleArgs {
     /// Scenario every stack runs (its `samples` is overridden).
     #[arg(long, default_value = "scenarios/demo.toml")]
     pub scenario: PathBuf,
-    /// Stack counts of the fast runs (`--fast-time-scale`, 1 ms by default), in increasing order.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8")]
-    pub fast_stacks: Vec<usize>,
+    /// Stack counts of the fast runs (`--fast-time-scale`, 1 ms by default), comma-separated,
+    /// in increasing order; `none` skips them.
+    #[arg(long, default_value = "1,2,3,4,6,8", value_parser = stack_counts)]
+    pub fast_stacks: StackCounts,
     /// Ticks per stack at 1 ms.
     #[arg(long, default_value_t = 5_000)]
     pub fast_samples: u64,
@@ -47,9 +48,10 @@ pub struct ScaleArgs {
     /// scenarios at once).
     #[arg(long, default_value_t = 300.0)]
     pub fast_time_scale: f64,
-    /// Stack counts at 0.3 s (real time), in increasing order (empty: skip).
-    #[arg(long, value_delimiter = ',', default_value = "1,8,16")]
-    pub slow_stacks: Vec<usize>,
+    /// Stack counts at 0.3 s (real time), comma-separated, in increasing order; `none`
+    /// skips them.
+    #[arg(long, default_value = "1,8,16", value_parser = stack_counts)]
+    pub slow_stacks: StackCounts,
     /// Ticks per stack at 0.3 s.
     #[arg(long, default_value_t = 100)]
     pub slow_samples: u64,
@@ -64,6 +66,35 @@ pub struct ScaleArgs {
     #[command(flatten)]
     pub rt: hil_common::rt::RtArgs,
 }
+
+/// The stack counts of one period (`1,8,16`, or `none`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StackCounts(pub Vec<usize>);
+
+/// `1,8,16` (each ≥ 1, increasing) or `none` (an empty list).
+fn stack_counts(s: &str) -> Result<StackCounts, String> {
+    let s = s.trim();
+    if s.is_empty() || s == "none" {
+        return Ok(StackCounts(Vec::new()));
+    }
+    let v = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|&n| (1..=MAX_STACKS).contains(&n))
+                .ok_or_else(|| format!("`{p}`: a stack count is a whole number in 1..={MAX_STACKS}"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    if v.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(format!("`{s}`: the counts must increase"));
+    }
+    Ok(StackCounts(v))
+}
+
+/// Most stacks one step may start (4 processes each).
+pub const MAX_STACKS: usize = 2_000;
 
 /// One process of one stack, sampled while it ran.
 #[derive(Debug, Clone, Serialize)]
@@ -87,6 +118,14 @@ pub struct StackRow {
     pub samples: u64,
     /// `report.json` `deadline_misses`.
     pub deadline_misses: u64,
+    /// `report.json` `deadline_misses_by_cause.plant_late`.
+    pub misses_plant_late: u64,
+    /// `report.json` `deadline_misses_by_cause.command_late`.
+    pub misses_command_late: u64,
+    /// `report.json` `host_stalls.count`.
+    pub host_stalls: u64,
+    /// `report.json` `host_stalls.longest_us`, µs.
+    pub longest_stall_us: f64,
     /// `report.json` `lost_samples`.
     pub lost_samples: u64,
     /// `report.json` `latency.sensor_to_command_us.p99`, µs.
@@ -356,6 +395,14 @@ fn step(
             exit_code: code,
             samples: got,
             deadline_misses: u("deadline_misses"),
+            misses_plant_late: report["deadline_misses_by_cause"]["plant_late"]
+                .as_u64()
+                .unwrap_or(0),
+            misses_command_late: report["deadline_misses_by_cause"]["command_late"]
+                .as_u64()
+                .unwrap_or(0),
+            host_stalls: report["host_stalls"]["count"].as_u64().unwrap_or(0),
+            longest_stall_us: report["host_stalls"]["longest_us"].as_f64().unwrap_or(0.0),
             lost_samples: u("lost_samples"),
             sensor_to_command_p99_us: report["latency"]["sensor_to_command_us"]["p99"]
                 .as_f64()
@@ -423,10 +470,27 @@ fn print_step(s: &Step) {
         "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} % | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
         s.period_ms,
         s.stacks,
-        if s.failed_stacks > 0 {
-            format!("{} ({} stacks failed)", s.deadline_misses, s.failed_stacks)
-        } else {
-            s.deadline_misses.to_string()
+        {
+            let sum = |f: &dyn Fn(&StackRow) -> u64| s.rows.iter().map(f).sum::<u64>();
+            let stalls = sum(&|r| r.host_stalls);
+            let longest = s.rows.iter().map(|r| r.longest_stall_us).fold(0.0, f64::max);
+            let mut m = if s.deadline_misses > 0 {
+                format!(
+                    "{} ({} plant / {} command late)",
+                    s.deadline_misses,
+                    sum(&|r| r.misses_plant_late),
+                    sum(&|r| r.misses_command_late)
+                )
+            } else {
+                "0".to_string()
+            };
+            if stalls > 0 {
+                m += &format!(", {stalls} stalls (longest {:.1} ms)", longest / 1e3);
+            }
+            if s.failed_stacks > 0 {
+                m += &format!(", {} stacks failed", s.failed_stacks);
+            }
+            m
         },
         mean(&|r| r.cpu_us_per_tick),
         {
@@ -475,8 +539,8 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
     let mut steps = Vec::new();
     let mut best = BTreeMap::new();
     for (time_scale, samples, counts) in [
-        (args.fast_time_scale, args.fast_samples, &args.fast_stacks),
-        (1.0, args.slow_samples, &args.slow_stacks),
+        (args.fast_time_scale, args.fast_samples, &args.fast_stacks.0),
+        (1.0, args.slow_samples, &args.slow_stacks.0),
     ] {
         let scenario = {
             let dir = work.join(format!("x{time_scale}"));
