@@ -447,8 +447,10 @@ fn step(
 }
 
 fn print_step(s: &Step) {
-    let n = s.rows.len().max(1) as f64;
-    let mean = |f: &dyn Fn(&StackRow) -> f64| s.rows.iter().map(f).sum::<f64>() / n;
+    // Means over the stacks that ran (a failed stack has no ticks to spread its CPU over).
+    let ran = || s.rows.iter().filter(|r| r.samples > 0);
+    let n = ran().count().max(1) as f64;
+    let mean = |f: &dyn Fn(&StackRow) -> f64| ran().map(f).sum::<f64>() / n;
     let by_name = |name: &str| {
         let v: Vec<&ProcSample> = s
             .rows

@@ -17,6 +17,9 @@
 //! - [`rt`]: real-time settings of a process (policy, priority, CPUs, memory lock, timer
 //!   slack): validation, application, flags, what was obtained.
 
+/// `schemars`, for the JSON Schemas of the sample types (feature `schema`).
+#[cfg(feature = "schema")]
+pub use schemars;
 pub mod clock;
 pub mod config;
 pub mod duration;

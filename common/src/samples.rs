@@ -50,6 +50,7 @@ pub mod overrun_code {
 /// y(k), published by the plant at tick k (`docs/timing.md`, the plant's step 4).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[type_name("hil::SensorSample")]
 pub struct SensorSample {
     /// Publisher sequence number.
@@ -83,6 +84,7 @@ pub mod command_flags {
 /// u(k), published by the controller in answer to sensor sample k; applied at t_{k+1}.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[type_name("hil::ActuatorCommand")]
 pub struct ActuatorCommand {
     /// Publisher sequence number.
@@ -110,6 +112,7 @@ pub struct ActuatorCommand {
 /// A setpoint change: from the controller's next iteration on, y_r holds `value`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[type_name("hil::Setpoint")]
 pub struct Setpoint {
     /// Publisher sequence number.
@@ -131,6 +134,7 @@ pub mod stats_source {
 /// Periodic counters of one process (about once a second, and once at exit).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[type_name("hil::Stats")]
 pub struct Stats {
     /// Publisher sequence number.

@@ -9,7 +9,7 @@ mod cmd;
 mod floor;
 mod supervise;
 
-use cmd::{bench, design, identify, probe, run, setpoint, simulate, soak};
+use cmd::{bench, design, export, identify, probe, run, setpoint, simulate, soak};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -35,6 +35,8 @@ enum Cmd {
     Identify(identify::Args),
     /// Read the mapped signals of a Modbus device once (raw registers, engineering values).
     Probe(probe::Args),
+    /// Export a run's record (samples.bin) as an MCAP file for Foxglove and other viewers.
+    Export(export::Args),
     /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`), the
     /// host's timer floor (`jitter`).
     Bench(bench::Args),
@@ -50,6 +52,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Soak(a) => soak::main(a),
         Cmd::Identify(a) => identify::main(a),
         Cmd::Probe(a) => probe::main(a),
+        Cmd::Export(a) => export::main(a),
         Cmd::Bench(a) => bench::main(a),
     };
     match result {

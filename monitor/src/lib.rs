@@ -13,11 +13,13 @@
 //! - [`pump`]: the wait / drain / record / stop loop over any [`pump::SampleSource`];
 //! - [`source`]: the iceoryx2 subscriptions through `hil_common::transport`;
 //! - [`cli`]: the command line of `hil-monitor`;
+//! - [`mcap_export`]: `samples.bin` as an MCAP file (JSON messages with JSON Schemas);
 //! - [`error`]: the error type of the crate, [`MonitorError`].
 
 pub mod cli;
 pub mod csv;
 pub mod error;
+pub mod mcap_export;
 pub mod plot;
 pub mod pump;
 pub mod record;

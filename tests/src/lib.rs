@@ -90,3 +90,47 @@ impl Drop for StackDir {
         hil_common::transport::remove_domain(&self.names);
     }
 }
+
+/// Make `python3 -c "import <module>"` work with `spec` (a pip requirement such as
+/// `mcap==1.6.0`), installing it with pip once per test process if needed. Panics with
+/// pip's own message when that fails.
+pub fn ensure_python_package(module: &str, spec: &str) {
+    use std::collections::BTreeMap;
+    use std::process::{Command, Stdio};
+    use std::sync::Mutex;
+    static DONE: Mutex<BTreeMap<String, Result<(), String>>> = Mutex::new(BTreeMap::new());
+    let mut done = DONE.lock().unwrap_or_else(|e| e.into_inner());
+    let r = done.entry(spec.to_string()).or_insert_with(|| {
+        let version = spec.split_once("==").map(|(_, v)| v);
+        let check = match version {
+            Some(v) => format!(
+                "import importlib.metadata as m, sys; sys.exit(m.version('{}') != '{v}')",
+                spec.split_once("==").map_or(spec, |(n, _)| n)
+            ),
+            None => format!("import {module}"),
+        };
+        let has = Command::new("python3")
+            .args(["-c", &check])
+            .stderr(Stdio::null())
+            .status()
+            .map_err(|e| format!("python3 cannot run: {e}"))?;
+        if has.success() {
+            return Ok(());
+        }
+        let out = Command::new("python3")
+            .args(["-m", "pip", "install", "--quiet", spec])
+            .output()
+            .map_err(|e| format!("pip cannot run: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "pip install {spec} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ))
+        }
+    });
+    if let Err(e) = r {
+        panic!("the test needs the Python package {spec}: {e}");
+    }
+}

@@ -8,10 +8,12 @@
 //! - [`identify`]: from an experiment or recorded data to a model file
 //!   (`hil_launch::ident_experiment` runs the experiments and the fit);
 //! - [`probe`]: read a Modbus device's mapped signals once;
+//! - [`export`]: a run's record as an MCAP file;
 //! - [`bench`]: the benchmarks of the `hil-bench` crate.
 
 pub mod bench;
 pub mod design;
+pub mod export;
 pub mod identify;
 pub mod probe;
 pub mod run;

@@ -1,0 +1,146 @@
+//! `hil export RUN --mcap FILE`: a real run's record read back by an independent MCAP reader
+//! (the Python `mcap` package, installed by the test), and a cut record refused with its
+//! offset or salvaged on request.
+
+use std::collections::BTreeMap;
+use std::process::Command;
+
+use hil_monitor::record::read_file;
+use hil_tests::{StackDir, bin, ensure_python_package};
+
+const MCAP_PY: &str = "mcap==1.6.0";
+
+/// Counts per topic from the record itself.
+fn counts_of(run: &std::path::Path) -> BTreeMap<String, u64> {
+    let mut m = BTreeMap::new();
+    for r in read_file(&run.join("samples.bin")).unwrap() {
+        let t = hil_monitor::mcap_export::topic_of(&r.sample).0;
+        *m.entry(t.to_string()).or_default() += 1;
+    }
+    m
+}
+
+#[test]
+fn a_run_exported_to_mcap_reads_back_in_an_independent_reader() {
+    ensure_python_package("mcap", MCAP_PY);
+    let case = StackDir::new("x", "mcap");
+    let sc = case.fig4_scenario(300, "");
+    let run = case.dir.join("run");
+    let o = Command::new(bin("hil"))
+        .args(["run", sc.to_str().unwrap(), "--time-scale", "100", "--stack"])
+        .arg(case.stack())
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let file = case.dir.join("run.mcap");
+    let o = Command::new(bin("hil"))
+        .args(["export", run.to_str().unwrap(), "--mcap", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let want = counts_of(&run);
+    assert!(want["/sensor"] >= 300 && want["/command"] >= 300, "{want:?}");
+
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+with open(sys.argv[1], "rb") as f:
+    r = make_reader(f)
+    summary = r.get_summary()
+    chans = {c.id: c for c in summary.channels.values()}
+    schemas = {s.id: s for s in summary.schemas.values()}
+    counts = {}
+    bad = 0
+    for schema, channel, message in r.iter_messages():
+        counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        d = json.loads(message.data)
+        if channel.topic == "/sensor" and not ("y" in d and "k" in d and message.publish_time == d["t_pub_ns"]):
+            bad += 1
+    f.seek(0)
+    r = make_reader(f)
+    attachments = sorted(a.name for a in r.iter_attachments())
+    f.seek(0)
+    r = make_reader(f)
+    metadata = {m.name: dict(m.metadata) for m in r.iter_metadata()}
+print(json.dumps({
+    "channels": sorted(c.topic for c in chans.values()),
+    "encodings": sorted({(c.message_encoding, schemas[c.schema_id].encoding) for c in chans.values()}),
+    "schema_names": sorted({schemas[c.schema_id].name for c in chans.values()}),
+    "counts": counts, "bad": bad, "attachments": attachments, "metadata": metadata,
+}))
+"#;
+    let o = Command::new("python3")
+        .args(["-c", script, file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(
+        v["channels"],
+        serde_json::json!(["/command", "/sensor", "/setpoint", "/stats/controller", "/stats/plant"])
+    );
+    assert_eq!(v["encodings"], serde_json::json!([["json", "jsonschema"]]));
+    assert_eq!(
+        v["schema_names"],
+        serde_json::json!(["hil.ActuatorCommand", "hil.SensorSample", "hil.Setpoint", "hil.Stats"])
+    );
+    for (topic, n) in &want {
+        assert_eq!(v["counts"][topic].as_u64(), Some(*n), "{topic}: {v}");
+    }
+    assert_eq!(v["bad"], 0);
+    assert_eq!(
+        v["attachments"],
+        serde_json::json!(["report.json", "report.md", "scenario.toml"])
+    );
+    let total: u64 = want.values().sum();
+    assert_eq!(v["metadata"]["hil.run"]["messages"], total.to_string());
+}
+
+#[test]
+fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
+    let case = StackDir::new("x", "mcapcut");
+    let sc = case.fig4_scenario(50, "");
+    let run = case.dir.join("run");
+    let o = Command::new(bin("hil"))
+        .args(["run", sc.to_str().unwrap(), "--lockstep", "--stack"])
+        .arg(case.stack())
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bin_path = run.join("samples.bin");
+    let len = std::fs::metadata(&bin_path).unwrap().len();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .open(&bin_path)
+        .unwrap()
+        .set_len(len - 5)
+        .unwrap();
+    let file = case.dir.join("cut.mcap");
+    let o = Command::new(bin("hil"))
+        .args(["export", run.to_str().unwrap(), "--mcap", file.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("file ends inside the record at byte"), "{err}");
+    assert!(err.contains("--salvage"), "{err}");
+    assert!(!file.exists());
+    let o = Command::new(bin("hil"))
+        .args(["export", run.to_str().unwrap(), "--mcap", file.to_str().unwrap(), "--salvage"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("breaks at byte"));
+    assert!(file.exists());
+    // A directory that is not a run.
+    let o = Command::new(bin("hil"))
+        .args(["export", case.dir.join("nope").to_str().unwrap(), "--mcap", "x.mcap"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
+}
