@@ -9,7 +9,7 @@ mod cmd;
 mod floor;
 mod supervise;
 
-use cmd::{bench, design, export, identify, probe, run, setpoint, simulate, soak};
+use cmd::{bench, design, export, identify, probe, replay, run, setpoint, simulate, soak};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -37,6 +37,8 @@ enum Cmd {
     Probe(probe::Args),
     /// Export a run's record (samples.bin) as an MCAP file for Foxglove and other viewers.
     Export(export::Args),
+    /// Publish a recorded run onto a stack's services at the recorded pace.
+    Replay(replay::Args),
     /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`), the
     /// host's timer floor (`jitter`).
     Bench(bench::Args),
@@ -53,6 +55,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Identify(a) => identify::main(a),
         Cmd::Probe(a) => probe::main(a),
         Cmd::Export(a) => export::main(a),
+        Cmd::Replay(a) => replay::main(a),
         Cmd::Bench(a) => bench::main(a),
     };
     match result {

@@ -13,6 +13,7 @@
 //! - [`pump`]: the wait / drain / record / stop loop over any [`pump::SampleSource`];
 //! - [`source`]: the iceoryx2 subscriptions through `hil_common::transport`;
 //! - [`cli`]: the command line of `hil-monitor`;
+//! - [`replay`]: a record published again at its recorded pace (`hil replay`);
 //! - [`mcap_export`]: `samples.bin` as an MCAP file (JSON messages with JSON Schemas);
 //! - [`error`]: the error type of the crate, [`MonitorError`].
 
@@ -24,6 +25,7 @@ pub mod plot;
 pub mod pump;
 pub mod record;
 pub mod recorder;
+pub mod replay;
 pub mod report;
 pub use hil_common::seq;
 pub mod session;

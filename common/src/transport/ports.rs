@@ -154,6 +154,19 @@ impl<T: Sequenced> Sender<T> {
     pub fn send(&mut self, mut value: T) -> Result<u64> {
         let seq = self.next_seq;
         value.set_seq(seq);
+        self.publish(value)?;
+        Ok(seq)
+    }
+
+    /// Publish `value` with the sequence number it already carries (a replayed sample keeps
+    /// its original one, gaps included), then notify. The next [`Self::send`] continues
+    /// after it.
+    pub fn forward(&mut self, value: T) -> Result<()> {
+        self.next_seq = value.seq();
+        self.publish(value)
+    }
+
+    fn publish(&mut self, value: T) -> Result<()> {
         let err = |step: Option<&str>, source: SourceError| TransportError::Send {
             service: self.service.clone(),
             step: step.map(String::from),
@@ -173,7 +186,7 @@ impl<T: Sequenced> Sender<T> {
             // stack sets no deadline, so any error here is real.
             n.notify().map_err(|e| err(Some("notify"), e.into()))?;
         }
-        Ok(seq)
+        Ok(())
     }
 
     /// Notify the listeners without a sample. A new publisher sends this once before its

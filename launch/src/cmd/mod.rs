@@ -9,6 +9,7 @@
 //!   (`hil_launch::ident_experiment` runs the experiments and the fit);
 //! - [`probe`]: read a Modbus device's mapped signals once;
 //! - [`export`]: a run's record as an MCAP file;
+//! - [`replay`]: a record published again onto a stack;
 //! - [`bench`]: the benchmarks of the `hil-bench` crate.
 
 pub mod bench;
@@ -16,6 +17,7 @@ pub mod design;
 pub mod export;
 pub mod identify;
 pub mod probe;
+pub mod replay;
 pub mod run;
 pub mod setpoint;
 pub mod simulate;

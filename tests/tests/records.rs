@@ -1,6 +1,7 @@
-//! `hil export RUN --mcap FILE`: a real run's record read back by an independent MCAP reader
-//! (the Python `mcap` package, installed by the test), and a cut record refused with its
-//! offset or salvaged on request.
+//! A run's record after the run: `hil export RUN --mcap FILE` read back by an independent
+//! MCAP reader (the Python `mcap` package, installed by the test), a cut record refused
+//! with its offset or salvaged on request, and `hil replay` into a fresh monitor that
+//! writes the original trajectory again, byte for byte.
 
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -143,4 +144,74 @@ fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
+}
+
+#[test]
+fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
+    let orig = StackDir::new("x", "replay_a");
+    let again = StackDir::new("x", "replay_b");
+    let sc = orig.fig4_scenario(300, "");
+    let run = orig.dir.join("run");
+    let o = Command::new(bin("hil"))
+        .args(["run", sc.to_str().unwrap(), "--lockstep", "--stack"])
+        .arg(orig.stack())
+        .arg("--out")
+        .arg(&run)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = again.dir.join("run");
+    let monitor = Command::new(bin("hil-monitor"))
+        .args(["--scenario", sc.to_str().unwrap(), "--lockstep", "--stack"])
+        .arg(again.stack())
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Killed if the test fails before it ends by itself.
+    struct Reap(Option<std::process::Child>);
+    impl Drop for Reap {
+        fn drop(&mut self) {
+            if let Some(c) = &mut self.0 {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+    let mut monitor = Reap(Some(monitor));
+    let o = Command::new(bin("hil"))
+        .args(["replay", run.to_str().unwrap(), "--wait-monitor", "20", "--stack"])
+        .arg(again.stack())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = monitor.0.take().unwrap().wait_with_output().unwrap();
+    assert!(m.status.success(), "{}", String::from_utf8_lossy(&m.stderr));
+    let a = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
+    let b = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert_eq!(a.lines().count(), 301, "header + 300 rows");
+    assert!(a == b, "the replayed trajectory differs");
+    let ra: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("report.json")).unwrap()).unwrap();
+    let rb: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for k in ["samples", "lost_samples", "deadline_misses", "indices", "services"] {
+        assert_eq!(ra[k], rb[k], "{k}");
+    }
+    // Bad pace, and a stack nobody listens on.
+    let o = Command::new(bin("hil"))
+        .args(["replay", run.to_str().unwrap(), "--speed", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--speed 0"));
+    let o = Command::new(bin("hil"))
+        .args(["replay", run.to_str().unwrap(), "--wait-monitor", "0.2", "--stack"])
+        .arg(again.stack())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no monitor is ready"));
 }
