@@ -84,7 +84,9 @@ fn stack_counts(s: &str) -> Result<StackCounts, String> {
                 .parse::<usize>()
                 .ok()
                 .filter(|&n| (1..=MAX_STACKS).contains(&n))
-                .ok_or_else(|| format!("`{p}`: a stack count is a whole number in 1..={MAX_STACKS}"))
+                .ok_or_else(|| {
+                    format!("`{p}`: a stack count is a whole number in 1..={MAX_STACKS}")
+                })
         })
         .collect::<Result<Vec<_>, _>>()?;
     if v.windows(2).any(|w| w[0] >= w[1]) {
@@ -309,7 +311,9 @@ fn step(
             .args(rt_args)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
-            .stderr(std::fs::File::create(work.join(format!("{}.stderr", names.stack())))?)
+            .stderr(std::fs::File::create(
+                work.join(format!("{}.stderr", names.stack())),
+            )?)
             .spawn()
             .context("cannot start hil run")?;
         if ramp_ms > 0 && i + 1 < n {
@@ -325,7 +329,9 @@ fn step(
     // start).
     let started = now_ns();
     let wait_until = |frac: f64| {
-        let t = started + 200_000_000 + ((t0 + expected_ns).saturating_sub(started) as f64 * frac) as u64;
+        let t = started
+            + 200_000_000
+            + ((t0 + expected_ns).saturating_sub(started) as f64 * frac) as u64;
         hil_common::clock::sleep_until_ns(t);
     };
     wait_until(0.4);
@@ -423,9 +429,13 @@ fn step(
         .map(|r| r.stack.clone())
         .collect();
     for bad in rows.iter().filter(|r| failed.contains(&r.stack)).take(3) {
-        let err = std::fs::read_to_string(work.join(format!("{}.stderr", bad.stack)))
-            .unwrap_or_default();
-        let why = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+        let err =
+            std::fs::read_to_string(work.join(format!("{}.stderr", bad.stack))).unwrap_or_default();
+        let why = err
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("");
         eprintln!(
             "hil bench scale: stack `{}` failed (exit {}) without a report: {why}",
             bad.stack, bad.exit_code
@@ -475,7 +485,11 @@ fn print_step(s: &Step) {
         {
             let sum = |f: &dyn Fn(&StackRow) -> u64| s.rows.iter().map(f).sum::<u64>();
             let stalls = sum(&|r| r.host_stalls);
-            let longest = s.rows.iter().map(|r| r.longest_stall_us).fold(0.0, f64::max);
+            let longest = s
+                .rows
+                .iter()
+                .map(|r| r.longest_stall_us)
+                .fold(0.0, f64::max);
             let mut m = if s.deadline_misses > 0 {
                 format!(
                     "{} ({} plant / {} command late)",
@@ -553,7 +567,15 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         let mut missed = false;
         let mut key = String::new();
         for &n in counts.iter() {
-            let s = step(n, time_scale, samples, &scenario, &work, &rt_args, args.ramp_ms)?;
+            let s = step(
+                n,
+                time_scale,
+                samples,
+                &scenario,
+                &work,
+                &rt_args,
+                args.ramp_ms,
+            )?;
             print_step(&s);
             key = format!("{}", s.period_ms);
             missed |= s.deadline_misses > 0 || s.failed_stacks > 0;

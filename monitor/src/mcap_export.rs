@@ -43,9 +43,9 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use hil_common::schemars;
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats, stats_source};
-use mcap::records::{Metadata, MessageHeader};
+use hil_common::schemars;
+use mcap::records::{MessageHeader, Metadata};
 
 use crate::record::{Record, RecordError, RecordReader, Sample};
 
@@ -173,7 +173,11 @@ pub fn export_run(run_dir: &Path, out: &Path, salvage: bool) -> Result<ExportSum
     let mut channels = BTreeMap::new();
     for (topic, name, schema) in [
         (TOPICS[0], "hil.SensorSample", json_schema::<SensorSample>()),
-        (TOPICS[1], "hil.ActuatorCommand", json_schema::<ActuatorCommand>()),
+        (
+            TOPICS[1],
+            "hil.ActuatorCommand",
+            json_schema::<ActuatorCommand>(),
+        ),
         (TOPICS[2], "hil.Setpoint", json_schema::<Setpoint>()),
         (TOPICS[3], "hil.Stats", json_schema::<Stats>()),
         (TOPICS[4], "hil.Stats", json_schema::<Stats>()),
@@ -369,7 +373,11 @@ mod tests {
         f.set_len(len - 3).unwrap();
         let out = dir.path().join("run.mcap");
         let e = export_run(dir.path(), &out, false).unwrap_err();
-        assert!(e.to_string().contains("file ends inside the record at byte"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("file ends inside the record at byte"),
+            "{e}"
+        );
         assert!(!out.exists(), "no partial MCAP is left behind");
         let s = export_run(dir.path(), &out, true).unwrap();
         assert_eq!(s.messages(), recs.len() as u64 - 1);
@@ -380,7 +388,10 @@ mod tests {
     #[test]
     fn schemas_admit_null_numbers_and_describe_the_fields() {
         let s = json_schema::<SensorSample>();
-        assert_eq!(s["properties"]["y"]["type"], serde_json::json!(["number", "null"]));
+        assert_eq!(
+            s["properties"]["y"]["type"],
+            serde_json::json!(["number", "null"])
+        );
         assert_eq!(s["properties"]["k"]["type"], "integer");
         assert!(s["properties"]["k"]["description"].is_string(), "{s}");
     }

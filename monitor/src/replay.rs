@@ -124,17 +124,41 @@ mod tests {
     #[test]
     fn records_go_out_in_order_at_their_scaled_offsets_and_a_break_stops_the_replay() {
         let recs = vec![
-            Ok(Record { t_recv_ns: 10_000, sample: Sample::Sensor(SensorSample { seq: 7, ..Default::default() }) }),
-            Ok(Record { t_recv_ns: 14_000, sample: Sample::Stats(Stats::default()) }),
-            Ok(Record { t_recv_ns: 30_000, sample: Sample::Sensor(SensorSample { seq: 9, ..Default::default() }) }),
+            Ok(Record {
+                t_recv_ns: 10_000,
+                sample: Sample::Sensor(SensorSample {
+                    seq: 7,
+                    ..Default::default()
+                }),
+            }),
+            Ok(Record {
+                t_recv_ns: 14_000,
+                sample: Sample::Stats(Stats::default()),
+            }),
+            Ok(Record {
+                t_recv_ns: 30_000,
+                sample: Sample::Sensor(SensorSample {
+                    seq: 9,
+                    ..Default::default()
+                }),
+            }),
             Err(RecordError::Truncated { offset: 99 }),
-            Ok(Record { t_recv_ns: 40_000, sample: Sample::Stats(Stats::default()) }),
+            Ok(Record {
+                t_recv_ns: 40_000,
+                sample: Sample::Stats(Stats::default()),
+            }),
         ];
         let clock = ManualClock::new(5);
         let mut sink = VecSink::default();
         let e = replay(recs, &mut sink, &clock, Pace::Speed(4.0)).unwrap_err();
         assert!(matches!(e, ReplayError::Record { published: 3, .. }), "{e}");
         assert_eq!(sink.sent_at, vec![0, 1_000, 5_000]);
-        assert_eq!(sink.samples[2], Sample::Sensor(SensorSample { seq: 9, ..Default::default() }));
+        assert_eq!(
+            sink.samples[2],
+            Sample::Sensor(SensorSample {
+                seq: 9,
+                ..Default::default()
+            })
+        );
     }
 }

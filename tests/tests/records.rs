@@ -21,28 +21,49 @@ fn counts_of(run: &std::path::Path) -> BTreeMap<String, u64> {
     m
 }
 
-#[test]
-fn a_run_exported_to_mcap_reads_back_in_an_independent_reader() {
-    ensure_python_package("mcap", MCAP_PY);
-    let case = StackDir::new("x", "mcap");
-    let sc = case.fig4_scenario(300, "");
+/// `hil run` of fig4 with `samples` ticks under `mode` (e.g. `--lockstep`) on the case's
+/// stack; returns the scenario and the run directory.
+fn record(
+    case: &StackDir,
+    samples: u64,
+    mode: &[&str],
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let sc = case.fig4_scenario(samples, "");
     let run = case.dir.join("run");
     let o = Command::new(bin("hil"))
-        .args(["run", sc.to_str().unwrap(), "--time-scale", "100", "--stack"])
+        .args(["run", sc.to_str().unwrap()])
+        .args(mode)
+        .arg("--stack")
         .arg(case.stack())
         .arg("--out")
         .arg(&run)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (sc, run)
+}
+
+#[test]
+fn a_run_exported_to_mcap_reads_back_in_an_independent_reader() {
+    ensure_python_package("mcap", MCAP_PY);
+    let case = StackDir::new("x", "mcap");
+    let (_, run) = record(&case, 300, &["--time-scale", "100"]);
     let file = case.dir.join("run.mcap");
     let o = Command::new(bin("hil"))
-        .args(["export", run.to_str().unwrap(), "--mcap", file.to_str().unwrap()])
+        .args([
+            "export",
+            run.to_str().unwrap(),
+            "--mcap",
+            file.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let want = counts_of(&run);
-    assert!(want["/sensor"] >= 300 && want["/command"] >= 300, "{want:?}");
+    assert!(
+        want["/sensor"] >= 300 && want["/command"] >= 300,
+        "{want:?}"
+    );
 
     let script = r#"
 import json, sys
@@ -80,12 +101,23 @@ print(json.dumps({
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(
         v["channels"],
-        serde_json::json!(["/command", "/sensor", "/setpoint", "/stats/controller", "/stats/plant"])
+        serde_json::json!([
+            "/command",
+            "/sensor",
+            "/setpoint",
+            "/stats/controller",
+            "/stats/plant"
+        ])
     );
     assert_eq!(v["encodings"], serde_json::json!([["json", "jsonschema"]]));
     assert_eq!(
         v["schema_names"],
-        serde_json::json!(["hil.ActuatorCommand", "hil.SensorSample", "hil.Setpoint", "hil.Stats"])
+        serde_json::json!([
+            "hil.ActuatorCommand",
+            "hil.SensorSample",
+            "hil.Setpoint",
+            "hil.Stats"
+        ])
     );
     for (topic, n) in &want {
         assert_eq!(v["counts"][topic].as_u64(), Some(*n), "{topic}: {v}");
@@ -102,16 +134,7 @@ print(json.dumps({
 #[test]
 fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
     let case = StackDir::new("x", "mcapcut");
-    let sc = case.fig4_scenario(50, "");
-    let run = case.dir.join("run");
-    let o = Command::new(bin("hil"))
-        .args(["run", sc.to_str().unwrap(), "--lockstep", "--stack"])
-        .arg(case.stack())
-        .arg("--out")
-        .arg(&run)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_, run) = record(&case, 50, &["--lockstep"]);
     let bin_path = run.join("samples.bin");
     let len = std::fs::metadata(&bin_path).unwrap().len();
     std::fs::OpenOptions::new()
@@ -122,7 +145,12 @@ fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
         .unwrap();
     let file = case.dir.join("cut.mcap");
     let o = Command::new(bin("hil"))
-        .args(["export", run.to_str().unwrap(), "--mcap", file.to_str().unwrap()])
+        .args([
+            "export",
+            run.to_str().unwrap(),
+            "--mcap",
+            file.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
@@ -131,7 +159,13 @@ fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
     assert!(err.contains("--salvage"), "{err}");
     assert!(!file.exists());
     let o = Command::new(bin("hil"))
-        .args(["export", run.to_str().unwrap(), "--mcap", file.to_str().unwrap(), "--salvage"])
+        .args([
+            "export",
+            run.to_str().unwrap(),
+            "--mcap",
+            file.to_str().unwrap(),
+            "--salvage",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -139,7 +173,12 @@ fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
     assert!(file.exists());
     // A directory that is not a run.
     let o = Command::new(bin("hil"))
-        .args(["export", case.dir.join("nope").to_str().unwrap(), "--mcap", "x.mcap"])
+        .args([
+            "export",
+            case.dir.join("nope").to_str().unwrap(),
+            "--mcap",
+            "x.mcap",
+        ])
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
@@ -150,16 +189,7 @@ fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
 fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
     let orig = StackDir::new("x", "replay_a");
     let again = StackDir::new("x", "replay_b");
-    let sc = orig.fig4_scenario(300, "");
-    let run = orig.dir.join("run");
-    let o = Command::new(bin("hil"))
-        .args(["run", sc.to_str().unwrap(), "--lockstep", "--stack"])
-        .arg(orig.stack())
-        .arg("--out")
-        .arg(&run)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (sc, run) = record(&orig, 300, &["--lockstep"]);
     let out = again.dir.join("run");
     let monitor = Command::new(bin("hil-monitor"))
         .args(["--scenario", sc.to_str().unwrap(), "--lockstep", "--stack"])
@@ -182,7 +212,13 @@ fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
     }
     let mut monitor = Reap(Some(monitor));
     let o = Command::new(bin("hil"))
-        .args(["replay", run.to_str().unwrap(), "--wait-monitor", "20", "--stack"])
+        .args([
+            "replay",
+            run.to_str().unwrap(),
+            "--wait-monitor",
+            "20",
+            "--stack",
+        ])
         .arg(again.stack())
         .output()
         .unwrap();
@@ -197,7 +233,13 @@ fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
         serde_json::from_str(&std::fs::read_to_string(run.join("report.json")).unwrap()).unwrap();
     let rb: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
-    for k in ["samples", "lost_samples", "deadline_misses", "indices", "services"] {
+    for k in [
+        "samples",
+        "lost_samples",
+        "deadline_misses",
+        "indices",
+        "services",
+    ] {
         assert_eq!(ra[k], rb[k], "{k}");
     }
     // Bad pace, and a stack nobody listens on.
@@ -208,7 +250,13 @@ fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--speed 0"));
     let o = Command::new(bin("hil"))
-        .args(["replay", run.to_str().unwrap(), "--wait-monitor", "0.2", "--stack"])
+        .args([
+            "replay",
+            run.to_str().unwrap(),
+            "--wait-monitor",
+            "0.2",
+            "--stack",
+        ])
         .arg(again.stack())
         .output()
         .unwrap();

@@ -273,7 +273,11 @@ mod tests {
             }
         );
         assert_eq!(g.plant().count, 1);
-        assert_eq!(g.controller().count, 2, "the plant's stall left the controller idle too");
+        assert_eq!(
+            g.controller().count,
+            2,
+            "the plant's stall left the controller idle too"
+        );
     }
 
     #[test]
