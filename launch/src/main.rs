@@ -9,7 +9,9 @@ mod cmd;
 mod floor;
 mod supervise;
 
-use cmd::{bench, design, export, identify, probe, replay, run, setpoint, simulate, soak};
+use cmd::{
+    bench, design, export, identify, paper, probe, replay, run, setpoint, simulate, soak,
+};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -39,6 +41,8 @@ enum Cmd {
     Export(export::Args),
     /// Publish a recorded run onto a stack's services at the recorded pace.
     Replay(replay::Args),
+    /// Regenerate the paper's tables and figures (paper.md, SVGs, paper.html).
+    Paper(paper::Args),
     /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`), the
     /// host's timer floor (`jitter`).
     Bench(bench::Args),
@@ -56,6 +60,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Probe(a) => probe::main(a),
         Cmd::Export(a) => export::main(a),
         Cmd::Replay(a) => replay::main(a),
+        Cmd::Paper(a) => paper::main(a),
         Cmd::Bench(a) => bench::main(a),
     };
     match result {

@@ -10,12 +10,14 @@
 //! - [`probe`]: read a Modbus device's mapped signals once;
 //! - [`export`]: a run's record as an MCAP file;
 //! - [`replay`]: a record published again onto a stack;
+//! - [`paper`]: the paper's tables and figures, regenerated (`hil_launch::paper`);
 //! - [`bench`]: the benchmarks of the `hil-bench` crate.
 
 pub mod bench;
 pub mod design;
 pub mod export;
 pub mod identify;
+pub mod paper;
 pub mod probe;
 pub mod replay;
 pub mod run;
