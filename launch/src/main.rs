@@ -9,9 +9,7 @@ mod cmd;
 mod floor;
 mod supervise;
 
-use cmd::{
-    bench, design, export, identify, paper, probe, replay, run, setpoint, simulate, soak,
-};
+use cmd::{bench, design, export, identify, paper, probe, replay, run, setpoint, simulate, soak};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
