@@ -11,6 +11,7 @@
 //! - [`clock`]: CLOCK_MONOTONIC time stamps, absolute sleeps, tick deadlines, the [`clock::Clock`]
 //!   trait the loops take (with a manual clock for tests) and a throttle;
 //! - [`seq`]: lost samples from publisher sequence numbers (restarts are not gaps);
+//! - [`exit_code`]: the exit codes of the processes and `hil run` (out of space, ...);
 //! - [`duration`]: durations written on a command line (`500ms`, `90s`, `30m`, `2h`);
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
@@ -20,6 +21,7 @@
 pub mod clock;
 pub mod config;
 pub mod duration;
+pub mod exit_code;
 pub mod histogram;
 pub mod rt;
 pub mod samples;

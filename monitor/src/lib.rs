@@ -10,6 +10,9 @@
 //! - [`report`]: `report.json` / `report.md`;
 //! - [`plot`]: `trajectory.svg` and `latency.svg` (also for the offline simulator);
 //! - [`session`]: a run directory with all of the above;
+//! - [`output`]: failed writes as data (path, OS error, how much was lost) and the room
+//!   kept for the report;
+//! - [`say`]: stdout/stderr lines that never panic;
 //! - [`pump`]: the wait / drain / record / stop loop over any [`pump::SampleSource`];
 //! - [`source`]: the iceoryx2 subscriptions through `hil_common::transport`;
 //! - [`cli`]: the command line of `hil-monitor`;
@@ -18,11 +21,13 @@
 pub mod cli;
 pub mod csv;
 pub mod error;
+pub mod output;
 pub mod plot;
 pub mod pump;
 pub mod record;
 pub mod recorder;
 pub mod report;
+pub mod say;
 pub use hil_common::seq;
 pub mod session;
 pub mod source;

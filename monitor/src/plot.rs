@@ -24,14 +24,28 @@ pub const SIZE: (u32, u32) = (1000, 720);
 pub struct PlotError {
     /// The SVG file.
     pub path: PathBuf,
-    /// What plotters said.
+    /// What plotters or the OS said.
     pub message: String,
+    /// The OS error, when writing the file failed (a full disk, a removed directory).
+    pub os_error: Option<std::io::Error>,
 }
 
-fn wrap(path: &Path, r: Result<(), Box<dyn Error>>) -> Result<(), PlotError> {
-    r.map_err(|e| PlotError {
+/// Draw into memory with `draw`, then write the SVG to `path` in one go (so that a failed
+/// write is an OS error the caller can tell apart, e.g. a full disk).
+fn render(
+    path: &Path,
+    draw: impl FnOnce(&mut String) -> Result<(), Box<dyn Error>>,
+) -> Result<(), PlotError> {
+    let mut svg = String::new();
+    draw(&mut svg).map_err(|e| PlotError {
         path: path.to_path_buf(),
         message: e.to_string(),
+        os_error: None,
+    })?;
+    std::fs::write(path, svg).map_err(|e| PlotError {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+        os_error: Some(e),
     })
 }
 
@@ -78,11 +92,15 @@ fn finite(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
 ///
 /// `rows` in order of k (empty gives empty axes); `title` heads the figure.
 pub fn plot_trajectory(rows: &[TrajectoryRow], path: &Path, title: &str) -> Result<(), PlotError> {
-    wrap(path, draw_trajectory(rows, path, title))
+    render(path, |svg| draw_trajectory(rows, svg, title))
 }
 
-fn draw_trajectory(rows: &[TrajectoryRow], path: &Path, title: &str) -> Result<(), Box<dyn Error>> {
-    let root = SVGBackend::new(path, SIZE).into_drawing_area();
+fn draw_trajectory(
+    rows: &[TrajectoryRow],
+    svg: &mut String,
+    title: &str,
+) -> Result<(), Box<dyn Error>> {
+    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
     let (top, bottom) = root.split_vertically((SIZE.1 - 40) * 3 / 5);
@@ -198,11 +216,15 @@ const PALETTE: [RGBColor; 4] = [BLUE, RED, GREEN, MAGENTA];
 /// densities, fraction of values per decade (bottom); both latency axes are logarithmic. Series without values are listed
 /// in the legend as "no data".
 pub fn plot_latency(series: &[LatencySeries], path: &Path, title: &str) -> Result<(), PlotError> {
-    wrap(path, draw_latency(series, path, title))
+    render(path, |svg| draw_latency(series, svg, title))
 }
 
-fn draw_latency(series: &[LatencySeries], path: &Path, title: &str) -> Result<(), Box<dyn Error>> {
-    let root = SVGBackend::new(path, SIZE).into_drawing_area();
+fn draw_latency(
+    series: &[LatencySeries],
+    svg: &mut String,
+    title: &str,
+) -> Result<(), Box<dyn Error>> {
+    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
     let (top, bottom) = root.split_vertically((SIZE.1 - 40) / 2);

@@ -13,9 +13,11 @@
 //! - `grace` after both plant and controller sent their final stats (a run stopped
 //!   without `END_OF_RUN`);
 //! - when the stop flag is set (SIGINT/SIGTERM), after recording what is already queued;
-//! - when the source or an output file fails.
+//! - when the source fails.
+//!
+//! A failed output file does not stop it: the session gives the file up and records on in
+//! memory ([`crate::output`]).
 
-use crate::error::MonitorError;
 use crate::record::Record;
 use crate::report::EndReason;
 use crate::session::Session;
@@ -95,12 +97,7 @@ pub fn pump<S: SampleSource>(
         if let Err(e) = src.drain(&mut buf) {
             return transport_failed(e);
         }
-        if let Err(e) = record_all(session, &buf) {
-            return PumpEnd {
-                reason: EndReason::OutputError,
-                error: Some(e.to_string()),
-            };
-        }
+        record_all(session, &buf);
         if stopping {
             return PumpEnd::ok(EndReason::Signal);
         }
@@ -123,14 +120,14 @@ pub fn pump<S: SampleSource>(
     }
 }
 
-fn record_all(session: &mut Session, buf: &[Record]) -> Result<(), MonitorError> {
+fn record_all(session: &mut Session, buf: &[Record]) {
     if buf.is_empty() {
-        return Ok(());
+        return;
     }
     for r in buf {
-        session.record(r)?;
+        session.record(r);
     }
-    session.flush()
+    session.flush();
 }
 
 fn transport_failed(e: impl std::fmt::Display) -> PumpEnd {
@@ -270,7 +267,7 @@ mod tests {
         let end = pump(&mut src, &mut s, &never, &fast());
         assert_eq!(end, PumpEnd::ok(EndReason::EndOfRun));
         assert_eq!(src.waits, 20);
-        let report = s.finish(end.reason, end.error).unwrap();
+        let report = s.finish(end.reason, end.error);
         assert_eq!(report.samples, 20);
 
         let csv = std::fs::read_to_string(d.join(files::TRAJECTORY_CSV)).unwrap();
@@ -312,7 +309,7 @@ mod tests {
             src.wait(cfg.poll).unwrap();
             let mut buf = Vec::new();
             src.drain(&mut buf).unwrap();
-            record_all(&mut s, &buf).unwrap();
+            record_all(&mut s, &buf);
         }
         let csv = std::fs::read_to_string(d.join(files::TRAJECTORY_CSV)).unwrap();
         assert_eq!(hil_common::trajectory::read_csv(&csv).unwrap().len(), 3);
@@ -346,7 +343,7 @@ mod tests {
         let mut src = Script::new(batches);
         let end = pump(&mut src, &mut s, &never, &fast());
         assert_eq!(end.reason, EndReason::EndOfRun);
-        let r = s.finish(end.reason, end.error).unwrap();
+        let r = s.finish(end.reason, end.error);
         assert!(r.processes["plant"].stats.unwrap().final_seen);
         assert_eq!(r.deadline_misses, 3);
         std::fs::remove_dir_all(&d).unwrap();
@@ -385,7 +382,7 @@ mod tests {
         let mut src = Script::new(batches);
         let end = pump(&mut src, &mut s, &never, &fast());
         assert_eq!(end.reason, EndReason::EndOfRun);
-        let r = s.finish(end.reason, end.error).unwrap();
+        let r = s.finish(end.reason, end.error);
         assert!(r.processes["plant"].stats.unwrap().final_seen);
         assert!(r.processes["controller"].stats.unwrap().final_seen);
         std::fs::remove_dir_all(&d).unwrap();
@@ -400,7 +397,7 @@ mod tests {
         let end = pump(&mut src, &mut s, &never, &fast());
         assert_eq!(end.reason, EndReason::EndOfRunWithoutCommand);
         assert!(t0.elapsed() >= fast().grace);
-        let r = s.finish(end.reason, end.error).unwrap();
+        let r = s.finish(end.reason, end.error);
         assert_eq!(r.samples, 3);
         std::fs::remove_dir_all(&d).unwrap();
     }
@@ -433,9 +430,40 @@ mod tests {
         let end = pump(&mut src, &mut s, &never, &fast());
         assert_eq!(end.reason, EndReason::TransportError);
         assert_eq!(end.error.as_deref(), Some("subscriber gone"));
-        let r = s.finish(end.reason, end.error).unwrap();
+        let r = s.finish(end.reason, end.error);
         assert_eq!(r.samples, 2);
         assert_eq!(r.error.as_deref(), Some("subscriber gone"));
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_full_device_gives_the_file_up_and_the_recording_goes_on() {
+        // samples.bin on /dev/full: every write fails with ENOSPC (no root needed).
+        let d = dir("full");
+        std::fs::create_dir_all(&d).unwrap();
+        std::os::unix::fs::symlink("/dev/full", d.join(files::SAMPLES_BIN)).unwrap();
+        let mut s = session(&d, 20);
+        let mut src = Script::new(run_batches(20, true));
+        let end = pump(&mut src, &mut s, &never, &fast());
+        let r = s.finish(end.reason, end.error);
+        assert_eq!(r.end_reason, EndReason::EndOfRun);
+        assert_eq!(r.samples, 20, "the recorder saw every tick");
+        assert_eq!(r.output_errors.len(), 1, "{:?}", r.output_errors);
+        let f = &r.output_errors[0];
+        assert_eq!(f.file, files::SAMPLES_BIN);
+        assert!(f.out_of_space && f.error.contains("os error 28"), "{f:?}");
+        assert_eq!(f.items_before + f.items_not_written, 40, "{f:?}");
+        assert_eq!(crate::output::exit_code_of(&r.output_errors), Some(3));
+        // Everything else was written, the report with the failure in it.
+        let csv = std::fs::read_to_string(d.join(files::TRAJECTORY_CSV)).unwrap();
+        assert_eq!(hil_common::trajectory::read_csv(&csv).unwrap().len(), 20);
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join(files::REPORT_JSON)).unwrap())
+                .unwrap();
+        assert_eq!(json["output_errors"][0]["file"], "samples.bin");
+        let md = std::fs::read_to_string(d.join(files::REPORT_MD)).unwrap();
+        assert!(md.contains("## Output errors"), "{md}");
+        assert!(!d.join(crate::output::RESERVE_FILE).exists());
         std::fs::remove_dir_all(&d).unwrap();
     }
 

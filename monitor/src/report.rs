@@ -4,6 +4,7 @@
 //! Latencies are in the unit their field name ends with (`_us`, `_ns`); an entry with
 //! `count == 0` had nothing to measure (e.g. tick lateness in lockstep) and reads 0.
 
+use crate::output::OutputFailure;
 use crate::recorder::{LoopCounts, ProcessStats, QualityCounts, Recorder, source_name};
 use crate::seq::ServiceCounts;
 use hil_common::Scenario;
@@ -82,8 +83,6 @@ pub enum EndReason {
     Signal,
     /// The transport failed (see `error`).
     TransportError,
-    /// An output file could not be written (see `error`).
-    OutputError,
 }
 
 impl EndReason {
@@ -95,7 +94,6 @@ impl EndReason {
             EndReason::PeersFinished => "peers-finished",
             EndReason::Signal => "signal",
             EndReason::TransportError => "transport-error",
-            EndReason::OutputError => "output-error",
         }
     }
 }
@@ -212,6 +210,10 @@ pub struct Report {
     pub processes: BTreeMap<String, ProcessReport>,
     /// Setpoint changes received.
     pub setpoints: Vec<Setpoint>,
+    /// Output files that could not be written (full disk, read-only or removed run
+    /// directory): the file, the OS error, how much was written. Empty when all went well.
+    #[serde(default)]
+    pub output_errors: Vec<OutputFailure>,
 }
 
 /// Deadline misses by cause (`report.json` `deadline_misses_by_cause`).
@@ -354,6 +356,7 @@ impl Report {
                 }))
                 .collect(),
             setpoints: rec.setpoints().to_vec(),
+            output_errors: Vec::new(),
         }
     }
 
@@ -382,7 +385,7 @@ impl Report {
         };
         format!(
             "hil-monitor: {} ({}, {}): {}/{} samples, {} lost, {} deadline misses, {latency}, \
-             ISE {:.6}, IAE {:.6}, end: {}",
+             ISE {:.6}, IAE {:.6}, end: {}{}",
             self.scenario,
             self.law,
             self.time_mode_label(),
@@ -393,6 +396,10 @@ impl Report {
             self.indices.ise,
             self.indices.iae,
             self.end_reason.as_str(),
+            match self.output_errors.len() {
+                0 => String::new(),
+                n => format!(", {n} output file(s) failed"),
+            },
         )
     }
 
@@ -408,6 +415,7 @@ impl Report {
         self.md_processes(&mut m);
         self.md_rt(&mut m);
         self.md_setpoints(&mut m);
+        self.md_output_errors(&mut m);
         self.md_plots(&mut m);
         m
     }
@@ -644,6 +652,28 @@ impl Report {
             for sp in &self.setpoints {
                 let _ = writeln!(m, "| {} | {} |", sp.t_ns, sp.value);
             }
+        }
+    }
+
+    /// `## Output errors`: the files that could not be written, if any.
+    fn md_output_errors(&self, m: &mut String) {
+        if self.output_errors.is_empty() {
+            return;
+        }
+        let _ = writeln!(
+            m,
+            "\n## Output errors\n\nThe counts, histograms and indices above are complete; these files are not.\n\n\
+             | file | error | written before | not written |\n|---|---|---:|---:|"
+        );
+        for f in &self.output_errors {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} |",
+                f.path.display(),
+                f.error.replace('|', "\\|"),
+                f.items_before,
+                f.items_not_written
+            );
         }
     }
 

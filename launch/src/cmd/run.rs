@@ -18,7 +18,9 @@
 //! and can be run again), remove the iceoryx2 resources of dead nodes of this stack, refuse
 //! to start if a node of the stack is alive, then start monitor, controller and plant (see
 //! `supervise::stack`). Exit code: 0 when the scenario completed and every process exited
-//! 0; 128 + signal when interrupted; 1 when a process failed.
+//! 0; 128 + signal when interrupted; 1 when a process failed; 3 (4) when the loop completed
+//! but output was lost to a full file system (to a run directory that is read-only or
+//! gone): a log, or files of the monitor (`hil_common::exit_code`).
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -212,6 +214,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         Ending::Failed(why) => {
             eprintln!("hil run: error: {why}");
             ExitCode::from(1)
+        }
+        Ending::OutputLost(code, why) => {
+            eprintln!("hil run: output lost (exit {code}): {why}");
+            ExitCode::from(code)
         }
     })
 }

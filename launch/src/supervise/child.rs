@@ -1,11 +1,18 @@
-//! One child process of the stack: spawned with its output in `<dir>/<name>.log`.
+//! One child process of the stack: spawned with its output copied into `<dir>/<name>.log`
+//! by `hil run` ([`super::child_log`]).
 
-use std::fs::File;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::thread::JoinHandle;
+use std::time::Duration;
 
 use anyhow::Context;
+
+use super::child_log::{ChildLog, join_copiers};
+
+/// How long the last lines of an exited process may take to reach its log.
+const COPY_GRACE: Duration = Duration::from_secs(1);
 
 /// A started process and how it ended (once it did).
 #[derive(Debug)]
@@ -14,43 +21,41 @@ pub struct ChildProc {
     pub name: String,
     /// Where its stdout and stderr go.
     pub log: PathBuf,
+    output: ChildLog,
+    copiers: Vec<JoinHandle<()>>,
     child: Child,
     status: Option<ExitStatus>,
     killed: bool,
 }
 
 impl ChildProc {
-    /// Start `program args...` with stdin closed and stdout+stderr appended to `log`.
+    /// Start `program args...` with stdin closed and stdout+stderr copied to `log` (a log
+    /// that cannot be created or written does not stop the child; see
+    /// [`super::child_log`]).
     ///
     /// The child gets SIGTERM if `hil run` itself dies (PR_SET_PDEATHSIG), so no process
     /// outlives a killed launcher.
     pub fn spawn(name: &str, program: &Path, args: &[String], log: &Path) -> anyhow::Result<Self> {
-        let out = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
-        Self::spawn_into(name, program, args, log, out)
+        Self::spawn_into(name, program, args, ChildLog::create(name, log))
     }
 
-    /// Start it again after a failure, appending to the same log.
-    pub fn respawn(&self, program: &Path, args: &[String]) -> anyhow::Result<Self> {
-        let out = std::fs::OpenOptions::new()
-            .append(true)
-            .open(&self.log)
-            .with_context(|| format!("cannot open {}", self.log.display()))?;
-        Self::spawn_into(&self.name, program, args, &self.log, out)
+    /// Start it again after a failure, appending to the same log (and tail).
+    pub fn respawn(&mut self, program: &Path, args: &[String]) -> anyhow::Result<Self> {
+        join_copiers(&mut self.copiers, COPY_GRACE);
+        Self::spawn_into(&self.name, program, args, self.output.clone())
     }
 
     fn spawn_into(
         name: &str,
         program: &Path,
         args: &[String],
-        log: &Path,
-        out: File,
+        output: ChildLog,
     ) -> anyhow::Result<Self> {
-        let err = out.try_clone()?;
         let mut cmd = Command::new(program);
         cmd.args(args)
             .stdin(Stdio::null())
-            .stdout(Stdio::from(out))
-            .stderr(Stdio::from(err));
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
         // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
         unsafe {
             cmd.pre_exec(|| {
@@ -60,16 +65,34 @@ impl ChildProc {
                 Ok(())
             });
         }
-        let child = cmd
+        let mut child = cmd
             .spawn()
             .with_context(|| format!("cannot start {name} ({})", program.display()))?;
+        let mut copiers = Vec::new();
+        if let Some(out) = child.stdout.take() {
+            copiers.push(output.copy(out, false));
+        }
+        if let Some(err) = child.stderr.take() {
+            copiers.push(output.copy(err, true));
+        }
         Ok(Self {
             name: name.into(),
-            log: log.into(),
+            log: output.path(),
+            output,
+            copiers,
             child,
             status: None,
             killed: false,
         })
+    }
+
+    /// Its output: the log's failure, if any, and the tail of its stderr. Waits (briefly)
+    /// for the last lines of a process that has exited.
+    pub fn output(&mut self) -> &ChildLog {
+        if self.status.is_some() {
+            join_copiers(&mut self.copiers, COPY_GRACE);
+        }
+        &self.output
     }
 
     /// Process id.
@@ -120,6 +143,23 @@ impl ChildProc {
     /// It exited with status 0.
     pub fn succeeded(&self) -> bool {
         self.status.is_some_and(|s| s.success())
+    }
+
+    /// Its exit code, if it exited (not killed by a signal).
+    pub fn exit_code(&self) -> Option<i32> {
+        self.status.and_then(|s| s.code())
+    }
+
+    /// It exited with [`hil_common::exit_code::OUT_OF_SPACE`] or
+    /// [`hil_common::exit_code::OUTPUT_UNWRITABLE`]: it ran to the end, but some of its
+    /// files could not be written.
+    pub fn lost_output(&self) -> Option<u8> {
+        use hil_common::exit_code::{OUT_OF_SPACE, OUTPUT_UNWRITABLE};
+        match self.exit_code() {
+            Some(c) if c == i32::from(OUT_OF_SPACE) => Some(OUT_OF_SPACE),
+            Some(c) if c == i32::from(OUTPUT_UNWRITABLE) => Some(OUTPUT_UNWRITABLE),
+            _ => None,
+        }
     }
 
     /// How it ended, for messages: `exit 0`, `exit 2`, `signal 9`, `running`.

@@ -2,5 +2,6 @@
 //! supervise / stop sequence of one stack.
 
 pub mod child;
+pub mod child_log;
 pub mod run_dir;
 pub mod stack;

@@ -36,6 +36,11 @@ pub enum Ending {
     Interrupted(i32),
     /// A process failed (the message says which and how).
     Failed(String),
+    /// The loop ran to the end, but output was lost: a log could not be written, or the
+    /// monitor could not write some of its files. The code is
+    /// [`hil_common::exit_code::OUT_OF_SPACE`] (a full file system) or
+    /// [`hil_common::exit_code::OUTPUT_UNWRITABLE`]; the message says what.
+    OutputLost(u8, String),
 }
 
 /// What happened to each process.
@@ -182,16 +187,23 @@ impl StackRun<'_> {
             _ => libc::SIGTERM,
         };
         let killed = stop_all(&mut children, signal, &ending)?;
+        let lost = report_output(&mut children);
         // The run failed if any process did, even when the plant completed.
         let ending = match ending {
-            Ending::Completed => match children.iter().find(|c| !c.succeeded()) {
+            Ending::Completed => match children
+                .iter()
+                .find(|c| !c.succeeded() && c.lost_output().is_none())
+            {
                 Some(c) => Ending::Failed(format!(
                     "{} ended with {}; see {}",
                     c.name,
                     c.describe(),
                     c.log.display()
                 )),
-                None => Ending::Completed,
+                None => match lost {
+                    Some((code, why)) => Ending::OutputLost(code, why),
+                    None => Ending::Completed,
+                },
             },
             other => other,
         };
@@ -258,7 +270,15 @@ impl StackRun<'_> {
                             running.push(c.name.clone());
                         } else if spec.role == Role::Monitor {
                             // The loop does not depend on its observer: run on, fail at the end.
-                            if !monitor_lost {
+                            if let Some(code) = c.lost_output() {
+                                if !monitor_lost {
+                                    eprintln!(
+                                        "hil run: the monitor (pid {}) ended with exit {code}: some of its files could not be written (see its stderr below)",
+                                        c.pid()
+                                    );
+                                    monitor_lost = true;
+                                }
+                            } else if !monitor_lost {
                                 eprintln!(
                                     "hil run: the monitor (pid {}) ended with {}; the loop runs on unobserved (no report for this run)",
                                     c.pid(),
@@ -321,6 +341,57 @@ impl StackRun<'_> {
             std::thread::sleep(POLL);
         }
     }
+}
+
+/// Say what was lost of each child's output and print the stderr tail of those that failed
+/// or whose log could not be written. Returns the exit code for the lost output
+/// ([`hil_common::exit_code::OUT_OF_SPACE`] first) and what was lost, if anything was.
+fn report_output(children: &mut [ChildProc]) -> Option<(u8, String)> {
+    use hil_common::exit_code::{OUT_OF_SPACE, OUTPUT_UNWRITABLE};
+    let mut lost: Vec<(u8, String)> = Vec::new();
+    for c in children.iter_mut() {
+        let failed = !c.succeeded();
+        let (name, described, monitor_code) = (c.name.clone(), c.describe(), c.lost_output());
+        let out = c.output();
+        let log_failure = out.failure();
+        if let Some(f) = &log_failure {
+            let code = if f.out_of_space {
+                OUT_OF_SPACE
+            } else {
+                OUTPUT_UNWRITABLE
+            };
+            lost.push((code, format!("{name}'s log: {}", f.message)));
+        }
+        if let Some(code) = monitor_code {
+            lost.push((
+                code,
+                format!("{name} ended with {described}: some of its files could not be written"),
+            ));
+        }
+        if failed || log_failure.is_some() {
+            let tail = out.tail();
+            if !tail.is_empty() {
+                eprintln!(
+                    "hil run: the last {} line(s) of {name}'s stderr ({described}):",
+                    tail.len()
+                );
+                for line in tail {
+                    eprintln!("  {name}: {line}");
+                }
+            }
+        }
+    }
+    let code = if lost.iter().any(|(c, _)| *c == OUT_OF_SPACE) {
+        OUT_OF_SPACE
+    } else {
+        lost.first()?.0
+    };
+    let why = lost
+        .into_iter()
+        .map(|(_, w)| w)
+        .collect::<Vec<_>>()
+        .join("; ");
+    Some((code, why))
 }
 
 /// Ask every running child to stop with `signal`, wait up to [`STOP_GRACE`], kill the

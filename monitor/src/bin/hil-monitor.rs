@@ -2,17 +2,24 @@
 //!
 //! Subscribes to the stack, records until the run ends (END_OF_RUN and its command, a grace
 //! time after END_OF_RUN, both peers' final stats, or SIGINT/SIGTERM), writes the run's
-//! files and prints a one-line summary. Exit codes: 0 the run was recorded; 1 the transport
-//! or an output file failed (the report is still written as far as possible); 2 bad
-//! arguments or scenario, the output directory cannot be created, or a real-time setting
-//! could not be obtained with `--rt-required`.
+//! files and prints a one-line summary. Exit codes (`hil_common::exit_code`): 0 the run was
+//! recorded; 1 the transport failed (the report is still written); 2 bad arguments or
+//! scenario, or a real-time setting could not be obtained with `--rt-required`; 3 out of
+//! space: an output file (or the run directory) could not be written because its file
+//! system is full; 4 an output file could not be written for another reason (read-only or
+//! removed run directory). With 3 or 4 the monitor recorded to the end in memory and wrote
+//! what it could, the report first; stderr and `report.json` `output_errors` name each file
+//! and its OS error.
 
 use clap::Parser;
 use hil_common::Scenario;
+use hil_common::exit_code;
 use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, TransportError};
 use hil_monitor::cli::Args;
+use hil_monitor::output::exit_code_of;
 use hil_monitor::pump::{PumpConfig, PumpEnd, pump};
+use hil_monitor::say;
 use hil_monitor::source::StackSource;
 use hil_monitor::{EndReason, MonitorError, RecorderConfig, RunMeta, Session};
 use std::process::ExitCode;
@@ -23,8 +30,11 @@ fn main() -> ExitCode {
     match run(&args) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("hil-monitor: error: {e}");
-            ExitCode::from(2)
+            say::err(&format!("hil-monitor: error: {e}"));
+            ExitCode::from(match &e {
+                MonitorError::Create { source, .. } => exit_code::for_write_error(source),
+                _ => 2,
+            })
         }
     }
 }
@@ -59,24 +69,14 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
         },
     };
     if let Some(e) = &end.error {
-        eprintln!("hil-monitor: {}: {e}", end.reason.as_str());
+        say::err(&format!("hil-monitor: {}: {e}", end.reason.as_str()));
     }
-    let failed = matches!(
-        end.reason,
-        EndReason::TransportError | EndReason::OutputError
-    );
-    match session.finish(end.reason, end.error) {
-        Ok(report) => {
-            println!("{}", report.one_line());
-            Ok(if failed {
-                ExitCode::from(1)
-            } else {
-                ExitCode::SUCCESS
-            })
-        }
-        Err(e) => {
-            eprintln!("hil-monitor: cannot write the report: {e}");
-            Ok(ExitCode::from(1))
-        }
-    }
+    let transport_failed = end.reason == EndReason::TransportError;
+    let report = session.finish(end.reason, end.error);
+    say::out(&report.one_line());
+    Ok(match exit_code_of(&report.output_errors) {
+        Some(code) => ExitCode::from(code),
+        None if transport_failed => ExitCode::from(1),
+        None => ExitCode::SUCCESS,
+    })
 }
