@@ -46,11 +46,26 @@ pub struct ServiceCounts {
     pub restarts: u64,
 }
 
+/// Most gaps kept as ranges per service; later gaps are counted only
+/// ([`LostRanges::more`]), so memory stays bounded over any run.
+pub const MAX_LOST_RANGES: usize = 1000;
+
+/// The sequence numbers lost in gaps, as inclusive ranges `[first, last]` in order
+/// (`report.json` `lost_ranges.<service>`).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct LostRanges {
+    /// The first [`MAX_LOST_RANGES`] gaps.
+    pub ranges: Vec<[u64; 2]>,
+    /// Gaps beyond those (their samples are in `lost` all the same).
+    pub more: u64,
+}
+
 /// Sequence tracking of one service.
 #[derive(Debug, Clone, Default)]
 pub struct SeqTracker {
     last: Option<u64>,
     counts: ServiceCounts,
+    lost: LostRanges,
 }
 
 impl SeqTracker {
@@ -71,6 +86,11 @@ impl SeqTracker {
             Some(last) if seq > last => {
                 let lost = seq - last - 1;
                 self.counts.lost += lost;
+                if self.lost.ranges.len() < MAX_LOST_RANGES {
+                    self.lost.ranges.push([last + 1, seq - 1]);
+                } else {
+                    self.lost.more += 1;
+                }
                 SeqEvent::Gap { lost }
             }
             Some(_) => {
@@ -86,6 +106,11 @@ impl SeqTracker {
     /// Counters so far.
     pub fn counts(&self) -> ServiceCounts {
         self.counts
+    }
+
+    /// The gaps so far, as sequence-number ranges.
+    pub fn lost_ranges(&self) -> &LostRanges {
+        &self.lost
     }
 }
 
@@ -107,10 +132,26 @@ mod tests {
         assert_eq!(t.observe(2), SeqEvent::Next);
         assert_eq!(t.observe(1), SeqEvent::Restart { missed: 1 });
         let c = t.counts();
+        assert_eq!(t.lost_ranges().ranges, [[2, 3]]);
         assert_eq!(c.received, 8);
         assert_eq!(c.lost, 2);
         assert_eq!(c.restarts, 2);
         assert_eq!(c.missed_at_start, 1);
+    }
+
+    #[test]
+    fn gaps_are_kept_as_ranges_up_to_the_bound() {
+        let mut t = SeqTracker::new();
+        let mut seq = 0;
+        for _ in 0..MAX_LOST_RANGES + 5 {
+            t.observe(seq);
+            seq += 3; // two lost each time
+        }
+        let r = t.lost_ranges();
+        assert_eq!(r.ranges.len(), MAX_LOST_RANGES);
+        assert_eq!(r.ranges[0], [1, 2]);
+        assert_eq!(r.more, 4);
+        assert_eq!(t.counts().lost, 2 * (MAX_LOST_RANGES as u64 + 4));
     }
 
     #[test]

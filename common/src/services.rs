@@ -148,8 +148,9 @@ pub struct Qos {
 }
 
 impl Qos {
-    /// Sensor samples: one plant; a 16-sample history; 4096 samples of queue, i.e. 4 s of
-    /// stall at a 1 ms period before the monitor would lose a sample.
+    /// Sensor samples: one plant; a 16-sample history; 4096 samples of queue by default
+    /// (the monitor creates the service first, with the larger queue its stall tolerance
+    /// needs: [`monitor_queue`]; the other processes require at least this much).
     pub const SENSOR: Qos = Qos {
         max_publishers: 1,
         max_subscribers: 4,
@@ -177,6 +178,65 @@ impl Qos {
         history_size: 0,
         subscriber_buffer: 256,
     };
+}
+
+/// Largest sensor or command queue the monitor may ask for, samples. A publisher's data
+/// segment holds 4 subscribers' queues: ~496 B of shared memory per sample of queue
+/// (measured: 5.0 MB for the sensor service at 10,064 samples), so at most ~32 MiB per
+/// service, mapped but touched only as far as a stall fills it.
+pub const MAX_MONITOR_QUEUE: usize = 65_536;
+
+/// Samples added to the queue beyond `tolerance / period` (the drain after a wake-up, the
+/// rounding of the period).
+pub const MONITOR_QUEUE_MARGIN: usize = 64;
+
+/// A stall tolerance the queue limit cannot hold at the run's period.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[error(
+    "field `monitor.stall_tolerance_s` = {tolerance_s}: needs a queue of {needed} samples at the run's period of {period_s} s; at most {MAX_MONITOR_QUEUE} samples are allowed (MAX_MONITOR_QUEUE, {max_s:.3} s at this period): lower it or run slower"
+)]
+pub struct MonitorQueueError {
+    /// The tolerance asked for, s.
+    pub tolerance_s: f64,
+    /// The wall-clock period, s.
+    pub period_s: f64,
+    /// The queue it would take, samples.
+    pub needed: u64,
+    /// The longest tolerance the limit allows at this period, s.
+    pub max_s: f64,
+}
+
+/// The monitor's queue on `sensor` and `command`, samples: enough for `spec`'s stall
+/// tolerance at the wall-clock `period_s` (`None` in lockstep, where the queue stays
+/// [`Qos::SENSOR`]'s), never less than the services' default, at most
+/// [`MAX_MONITOR_QUEUE`]. The default tolerance is cut to the limit; one written in the
+/// scenario is refused beyond it.
+pub fn monitor_queue(
+    spec: &crate::scenario::MonitorSpec,
+    period_s: Option<f64>,
+) -> Result<usize, MonitorQueueError> {
+    let floor = Qos::SENSOR
+        .subscriber_buffer
+        .max(Qos::COMMAND.subscriber_buffer);
+    let Some(period_s) = period_s.filter(|p| p.is_finite() && *p > 0.0) else {
+        return Ok(floor);
+    };
+    let tolerance_s = spec
+        .stall_tolerance_s
+        .unwrap_or(crate::scenario::DEFAULT_STALL_TOLERANCE_S);
+    let needed = (tolerance_s / period_s).ceil() as u64 + MONITOR_QUEUE_MARGIN as u64;
+    if needed > MAX_MONITOR_QUEUE as u64 {
+        if spec.stall_tolerance_s.is_none() {
+            return Ok(MAX_MONITOR_QUEUE);
+        }
+        return Err(MonitorQueueError {
+            tolerance_s,
+            period_s,
+            needed,
+            max_s: (MAX_MONITOR_QUEUE - MONITOR_QUEUE_MARGIN) as f64 * period_s,
+        });
+    }
+    Ok((needed as usize).max(floor))
 }
 
 /// Check a stack name: non-empty, at most [`MAX_STACK_NAME_LEN`] characters of `[A-Za-z0-9_-]`.
@@ -269,6 +329,36 @@ impl StackNames {
 mod tests {
     use super::*;
     use iceoryx2::prelude::SemanticString;
+
+    #[test]
+    fn the_monitor_queue_holds_its_tolerance_within_the_limit() {
+        use crate::scenario::MonitorSpec;
+        let default = MonitorSpec::default();
+        // 10 s at 1 ms: 10,000 samples and the margin.
+        assert_eq!(monitor_queue(&default, Some(0.001)), Ok(10_064));
+        // Real time (0.3 s) and lockstep: the services' default queue.
+        assert_eq!(monitor_queue(&default, Some(0.3)), Ok(4096));
+        assert_eq!(monitor_queue(&default, None), Ok(4096));
+        // The default is cut to the limit at very short periods ...
+        assert_eq!(monitor_queue(&default, Some(1e-5)), Ok(MAX_MONITOR_QUEUE));
+        // ... a written tolerance is refused there, naming field, value and limit.
+        let asked = MonitorSpec {
+            stall_tolerance_s: Some(100.0),
+        };
+        let e = monitor_queue(&asked, Some(0.001)).unwrap_err();
+        assert_eq!(e.needed, 100_064);
+        let msg = e.to_string();
+        assert!(
+            msg.contains("monitor.stall_tolerance_s` = 100")
+                && msg.contains("65536")
+                && msg.contains("65.472 s"),
+            "{msg}"
+        );
+        let small = MonitorSpec {
+            stall_tolerance_s: Some(8.0),
+        };
+        assert_eq!(monitor_queue(&small, Some(0.001)), Ok(8_064));
+    }
 
     #[test]
     fn names_derive_from_the_stack() {

@@ -6,7 +6,7 @@
 
 use crate::output::OutputFailure;
 use crate::recorder::{LoopCounts, ProcessStats, QualityCounts, Recorder, source_name};
-use crate::seq::ServiceCounts;
+use crate::seq::{LostRanges, ServiceCounts};
 use hil_common::Scenario;
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
 use hil_common::rt::RtObtained;
@@ -206,6 +206,9 @@ pub struct Report {
     pub loop_counts: LoopCounts,
     /// Per-service sample counts.
     pub services: BTreeMap<String, ServiceCounts>,
+    /// The sequence numbers lost, as ranges `[first, last]`, per service that lost any.
+    #[serde(default)]
+    pub lost_ranges: BTreeMap<String, LostRanges>,
     /// Per process (`plant`, `controller`, `monitor`): stats and real-time settings.
     pub processes: BTreeMap<String, ProcessReport>,
     /// Setpoint changes received.
@@ -332,6 +335,7 @@ impl Report {
             quality: rec.quality(),
             loop_counts: rec.loop_counts(),
             services: rec.services(),
+            lost_ranges: rec.lost_ranges(),
             processes: rec
                 .processes()
                 .iter()
@@ -581,6 +585,31 @@ impl Report {
                 m,
                 "| {name} | {} | {} | {} | {} |",
                 c.received, c.lost, c.missed_at_start, c.restarts
+            );
+        }
+        for (name, r) in &self.lost_ranges {
+            let shown: Vec<String> = r
+                .ranges
+                .iter()
+                .take(10)
+                .map(|[a, b]| {
+                    if a == b {
+                        a.to_string()
+                    } else {
+                        format!("{a}..={b}")
+                    }
+                })
+                .collect();
+            let rest = r.ranges.len().saturating_sub(10) as u64 + r.more;
+            let _ = writeln!(
+                m,
+                "\nLost {name} sequence numbers: {}{}",
+                shown.join(", "),
+                if rest > 0 {
+                    format!(" and {rest} more gaps (report.json `lost_ranges`)")
+                } else {
+                    String::new()
+                }
             );
         }
     }

@@ -3,9 +3,11 @@
 //! and command events, and the readiness mark `ready/monitor`.
 //!
 //! The monitor only subscribes: it never publishes or notifies, so it cannot slow the loop.
-//! Subscriber queues are the services' own (4096 samples for sensor and command, see
-//! `hil_common::services::Qos`); with safe overflow a monitor that falls behind loses its
-//! oldest samples, which shows as sequence gaps in the report, and never blocks a publisher.
+//! The sensor and command queues hold the scenario's stall tolerance at the run's period
+//! (`hil_common::services::monitor_queue`, at least the services' default 4096 samples);
+//! the monitor starts first and creates the services with them. With safe overflow a
+//! monitor stopped for longer loses its oldest samples, which shows as sequence gaps
+//! (counted and listed as ranges in the report), and never blocks a publisher.
 
 use crate::pump::SampleSource;
 use crate::record::{Record, Sample};
@@ -37,15 +39,16 @@ pub struct StackSource {
 }
 
 impl StackSource {
-    /// Open the monitor's node on stack `names` and subscribe to everything.
+    /// Open the monitor's node on stack `names` and subscribe to everything, with sensor
+    /// and command queues of `queue` samples.
     ///
     /// Stats are subscribed last: the launcher takes the existence of `sensor`, `command`
     /// and `stats` as the monitor's readiness, so by then every subscriber is in place.
-    pub fn open(names: &StackNames) -> Result<Self, TransportError> {
+    pub fn open(names: &StackNames, queue: usize) -> Result<Self, TransportError> {
         let transport = Transport::open(names, ROLE)?;
         let setpoint = transport.setpoint_receiver()?;
-        let sensor = transport.sensor_receiver()?;
-        let command = transport.command_receiver()?;
+        let sensor = transport.sensor_receiver_queued(queue)?;
+        let command = transport.command_receiver_queued(queue)?;
         let stats = transport.stats_receiver()?;
         let waiter = transport.waiter()?;
         let ready = transport.announce_ready()?;
@@ -116,7 +119,7 @@ mod tests {
     fn every_service_reaches_the_monitor_in_order() {
         let names = StackNames::new(&format!("m{}_src", std::process::id())).unwrap();
         {
-            let mut src = StackSource::open(&names).unwrap();
+            let mut src = StackSource::open(&names, 4096).unwrap();
             let peer = Transport::open(&names, "plant").unwrap();
             let mut sensor = peer.sensor_sender().unwrap();
             let mut command = peer.command_sender().unwrap();

@@ -90,3 +90,34 @@ impl Drop for StackDir {
         hil_common::transport::remove_domain(&self.names);
     }
 }
+
+/// A live (not zombie) process whose executable name ends with `name` and whose arguments
+/// hold `--stack STACK`: the process of that role in a test's stack.
+pub fn find_pid(name: &str, stack: &str) -> Option<i32> {
+    for e in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
+            continue;
+        };
+        let parts: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
+        let exe_ok = parts.first().is_some_and(|p| p.ends_with(name.as_bytes()));
+        let zombie = std::fs::read_to_string(e.path().join("stat"))
+            .map(|s| {
+                s.rsplit(')')
+                    .next()
+                    .is_some_and(|r| r.trim_start().starts_with('Z'))
+            })
+            .unwrap_or(true);
+        if exe_ok
+            && !zombie
+            && parts
+                .windows(2)
+                .any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
+        {
+            return Some(pid);
+        }
+    }
+    None
+}

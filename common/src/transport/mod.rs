@@ -120,12 +120,18 @@ impl Transport {
         &self.names
     }
 
+    /// Open (or create) `id` with its [`Qos`], or with a larger subscriber queue `queue`
+    /// (samples): created with it, or required of the existing service.
     fn pubsub<T: Sequenced>(
         &self,
         id: &ServiceId,
+        queue: Option<usize>,
     ) -> Result<(String, PubSubFactory<ipc::Service, T, ()>, Qos)> {
         let full = self.names.service(id);
-        let qos = id.qos().expect("a publish-subscribe service has a QoS");
+        let mut qos = id.qos().expect("a publish-subscribe service has a QoS");
+        if let Some(n) = queue {
+            qos.subscriber_buffer = qos.subscriber_buffer.max(n);
+        }
         let svc = self
             .node
             .service_builder(&service_name(&full)?)
@@ -164,7 +170,13 @@ impl Transport {
     }
     /// Sensor samples in (controller, monitor), with a listener on `sensor_event`.
     pub fn sensor_receiver(&self) -> Result<Receiver<SensorSample>> {
-        self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent))
+        self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent), None)
+    }
+    /// Sensor samples in with a queue of at least `queue` samples (the monitor, sized by its
+    /// stall tolerance: `services::monitor_queue`). The service must be created with it (the
+    /// monitor starts first) or already hold it; otherwise opening fails.
+    pub fn sensor_receiver_queued(&self, queue: usize) -> Result<Receiver<SensorSample>> {
+        self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent), Some(queue))
     }
     /// Commands out (controller): the only publisher of `command`, notifier of `command_event`.
     pub fn command_sender(&self) -> Result<Sender<ActuatorCommand>> {
@@ -172,7 +184,16 @@ impl Transport {
     }
     /// Commands in (plant, monitor), with a listener on `command_event`.
     pub fn command_receiver(&self) -> Result<Receiver<ActuatorCommand>> {
-        self.receiver(ServiceId::Command, Some(ServiceId::CommandEvent))
+        self.receiver(ServiceId::Command, Some(ServiceId::CommandEvent), None)
+    }
+    /// Commands in with a queue of at least `queue` samples (the monitor; see
+    /// [`Self::sensor_receiver_queued`]).
+    pub fn command_receiver_queued(&self, queue: usize) -> Result<Receiver<ActuatorCommand>> {
+        self.receiver(
+            ServiceId::Command,
+            Some(ServiceId::CommandEvent),
+            Some(queue),
+        )
     }
     /// Setpoints out (`hil setpoint`), no event: the controller polls each iteration.
     pub fn setpoint_sender(&self) -> Result<Sender<Setpoint>> {
@@ -180,7 +201,7 @@ impl Transport {
     }
     /// Setpoints in (controller; the monitor may record them).
     pub fn setpoint_receiver(&self) -> Result<Receiver<Setpoint>> {
-        self.receiver(ServiceId::Setpoint, None)
+        self.receiver(ServiceId::Setpoint, None, None)
     }
     /// Stats out (plant, controller), no event: the monitor drains them when it wakes.
     pub fn stats_sender(&self) -> Result<Sender<Stats>> {
@@ -188,7 +209,7 @@ impl Transport {
     }
     /// Stats in (monitor).
     pub fn stats_receiver(&self) -> Result<Receiver<Stats>> {
-        self.receiver(ServiceId::Stats, None)
+        self.receiver(ServiceId::Stats, None, None)
     }
 
     /// A waiter for this process's listeners.

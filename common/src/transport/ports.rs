@@ -42,7 +42,7 @@ impl Transport {
         id: ServiceId,
         event: Option<ServiceId>,
     ) -> Result<Sender<T>> {
-        let (service, svc, qos) = self.pubsub::<T>(&id)?;
+        let (service, svc, qos) = self.pubsub::<T>(&id, None)?;
         let publisher = svc.publisher_builder().create().map_err(|e| match e {
             PublisherCreateError::ExceedsMaxSupportedPublishers => TransportError::PublisherLimit {
                 service: service.clone(),
@@ -81,9 +81,14 @@ impl Transport {
         &self,
         id: ServiceId,
         event: Option<ServiceId>,
+        queue: Option<usize>,
     ) -> Result<Receiver<T>> {
-        let (service, svc, qos) = self.pubsub::<T>(&id)?;
-        let subscriber = svc.subscriber_builder().create().map_err(|e| match e {
+        let (service, svc, qos) = self.pubsub::<T>(&id, queue)?;
+        let mut builder = svc.subscriber_builder();
+        if queue.is_some() {
+            builder = builder.buffer_size(qos.subscriber_buffer);
+        }
+        let subscriber = builder.create().map_err(|e| match e {
             SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
                 TransportError::SubscriberLimit {
                     service: service.clone(),

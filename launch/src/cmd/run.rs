@@ -97,6 +97,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     // unstable C, a loop predicted unstable) is reported here, not in a log.
     hil_controller::Controller::from_scenario(&sc)
         .map_err(|e| anyhow::anyhow!("{}: {e}", launch.scenario.display()))?;
+    // ... and the monitor's queues for its stall tolerance at this time mode.
+    hil_common::services::monitor_queue(&sc.monitor, launch.time.period_s(sc.ts))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", launch.scenario.display()))?;
     let names = StackNames::new(&launch.stack)?;
     let hil_dir = std::env::current_exe()
         .context("cannot locate the running hil executable")?

@@ -49,9 +49,17 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     let mode = args.time_mode()?;
     let mut meta = RunMeta::from_scenario(&scenario, mode, phi);
     meta.monitor_rt = Some(rt);
-    let mut session = Session::create(&args.out, meta, RecorderConfig::new(scenario.ts, phi))?;
+    let queue = hil_common::services::monitor_queue(&scenario.monitor, mode.period_s(scenario.ts))
+        .map_err(|e| {
+            MonitorError::Scenario(hil_common::ConfigError::Parse {
+                file: args.scenario.display().to_string(),
+                reason: e.to_string(),
+            })
+        })?;
+    let cfg = RecorderConfig::new(scenario.ts, phi).with_queue(queue);
+    let mut session = Session::create(&args.out, meta, cfg)?;
 
-    let end = match StackSource::open(&names) {
+    let end = match StackSource::open(&names, queue) {
         Ok(mut source) => {
             let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);
             let end = pump(

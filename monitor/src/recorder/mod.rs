@@ -62,6 +62,12 @@ pub struct RecorderConfig {
 }
 
 impl RecorderConfig {
+    /// The pending window for subscriber queues of `queue` samples (two queues' worth).
+    pub fn with_queue(mut self, queue: usize) -> Self {
+        self.pending_ticks = 2 * queue as u64;
+        self
+    }
+
     /// Period `ts_s` (s) and φ parameters as given by `hil_controller::phi_params`; default
     /// histogram range and pending window.
     pub fn new(ts_s: f64, phi: PhiParams) -> Self {
@@ -234,6 +240,24 @@ impl Recorder {
         m.insert("setpoint".to_string(), self.setpoint_seq.counts());
         for (src, t) in &self.stats_seq {
             m.insert(format!("stats/{}", source_name(*src)), t.counts());
+        }
+        m
+    }
+
+    /// The sequence numbers lost in gaps, per service with any (named as in
+    /// [`Self::services`]).
+    pub fn lost_ranges(&self) -> BTreeMap<String, crate::seq::LostRanges> {
+        let mut m = BTreeMap::new();
+        let mut put = |name: String, t: &SeqTracker| {
+            if t.counts().lost > 0 {
+                m.insert(name, t.lost_ranges().clone());
+            }
+        };
+        put("sensor".into(), &self.sensor_seq);
+        put("command".into(), &self.command_seq);
+        put("setpoint".into(), &self.setpoint_seq);
+        for (src, t) in &self.stats_seq {
+            put(format!("stats/{}", source_name(*src)), t);
         }
         m
     }

@@ -9,7 +9,8 @@
 //!
 //! One file per table of the scenario: [`ModelSpec`] (`[model]`), [`ControllerSpec`]
 //! (`[controller]`), [`PlantSpec`] (`[plant]`), [`ReferenceSpec`] and its schedule in ticks
-//! (`[reference]`), [`Event`] and [`ExcitationSpec`] (`[[events]]`, `[excitation]`); the
+//! (`[reference]`), [`Event`] and [`ExcitationSpec`] (`[[events]]`, `[excitation]`),
+//! [`MonitorSpec`] (`[monitor]`); the
 //! checks of all of them are in one place, `validate.rs`.
 
 use serde::{Deserialize, Serialize};
@@ -20,6 +21,7 @@ use crate::config::error::ConfigError;
 mod controller;
 mod events;
 mod model;
+mod monitor;
 mod plant;
 mod reference;
 mod validate;
@@ -27,6 +29,7 @@ mod validate;
 pub use controller::{ControllerSpec, LawKind, Limits};
 pub use events::{Event, ExcitationSpec};
 pub use model::ModelSpec;
+pub use monitor::{DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec};
 pub use plant::{CstrParams, OverrunPolicy, PlantKind, PlantSpec, WatchdogSpec};
 pub use reference::{ReferenceSchedule, ReferenceSpec, Step, sample_time, tick_of};
 
@@ -66,6 +69,9 @@ pub struct Scenario {
     /// Excitation for identification experiments (none by default).
     #[serde(default)]
     pub excitation: Option<ExcitationSpec>,
+    /// The monitor's stall tolerance.
+    #[serde(default)]
+    pub monitor: MonitorSpec,
 }
 
 fn default_name() -> String {

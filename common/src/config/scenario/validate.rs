@@ -41,6 +41,7 @@ impl Scenario {
         for (i, e) in self.events.iter().enumerate() {
             e.validate(origin, i)?;
         }
+        self.monitor.validate(origin)?;
         Ok(())
     }
 
