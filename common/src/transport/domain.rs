@@ -26,19 +26,57 @@ impl StackNames {
 }
 
 /// Remove a stack's whole iceoryx2 domain: every `/dev/shm/<prefix>*` file and its root
-/// path. For tests and benchmarks that clean up after themselves, once every node of the
-/// stack is gone (a running stack loses its services); errors are ignored (nothing to
-/// remove is fine).
-pub fn remove_domain(names: &StackNames) {
+/// path. Call it once every node of the stack is gone (a running stack loses its
+/// services; [`remove_domain_if_idle`] checks). Nothing to remove is fine; returns what
+/// could not be removed, with the OS error (e.g. a file another user left in `/dev/shm`).
+pub fn remove_domain(names: &StackNames) -> Vec<(std::path::PathBuf, std::io::Error)> {
+    let mut failed = Vec::new();
     if let Ok(dir) = std::fs::read_dir("/dev/shm") {
         for e in dir.flatten() {
             if e.file_name()
                 .to_string_lossy()
                 .starts_with(&names.iox_prefix())
+                && let Err(err) = std::fs::remove_file(e.path())
+                && err.kind() != std::io::ErrorKind::NotFound
             {
-                let _ = std::fs::remove_file(e.path());
+                failed.push((e.path(), err));
             }
         }
     }
-    let _ = std::fs::remove_dir_all(names.iox_root_path());
+    let root = std::path::PathBuf::from(names.iox_root_path());
+    if let Err(err) = std::fs::remove_dir_all(&root)
+        && err.kind() != std::io::ErrorKind::NotFound
+    {
+        failed.push((root, err));
+    }
+    failed
+}
+
+/// What [`remove_domain_if_idle`] did.
+#[derive(Debug)]
+pub enum DomainCleanup {
+    /// Nothing of the stack is left in /dev/shm or under its root path.
+    Removed,
+    /// A node of the stack is alive (e.g. a `hil setpoint`): the domain is in use and kept.
+    InUse,
+    /// These files could not be removed (path, OS error).
+    Failed(Vec<(std::path::PathBuf, std::io::Error)>),
+}
+
+/// Remove the dead nodes' resources of the stack, then, if no node of it is alive, its
+/// whole domain (the node counter iceoryx2 leaves in /dev/shm per prefix, the empty
+/// directories of the root path). `hil run` calls it before it starts a stack (so that
+/// no leftover, not even one planted by another process, is attached to) and after its
+/// processes ended (so that nothing of the stack stays behind).
+pub fn remove_domain_if_idle(names: &StackNames) -> super::Result<DomainCleanup> {
+    super::remove_stale_nodes(names)?;
+    if !super::alive_nodes(names)?.is_empty() {
+        return Ok(DomainCleanup::InUse);
+    }
+    let failed = remove_domain(names);
+    Ok(if failed.is_empty() {
+        DomainCleanup::Removed
+    } else {
+        DomainCleanup::Failed(failed)
+    })
 }

@@ -56,7 +56,7 @@ pub use admin::{
     CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, missing_services,
     remove_stale_nodes,
 };
-pub use domain::remove_domain;
+pub use domain::{DomainCleanup, remove_domain, remove_domain_if_idle};
 pub use error::{SourceError, TransportError};
 pub use ports::{EventListener, Receiver, Sender, Sequenced};
 pub use signals::ShutdownFlag;

@@ -16,8 +16,10 @@
 //! Sequence: create the run directory (`runs/<UTC date-time>-<pid>/` or `--out`), copy the
 //! launch file and the scenario into it (`scenario.toml`; `run.toml` is the effective launch
 //! and can be run again), remove the iceoryx2 resources of dead nodes of this stack, refuse
-//! to start if a node of the stack is alive, then start monitor, controller and plant (see
-//! `supervise::stack`). Exit code: 0 when the scenario completed and every process exited
+//! to start if a node of the stack is alive, remove whatever else of the stack's iceoryx2
+//! domain is left, then start monitor, controller and plant (see `supervise::stack`); at
+//! the end remove the domain again (unless a node of it, e.g. `hil setpoint`, is alive), so
+//! that no file of the stack stays in /dev/shm or under its root path. Exit code: 0 when the scenario completed and every process exited
 //! 0; 128 + signal when interrupted; 1 when a process failed; 3 (4) when the loop completed
 //! but output was lost to a full file system (to a run directory that is read-only or
 //! gone): a log, or files of the monitor (`hil_common::exit_code`).
@@ -31,7 +33,10 @@ use hil_common::launchfile::{LaunchFile, looks_like_launch_file};
 use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
 use hil_common::time_mode::{TimeMode, TimeModeArgs};
-use hil_common::transport::{ShutdownFlag, alive_nodes, remove_stale_nodes};
+use hil_common::transport::{
+    DomainCleanup, ShutdownFlag, alive_nodes, remove_domain, remove_domain_if_idle,
+    remove_stale_nodes,
+};
 
 use crate::supervise;
 use crate::supervise::stack::{Ending, StackRun};
@@ -142,6 +147,15 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             n.pid
         );
     }
+    // No node is alive: start from an empty domain, so that no leftover file of the stack's
+    // name (iceoryx2's world-writable node counter, say) is attached to.
+    if let Some((path, e)) = remove_domain(&names).into_iter().next() {
+        bail!(
+            "cannot remove {}: {e}; it is a leftover of stack `{}` (another user's?): remove it or choose another --stack",
+            path.display(),
+            names.stack()
+        );
+    }
     println!(
         "hil run: stack `{}`, {}, run directory {}",
         names.stack(),
@@ -189,9 +203,22 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         shutdown: shutdown.clone(),
     };
     let summary = run.run()?;
-    // Killed processes leave dead nodes behind: clean them now, not at the next run.
+    // Nothing of the stack stays behind: dead nodes' resources (killed processes) and, once
+    // no node is alive, the whole domain.
     if !summary.killed.is_empty() {
-        remove_stale_nodes(&names)?;
+        println!(
+            "hil run: removing what the killed {} left behind",
+            summary.killed.join(", ")
+        );
+    }
+    match remove_domain_if_idle(&names) {
+        Ok(DomainCleanup::Failed(failed)) => {
+            for (path, e) in failed {
+                eprintln!("hil run: cannot remove {}: {e}", path.display());
+            }
+        }
+        Ok(_) => {}
+        Err(e) => eprintln!("hil run: cannot clean up stack `{}`: {e}", names.stack()),
     }
     for line in &summary.processes {
         println!("hil run:   {line}");
