@@ -66,6 +66,9 @@ pub struct Controller {
     pending_setpoint: Option<f64>,
     excitation: Option<Excitation>,
     limits: Limits,
+    /// Setpoints outside this range (units of y) are refused: the plant's plausible y
+    /// (`plant.x2_range` of the scenario); unbounded for a law built with [`Self::new`].
+    setpoint_range: [f64; 2],
 }
 
 /// The identification excitation (see `hil_common::scenario::ExcitationSpec`), applied after the law and outside
@@ -91,6 +94,7 @@ impl Controller {
             sc.plant.u0,
             sc.reference_schedule(),
         );
+        c.setpoint_range = sc.plant.x2_range;
         c.excitation = sc.excitation.map(|x| Excitation {
             prbs: Prbs::new(x.amplitude, 0.0, x.hold, x.seed),
             open_loop: x.open_loop.then(|| x.offset.unwrap_or(sc.plant.u0)),
@@ -109,6 +113,7 @@ impl Controller {
             pending_setpoint: None,
             excitation: None,
             limits,
+            setpoint_range: [f64::NEG_INFINITY, f64::INFINITY],
         }
     }
 
@@ -220,6 +225,12 @@ impl Controller {
     /// Live setpoint override: from the next step on the reference holds `value`.
     pub fn set_setpoint(&mut self, value: f64) {
         self.pending_setpoint = Some(value);
+    }
+
+    /// A live setpoint the law may track: finite and within the plant's plausible y range
+    /// (`plant.x2_range`); the controller process refuses (and counts) any other.
+    pub fn accepts_setpoint(&self, value: f64) -> bool {
+        value.is_finite() && value >= self.setpoint_range[0] && value <= self.setpoint_range[1]
     }
 }
 

@@ -5,6 +5,7 @@
 
 use clap::{Parser, Subcommand};
 
+mod chaos;
 mod cmd;
 mod floor;
 mod supervise;

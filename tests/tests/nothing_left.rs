@@ -55,7 +55,10 @@ fn kill(pid: i32) {
 #[test]
 fn a_run_leaves_nothing_and_a_planted_leftover_is_removed_first() {
     let sd = StackDir::new("n", "clean");
-    let planted = PathBuf::from(format!("/dev/shm/{}planted.global_mgmt", sd.names.iox_prefix()));
+    let planted = PathBuf::from(format!(
+        "/dev/shm/{}planted.global_mgmt",
+        sd.names.iox_prefix()
+    ));
     std::fs::write(&planted, [0u8; 16]).unwrap();
     finish(run(&sd, 200));
     assert_eq!(leftovers(&sd), Vec::<PathBuf>::new());
@@ -67,7 +70,10 @@ fn a_killed_run_is_cleaned_up_by_the_next_run_of_the_stack() {
     let child = run(&sd, 20_000);
     let t0 = Instant::now();
     while find_pid("hil-plant", sd.stack()).is_none() {
-        assert!(t0.elapsed() < Duration::from_secs(20), "the stack never started");
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "the stack never started"
+        );
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_millis(300));

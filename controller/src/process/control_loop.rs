@@ -185,7 +185,7 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
         self.setpoints.clear();
         self.source.drain_setpoints(&mut self.setpoints)?;
         for sp in &self.setpoints {
-            if sp.value.is_finite() {
+            if self.controller.accepts_setpoint(sp.value) {
                 self.controller.set_setpoint(sp.value);
             } else {
                 self.counters.rejected_inputs += 1;

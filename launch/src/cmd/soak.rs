@@ -2,8 +2,11 @@
 //!
 //! ```text
 //! hil soak SCENARIO.toml --duration 2h --time-scale 300 [--stack NAME] [--out DIR] [--every 1]
-//!          [--rt fifo:50] [--cpus 1] [--lock-memory] [...]   (as `hil run`)
+//!          [--chaos SEED] [--rt fifo:50] [--cpus 1] [--lock-memory] [...]   (as `hil run`)
 //! ```
+//!
+//! With `--chaos SEED` faults are injected at seeded random times while it runs (see
+//! `crate::chaos`); soak.json `chaos` and soak.md list each one: kind, time, tick, recovery.
 //!
 //! The scenario runs for `--duration` of wall-clock time: its sample count becomes
 //! duration × time-scale / Ts (the reference holds its last value beyond the schedule).
@@ -53,6 +56,10 @@ pub struct Args {
     /// Measure the host's timer floor for this long before the soak (see `hil run --floor`).
     #[arg(long, value_parser = parse_duration)]
     pub floor: Option<Duration>,
+    /// Inject faults at random times drawn from this seed: controller kills, plant stops,
+    /// malformed setpoints.
+    #[arg(long, value_name = "SEED")]
+    pub chaos: Option<u64>,
 }
 
 /// One resource sample of one process.
@@ -232,6 +239,26 @@ pub fn main(args: Args) -> Result<ExitCode> {
         let every = Duration::from_secs_f64(args.every);
         std::thread::spawn(move || sampler(stack, every, stop))
     };
+    let chaos = args.chaos.map(|seed| {
+        let faults = crate::chaos::plan(seed, args.duration);
+        let names = hil_common::services::StackNames::new(&args.stack);
+        let (stack, stop) = (args.stack.clone(), stop.clone());
+        let period = Duration::from_secs_f64(sc.ts / args.time_scale);
+        let t0 = Instant::now();
+        let th = std::thread::spawn(move || match names {
+            Ok(names) => {
+                let find = |name: &str| {
+                    stack_processes(&stack)
+                        .into_iter()
+                        .find(|(n, _)| n == name)
+                        .map(|(_, p)| p as i32)
+                };
+                crate::chaos::inject(faults, &names, period, t0, &stop, &find)
+            }
+            Err(_) => faults, // the run refuses the name itself
+        });
+        (seed, th)
+    });
     let code = super::run::main(super::run::Args {
         file: soak_scenario,
         time: TimeModeArgs {
@@ -245,6 +272,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
     });
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();
+    let chaos = chaos.map(|(seed, th)| {
+        let mut faults = th.join().unwrap_or_default();
+        crate::chaos::Fault::measure(&mut faults, &dir.join("samples.bin"));
+        (seed, faults)
+    });
     let warmup = (0.2 * dur).min(10.0);
     let summary = summarize(&samples, warmup);
     let mut csv = String::from("t_s,process,pid,rss_kib,fds\n");
@@ -259,13 +291,32 @@ pub fn main(args: Args) -> Result<ExitCode> {
     std::fs::write(
         dir.join("soak.json"),
         serde_json::to_string_pretty(
-            &serde_json::json!({ "duration_s": dur, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary, "timing": timing }),
+            &serde_json::json!({ "duration_s": dur, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary, "timing": timing,
+                "chaos": chaos.as_ref().map(|(seed, faults)| serde_json::json!({ "seed": seed, "faults": faults })) }),
         )? + "\n",
     )?;
-    std::fs::write(
-        dir.join("soak.md"),
-        markdown(&summary, &dir, dur, warmup, timing.as_ref()),
-    )?;
+    let mut md = markdown(&summary, &dir, dur, warmup, timing.as_ref());
+    if let Some((seed, faults)) = &chaos {
+        md = md.replacen(
+            "\n![resources]",
+            &format!("\n{}![resources]", crate::chaos::markdown(*seed, faults)),
+            1,
+        );
+        for f in faults {
+            println!(
+                "hil soak: chaos: {} at {:.3} s (tick {}): {}",
+                f.label(),
+                f.at_s,
+                f.tick.map_or("-".into(), |k| k.to_string()),
+                match (&f.skipped, f.recovery_s) {
+                    (Some(why), _) => format!("skipped: {why}"),
+                    (None, Some(r)) => format!("recovered in {:.1} ms", r * 1e3),
+                    (None, None) => "the loop never resumed".into(),
+                }
+            );
+        }
+    }
+    std::fs::write(dir.join("soak.md"), md)?;
     if let Some(t) = &timing {
         println!("hil soak: {}", t.line());
     }

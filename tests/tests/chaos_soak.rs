@@ -1,0 +1,128 @@
+//! A short chaos soak (`hil soak --chaos SEED`, 20 s at 1 ms per tick, fixed seed): two
+//! controller kills, two plant stops, two bursts of malformed setpoints. Every fault is
+//! listed with its tick and recovery; every sensor sample the plant published is recorded or
+//! counted lost by sequence number; no non-finite or out-of-range value reached the
+//! actuator; every malformed setpoint was refused; the loop resumed after every fault.
+
+use hil_monitor::record::{Sample, read_file};
+use hil_tests::{StackDir, bin};
+use serde_json::Value;
+use std::collections::BTreeSet;
+use std::process::Command;
+
+#[test]
+fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
+    let sd = StackDir::new("c", "chaos");
+    let scenario = sd.fig4_scenario(2000, "[plant]\nu_range = [-2.0, 8.0]\n");
+    let out = sd.dir.join("soak");
+    let o = Command::new(bin("hil"))
+        .args(["soak", scenario.to_str().unwrap(), "--duration", "20s"])
+        .args([
+            "--time-scale",
+            "300",
+            "--chaos",
+            "7",
+            "--stack",
+            sd.stack(),
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(o.status.success(), "{stdout}\n{stderr}");
+
+    // Every fault injected, with its tick and a recovery.
+    let soak: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("soak.json")).unwrap()).unwrap();
+    assert_eq!(soak["chaos"]["seed"], 7);
+    let faults = soak["chaos"]["faults"].as_array().unwrap();
+    assert_eq!(faults.len(), 6, "{faults:?}");
+    for f in faults {
+        assert!(f["skipped"].is_null(), "{f}");
+        assert!(f["tick"].as_u64().is_some(), "{f}");
+        let r = f["recovery_s"].as_f64();
+        assert!(
+            r.is_some_and(|r| r >= 0.0 && r < 5.0),
+            "the loop did not resume: {f}"
+        );
+    }
+    let kinds: Vec<String> = faults.iter().map(|f| f["kind"].to_string()).collect();
+    assert_eq!(
+        kinds
+            .iter()
+            .filter(|k| k.contains("kill-controller"))
+            .count(),
+        2
+    );
+    assert_eq!(kinds.iter().filter(|k| k.contains("stop-plant")).count(), 2);
+    let md = std::fs::read_to_string(out.join("soak.md")).unwrap();
+    assert!(
+        md.contains("## Chaos (seed 7)") && md.contains("| kill-controller |"),
+        "{md}"
+    );
+
+    // Sensor samples: recorded and lost together are every number the plant sent.
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let recs = read_file(&out.join("samples.bin")).unwrap();
+    let mut seqs = BTreeSet::new();
+    let (mut applied, mut commands) = (0u64, 0u64);
+    for r in &recs {
+        match r.sample {
+            Sample::Sensor(s) => {
+                assert!(seqs.insert(s.seq), "sensor seq {} twice", s.seq);
+                // The actuator: finite and within plant.u_range, whatever came in.
+                assert!(
+                    s.u_applied.is_finite() && (-2.0..=8.0).contains(&s.u_applied),
+                    "u_applied = {} at k = {}",
+                    s.u_applied,
+                    s.k
+                );
+                applied += 1;
+            }
+            Sample::Command(_) => commands += 1,
+            _ => {}
+        }
+    }
+    for r in report["lost_ranges"]["sensor"]["ranges"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default()
+    {
+        for s in r[0].as_u64().unwrap()..=r[1].as_u64().unwrap() {
+            assert!(seqs.insert(s), "seq {s} both recorded and lost");
+        }
+    }
+    let max = *seqs.last().unwrap();
+    assert_eq!(
+        seqs.len() as u64,
+        max + 1,
+        "sensor seqs 0..={max} not all accounted for"
+    );
+    assert_eq!(
+        report["services"]["sensor"]["received"].as_u64().unwrap()
+            + report["services"]["sensor"]["lost"].as_u64().unwrap(),
+        max + 1
+    );
+    assert!(
+        applied > 10_000 && commands > 10_000,
+        "{applied} {commands}"
+    );
+    // The controller was restarted twice; its commands are counted per instance.
+    assert_eq!(
+        report["services"]["command"]["restarts"], 2,
+        "{}",
+        report["services"]
+    );
+    // Both bursts (5 values each) refused by the controller, none applied.
+    assert_eq!(
+        report["processes"]["controller"]["totals"]["rejected_inputs"], 10,
+        "{}",
+        report["processes"]["controller"]
+    );
+    assert_eq!(report["diverged_at_s"], Value::Null);
+}
