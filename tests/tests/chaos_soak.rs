@@ -46,7 +46,7 @@ fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
         assert!(f["tick"].as_u64().is_some(), "{f}");
         let r = f["recovery_s"].as_f64();
         assert!(
-            r.is_some_and(|r| r >= 0.0 && r < 5.0),
+            r.is_some_and(|r| (0.0..5.0).contains(&r)),
             "the loop did not resume: {f}"
         );
     }
