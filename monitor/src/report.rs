@@ -4,10 +4,11 @@
 //! Latencies are in the unit their field name ends with (`_us`, `_ns`); an entry with
 //! `count == 0` had nothing to measure (e.g. tick lateness in lockstep) and reads 0.
 
+use crate::output::OutputFailure;
 use crate::recorder::{
     GapSummary, LoopCounts, ProcessStats, QualityCounts, Recorder, TripCauses, source_name,
 };
-use crate::seq::ServiceCounts;
+use crate::seq::{LostRanges, ServiceCounts};
 use hil_common::Scenario;
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
 use hil_common::rt::RtObtained;
@@ -84,8 +85,6 @@ pub enum EndReason {
     Signal,
     /// The transport failed (see `error`).
     TransportError,
-    /// An output file could not be written (see `error`).
-    OutputError,
 }
 
 impl EndReason {
@@ -97,7 +96,6 @@ impl EndReason {
             EndReason::PeersFinished => "peers-finished",
             EndReason::Signal => "signal",
             EndReason::TransportError => "transport-error",
-            EndReason::OutputError => "output-error",
         }
     }
 }
@@ -214,10 +212,17 @@ pub struct Report {
     pub loop_counts: LoopCounts,
     /// Per-service sample counts.
     pub services: BTreeMap<String, ServiceCounts>,
+    /// The sequence numbers lost, as ranges `[first, last]`, per service that lost any.
+    #[serde(default)]
+    pub lost_ranges: BTreeMap<String, LostRanges>,
     /// Per process (`plant`, `controller`, `monitor`): stats and real-time settings.
     pub processes: BTreeMap<String, ProcessReport>,
     /// Setpoint changes received.
     pub setpoints: Vec<Setpoint>,
+    /// Output files that could not be written (full disk, read-only or removed run
+    /// directory): the file, the OS error, how much was written. Empty when all went well.
+    #[serde(default)]
+    pub output_errors: Vec<OutputFailure>,
 }
 
 /// Deadline misses by cause (`report.json` `deadline_misses_by_cause`).
@@ -351,6 +356,7 @@ impl Report {
             quality: rec.quality(),
             loop_counts: rec.loop_counts(),
             services: rec.services(),
+            lost_ranges: rec.lost_ranges(),
             processes: rec
                 .processes()
                 .iter()
@@ -375,6 +381,7 @@ impl Report {
                 }))
                 .collect(),
             setpoints: rec.setpoints().to_vec(),
+            output_errors: Vec::new(),
         }
     }
 
@@ -403,7 +410,7 @@ impl Report {
         };
         format!(
             "hil-monitor: {} ({}, {}): {}/{} samples, {} lost, {} deadline misses, {latency}, \
-             ISE {:.6}, IAE {:.6}, end: {}",
+             ISE {:.6}, IAE {:.6}, end: {}{}",
             self.scenario,
             self.law,
             self.time_mode_label(),
@@ -414,6 +421,10 @@ impl Report {
             self.indices.ise,
             self.indices.iae,
             self.end_reason.as_str(),
+            match self.output_errors.len() {
+                0 => String::new(),
+                n => format!(", {n} output file(s) failed"),
+            },
         )
     }
 
@@ -429,6 +440,7 @@ impl Report {
         self.md_processes(&mut m);
         self.md_rt(&mut m);
         self.md_setpoints(&mut m);
+        self.md_output_errors(&mut m);
         self.md_plots(&mut m);
         m
     }
@@ -616,6 +628,31 @@ impl Report {
                 c.received, c.lost, c.missed_at_start, c.restarts
             );
         }
+        for (name, r) in &self.lost_ranges {
+            let shown: Vec<String> = r
+                .ranges
+                .iter()
+                .take(10)
+                .map(|[a, b]| {
+                    if a == b {
+                        a.to_string()
+                    } else {
+                        format!("{a}..={b}")
+                    }
+                })
+                .collect();
+            let rest = r.ranges.len().saturating_sub(10) as u64 + r.more;
+            let _ = writeln!(
+                m,
+                "\nLost {name} sequence numbers: {}{}",
+                shown.join(", "),
+                if rest > 0 {
+                    format!(" and {rest} more gaps (report.json `lost_ranges`)")
+                } else {
+                    String::new()
+                }
+            );
+        }
     }
 
     /// `## Processes`: the stats of plant and controller (omitted if none came).
@@ -685,6 +722,28 @@ impl Report {
             for sp in &self.setpoints {
                 let _ = writeln!(m, "| {} | {} |", sp.t_ns, sp.value);
             }
+        }
+    }
+
+    /// `## Output errors`: the files that could not be written, if any.
+    fn md_output_errors(&self, m: &mut String) {
+        if self.output_errors.is_empty() {
+            return;
+        }
+        let _ = writeln!(
+            m,
+            "\n## Output errors\n\nThe counts, histograms and indices above are complete; these files are not.\n\n\
+             | file | error | written before | not written |\n|---|---|---:|---:|"
+        );
+        for f in &self.output_errors {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} |",
+                f.path.display(),
+                f.error.replace('|', "\\|"),
+                f.items_before,
+                f.items_not_written
+            );
         }
     }
 
