@@ -5,7 +5,7 @@ An independent implementation (pymodbus, not the bridge's tokio-modbus): a serve
 127.0.0.1:PORT that integrates the reactor on its own clock, one period per step, with the
 cooling command read from its holding registers.
 
-    python3 tools/cstr_device.py PORT [--period S] [--substeps N] [--log FILE] [--state FILE]
+    python3 tools/cstr_device.py PORT [--period S] [--substeps N] [--log FILE] [--state FILE] [--frames]
 
 Register map (0-based protocol addresses, unit id 1):
     input   0..=1  y  = x2, reactor temperature, f32, big-endian word order (high word first)
@@ -25,6 +25,7 @@ does not). Stop it with SIGTERM or SIGKILL.
 import argparse
 import asyncio
 import json
+import logging
 import math
 import os
 import struct
@@ -107,6 +108,15 @@ class Reactor:
             self.save()
 
 
+def one_line(record):
+    """Keep a pymodbus message's first part: a client that disconnects (every reconnect of
+    the bridge) would otherwise print the last 20 raw frames each time."""
+    msg = record.getMessage()
+    if "\n>>>>>" in msg:
+        record.msg, record.args = msg.split("\n>>>>>", 1)[0], ()
+    return True
+
+
 async def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("port", type=int)
@@ -114,7 +124,14 @@ async def main():
     p.add_argument("--substeps", type=int, default=1, help="Euler sub-steps per step")
     p.add_argument("--log", help="append every written u here")
     p.add_argument("--state", help="save/resume the reactor state here")
+    p.add_argument(
+        "--frames",
+        action="store_true",
+        help="keep pymodbus's frame dumps (>>>>> recv: ...) in its error messages",
+    )
     args = p.parse_args()
+    if not args.frames:
+        logging.getLogger("pymodbus.logging").addFilter(one_line)
     if not (args.period > 0 and args.substeps >= 1):
         sys.exit("--period must be > 0 and --substeps >= 1")
     reactor = Reactor(args)

@@ -78,6 +78,16 @@ pub mod command_flags {
     pub const HELD: u32 = 1 << 0;
     /// The output was clamped by the actuator limits.
     pub const SATURATED: u32 = 1 << 1;
+    /// The first command computed with a live setpoint (`y_r` is its value).
+    pub const SETPOINT: u32 = 1 << 2;
+}
+
+/// How long a live [`Setpoint`] holds (its `hold` field).
+pub mod setpoint_hold {
+    /// Until the scenario's next reference step, which then applies as scheduled.
+    pub const UNTIL_NEXT_STEP: u64 = 0;
+    /// For the rest of the run: the scenario's later steps are overridden.
+    pub const FOR_GOOD: u64 = 1;
 }
 
 /// u(k), published by the controller in answer to sensor sample k; applied at t_{k+1}.
@@ -107,7 +117,8 @@ pub struct ActuatorCommand {
     pub _pad: u32,
 }
 
-/// A setpoint change: from the controller's next iteration on, y_r holds `value`.
+/// A setpoint change: from the controller's next iteration on, y_r holds `value`, until the
+/// scenario's next reference step or for good (`hold`, see [`setpoint_hold`]).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("hil::Setpoint")]
@@ -118,6 +129,8 @@ pub struct Setpoint {
     pub t_ns: u64,
     /// New reference, units of y.
     pub value: f64,
+    /// How long it holds: [`setpoint_hold::UNTIL_NEXT_STEP`] or [`setpoint_hold::FOR_GOOD`].
+    pub hold: u64,
 }
 
 /// Which process a [`Stats`] sample comes from.

@@ -26,11 +26,13 @@ pub struct ControlOutput {
 
 /// The reference the law reads: the scenario's schedule (known future, for GPC's preview
 /// and UHPC's y_r(k+d)), overridden from a tick on by a live setpoint, which then holds
-/// (its future is unknown).
+/// until the schedule's next step (the law previews that step as scheduled) or, with
+/// `hold`, for good.
 #[derive(Debug, Clone)]
 pub struct ReferenceSource {
     schedule: ReferenceSchedule,
-    override_from: Option<(i64, f64)>,
+    /// (first tick, value, first tick of the schedule again).
+    override_from: Option<(i64, f64, Option<i64>)>,
 }
 
 impl ReferenceSource {
@@ -46,14 +48,22 @@ impl ReferenceSource {
     #[inline]
     pub fn at(&self, k: i64) -> f64 {
         match self.override_from {
-            Some((k0, v)) if k >= k0 => v,
+            Some((k0, v, until)) if k >= k0 && until.is_none_or(|u| k < u) => v,
             _ => self.schedule.at(k),
         }
     }
 
-    /// From tick `k0` on, y_r holds `value`.
-    pub fn set_from(&mut self, k0: i64, value: f64) {
-        self.override_from = Some((k0, value));
+    /// From tick `k0` on, y_r holds `value`: until the schedule's next step after `k0`, or
+    /// for the rest of the run when `hold`.
+    pub fn set_from(&mut self, k0: i64, value: f64, hold: bool) {
+        let until = if hold {
+            None
+        } else {
+            self.schedule
+                .next_step_after(k0.max(0) as u64)
+                .map(|t| t as i64)
+        };
+        self.override_from = Some((k0, value, until));
     }
 }
 
@@ -63,7 +73,8 @@ pub struct Controller {
     law: RstLaw,
     rst: RstRuntime,
     reference: ReferenceSource,
-    pending_setpoint: Option<f64>,
+    pending_setpoint: Option<(f64, bool)>,
+    setpoint_applied: bool,
     excitation: Option<Excitation>,
     limits: Limits,
 }
@@ -107,6 +118,7 @@ impl Controller {
             rst,
             reference: ReferenceSource::new(schedule),
             pending_setpoint: None,
+            setpoint_applied: false,
             excitation: None,
             limits,
         }
@@ -120,8 +132,10 @@ impl Controller {
     /// One iteration at tick k with the measured y(k).
     #[inline]
     pub fn step(&mut self, k: u64, y: f64) -> ControlOutput {
-        if let Some(v) = self.pending_setpoint.take() {
-            self.reference.set_from(k as i64, v);
+        self.setpoint_applied = false;
+        if let Some((v, hold)) = self.pending_setpoint.take() {
+            self.reference.set_from(k as i64, v, hold);
+            self.setpoint_applied = true;
         }
         let reference = &self.reference;
         let it = self.rst.step(k, y, |j| reference.at(j));
@@ -217,9 +231,15 @@ impl Controller {
         self.rst.y_memory().max(self.rst.w_memory()) + 1
     }
 
-    /// Live setpoint override: from the next step on the reference holds `value`.
-    pub fn set_setpoint(&mut self, value: f64) {
-        self.pending_setpoint = Some(value);
+    /// Live setpoint override: from the next step on the reference holds `value`, until the
+    /// scenario's next reference step, or for the rest of the run when `hold`.
+    pub fn set_setpoint(&mut self, value: f64, hold: bool) {
+        self.pending_setpoint = Some((value, hold));
+    }
+
+    /// Whether the last [`step`](Self::step) took a live setpoint into use.
+    pub fn setpoint_applied(&self) -> bool {
+        self.setpoint_applied
     }
 }
 

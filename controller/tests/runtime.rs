@@ -218,9 +218,32 @@ fn a_live_setpoint_holds_from_the_next_iteration() {
         ReferenceSchedule::constant(1.0),
     );
     assert_eq!(c.step(0, 0.0).y_r, 1.0);
-    c.set_setpoint(3.5);
+    c.set_setpoint(3.5, false);
     for k in 1..5 {
         assert_eq!(c.step(k, 0.0).y_r, 3.5);
+    }
+}
+
+#[test]
+fn a_live_setpoint_holds_until_the_next_scheduled_step_or_for_good() {
+    let m = first_order();
+    let law = design_uhpc(&m, 4, 0.5, LawKind::Uhpc).unwrap();
+    let schedule = hil_common::scenario::ReferenceSchedule::new(
+        &hil_common::scenario::ReferenceSpec::default(),
+        0.3,
+    );
+    for (hold, after) in [(false, 3.0), (true, 2.5)] {
+        let mut c = Controller::new(law.clone(), Limits::default(), 0.0, schedule.clone());
+        c.step(0, 0.0);
+        c.set_setpoint(2.5, hold);
+        let first = c.step(10, 0.0);
+        assert!(c.setpoint_applied());
+        assert_eq!(first.y_r, 2.5);
+        assert_eq!(c.step(499, 0.0).y_r, 2.5);
+        assert!(!c.setpoint_applied());
+        // The scheduled step at 150 s (k = 500): back on the schedule, or still 2.5.
+        assert_eq!(c.step(500, 0.0).y_r, after, "hold = {hold}");
+        assert_eq!(c.step(1400, 0.0).y_r, if hold { 2.5 } else { 5.0 });
     }
 }
 

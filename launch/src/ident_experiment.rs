@@ -82,6 +82,49 @@ pub fn experiment_scenarios(sc: &Scenario, excitation: ExcitationSpec) -> (Scena
     (est, val)
 }
 
+/// How one live experiment went (from its `report.json`): a deadline miss means the plant
+/// held the previous command instead of the recorded one, a bad-quality sample is a y the
+/// fit cannot use; both bias or shorten the data.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunHealth {
+    /// `estimation` or `validation`.
+    pub run: String,
+    /// Ticks the run was to have.
+    pub expected_samples: u64,
+    /// Deadline misses.
+    pub deadline_misses: u64,
+    /// Sensor samples of bad quality (failed or implausible reads).
+    pub bad_quality_samples: u64,
+    /// Samples lost in transport.
+    pub lost_samples: u64,
+    /// Samples the fit kept: the longest run of consecutive good ticks.
+    pub samples_kept: usize,
+}
+
+impl RunHealth {
+    /// Share of the expected ticks that missed their deadline or read badly.
+    pub fn faulty_fraction(&self) -> f64 {
+        (self.deadline_misses + self.bad_quality_samples) as f64
+            / self.expected_samples.max(1) as f64
+    }
+
+    /// A sentence for the reader: what went wrong in this run, if anything.
+    pub fn describe(&self) -> String {
+        format!(
+            "the {} run had {} deadline misses and {} bad-quality samples in {} ticks ({} lost); {} consecutive good samples were kept",
+            self.run,
+            self.deadline_misses,
+            self.bad_quality_samples,
+            self.expected_samples,
+            self.lost_samples,
+            self.samples_kept
+        )
+    }
+}
+
+/// Share of faulty ticks (misses + bad reads) above which an estimate is flagged unreliable.
+pub const FAULTY_FRACTION_WARNING: f64 = 0.005;
+
 /// What `identify.json` holds.
 #[derive(Debug, Clone, Serialize)]
 pub struct IdentReport {
@@ -109,6 +152,9 @@ pub struct IdentReport {
     pub samples: [usize; 2],
     /// Problems a user must know about.
     pub warnings: Vec<String>,
+    /// Live experiments: how each run went (empty offline).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub runs: Vec<RunHealth>,
     /// Validation data and the two model outputs, for the plot (not serialized).
     #[serde(skip)]
     pub validation: (Vec<f64>, Vec<f64>, Vec<f64>),
@@ -199,6 +245,7 @@ pub fn fit(
         noise_variance: m.noise_variance,
         samples: [est.u.len(), val.u.len()],
         warnings,
+        runs: Vec::new(),
         validation: (val.y.clone(), pred, sim),
     })
 }

@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod cmd;
 mod floor;
+mod preflight;
 mod supervise;
 
 use cmd::{bench, design, identify, probe, run, setpoint, simulate, soak};

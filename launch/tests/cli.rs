@@ -40,6 +40,23 @@ fn json(args: &[&str]) -> serde_json::Value {
 }
 
 #[test]
+fn a_partial_pid_keeps_the_default_gains_and_a_scenario_is_a_model_file() {
+    let default = json(&["design", "--json", "--law", "pid"]);
+    let kp = json(&["design", "--json", "--law", "pid", "--kp", "0.1"]);
+    let (d, g) = (&default["pid_gains"], &kp["pid_gains"]);
+    assert_eq!(g[0].as_f64(), Some(0.1));
+    assert_eq!((g[1].as_f64(), g[2].as_f64()), (d[1].as_f64(), d[2].as_f64()));
+    assert!(d[1].as_f64().unwrap() > 0.2, "{d}");
+    let fig4 = root().join("scenarios/fig4.toml");
+    let v = json(&[
+        "design", "--json", "--law", "uhpc", "--ny", "18", "--lambda", "10", "--model",
+        fig4.to_str().unwrap(),
+    ]);
+    let paper = json(&["design", "--json", "--law", "uhpc", "--ny", "18", "--lambda", "10"]);
+    assert_eq!(v["r"], paper["r"]);
+}
+
+#[test]
 fn design_json_carries_the_contract_fields_and_table_4_counts() {
     for (args, params, eff) in [
         (
@@ -138,9 +155,20 @@ fn refused(args: &[&str], needles: &[&str]) {
 #[test]
 fn bad_arguments_and_files_are_refused_naming_field_and_value() {
     refused(
-        &["design", "--law", "uhpc", "--ny", "0"],
+        &["design", "--law", "uhpc", "--ny", "0", "--lambda", "10"],
         &["controller.ny", "0"],
     );
+    // λ = 0 is a valid but very different design: the laws that weigh the control need it
+    // said; a flag the law does not take is refused rather than ignored.
+    refused(
+        &["design", "--law", "uhpc", "--ny", "18"],
+        &["--law uhpc needs --lambda"],
+    );
+    refused(
+        &["design", "--law", "uhpc", "--ny", "18", "--lambda", "10", "--kp", "1"],
+        &["--kp does not apply to --law uhpc", "--ny, --lambda"],
+    );
+    refused(&["design", "--law", "mv", "--ny", "3"], &["--ny does not apply to --law mv"]);
     refused(
         &["design", "--law", "uhpc", "--ny", "5", "--lambda", "-3"],
         &["controller.lambda", "-3"],
@@ -303,7 +331,8 @@ fn a_diverging_run_says_so_and_writes_no_nan() {
         "--out",
         d.to_str().unwrap(),
     ]);
-    assert!(o.status.success());
+    // A diverged run writes its files but exits 1: it did not do what was asked.
+    assert_eq!(o.status.code(), Some(1));
     let line = String::from_utf8(o.stdout).unwrap();
     assert!(line.contains("diverged at t = "), "{line}");
     let ix: serde_json::Value =

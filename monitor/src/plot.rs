@@ -67,6 +67,17 @@ fn log_bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo / 1.25, hi * 1.25)
 }
 
+/// An axis tick label: integers without a decimal point (`100`, not `100.0`), other values
+/// with at most 6 decimals and no trailing zeros (`0.5`, `2.25`).
+pub fn axis_label(v: &f64) -> String {
+    let r = (v * 1e6).round() / 1e6;
+    if r == r.trunc() && r.abs() < 1e15 {
+        format!("{}", r as i64)
+    } else {
+        format!("{r}")
+    }
+}
+
 /// Points of a series with non-finite values left out.
 fn finite(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
     points
@@ -103,6 +114,8 @@ fn draw_trajectory(rows: &[TrajectoryRow], path: &Path, title: &str) -> Result<(
     out.configure_mesh()
         .x_desc("t (s)")
         .y_desc("y")
+        .x_label_formatter(&axis_label)
+        .y_label_formatter(&axis_label)
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     out.draw_series(LineSeries::new(
@@ -133,6 +146,8 @@ fn draw_trajectory(rows: &[TrajectoryRow], path: &Path, title: &str) -> Result<(
     inp.configure_mesh()
         .x_desc("t (s)")
         .y_desc("u")
+        .x_label_formatter(&axis_label)
+        .y_label_formatter(&axis_label)
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     inp.draw_series(LineSeries::new(
@@ -228,6 +243,7 @@ fn draw_latency(series: &[LatencySeries], path: &Path, title: &str) -> Result<()
         .y_desc(format!("latency ({})", unit.symbol()))
         .x_labels(max_nines as usize + 1)
         .x_label_formatter(&|x| percentile_label(*x))
+        .y_label_formatter(&axis_label)
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     for (i, s) in series.iter().enumerate() {
@@ -278,6 +294,8 @@ fn draw_latency(series: &[LatencySeries], path: &Path, title: &str) -> Result<()
     hc.configure_mesh()
         .x_desc(format!("latency ({})", unit.symbol()))
         .y_desc("fraction of values per decade")
+        .x_label_formatter(&axis_label)
+        .y_label_formatter(&axis_label)
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     for (i, s) in series.iter().enumerate() {
@@ -384,6 +402,10 @@ mod tests {
         assert_eq!(nines(0.0, 10), 0.0);
         assert!((nines(0.99, 1000) - 2.0).abs() < 1e-12);
         assert!((nines(1.0, 1000) - 2000f64.log10()).abs() < 1e-12);
+        assert_eq!(axis_label(&100.0), "100");
+        assert_eq!(axis_label(&-4.0), "-4");
+        assert_eq!(axis_label(&0.5), "0.5");
+        assert_eq!(axis_label(&(0.1 + 0.2)), "0.3");
         assert_eq!(percentile_label(0.0), "0%");
         assert_eq!(percentile_label(1.0), "90%");
         assert_eq!(percentile_label(2.0), "99%");

@@ -210,8 +210,56 @@ pub struct Report {
     pub services: BTreeMap<String, ServiceCounts>,
     /// Per process (`plant`, `controller`, `monitor`): stats and real-time settings.
     pub processes: BTreeMap<String, ProcessReport>,
-    /// Setpoint changes received.
-    pub setpoints: Vec<Setpoint>,
+    /// Setpoint changes received, with the tick they took effect at.
+    pub setpoints: Vec<SetpointChange>,
+}
+
+/// A live setpoint change (`report.json` `setpoints[]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SetpointChange {
+    /// When `hil setpoint` sent it, CLOCK_MONOTONIC ns.
+    pub t_ns: u64,
+    /// The new reference, units of y.
+    pub value: f64,
+    /// `until_next_step` (the scenario's next reference step applies as scheduled) or
+    /// `for_good`.
+    pub hold: String,
+    /// The first tick whose command used it (none: no command did).
+    pub k: Option<u64>,
+    /// Plant time of that tick, k·Ts, s.
+    pub t_s: Option<f64>,
+}
+
+impl SetpointChange {
+    /// Pair the setpoints received with the ticks that took them into use (in order, by
+    /// value: two setpoints sent within one tick share it, only the last takes effect).
+    pub fn pair(sent: &[Setpoint], applied: &[(u64, f64)], ts_s: f64) -> Vec<Self> {
+        let mut next = 0;
+        sent.iter()
+            .map(|sp| {
+                let hit = applied[next.min(applied.len())..]
+                    .iter()
+                    .position(|&(_, v)| v == sp.value)
+                    .map(|i| next + i);
+                if let Some(i) = hit {
+                    next = i + 1;
+                }
+                let k = hit.map(|i| applied[i].0);
+                SetpointChange {
+                    t_ns: sp.t_ns,
+                    value: sp.value,
+                    hold: if sp.hold == hil_common::samples::setpoint_hold::FOR_GOOD {
+                        "for_good"
+                    } else {
+                        "until_next_step"
+                    }
+                    .into(),
+                    k,
+                    t_s: k.map(|k| hil_common::scenario::sample_time(k, ts_s)),
+                }
+            })
+            .collect()
+    }
 }
 
 /// Deadline misses by cause (`report.json` `deadline_misses_by_cause`).
@@ -353,7 +401,7 @@ impl Report {
                     )
                 }))
                 .collect(),
-            setpoints: rec.setpoints().to_vec(),
+            setpoints: SetpointChange::pair(rec.setpoints(), rec.setpoints_applied(), meta.ts_s),
         }
     }
 
@@ -639,10 +687,19 @@ impl Report {
         if !self.setpoints.is_empty() {
             let _ = writeln!(
                 m,
-                "\n## Setpoint changes\n\n| t (ns) | value |\n|---:|---:|"
+                "\n## Setpoint changes\n\n| from tick k | t (s) | y_r | holds |\n|---:|---:|---:|---|"
             );
             for sp in &self.setpoints {
-                let _ = writeln!(m, "| {} | {} |", sp.t_ns, sp.value);
+                let (k, t) = match (sp.k, sp.t_s) {
+                    (Some(k), Some(t)) => (k.to_string(), t.to_string()),
+                    _ => ("not applied".into(), String::new()),
+                };
+                let holds = if sp.hold == "for_good" {
+                    "for the rest of the run"
+                } else {
+                    "until the next scheduled step"
+                };
+                let _ = writeln!(m, "| {k} | {t} | {} | {holds} |", sp.value);
             }
         }
     }

@@ -133,7 +133,7 @@ impl Session {
         );
         keep(self.write(files::REPORT_MD, report.to_markdown()));
         let title = format!(
-            "{}: {} ({})",
+            "{}: {}, {}",
             self.meta.scenario,
             self.meta.law,
             self.meta.time_mode.label(self.meta.ts_s)

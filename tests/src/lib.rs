@@ -8,6 +8,8 @@
 
 use std::path::{Path, PathBuf};
 
+pub mod device;
+
 /// `target/<profile>/`, where the workspace's binaries are.
 pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");

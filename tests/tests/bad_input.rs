@@ -162,3 +162,93 @@ fn at_least_ten_kinds_of_bad_input_are_refused_with_their_messages() {
         &["/nonexistent/x.toml"],
     );
 }
+
+/// `hil ARGS` must exit 2 (bad input) and return its stderr.
+fn exit_2(args: &[&str]) -> String {
+    let out = Command::new(bin("hil")).args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    err
+}
+
+#[test]
+fn a_toml_error_keeps_its_lines_names_the_field_and_suggests_the_key() {
+    let p = write(
+        "lamda.toml",
+        "name = \"t\"\nsamples = 10\n[controller]\nlaw = \"uhpc\"\nny = 18\nlamda = 10.0\n",
+    );
+    let out = dir().join("lamda-out");
+    let err = exit_2(&["simulate", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(err.contains("lamda.toml: field `controller.lamda`: TOML parse error at line 6, column 1\n"), "{err}");
+    assert!(err.contains("\n6 | lamda = 10.0\n") && err.contains("^^^^^"), "{err}");
+    assert!(err.contains("did you mean `lambda`?") && !err.contains(" | | "), "{err}");
+}
+
+#[test]
+fn a_launch_file_is_told_from_a_scenario_by_its_keys_and_its_scenario_path_explained() {
+    let d = dir().join("kind");
+    std::fs::create_dir_all(&d).unwrap();
+    let nostack = d.join("nostack.toml");
+    std::fs::write(&nostack, "scenario = \"fig4.toml\"\n[time]\nmode = \"lockstep\"\n").unwrap();
+    let err = exit_2(&["run", nostack.to_str().unwrap()]);
+    assert!(err.contains("missing field `stack`") && err.contains("read as a launch file"), "{err}");
+    // The README's launch example copied outside the repository.
+    let away = d.join("rig.toml");
+    std::fs::write(&away, "stack = \"rig1\"\nscenario = \"scenarios/fig4.toml\"\n").unwrap();
+    let err = exit_2(&["run", away.to_str().unwrap()]);
+    let tried = d.join("scenarios/fig4.toml");
+    assert!(err.contains(&format!("cannot read {}", tried.display())), "{err}");
+    assert!(err.contains("taken from the launch file's directory"), "{err}");
+    // A scenario that is not one says what a scenario needs.
+    let bare = d.join("bare.toml");
+    std::fs::write(&bare, "samples = 10\n").unwrap();
+    let err = exit_2(&["run", bare.to_str().unwrap()]);
+    assert!(err.contains("read as a scenario") && err.contains("controller"), "{err}");
+}
+
+#[test]
+fn a_launch_that_cannot_work_is_refused_before_any_process_starts() {
+    let d = dir().join("preflight");
+    std::fs::create_dir_all(&d).unwrap();
+    let modbus = std::fs::read_to_string(workspace().join("scenarios/hw/cstr_device.toml")).unwrap();
+    let sc = d.join("hw.toml");
+    std::fs::write(&sc, &modbus).unwrap();
+    let launch = d.join("hw-launch.toml");
+    let stack = format!("pre{}", std::process::id());
+    std::fs::write(&launch, format!("stack = \"{stack}\"\nscenario = \"hw.toml\"\n")).unwrap();
+    let typo = d.join("typo-launch.toml");
+    std::fs::write(
+        &typo,
+        format!("stack = \"{stack}\"\nscenario = \"hw.toml\"\n[[process]]\nname = \"controller\"\nbinary = \"hil-contoller\"\n"),
+    )
+    .unwrap();
+    let doubled = d.join("out-launch.toml");
+    std::fs::write(
+        &doubled,
+        format!("stack = \"{stack}\"\nscenario = \"hw.toml\"\n[[process]]\nname = \"plant\"\nargs = [\"--out\", \"runs/hw\"]\n"),
+    )
+    .unwrap();
+    let out = d.join("out");
+    let (l, t, o) = (launch.to_str().unwrap(), typo.to_str().unwrap(), out.to_str().unwrap());
+    let sc_name = sc.display().to_string();
+    for (args, needles) in [
+        (vec!["run", l, "--lockstep", "--out", o], vec![sc_name.as_str(), "not --lockstep", l]),
+        (
+            vec!["run", l, "--time-scale", "100", "--out", o],
+            vec![sc_name.as_str(), "plant.modbus.timeout_ms` = 10", "(3000 µs)"],
+        ),
+        (vec!["run", t, "--time-scale", "10", "--out", o], vec![t, "process `controller`", "hil-contoller does not exist"]),
+        (
+            vec!["run", doubled.to_str().unwrap(), "--out", o],
+            vec!["process[0].args[0]` = \"--out\""],
+        ),
+    ] {
+        let err = exit_2(&args);
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: `{n}` missing from: {err}");
+        }
+        // Refused before anything started: no run directory, no copy of the scenario named.
+        assert!(!out.exists(), "{args:?} created {}", out.display());
+        assert!(!err.contains("scenario.toml:"), "{err}");
+    }
+}

@@ -37,6 +37,31 @@ fn identification_on_the_live_stack_validates_and_feeds_the_design() {
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("identify.json")).unwrap()).unwrap();
     assert!(rep["r2_prediction"].as_f64().unwrap() >= 0.95, "{rep}");
+    // Each run's misses and bad samples are accounted for, against the run's own report,
+    // and a run with more than 0.5 % faulty ticks is warned about.
+    let runs = rep["runs"].as_array().expect("identify.json runs");
+    assert_eq!(runs.len(), 2, "{rep}");
+    for (r, name) in runs.iter().zip(["estimation", "validation"]) {
+        assert_eq!(r["run"], name);
+        let report: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(name).join("report.json")).unwrap(),
+        )
+        .unwrap();
+        for key in ["deadline_misses", "bad_quality_samples", "lost_samples", "expected_samples"] {
+            assert_eq!(r[key], report[key], "{name}.{key}");
+        }
+        let faulty = (report["deadline_misses"].as_u64().unwrap()
+            + report["bad_quality_samples"].as_u64().unwrap()) as f64
+            / report["expected_samples"].as_f64().unwrap();
+        let warned = rep["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains(&format!("the {name} run had")));
+        assert_eq!(warned, faulty > 0.005, "{name}: {rep}");
+    }
+    let md = std::fs::read_to_string(out.join("identify.md")).unwrap();
+    assert!(md.contains("| live run | ticks | deadline misses |"), "{md}");
     let d = Command::new(bin("hil"))
         .args([
             "design",

@@ -359,7 +359,7 @@ fn two_stacks_side_by_side_do_not_talk_to_each_other() {
 }
 
 #[test]
-fn a_setpoint_changed_while_running_is_tracked_and_held() {
+fn a_setpoint_changed_while_running_holds_until_the_next_scheduled_step() {
     let case = Case::new("setpoint");
     let sc = case.scenario("sp.toml", 2000, "");
     let out = case.out("run");
@@ -399,10 +399,31 @@ fn a_setpoint_changed_while_running_is_tracked_and_held() {
         &std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
     )
     .unwrap();
-    let last = rows.last().unwrap();
-    // The override holds over the schedule's later steps (3.0 at 150 s, 5.0 at 400 s).
-    assert_eq!(last.y_r, 2.0);
-    assert!((last.y - 2.0).abs() < 1e-3, "y = {}", last.y);
+    // report.json names the tick it took effect at and its plant time.
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let sp = &report["setpoints"][0];
+    let k = sp["k"].as_u64().unwrap_or_else(|| panic!("setpoint tick: {sp}"));
+    assert_eq!(sp["hold"], "until_next_step");
+    assert!((sp["t_s"].as_f64().unwrap() - k as f64 * 0.3).abs() < 1e-9, "{sp}");
+    // It holds until the schedule's next step (3.0 at k = 500, 5.0 at k = 1334), which
+    // then applies as scheduled.
+    let (next, then) = match k {
+        ..500 => (500, 3.0),
+        500..1334 => (1334, 5.0),
+        _ => panic!("the setpoint came after the last step, k = {k}"),
+    };
+    let y_r = |j: u64| {
+        rows.iter()
+            .find(|r| (r.t / 0.3).round() as u64 == j)
+            .unwrap_or_else(|| panic!("no row for tick {j}"))
+            .y_r
+    };
+    assert_eq!((y_r(k - 1) == 2.0, y_r(k), y_r(next - 1)), (false, 2.0, 2.0));
+    assert_eq!(y_r(next), then);
+    assert_eq!(rows.last().unwrap().y_r, 5.0);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(md.contains(&format!("| {k} | ")) && md.contains("until the next scheduled step"), "{md}");
 }
 
 #[test]

@@ -8,153 +8,21 @@
 //! test process, behind a lock). Every stack has its own name and iceoryx2 domain, and its
 //! files are removed when the test passes.
 
-use std::io::Read;
-use std::net::{Ipv4Addr, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::OnceLock;
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use hil_common::trajectory::{TrajectoryRow, read_csv};
-use hil_tests::{StackDir, bin, workspace};
+use hil_tests::device::{Device, free_port};
+use hil_tests::{StackDir, bin};
 use serde_json::Value;
 
-/// The pymodbus release the device emulator is written against.
-const PYMODBUS: &str = "3.16.1";
 /// Time scale of the runs: 0.3 s / 10 = a 30 ms period.
 const SCALE: f64 = 10.0;
 /// The device's period, s (the scaled tick period).
 const DEVICE_PERIOD_S: f64 = 0.3 / SCALE;
 /// Settled tracking tolerance, units of y: the emulator's (`hil simulate` fig4 test).
 const TOLERANCE: f64 = 1e-3;
-
-/// Install pymodbus once for this test process if `python3` does not have it.
-fn ensure_pymodbus() {
-    static READY: OnceLock<Result<(), String>> = OnceLock::new();
-    let r = READY.get_or_init(|| {
-        let check = format!("import pymodbus, sys; sys.exit(pymodbus.__version__ != '{PYMODBUS}')");
-        let has = Command::new("python3")
-            .args(["-c", &check])
-            .stderr(Stdio::null())
-            .status()
-            .map_err(|e| format!("python3 cannot run: {e}"))?;
-        if has.success() {
-            return Ok(());
-        }
-        let out = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet"])
-            .arg(format!("pymodbus=={PYMODBUS}"))
-            .output()
-            .map_err(|e| format!("pip cannot run: {e}"))?;
-        if out.status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "pip install pymodbus=={PYMODBUS} failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            ))
-        }
-    });
-    if let Err(e) = r {
-        panic!("the device emulator needs pymodbus: {e}");
-    }
-}
-
-/// A loopback port nobody listens on right now.
-fn free_port() -> u16 {
-    TcpListener::bind((Ipv4Addr::LOCALHOST, 0))
-        .and_then(|l| l.local_addr())
-        .expect("bind an ephemeral loopback port")
-        .port()
-}
-
-/// The pymodbus CSTR device on 127.0.0.1:`port`.
-struct Device {
-    port: u16,
-    dir: PathBuf,
-    child: Option<Child>,
-}
-
-impl Device {
-    fn start(dir: &Path, port: u16) -> Self {
-        ensure_pymodbus();
-        let mut d = Self {
-            port,
-            dir: dir.to_path_buf(),
-            child: None,
-        };
-        d.spawn();
-        d
-    }
-
-    fn log(&self) -> PathBuf {
-        self.dir.join("device-u.log")
-    }
-
-    fn spawn(&mut self) {
-        let out = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(self.dir.join("device.out"))
-            .unwrap();
-        let child = Command::new("python3")
-            .arg(workspace().join("tools/cstr_device.py"))
-            .arg(self.port.to_string())
-            .args(["--period", &DEVICE_PERIOD_S.to_string(), "--substeps", "10"])
-            .arg("--log")
-            .arg(self.log())
-            .arg("--state")
-            .arg(self.dir.join("device-state.json"))
-            .stdout(out.try_clone().unwrap())
-            .stderr(out)
-            .spawn()
-            .expect("python3 runs the device");
-        self.child = Some(child);
-        let t0 = Instant::now();
-        while TcpStream::connect((Ipv4Addr::LOCALHOST, self.port)).is_err() {
-            if let Some(status) = self.child.as_mut().unwrap().try_wait().unwrap() {
-                let mut text = String::new();
-                let _ = std::fs::File::open(self.dir.join("device.out"))
-                    .map(|mut f| f.read_to_string(&mut text));
-                panic!("the device exited ({status}):\n{text}");
-            }
-            assert!(
-                t0.elapsed() < Duration::from_secs(20),
-                "the device does not listen on port {}",
-                self.port
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-
-    /// SIGKILL, as a power cut or a crash would.
-    fn kill(&mut self) {
-        if let Some(mut c) = self.child.take() {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-
-    /// Every command the actuator received, in order (both lifetimes of the device).
-    fn written(&self) -> Vec<f64> {
-        std::fs::read_to_string(self.log())
-            .unwrap_or_default()
-            .lines()
-            .map(|l| {
-                let v = l.split(',').nth(1).expect("t_s,u");
-                v.trim()
-                    .parse::<f64>()
-                    .unwrap_or_else(|e| panic!("device log line `{l}`: {e}"))
-            })
-            .collect()
-    }
-}
-
-impl Drop for Device {
-    fn drop(&mut self) {
-        self.kill();
-    }
-}
 
 /// One test's stack, directory and cleanup (see [`StackDir`]).
 struct Case(StackDir);
@@ -272,7 +140,7 @@ fn print_round_trip(m: &Value, what: &str) {
 fn the_loop_tracks_the_setpoint_through_the_device_like_through_the_emulator() {
     let case = Case::new("track");
     let port = free_port();
-    let device = Device::start(&case.dir, port);
+    let device = Device::start(&case.dir, port, DEVICE_PERIOD_S);
     let n = 1000;
     let sc = case.scenario(
         port,
@@ -353,7 +221,7 @@ fn the_loop_tracks_the_setpoint_through_the_device_like_through_the_emulator() {
 fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
     let case = Case::new("outage");
     let port = free_port();
-    let mut device = Device::start(&case.dir, port);
+    let mut device = Device::start(&case.dir, port, DEVICE_PERIOD_S);
     let n = 1200;
     // The bridge's u_max clamps the peak of the 1 → 3 transient (about 1.19); 1.125 is an
     // f32, so the clamped value reaches the device exactly.

@@ -253,7 +253,7 @@ impl ModbusSpec {
     /// Parse and validate a map file whose keys are at the top level; `origin` names the file
     /// in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let spec: ModbusSpec = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        let spec: ModbusSpec = crate::config::error::from_toml(text, origin)?;
         spec.validate(origin, "")?;
         Ok(spec)
     }

@@ -108,23 +108,29 @@ pub fn design(model: &Carma, spec: &ControllerSpec, ts: f64) -> Result<RstLaw, D
             gpc::design_gpc(model, ny, spec.nu.unwrap_or(ny), spec.lambda)
         }
         LawKind::Pid => {
+            // A gain that is not given keeps the GMV-derived default's value (so `kp = 0.1`
+            // alone changes Kp only); with all three given the default is not computed.
             let gains = match (spec.kp, spec.ki, spec.kd) {
-                (None, None, None) => {
+                (Some(kp), Some(ki), Some(kd)) => PidGains {
+                    kp,
+                    ki,
+                    kd,
+                    tf: spec.tf,
+                },
+                (kp, ki, kd) => {
                     let lambda = if spec.lambda > 0.0 {
                         spec.lambda
                     } else {
                         pid::DEFAULT_PID_GMV_LAMBDA
                     };
-                    let mut g = pid::gmv_derived_gains(model, lambda, ts)?;
-                    g.tf = spec.tf;
-                    g
+                    let g = pid::gmv_derived_gains(model, lambda, ts)?;
+                    PidGains {
+                        kp: kp.unwrap_or(g.kp),
+                        ki: ki.unwrap_or(g.ki),
+                        kd: kd.unwrap_or(g.kd),
+                        tf: spec.tf,
+                    }
                 }
-                (kp, ki, kd) => PidGains {
-                    kp: kp.unwrap_or(0.0),
-                    ki: ki.unwrap_or(0.0),
-                    kd: kd.unwrap_or(0.0),
-                    tf: spec.tf,
-                },
             };
             pid::design_pid(gains, ts, model.d)
         }

@@ -6,6 +6,7 @@
 use hil_common::clock::{Clock, NS_PER_S, Throttle};
 use hil_common::samples::{
     ActuatorCommand, SensorSample, Setpoint, Stats, command_flags, quality, sensor_flags,
+    setpoint_hold,
     stats_source,
 };
 use hil_common::seq::SeqTracker;
@@ -186,7 +187,8 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
         self.source.drain_setpoints(&mut self.setpoints)?;
         for sp in &self.setpoints {
             if sp.value.is_finite() {
-                self.controller.set_setpoint(sp.value);
+                self.controller
+                    .set_setpoint(sp.value, sp.hold == setpoint_hold::FOR_GOOD);
             } else {
                 self.counters.rejected_inputs += 1;
             }
@@ -207,7 +209,13 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
         let (out, compute_ns, mut flags): (ControlOutput, u64, u32) = if usable {
             let t0 = self.clock.now_ns();
             let out = self.controller.step(s.k, s.y);
-            (out, self.clock.now_ns() - t0, 0)
+            let dt = self.clock.now_ns() - t0;
+            let f = if self.controller.setpoint_applied() {
+                command_flags::SETPOINT
+            } else {
+                0
+            };
+            (out, dt, f)
         } else {
             self.counters.rejected_inputs += 1;
             (self.controller.hold(s.k), 0, command_flags::HELD)

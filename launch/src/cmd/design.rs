@@ -21,9 +21,10 @@ pub struct Args {
     /// Control horizon Nu <= Ny (gpc; default Ny), samples.
     #[arg(long)]
     pub nu: Option<usize>,
-    /// Control weighting λ >= 0.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub lambda: f64,
+    /// Control weighting λ >= 0: required for uhpc, gpc and gmv; mv fixes λ = 0; for pid it
+    /// is the λ of the GMV the default gains derive from (default 15).
+    #[arg(long, allow_negative_numbers = true)]
+    pub lambda: Option<f64>,
     /// PID proportional gain.
     #[arg(long, allow_negative_numbers = true)]
     pub kp: Option<f64>,
@@ -37,7 +38,8 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true)]
     pub tf: Option<f64>,
     /// Design model: a TOML file with a, b, c, d, incremental (top level or in a [model]
-    /// table, so a scenario or an identified model file both work). Default: the paper's.
+    /// table, so an identified model file works), or a scenario (its [model], the paper's
+    /// when it has none). Default: the paper's.
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Sampling period, s (used by the PID discretization).
@@ -59,12 +61,17 @@ enum ModelFile {
     Bare(ModelSpec),
 }
 
-/// Load a model file (bare or `[model]` table); errors name the file.
+/// Load a model file (bare or `[model]` table) or a scenario's model; errors name the file.
 pub fn load_model(path: &std::path::Path) -> Result<ModelSpec> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read", path.display()))?;
     let table: toml::Table =
         toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?;
+    if table.contains_key("controller") {
+        // A scenario: validated as one, its design model (the paper's by default).
+        let sc = hil_common::Scenario::from_toml_str(&text, &path.display().to_string())?;
+        return Ok(sc.model);
+    }
     let file: ModelFile = if table.contains_key("model") {
         let m = table["model"].clone();
         ModelFile::Wrapped {
@@ -181,6 +188,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         Some(p) => load_model(p)?,
         None => ModelSpec::default(),
     };
+    check_flags(&args)?;
     let model = Carma::from_spec(&spec).map_err(|e| anyhow::anyhow!("model: {e}"))?;
     let cspec = ControllerSpec {
         nu: args.nu,
@@ -188,7 +196,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         ki: args.ki,
         kd: args.kd,
         tf: args.tf,
-        ..ControllerSpec::new(args.law, args.ny, args.lambda)
+        ..ControllerSpec::new(args.law, args.ny, args.lambda.unwrap_or(0.0))
     };
     let law = design(&model, &cspec, args.ts).map_err(|e| anyhow::anyhow!("command line: {e}"))?;
     let analysis = analyze(&model, &law);
@@ -199,6 +207,46 @@ pub fn main(args: Args) -> Result<ExitCode> {
         print_table(&report);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Refuse a flag the law does not take (it would be silently ignored) and a missing `--lambda`
+/// where the law needs one (λ = 0 is a valid but very different design).
+fn check_flags(a: &Args) -> Result<()> {
+    let law = a.law.as_str();
+    let given = [
+        ("--ny", a.ny.is_some()),
+        ("--nu", a.nu.is_some()),
+        ("--lambda", a.lambda.is_some()),
+        ("--kp", a.kp.is_some()),
+        ("--ki", a.ki.is_some()),
+        ("--kd", a.kd.is_some()),
+        ("--tf", a.tf.is_some()),
+    ];
+    let takes: &[&str] = match a.law {
+        LawKind::Uhpc => &["--ny", "--lambda"],
+        LawKind::Gpc => &["--ny", "--nu", "--lambda"],
+        LawKind::Gmv => &["--lambda"],
+        LawKind::Mv => &[],
+        LawKind::Pid => &["--lambda", "--kp", "--ki", "--kd", "--tf"],
+    };
+    for (flag, set) in given {
+        if set && !takes.contains(&flag) {
+            let list = if takes.is_empty() {
+                "no tuning flags".to_string()
+            } else {
+                takes.join(", ")
+            };
+            anyhow::bail!(
+                "command line: {flag} does not apply to --law {law} (it takes {list}); it would be ignored"
+            );
+        }
+    }
+    if matches!(a.law, LawKind::Uhpc | LawKind::Gpc | LawKind::Gmv) && a.lambda.is_none() {
+        anyhow::bail!(
+            "command line: --law {law} needs --lambda (the control weighting λ >= 0, e.g. 10; λ = 0 is minimum variance)"
+        );
+    }
+    Ok(())
 }
 
 fn fmt_poly(c: &[f64]) -> String {
@@ -214,10 +262,15 @@ fn print_table(r: &DesignReport) {
             format!("{v:.2} {unit}")
         })
     };
-    println!(
-        "law            {} (Ny = {}, Nu = {}, λ = {}, d = {})",
-        r.law, r.ny, r.nu, r.lambda, r.d
-    );
+    if r.pid_gains.is_some() {
+        // A PID has no horizons nor weighting of its own.
+        println!("law            {} (d = {})", r.law, r.d);
+    } else {
+        println!(
+            "law            {} (Ny = {}, Nu = {}, λ = {}, d = {})",
+            r.law, r.ny, r.nu, r.lambda, r.d
+        );
+    }
     if let Some([kp, ki, kd]) = r.pid_gains {
         println!("PID gains      Kp = {kp:.6}, Ki = {ki:.6} 1/s, Kd = {kd:.6} s");
     }

@@ -7,7 +7,9 @@ use hil_common::scenario::ExcitationSpec;
 use hil_common::trajectory::read_csv;
 use hil_controller::ident::Orders;
 use hil_controller::ident::els::ElsOptions;
-use hil_launch::ident_experiment::{IdentReport, Records, experiments, fit};
+use hil_launch::ident_experiment::{
+    FAULTY_FRACTION_WARNING, IdentReport, Records, RunHealth, experiments, fit,
+};
 use hil_monitor::record::{Sample, read_file};
 use plotters::prelude::*;
 use std::collections::BTreeMap;
@@ -64,14 +66,17 @@ pub struct Args {
     /// ELS initial covariance P(0) = p0·I.
     #[arg(long, default_value_t = 1e4)]
     pub p0: f64,
+    /// ELS passes over the estimation data (0 counts as 1, at most 100).
+    #[arg(long, default_value_t = 2)]
+    pub passes: usize,
     /// Run the two experiments on the live stack (`hil run`, on whatever plant the file
     /// names: emulator or hardware bridge) instead of the offline emulator; implied by a
     /// launch file. The runs go to OUT/estimation and OUT/validation.
     #[arg(long)]
     pub live: bool,
-    /// Live experiments: stack name.
-    #[arg(long, default_value = "identify")]
-    pub stack: String,
+    /// Live experiments: stack name (default: the launch file's `stack`, else `identify`).
+    #[arg(long)]
+    pub stack: Option<String>,
     /// Output directory: model.toml, identify.json, identify.md, fit.svg.
     #[arg(long)]
     pub out: PathBuf,
@@ -80,6 +85,9 @@ pub struct Args {
     #[command(flatten, next_help_heading = "Time mode of the live experiments")]
     pub time: hil_common::time_mode::TimeModeArgs,
 }
+
+/// Stack name of live experiments on a bare scenario without `--stack`.
+pub const DEFAULT_STACK: &str = "identify";
 
 /// Load recorded u, y from a `trajectory.csv` or a `samples.bin`.
 pub fn load_records(path: &Path) -> Result<Records> {
@@ -90,7 +98,8 @@ pub fn load_records(path: &Path) -> Result<Records> {
         return Ok(Records::from_rows(&rows));
     }
     if path.extension().is_some_and(|e| e == "bin") {
-        let recs = read_file(path).with_context(|| format!("{name}: cannot read samples"))?;
+        // The reader's error already carries the OS error; `{e}` only, not its source again.
+        let recs = read_file(path).map_err(|e| anyhow::anyhow!("{name}: cannot read samples: {e}"))?;
         let mut y = BTreeMap::new();
         let mut u = BTreeMap::new();
         for r in recs {
@@ -137,11 +146,12 @@ fn live_experiments(
     launch: Option<&hil_common::launchfile::LaunchFile>,
     sc: &Scenario,
     x: ExcitationSpec,
-) -> Result<(Records, Records)> {
+) -> Result<(Records, Records, Vec<RunHealth>)> {
     let (est, val) = hil_launch::ident_experiment::experiment_scenarios(sc, x);
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let mut out = Vec::new();
+    let mut health = Vec::new();
     for (name, s) in [("estimation", est), ("validation", val)] {
         let scenario = a.out.join(format!("{name}-scenario.toml"));
         std::fs::write(&scenario, toml::to_string(&s)?)?;
@@ -158,7 +168,12 @@ fn live_experiments(
             file,
             time: a.time,
             out: Some(dir.clone()),
-            stack: Some(a.stack.clone()),
+            stack: Some(
+                a.stack
+                    .clone()
+                    .or_else(|| launch.map(|l| l.stack.clone()))
+                    .unwrap_or_else(|| DEFAULT_STACK.into()),
+            ),
             rt: Default::default(),
             floor: None,
         })?;
@@ -168,11 +183,31 @@ fn live_experiments(
                 dir.display()
             );
         }
-        out.push(load_records(&dir.join("samples.bin"))?);
+        let rec = load_records(&dir.join("samples.bin"))?;
+        health.push(run_health(name, &dir, rec.u.len())?);
+        out.push(rec);
     }
     let val = out.pop().expect("two runs");
     let est = out.pop().expect("two runs");
-    Ok((est, val))
+    Ok((est, val, health))
+}
+
+/// How a live run went, from its report.
+fn run_health(name: &str, dir: &Path, kept: usize) -> Result<RunHealth> {
+    let path = dir.join("report.json");
+    let r: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?,
+    )
+    .with_context(|| format!("{}: not a report", path.display()))?;
+    let n = |k: &str| r[k].as_u64().unwrap_or(0);
+    Ok(RunHealth {
+        run: name.into(),
+        expected_samples: n("expected_samples"),
+        deadline_misses: n("deadline_misses"),
+        bad_quality_samples: n("bad_quality_samples"),
+        lost_samples: n("lost_samples"),
+        samples_kept: kept,
+    })
 }
 
 /// Entry point of `hil identify`.
@@ -186,7 +221,7 @@ pub fn main(a: Args) -> Result<ExitCode> {
     let opt = ElsOptions {
         forgetting: a.forgetting,
         p0: a.p0,
-        ..ElsOptions::default()
+        passes: a.passes,
     };
     let is_toml = a.input.extension().is_some_and(|e| e == "toml");
     let launch = if is_toml {
@@ -198,6 +233,7 @@ pub fn main(a: Args) -> Result<ExitCode> {
     } else {
         None
     };
+    let mut health = Vec::new();
     let (est, val, source) = if is_toml {
         let scenario_path = launch
             .as_ref()
@@ -226,7 +262,9 @@ pub fn main(a: Args) -> Result<ExitCode> {
         sc.excitation = Some(x);
         sc.validate("command line")?;
         let (e, v) = if a.live || launch.is_some() {
-            live_experiments(&a, launch.as_ref(), &sc, x)?
+            let (e, v, h) = live_experiments(&a, launch.as_ref(), &sc, x)?;
+            health = h;
+            (e, v)
         } else {
             experiments(&sc, x).map_err(|e| anyhow::anyhow!("{}: {e}", a.input.display()))?
         };
@@ -267,8 +305,27 @@ pub fn main(a: Args) -> Result<ExitCode> {
             }
         }
     };
-    let rep =
-        fit(&est, &val, orders, opt).map_err(|e| anyhow::anyhow!("{}: {e}", a.input.display()))?;
+    let why: Vec<String> = health
+        .iter()
+        .filter(|h| h.deadline_misses + h.bad_quality_samples + h.lost_samples > 0)
+        .map(RunHealth::describe)
+        .collect();
+    let mut rep = fit(&est, &val, orders, opt).map_err(|e| {
+        if why.is_empty() {
+            anyhow::anyhow!("{}: {e}", a.input.display())
+        } else {
+            anyhow::anyhow!("{}: {e}: {}", a.input.display(), why.join("; "))
+        }
+    })?;
+    for h in &health {
+        if h.faulty_fraction() > FAULTY_FRACTION_WARNING {
+            rep.warnings.push(format!(
+                "{}: the estimate may be unreliable (the plant held the previous command at each miss, and bad reads cut the data); run slower (a lower --time-scale) or fix the link",
+                h.describe()
+            ));
+        }
+    }
+    rep.runs = health;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let spec = rep.model_spec();
@@ -361,6 +418,25 @@ fn markdown(r: &IdentReport, source: &str) -> String {
         s,
         "The paper's model (section 5): A = 1 − 1.8419q⁻¹ + 0.8422q⁻², B = 0.0900 − 0.0888q⁻¹, C = 1 − 0.0681q⁻¹ − 0.0401q⁻², R² = 0.9886.\n"
     );
+    if !r.runs.is_empty() {
+        let _ = writeln!(
+            s,
+            "| live run | ticks | deadline misses | bad-quality samples | lost | samples kept |\n|---|---:|---:|---:|---:|---:|"
+        );
+        for h in &r.runs {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} |",
+                h.run,
+                h.expected_samples,
+                h.deadline_misses,
+                h.bad_quality_samples,
+                h.lost_samples,
+                h.samples_kept
+            );
+        }
+        s.push('\n');
+    }
     if r.warnings.is_empty() {
         s.push_str("No warnings.\n");
     } else {

@@ -25,7 +25,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use hil_common::Scenario;
-use hil_common::launchfile::{LaunchFile, looks_like_launch_file};
+use hil_common::launchfile::{LaunchFile, kind_note, looks_like_launch_file};
 use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
 use hil_common::time_mode::{TimeMode, TimeModeArgs};
@@ -68,8 +68,12 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
     let is_launch = looks_like_launch_file(&text);
     let mut launch = if is_launch {
         let base = args.file.parent().unwrap_or_else(|| Path::new("."));
-        LaunchFile::from_toml_str(&text, &origin, base)?
+        LaunchFile::from_toml_str(&text, &origin, base)
+            .map_err(|e| anyhow::anyhow!("{e}\n{}", kind_note(true)))?
     } else {
+        // A bare scenario: refused as a scenario (and said so) before anything else.
+        Scenario::from_toml_str(&text, &origin)
+            .map_err(|e| anyhow::anyhow!("{e}\n{}", kind_note(false)))?;
         LaunchFile::for_scenario(&args.file, args.stack.as_deref().unwrap_or(DEFAULT_STACK))?
     };
     if let Some(stack) = &args.stack {
@@ -89,31 +93,19 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let shutdown = ShutdownFlag::install()?;
     let (launch, is_launch) = effective_launch(&args)?;
-    // Validate the scenario before anything starts (the error names file, field and value).
-    let sc = Scenario::from_file(&launch.scenario)?;
-    // ... and design its law, so that a tuning the controller would refuse (Ny < d, an
-    // unstable C, a loop predicted unstable) is reported here, not in a log.
-    hil_controller::Controller::from_scenario(&sc)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", launch.scenario.display()))?;
     let names = StackNames::new(&launch.stack)?;
     let hil_dir = std::env::current_exe()
         .context("cannot locate the running hil executable")?
         .parent()
         .map(Path::to_path_buf)
         .context("the hil executable has no directory")?;
-
-    let dir = supervise::run_dir::create(args.out.as_deref())?;
-    if is_launch {
-        let name = args
-            .file
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "launch.toml".into());
-        supervise::run_dir::copy_in(&dir, &args.file, &name)?;
-    }
-    let scenario = supervise::run_dir::copy_in(&dir, &launch.scenario, "scenario.toml")?;
-    std::fs::write(dir.join("run.toml"), launch.to_toml("scenario.toml"))
-        .with_context(|| format!("cannot write {}", dir.join("run.toml").display()))?;
+    // The whole launch is checked before anything starts (scenario and design, plant kind
+    // against time mode, a device's timing, every binary), naming the user's files.
+    let origin = crate::preflight::Origin {
+        file: &args.file,
+        is_launch,
+    };
+    let sc = crate::preflight::check(&launch, &origin, &hil_dir)?;
 
     let cleanup = remove_stale_nodes(&names)?;
     for n in &cleanup.removed {
@@ -137,6 +129,19 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             n.pid
         );
     }
+    let dir = supervise::run_dir::create(args.out.as_deref())?;
+    if is_launch {
+        let name = args
+            .file
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "launch.toml".into());
+        supervise::run_dir::copy_in(&dir, &args.file, &name)?;
+    }
+    let scenario = supervise::run_dir::copy_in(&dir, &launch.scenario, "scenario.toml")?;
+    std::fs::write(dir.join("run.toml"), launch.to_toml("scenario.toml"))
+        .with_context(|| format!("cannot write {}", dir.join("run.toml").display()))?;
+
     println!(
         "hil run: stack `{}`, {}, run directory {}",
         names.stack(),

@@ -1,8 +1,12 @@
 //! `hil setpoint`: change the reference of a running stack.
 //!
 //! ```text
-//! hil setpoint VALUE [--stack NAME] [--timeout-s S]
+//! hil setpoint VALUE [--stack NAME] [--hold] [--timeout-s S]
 //! ```
+//!
+//! The new reference holds from the controller's next iteration until the scenario's next
+//! reference step, which then applies as scheduled; with `--hold` it holds for the rest of
+//! the run (the later steps are overridden).
 //!
 //! Publishes one Setpoint sample on the stack, then waits until the controller's commands
 //! track it (their `y_r` equals VALUE) and prints the tick from which it applies. The
@@ -14,7 +18,7 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use hil_common::clock::{NS_PER_S, now_ns};
-use hil_common::samples::Setpoint;
+use hil_common::samples::{Setpoint, setpoint_hold};
 use hil_common::services::{ServiceId, StackNames};
 use hil_common::transport::{Transport, missing_services};
 
@@ -24,9 +28,13 @@ pub struct Args {
     /// New reference y_r, units of y.
     #[arg(allow_negative_numbers = true)]
     pub value: f64,
-    /// Stack name.
+    /// Stack name (`hil run` of a bare scenario runs as `hil`; a launch file names its own).
     #[arg(long, default_value = super::run::DEFAULT_STACK)]
     pub stack: String,
+    /// Hold the value for the rest of the run, over the scenario's later reference steps
+    /// (default: until the next scheduled step).
+    #[arg(long)]
+    pub hold: bool,
     /// How long to wait for the controller to apply it, seconds.
     #[arg(long, default_value_t = 10.0)]
     pub timeout_s: f64,
@@ -60,6 +68,11 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     sender.send(Setpoint {
         t_ns: now_ns(),
         value: args.value,
+        hold: if args.hold {
+            setpoint_hold::FOR_GOOD
+        } else {
+            setpoint_hold::UNTIL_NEXT_STEP
+        },
         ..Default::default()
     })?;
     let deadline = now_ns() + (args.timeout_s * NS_PER_S as f64) as u64;
@@ -70,10 +83,15 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         commands.drain_into(&mut inbox)?;
         if let Some(c) = inbox.iter().find(|c| c.y_r == args.value) {
             println!(
-                "hil setpoint: stack `{}` tracks y_r = {} from tick {} on",
+                "hil setpoint: stack `{}` tracks y_r = {} from tick {} on, {}",
                 names.stack(),
                 args.value,
-                c.k
+                c.k,
+                if args.hold {
+                    "for the rest of the run"
+                } else {
+                    "until the scenario's next reference step"
+                }
             );
             return Ok(ExitCode::SUCCESS);
         }

@@ -1,4 +1,7 @@
 //! `hil simulate`: run a scenario offline and write its trajectory and indices.
+//!
+//! Exit code 0 when the run completed, 1 when the plant diverged (the files then hold the
+//! run up to the divergence), 2 for bad input.
 
 use anyhow::{Context, Result};
 use hil_common::scenario::LawKind;
@@ -67,12 +70,22 @@ pub fn main(args: Args) -> Result<ExitCode> {
         LawKind::Uhpc | LawKind::Gpc => format!("Ny={} λ={}", c.ny.unwrap_or(0), c.lambda),
         LawKind::Gmv => format!("λ={}", c.lambda),
         LawKind::Mv => String::new(),
-        LawKind::Pid => "pid".into(),
+        LawKind::Pid => {
+            let model = hil_controller::Carma::from_spec(&sc.model)
+                .map_err(|e| anyhow::anyhow!("{}: model: {e}", args.scenario.display()))?;
+            let law = hil_controller::design::design(&model, c, sc.ts)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
+            let g = law.pid.expect("a PID design carries its gains");
+            format!("Kp={:.4} Ki={:.4} Kd={:.4}", g.kp, g.ki, g.kd)
+        }
     };
     let i = &res.indices;
-    let status = match (&res.diverged_at_s, &res.diverged_reason) {
-        (Some(t), Some(why)) => format!("diverged at t = {t:.1} s ({why})"),
-        _ => "completed".into(),
+    let (status, code) = match (&res.diverged_at_s, &res.diverged_reason) {
+        (Some(t), Some(why)) => (
+            format!("diverged at t = {t:.1} s ({why})"),
+            ExitCode::from(1),
+        ),
+        _ => ("completed".into(), ExitCode::SUCCESS),
     };
     println!(
         "{}: {} {} — {} samples, {status}; ISE={:.4} IAE={:.4} ISU={:.4} TVC={:.4} → {}",
@@ -86,5 +99,6 @@ pub fn main(args: Args) -> Result<ExitCode> {
         i.tvc,
         args.out.display()
     );
-    Ok(ExitCode::SUCCESS)
+    // A diverged run wrote its files (up to the divergence) but did not do what was asked.
+    Ok(code)
 }

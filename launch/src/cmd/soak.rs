@@ -205,6 +205,17 @@ pub fn main(args: Args) -> Result<ExitCode> {
     // Refuse a bad real-time setting before the long run is set up.
     args.rt.settings()?;
     let mut sc = Scenario::from_file(&args.scenario)?;
+    // A stack name in use is refused before the soak's directory is made (`hil run` checks
+    // it again; its processes would be sampled as this soak's).
+    let names = hil_common::services::StackNames::new(&args.stack).context("--stack")?;
+    if let Some(n) = hil_common::transport::alive_nodes(&names)?.first() {
+        bail!(
+            "stack `{}` is already running: node `{}` (pid {}) is alive; stop it or choose another --stack",
+            names.stack(),
+            n.name,
+            n.pid
+        );
+    }
     let dur = args.duration.as_secs_f64();
     sc.samples = (dur * args.time_scale / sc.ts).ceil().max(1.0) as u64;
     let dir = match &args.out {
@@ -245,6 +256,9 @@ pub fn main(args: Args) -> Result<ExitCode> {
     });
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();
+    // A run refused before it started (bad input, the stack already in use) has no
+    // processes of its own: whatever the sampler saw is another stack's, so no soak files.
+    let code = code?;
     let warmup = (0.2 * dur).min(10.0);
     let summary = summarize(&samples, warmup);
     let mut csv = String::from("t_s,process,pid,rss_kib,fds\n");
@@ -269,7 +283,14 @@ pub fn main(args: Args) -> Result<ExitCode> {
     if let Some(t) = &timing {
         println!("hil soak: {}", t.line());
     }
-    if let Err(e) = plot(&samples, &dir.join("soak.svg")) {
+    let title = format!(
+        "soak of {}: stack `{}`, {} s at ×{}",
+        args.scenario.display(),
+        args.stack,
+        dur,
+        args.time_scale
+    );
+    if let Err(e) = plot(&samples, &dir.join("soak.svg"), &title) {
         eprintln!("hil soak: cannot draw soak.svg: {e}");
     }
     for p in &summary {
@@ -288,7 +309,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
             }
         );
     }
-    code
+    Ok(code)
 }
 
 /// The timing of a soak, from the run's report and the plant's log: what a reader needs to
@@ -403,10 +424,16 @@ fn markdown(
     s
 }
 
-fn plot(samples: &[ResourceSample], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+fn plot(
+    samples: &[ResourceSample],
+    path: &Path,
+    title: &str,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use hil_monitor::plot::axis_label;
     let root = SVGBackend::new(path, (1000, 640)).into_drawing_area();
     root.fill(&WHITE)?;
-    let (top, bottom) = root.split_vertically(320);
+    let root = root.titled(title, ("sans-serif", 20))?;
+    let (top, bottom) = root.split_vertically(300);
     let t_max = samples.iter().map(|s| s.t_s).fold(1.0, f64::max);
     let names = ["hil-controller", "hil-monitor", "hil-plant"];
     let colors = [BLUE, RED, GREEN];
@@ -420,6 +447,8 @@ fn plot(samples: &[ResourceSample], path: &Path) -> Result<(), Box<dyn std::erro
     ch.configure_mesh()
         .x_desc("t (s)")
         .y_desc("RSS (KiB)")
+        .x_label_formatter(&axis_label)
+        .y_label_formatter(&axis_label)
         .draw()?;
     for (n, c) in names.iter().zip(colors) {
         ch.draw_series(LineSeries::new(
@@ -444,7 +473,12 @@ fn plot(samples: &[ResourceSample], path: &Path) -> Result<(), Box<dyn std::erro
         .x_label_area_size(30)
         .y_label_area_size(70)
         .build_cartesian_2d(0f64..t_max, 0f64..fd_max)?;
-    ch.configure_mesh().x_desc("t (s)").y_desc("fds").draw()?;
+    ch.configure_mesh()
+        .x_desc("t (s)")
+        .y_desc("fds")
+        .x_label_formatter(&axis_label)
+        .y_label_formatter(&axis_label)
+        .draw()?;
     for (n, c) in names.iter().zip(colors) {
         ch.draw_series(LineSeries::new(
             samples

@@ -40,7 +40,8 @@ pub use rows::PLOT_ROWS;
 use crate::seq::{SeqEvent, SeqTracker, ServiceCounts};
 use hil_common::histogram::DEFAULT_MAX_NS;
 use hil_common::samples::{
-    ActuatorCommand, SensorSample, Setpoint, Stats, quality, sensor_flags, stats_source,
+    ActuatorCommand, SensorSample, Setpoint, Stats, command_flags, quality, sensor_flags,
+    stats_source,
 };
 use hil_common::trajectory::TrajectoryRow;
 use hil_controller::indices::{PerformanceIndices, PhiParams};
@@ -101,6 +102,8 @@ pub struct Recorder {
     max_command_k: Option<u64>,
     processes: BTreeMap<u32, ProcessStats>,
     setpoints: Vec<Setpoint>,
+    /// (k, y_r) of every command flagged `SETPOINT`: where a live setpoint took effect.
+    setpoints_applied: Vec<(u64, f64)>,
     first_ns: Option<u64>,
     last_ns: Option<u64>,
 }
@@ -125,6 +128,7 @@ impl Recorder {
             max_command_k: None,
             processes: BTreeMap::new(),
             setpoints: Vec::new(),
+            setpoints_applied: Vec::new(),
             first_ns: None,
             last_ns: None,
         }
@@ -169,6 +173,9 @@ impl Recorder {
         self.latencies.on_command(c);
         self.loops.count_command(c);
         self.max_command_k = Some(self.max_command_k.map_or(c.k, |m| m.max(c.k)));
+        if c.flags & command_flags::SETPOINT != 0 {
+            self.setpoints_applied.push((c.k, c.y_r));
+        }
         if let Some(s) = self.pairing.command(c) {
             self.complete(&s, c);
         }
@@ -299,6 +306,11 @@ impl Recorder {
     /// Setpoint changes received, in order.
     pub fn setpoints(&self) -> &[Setpoint] {
         &self.setpoints
+    }
+
+    /// (k, y_r) of each command that took a live setpoint into use, in order.
+    pub fn setpoints_applied(&self) -> &[(u64, f64)] {
+        &self.setpoints_applied
     }
 
     /// Tick of the `END_OF_RUN` sensor sample, once seen.

@@ -71,7 +71,7 @@ impl ModbusReport {
         let w = &self.command_write_us;
         format!(
             "modbus {} (unit {}): {} ticks, {} good reads, {} failed reads, {} out of range, \
-             {} failed writes, {} clamped commands, {} exceptions\n\
+             {} failed writes, {} commands clamped to [u_min, u_max] by the bridge, {} exceptions\n\
              modbus link: {} connects, {} reconnects, {} failed connects, {} losses, {} timeouts\n\
              modbus round trip (write u + read y + heartbeat), µs: p50 {:.0}  p90 {:.0}  p99 {:.0}  \
              max {:.0}  ({} exchanges)\n\

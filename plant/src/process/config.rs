@@ -38,13 +38,13 @@ pub enum TimingError {
     TimeScale(#[from] TimeScaleError),
     /// A Modbus device keeps its own time.
     #[error(
-        "a Modbus plant runs on the device's own clock: run it in real time or with \\
+        "a Modbus plant runs on the device's own clock: run it in real time or with \
          --time-scale (matching the device's period), not --lockstep"
     )]
     ModbusLockstep,
     /// The device's exchanges do not fit the period.
     #[error(
-        "field `plant.modbus.timeout_ms` = {timeout_ms}: two exchanges of up to the timeout plus \\
+        "field `plant.modbus.timeout_ms` = {timeout_ms}: two exchanges of up to the timeout plus \
          the guard ({guard_us} µs) must fit in the period ({period_us} µs)"
     )]
     ModbusTimeout {

@@ -111,7 +111,7 @@ impl Counters {
         format!(
             "{} ticks, {} deadline misses ({} plant late, {} command late), {} stale commands, \
              {} rejected, {} lost, {} host stalls (longest {} µs, total {} µs), {} skipped ticks, \
-             {} watchdog trips ({} periods in the safe state), {} commands clamped",
+             {} watchdog trips ({} periods in the safe state), {} commands clamped to plant.u_range by the watchdog",
             self.iterations,
             self.deadline_misses(),
             self.misses_plant_late,

@@ -321,12 +321,26 @@ fn rt_config_error(origin: &str, e: &RtError) -> ConfigError {
     }
 }
 
-/// Whether TOML text is a launch file (it has a top-level `stack`) rather than a scenario
-/// (which has a `[controller]` table and never a `stack` key).
+/// Top-level keys only a launch file has.
+pub const LAUNCH_KEYS: [&str; 6] = ["stack", "scenario", "time", "process", "rt", "ready_timeout_s"];
+
+/// Whether TOML text is a launch file rather than a scenario: it has a top-level key only a
+/// launch file has (`stack`, `scenario`, `[time]`, `[[process]]`, `[rt]`,
+/// `ready_timeout_s`) and no `[controller]` table (which every scenario has). A launch file
+/// with a missing or misspelt key is still recognised, and refused as a launch file.
 pub fn looks_like_launch_file(text: &str) -> bool {
     match toml::from_str::<toml::Table>(text) {
-        Ok(t) => t.contains_key("stack") && !t.contains_key("controller"),
+        Ok(t) => LAUNCH_KEYS.iter().any(|k| t.contains_key(*k)) && !t.contains_key("controller"),
         Err(_) => false,
+    }
+}
+
+/// Why a file was read as the kind it was read as, for the end of an error message.
+pub fn kind_note(is_launch: bool) -> &'static str {
+    if is_launch {
+        "(read as a launch file: it has a launch-file key (stack, scenario, [time], [[process]], [rt]) and no [controller] table; a launch file needs `stack` and `scenario`)"
+    } else {
+        "(read as a scenario: it has no launch-file key (stack, scenario, [time], [[process]], [rt]); a scenario needs a [controller] table)"
     }
 }
 

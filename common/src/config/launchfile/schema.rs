@@ -35,6 +35,9 @@ pub(super) struct LaunchToml {
 /// The `[time]` table: the serde form of [`TimeMode`], one type for the workspace.
 use crate::time_mode::TimeTable as TimeToml;
 
+/// Arguments `hil run` passes to the processes itself (see the module docs of `launchfile`).
+const STANDARD_ARGS: [&str; 5] = ["--scenario", "--stack", "--out", "--time-scale", "--lockstep"];
+
 /// One `[[process]]` table.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -76,7 +79,7 @@ impl LaunchToml {
 
     /// Parse launch-file text (syntax and schema only).
     pub(super) fn parse(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))
+        crate::config::error::from_toml(text, origin)
     }
 
     /// Check every key but the real-time tables (see `LaunchFile::check_rt`); relative
@@ -225,11 +228,27 @@ impl ProcessToml {
         Ok(ProcessSpec {
             role,
             binary: self.binary(role, at, base_dir)?,
-            args: self.args.clone(),
+            args: self.args(at)?,
             ready_services: self.ready_services(role, at)?,
             restart: self.restart(role, at)?,
             rt: self.rt.clone(),
         })
+    }
+
+    /// `args`: never one of the standard arguments the launcher passes itself (a second
+    /// `--out` or `--scenario` would make the process refuse to start).
+    fn args(&self, at: &At) -> Result<Vec<String>, ConfigError> {
+        for (j, a) in self.args.iter().enumerate() {
+            let flag = a.split('=').next().unwrap_or(a);
+            if STANDARD_ARGS.contains(&flag) {
+                return Err(at.invalid(
+                    &format!("args[{j}]"),
+                    format!("{a:?}"),
+                    "hil run passes --scenario, --stack, --out and the time flags itself (--out is the run directory); leave them out of args",
+                ));
+            }
+        }
+        Ok(self.args.clone())
     }
 
     /// `name`: `monitor`, `controller` or `plant`.

@@ -245,4 +245,21 @@ fn launch_files_and_scenarios_are_told_apart() {
     assert!(looks_like_launch_file("stack = \"a\"\nscenario = \"x\"\n"));
     assert!(!looks_like_launch_file("[controller]\nlaw = \"uhpc\"\n"));
     assert!(!looks_like_launch_file("not toml ["));
+    // Without its `stack` a launch file is still one (and refused as one, naming `stack`).
+    let text = "scenario = \"fig4.toml\"\n[time]\nmode = \"lockstep\"\n";
+    assert!(looks_like_launch_file(text));
+    let e = LaunchFile::from_toml_str(text, "l.toml", Path::new("/base")).unwrap_err();
+    assert!(e.to_string().contains("missing field `stack`"), "{e}");
+}
+
+#[test]
+fn a_standard_argument_in_args_is_refused_naming_it() {
+    let text = "stack = \"a\"\nscenario = \"x.toml\"\n[[process]]\nname = \"plant\"\nargs = [\"--out\", \"runs/hw\"]\n";
+    let e = LaunchFile::from_toml_str(text, "l.toml", Path::new("/base"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("field `process[0].args[0]` = \"--out\"") && e.contains("run directory"),
+        "{e}"
+    );
 }

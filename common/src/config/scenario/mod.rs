@@ -81,7 +81,7 @@ fn default_samples() -> u64 {
 impl Scenario {
     /// Parse and validate a TOML scenario; `origin` names the file in errors.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let sc: Scenario = toml::from_str(text).map_err(|e| ConfigError::parse(origin, &e))?;
+        let sc: Scenario = crate::config::error::from_toml(text, origin)?;
         sc.validate(origin)?;
         Ok(sc)
     }

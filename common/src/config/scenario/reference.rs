@@ -94,6 +94,11 @@ impl ReferenceSchedule {
         }
     }
 
+    /// The tick of the first step after tick `k` (none: no later step).
+    pub fn next_step_after(&self, k: u64) -> Option<u64> {
+        self.steps.iter().map(|&(t, _)| t).find(|&t| t > k)
+    }
+
     /// y_r(k); k < 0 gives y_r(0).
     pub fn at(&self, k: i64) -> f64 {
         if k <= 0 {
@@ -108,6 +113,14 @@ impl ReferenceSchedule {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_next_step_after_a_tick() {
+        let s = ReferenceSchedule::new(&ReferenceSpec::default(), 0.3);
+        assert_eq!(s.next_step_after(0), Some(500));
+        assert_eq!(s.next_step_after(500), Some(1334));
+        assert_eq!(s.next_step_after(1334), None);
+    }
 
     #[test]
     fn event_times_map_to_the_first_sample_at_or_after() {

@@ -1,0 +1,159 @@
+//! `tools/cstr_device.py`, the pymodbus CSTR, as the tests run it: on a free loopback port,
+//! pymodbus installed on first use (once per test process), killed when dropped.
+
+use std::io::Read;
+use std::net::{Ipv4Addr, TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use crate::workspace;
+
+/// The pymodbus release the device emulator is written against.
+pub const PYMODBUS: &str = "3.16.1";
+
+/// Install pymodbus once for this test process if `python3` does not have it.
+pub fn ensure_pymodbus() {
+    static READY: OnceLock<Result<(), String>> = OnceLock::new();
+    let r = READY.get_or_init(|| {
+        let check = format!("import pymodbus, sys; sys.exit(pymodbus.__version__ != '{PYMODBUS}')");
+        let has = Command::new("python3")
+            .args(["-c", &check])
+            .stderr(Stdio::null())
+            .status()
+            .map_err(|e| format!("python3 cannot run: {e}"))?;
+        if has.success() {
+            return Ok(());
+        }
+        let out = Command::new("python3")
+            .args(["-m", "pip", "install", "--quiet"])
+            .arg(format!("pymodbus=={PYMODBUS}"))
+            .output()
+            .map_err(|e| format!("pip cannot run: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "pip install pymodbus=={PYMODBUS} failed: {}",
+                String::from_utf8_lossy(&out.stderr)
+            ))
+        }
+    });
+    if let Err(e) = r {
+        panic!("the device emulator needs pymodbus: {e}");
+    }
+}
+
+/// A loopback port nobody listens on right now.
+pub fn free_port() -> u16 {
+    TcpListener::bind((Ipv4Addr::LOCALHOST, 0))
+        .and_then(|l| l.local_addr())
+        .expect("bind an ephemeral loopback port")
+        .port()
+}
+
+/// The pymodbus CSTR device on 127.0.0.1:`port`, killed when dropped.
+pub struct Device {
+    port: u16,
+    dir: PathBuf,
+    args: Vec<String>,
+    child: Option<Child>,
+}
+
+impl Device {
+    /// The device at `period_s` per step, 10 sub-steps, logging every written u to
+    /// `dir/device-u.log` and keeping its state in `dir/device-state.json` (so that a
+    /// restarted device resumes); its output goes to `dir/device.out`.
+    pub fn start(dir: &Path, port: u16, period_s: f64) -> Self {
+        let log = dir.join("device-u.log").display().to_string();
+        let state = dir.join("device-state.json").display().to_string();
+        let args = ["--period", &period_s.to_string(), "--substeps", "10", "--log", &log]
+            .into_iter()
+            .chain(["--state", &state])
+            .map(String::from)
+            .collect();
+        Self::start_with(dir, port, args)
+    }
+
+    /// The device with `args` after its port (as a user would start it); output to
+    /// `dir/device.out`. Returns once it accepts connections.
+    pub fn start_with(dir: &Path, port: u16, args: Vec<String>) -> Self {
+        ensure_pymodbus();
+        let mut d = Self {
+            port,
+            dir: dir.to_path_buf(),
+            args,
+            child: None,
+        };
+        d.spawn();
+        d
+    }
+
+    /// The device's log of written commands (with [`Device::start`]).
+    pub fn log(&self) -> PathBuf {
+        self.dir.join("device-u.log")
+    }
+
+    /// Start (again, after [`Device::kill`]) and wait until it listens.
+    pub fn spawn(&mut self) {
+        let out = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.dir.join("device.out"))
+            .unwrap();
+        let child = Command::new("python3")
+            .arg(workspace().join("tools/cstr_device.py"))
+            .arg(self.port.to_string())
+            .args(&self.args)
+            .stdout(out.try_clone().unwrap())
+            .stderr(out)
+            .spawn()
+            .expect("python3 runs the device");
+        self.child = Some(child);
+        let t0 = Instant::now();
+        while TcpStream::connect((Ipv4Addr::LOCALHOST, self.port)).is_err() {
+            if let Some(status) = self.child.as_mut().unwrap().try_wait().unwrap() {
+                let mut text = String::new();
+                let _ = std::fs::File::open(self.dir.join("device.out"))
+                    .map(|mut f| f.read_to_string(&mut text));
+                panic!("the device exited ({status}):\n{text}");
+            }
+            assert!(
+                t0.elapsed() < Duration::from_secs(20),
+                "the device does not listen on port {}",
+                self.port
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// SIGKILL, as a power cut or a crash would.
+    pub fn kill(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+
+    /// Every command the actuator received, in order (both lifetimes of the device).
+    pub fn written(&self) -> Vec<f64> {
+        std::fs::read_to_string(self.log())
+            .unwrap_or_default()
+            .lines()
+            .map(|l| {
+                let v = l.split(',').nth(1).expect("t_s,u");
+                v.trim()
+                    .parse::<f64>()
+                    .unwrap_or_else(|e| panic!("device log line `{l}`: {e}"))
+            })
+            .collect()
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        self.kill();
+    }
+}
+

@@ -1,0 +1,410 @@
+//! The README under test: every example that shows output is compared with it, every other
+//! command block is run and must succeed, so that a changed output or a removed flag fails
+//! here instead of misleading a reader.
+//!
+//! - ```` ```console ```` blocks (`$ hil …` and the expected output, `...` and `[..]` for what
+//!   varies) run through `trycmd` from the repository root, with `hil` the workspace's
+//!   binary. The probe example (`console,ignore` for trycmd: it needs the device) is run by
+//!   [`a_modbus_device_walkthrough_runs_on_the_shipped_files`] against the device, on a free
+//!   port, and compared the same way (snapbox).
+//! - ```` ```sh ```` blocks run line by line as written, with what keeps them short and
+//!   apart: a run without a time flag gets `--lockstep`, `--duration` becomes 3 s, every
+//!   stack name becomes the test's own, `--out`/`--log`/`--state` paths and `runs/…` inputs
+//!   go to the test's directory, the device's port 5020 becomes a free one (in the shipped
+//!   `scenarios/hw/` files too, copied). A line ending in `&` (and the monitor and controller
+//!   of "Each process by hand", three terminals) runs in the background until it is ready;
+//!   each must exit 0 by the end of the block. `cargo` lines are not run here: they build
+//!   and run this very suite, or install into the user's `~/.cargo`.
+//! - [`every_sh_block_is_under_test`] fails when a block is added, removed or changed in its
+//!   first line without its test.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use hil_common::services::ServiceId;
+use hil_common::transport::missing_services;
+use hil_tests::device::{Device, free_port};
+use hil_tests::{StackDir, bin, workspace};
+
+/// The README's text.
+fn readme() -> String {
+    std::fs::read_to_string(workspace().join("README.md")).expect("README.md")
+}
+
+/// The code blocks of `lang` (the info string exactly), as lines.
+fn blocks(lang: &str) -> Vec<Vec<String>> {
+    let mut out = Vec::new();
+    let mut cur: Option<Vec<String>> = None;
+    for line in readme().lines() {
+        match (&mut cur, line.strip_prefix("```")) {
+            (None, Some(info)) if info == lang => cur = Some(Vec::new()),
+            (Some(_), Some("")) => out.extend(cur.take()),
+            (Some(b), _) => b.push(line.to_string()),
+            (None, _) => {}
+        }
+    }
+    out
+}
+
+/// The commands of a sh block: comments and blank lines dropped.
+fn commands(block: &[String]) -> Vec<String> {
+    block
+        .iter()
+        .map(|l| l.split(" #").next().unwrap_or("").trim().to_string())
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .collect()
+}
+
+/// The first line of every sh block, in order: one test below each.
+const SH_BLOCKS: [&str; 9] = [
+    "cargo build --release --bins && target/release/hil run scenarios/demo.toml --time-scale 100 --out runs/demo",
+    "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor",
+    "hil run scenarios/fig4.toml",
+    "hil run scenarios/fig4.toml --time-scale 100 --stack demo --out runs/setpoint &",
+    "target/release/hil-monitor    --scenario scenarios/fig4.toml --stack demo --out runs/manual --time-scale 300",
+    "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 --log u.log --state dev.json &",
+    "hil soak scenarios/demo.toml --duration 2h --time-scale 300 --out runs/soak-2h",
+    "hil identify scenarios/identify.toml --out runs/ident",
+    "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 &",
+];
+
+#[test]
+fn every_sh_block_is_under_test() {
+    let firsts: Vec<String> = blocks("sh")
+        .iter()
+        .map(|b| commands(b).first().cloned().unwrap_or_default())
+        .collect();
+    assert_eq!(firsts, SH_BLOCKS, "a README sh block changed: update its test");
+}
+
+#[test]
+fn console_examples_print_what_the_readme_shows() {
+    let t = trycmd::TestCases::new();
+    t.register_bin("hil", bin("hil"));
+    // trycmd runs the commands in the current directory: the README's is the repository root.
+    std::env::set_current_dir(workspace()).expect("cd to the repository root");
+    t.case(workspace().join("README.md"));
+}
+
+/// One sh block, run as described in the module docs.
+struct BlockRun {
+    case: StackDir,
+    port: Option<u16>,
+    device: Option<Device>,
+    background: Vec<(String, Child)>,
+}
+
+impl BlockRun {
+    fn new(test: &str) -> Self {
+        Self {
+            case: StackDir::new("rd", test),
+            port: None,
+            device: None,
+            background: Vec::new(),
+        }
+    }
+
+    /// A path of the block in the test's directory.
+    fn tmp(&self, p: &str) -> String {
+        self.case.dir.join(p).display().to_string()
+    }
+
+    /// `scenarios/hw/<file>` with the device's port: a copy in the test's directory.
+    fn hw_file(&self, token: &str) -> String {
+        let Some(port) = self.port else {
+            return token.to_string();
+        };
+        let dir = self.case.dir.join("hw");
+        std::fs::create_dir_all(&dir).unwrap();
+        for e in std::fs::read_dir(workspace().join("scenarios/hw")).unwrap() {
+            let p = e.unwrap().path();
+            let text = std::fs::read_to_string(&p).unwrap();
+            let text = text.replace("port = 5020", &format!("port = {port}"));
+            std::fs::write(dir.join(p.file_name().unwrap()), text).unwrap();
+        }
+        dir.join(Path::new(token).file_name().unwrap())
+            .display()
+            .to_string()
+    }
+
+    /// The command line as this test runs it.
+    fn rewrite(&self, line: &str) -> (PathBuf, Vec<String>) {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let program = match words[0] {
+            "hil" => bin("hil"),
+            p if p.starts_with("target/release/") => bin(p.trim_start_matches("target/release/")),
+            other => panic!("README line `{line}`: no rule for `{other}`"),
+        };
+        let verb = words.get(1).copied().unwrap_or("");
+        let mut args = Vec::new();
+        let mut it = words[1..].iter().peekable();
+        while let Some(&w) = it.next() {
+            let takes_value = matches!(w, "--out" | "--stack" | "--duration");
+            let value = if takes_value { it.next().copied() } else { None };
+            match (w, value) {
+                ("--out", Some(v)) => args.extend(["--out".into(), self.tmp(v)]),
+                ("--stack", Some(_)) => args.extend(["--stack".into(), self.case.stack().into()]),
+                ("--duration", Some(_)) => args.extend(["--duration".into(), "3s".into()]),
+                (w, _) if w.starts_with("runs/") => args.push(self.tmp(w)),
+                (w, _) if w.starts_with("scenarios/hw/") => args.push(self.hw_file(w)),
+                (w, _) if w.contains(":5020") => {
+                    let port = self.port.expect("a block that probes starts the device");
+                    args.push(w.replace(":5020", &format!(":{port}")));
+                }
+                (w, _) => args.push(w.to_string()),
+            }
+        }
+        let has = |args: &[String], f: &str| args.iter().any(|a| a == f);
+        if matches!(verb, "run" | "soak" | "identify") && !has(&args, "--stack") {
+            args.extend(["--stack".into(), self.case.stack().into()]);
+        }
+        if matches!(verb, "run" | "soak" | "identify") && !has(&args, "--out") {
+            let out = self.tmp(&format!("out-{}", args.len()));
+            args.extend(["--out".into(), out]);
+        }
+        if verb == "run" && !has(&args, "--time-scale") && !has(&args, "--lockstep") {
+            let file = std::fs::read_to_string(workspace().join(&args[1])).unwrap_or_default();
+            if !file.contains("[time]") {
+                args.push("--lockstep".into()); // a real-time run: as fast as possible
+            }
+        }
+        (program, args)
+    }
+
+    /// The device line: started on a free port with the README's flags.
+    fn start_device(&mut self, line: &str) {
+        let port = free_port();
+        let words: Vec<&str> = line.split_whitespace().collect();
+        assert_eq!(&words[..3], ["python3", "tools/cstr_device.py", "5020"], "{line}");
+        let mut args = Vec::new();
+        let mut it = words[3..].iter();
+        while let Some(&w) = it.next() {
+            args.push(w.to_string());
+            if matches!(w, "--log" | "--state") {
+                args.push(self.tmp(it.next().expect("a file")));
+            }
+        }
+        self.port = Some(port);
+        self.device = Some(Device::start_with(&self.case.dir, port, args));
+    }
+
+    /// Wait until the services `ready` of this block's stack exist, while `child` runs.
+    fn wait_ready(&mut self, what: &str, ready: &[ServiceId]) {
+        let t0 = Instant::now();
+        while missing_services(&self.case.names, ready)
+            .map(|m| !m.is_empty())
+            .unwrap_or(true)
+        {
+            let (_, child) = self.background.last_mut().unwrap();
+            if let Some(st) = child.try_wait().unwrap() {
+                panic!("`{what}` exited before it was ready: {st}");
+            }
+            assert!(t0.elapsed() < Duration::from_secs(30), "`{what}` never became ready");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Run every command of sh block `index`.
+    fn run_block(&mut self, index: usize) {
+        let block = blocks("sh").into_iter().nth(index).expect("the block");
+        for line in commands(&block) {
+            for part in line.split(" && ") {
+                self.run_line(part.trim());
+            }
+        }
+        for (what, mut child) in self.background.drain(..) {
+            let st = child.wait().unwrap();
+            assert!(st.success(), "`{what}` (in the background) failed: {st}");
+        }
+    }
+
+    fn run_line(&mut self, line: &str) {
+        if line.starts_with("cargo ") {
+            return; // builds or runs this suite, or installs into ~/.cargo (see the docs)
+        }
+        let (line, background) = match line.strip_suffix('&') {
+            Some(l) => (l.trim(), true),
+            None => (line, false),
+        };
+        if line.starts_with("python3 tools/cstr_device.py") {
+            return self.start_device(line);
+        }
+        let (program, args) = self.rewrite(line);
+        let mut cmd = Command::new(&program);
+        cmd.args(&args).current_dir(workspace());
+        let name = program.file_name().unwrap().to_string_lossy().to_string();
+        let ready = match name.as_str() {
+            "hil-monitor" => Some(vec![ServiceId::Sensor, ServiceId::Command, ServiceId::Stats]),
+            "hil-controller" => Some(vec![ServiceId::Ready("controller".into())]),
+            "hil" if background => Some(vec![ServiceId::Ready("plant".into())]),
+            _ => None,
+        };
+        if let Some(ready) = ready {
+            let log = std::fs::File::create(self.tmp(&format!("{name}.log"))).unwrap();
+            let child = cmd
+                .stdout(log.try_clone().unwrap())
+                .stderr(log)
+                .stdin(Stdio::null())
+                .spawn()
+                .unwrap();
+            self.background.push((line.to_string(), child));
+            return self.wait_ready(line, &ready);
+        }
+        let out = cmd.output().unwrap();
+        assert!(
+            out.status.success(),
+            "README: `{line}`, run as {} {args:?}, failed ({}):\n{}{}",
+            program.display(),
+            out.status,
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+impl Drop for BlockRun {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.background {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+fn json(p: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
+        .unwrap()
+}
+
+#[test]
+fn the_quick_start_runs_the_demo() {
+    let mut b = BlockRun::new("quick");
+    b.run_block(0);
+    assert!(b.case.dir.join("runs/demo/report.md").is_file());
+}
+
+#[test]
+fn installing_names_the_four_binaries_hil_runs() {
+    // Not run here (it would install into ~/.cargo); what it says must stay true: the four
+    // packages exist, and they hold the binaries `hil run` starts next to `hil`.
+    let b = &blocks("sh")[1];
+    let line = commands(b).join(" ");
+    for (package, binary) in [
+        ("launch", "hil"),
+        ("controller", "hil-controller"),
+        ("plant", "hil-plant"),
+        ("monitor", "hil-monitor"),
+    ] {
+        assert!(line.contains(&format!("--path {package}")), "{line}");
+        let manifest = std::fs::read_to_string(workspace().join(package).join("Cargo.toml")).unwrap();
+        let src = workspace().join(package).join("src/bin").join(format!("{binary}.rs"));
+        assert!(
+            manifest.contains(&format!("name = \"{binary}\"")) || src.is_file(),
+            "{package} has no binary {binary}"
+        );
+    }
+}
+
+#[test]
+fn one_command_runs_a_scenario_and_a_launch_file() {
+    let mut b = BlockRun::new("run");
+    b.run_block(2);
+    let today = b.case.dir.join("runs/today");
+    let md = std::fs::read_to_string(today.join("report.md")).unwrap();
+    assert!(md.contains("scaled ×300 (1 ms period)"), "{md}");
+}
+
+#[test]
+fn a_live_setpoint_holds_until_the_next_step_and_with_hold_for_good() {
+    let mut b = BlockRun::new("setpoint");
+    b.run_block(3);
+    let out = b.case.dir.join("runs/setpoint");
+    let sp = &json(&out.join("report.json"))["setpoints"];
+    assert_eq!(sp[0]["hold"], "until_next_step", "{sp}");
+    assert_eq!(sp[1]["hold"], "for_good", "{sp}");
+    let rows = hil_common::trajectory::read_csv(
+        &std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
+    )
+    .unwrap();
+    // `--hold`: 4 to the end, over the 400 s step.
+    assert_eq!(rows.last().unwrap().y_r, 4.0);
+}
+
+#[test]
+fn each_process_by_hand_runs_a_stack() {
+    let mut b = BlockRun::new("manual");
+    b.run_block(4);
+    assert!(b.case.dir.join("runs/manual/report.json").is_file());
+}
+
+#[test]
+fn a_modbus_device_walkthrough_runs_on_the_shipped_files() {
+    let mut b = BlockRun::new("hw");
+    b.run_block(5);
+    let out = b.case.dir.join("runs/hw");
+    let r = json(&out.join("report.json"));
+    // Every tick accounted for: published, or skipped after a host stall (`skip`, the
+    // Modbus default); every read good, failed or out of range.
+    let n = |v: &serde_json::Value| v.as_u64().unwrap_or_else(|| panic!("not a count: {v}"));
+    assert_eq!(r["end_reason"], "end-of-run", "{r}");
+    assert_eq!(n(&r["samples"]) + n(&r["skipped_ticks"]), 700, "{r}");
+    let m = json(&out.join("modbus.json"));
+    let c = &m["counters"];
+    assert_eq!(
+        n(&c["good_reads"]) + n(&c["failed_reads"]) + n(&c["out_of_range_reads"]),
+        n(&c["ticks"]),
+        "{m}"
+    );
+    let rows = hil_common::trajectory::read_csv(
+        &std::fs::read_to_string(out.join("trajectory.csv")).unwrap(),
+    )
+    .unwrap();
+    let last = rows.last().unwrap();
+    assert_eq!(last.y_r, 3.0);
+    assert!((last.y - 3.0).abs() < 0.05, "y = {} at the end", last.y);
+    // The probe example, against the same device.
+    let probe = blocks("console,ignore")
+        .into_iter()
+        .find(|b| b[0].starts_with("$ hil probe"))
+        .expect("the probe example");
+    let line = probe[0].trim_start_matches("$ ");
+    let (program, args) = b.rewrite(line);
+    let o = Command::new(program)
+        .args(&args)
+        .current_dir(workspace())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let port = b.port.unwrap().to_string();
+    let expected = probe[1..].join("\n").trim_end().replace("5020", &port) + "\n";
+    snapbox::assert_data_eq!(String::from_utf8(o.stdout).unwrap(), expected);
+}
+
+#[test]
+fn a_soak_runs_shortened() {
+    let mut b = BlockRun::new("soak");
+    b.run_block(6);
+    let d = b.case.dir.join("runs/soak-2h");
+    for f in ["soak.md", "soak.json", "soak.svg", "report.json"] {
+        assert!(d.join(f).is_file(), "{f}");
+    }
+}
+
+#[test]
+fn identification_offline_live_and_from_records_feeds_the_design() {
+    let mut b = BlockRun::new("ident");
+    b.run_block(7);
+    assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
+}
+
+#[test]
+fn identification_through_a_launch_file_runs_on_the_device() {
+    let mut b = BlockRun::new("identhw");
+    b.run_block(8);
+    let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
+    assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
+    // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
+    let log = std::fs::read_to_string(b.case.dir.join("runs/ident-hw/estimation/plant.log")).unwrap();
+    assert!(log.contains(&format!("stack `{}`", b.case.stack())), "{log}");
+}
