@@ -277,6 +277,7 @@ mod tests {
                     seq: 4,
                     t_ns: u64::MAX,
                     value: 3.0,
+                    hold: hil_common::samples::setpoint_hold::FOR_GOOD,
                 }),
             },
             Record {
