@@ -219,7 +219,7 @@ mod tests {
     fn samples_are_plain_data_of_fixed_size() {
         assert_eq!(std::mem::size_of::<SensorSample>(), 64);
         assert_eq!(std::mem::size_of::<ActuatorCommand>(), 72);
-        assert_eq!(std::mem::size_of::<Setpoint>(), 24);
+        assert_eq!(std::mem::size_of::<Setpoint>(), 32);
         assert_eq!(std::mem::size_of::<Stats>(), 208);
     }
 }

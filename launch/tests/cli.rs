@@ -174,7 +174,7 @@ fn bad_arguments_and_files_are_refused_naming_field_and_value() {
         &["controller.lambda", "-3"],
     );
     refused(
-        &["design", "--law", "gpc", "--ny", "5", "--nu", "9"],
+        &["design", "--law", "gpc", "--ny", "5", "--nu", "9", "--lambda", "1"],
         &["controller.nu", "9"],
     );
     refused(&["design", "--law", "banana"], &["banana"]);

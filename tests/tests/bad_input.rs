@@ -252,3 +252,38 @@ fn a_launch_that_cannot_work_is_refused_before_any_process_starts() {
         assert!(!err.contains("scenario.toml:"), "{err}");
     }
 }
+
+#[test]
+fn a_soak_on_a_stack_in_use_is_refused_and_writes_nothing() {
+    let case = hil_tests::StackDir::new("b", "soakbusy");
+    let busy = case.dir.join("busy");
+    let mut run = Command::new(bin("hil"))
+        .args(["run", workspace().join("scenarios/fig4.toml").to_str().unwrap()])
+        .args(["--time-scale", "100", "--stack", case.stack(), "--out"])
+        .arg(&busy)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let ready = [hil_common::services::ServiceId::Ready("plant".into())];
+    let t0 = std::time::Instant::now();
+    while hil_common::transport::missing_services(&case.names, &ready)
+        .map(|m| !m.is_empty())
+        .unwrap_or(true)
+    {
+        assert!(t0.elapsed().as_secs() < 20, "the stack never came up");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let soak = case.dir.join("soak");
+    let out = Command::new(bin("hil"))
+        .args(["soak", workspace().join("scenarios/demo.toml").to_str().unwrap()])
+        .args(["--duration", "3s", "--stack", case.stack(), "--out"])
+        .arg(&soak)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is already running"), "{err}");
+    assert!(!soak.exists(), "the refused soak wrote {}", soak.display());
+    assert!(run.wait().unwrap().success());
+}

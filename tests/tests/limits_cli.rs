@@ -49,7 +49,15 @@ fn horizons_beyond_the_limits_are_refused_with_exit_code_2() {
         ],
     );
     refused(
-        &["design", "--law", "uhpc", "--ny", "18446744073709551615"],
+        &[
+            "design",
+            "--law",
+            "uhpc",
+            "--ny",
+            "18446744073709551615",
+            "--lambda",
+            "1",
+        ],
         &["controller.ny", "(--ny)", "18446744073709551615"],
     );
     // GPC's Ny·Nu, Nu defaulting to Ny.
