@@ -168,7 +168,10 @@ fn bad_arguments_and_files_are_refused_naming_field_and_value() {
         &["design", "--law", "uhpc", "--ny", "18", "--lambda", "10", "--kp", "1"],
         &["--kp does not apply to --law uhpc", "--ny, --lambda"],
     );
-    refused(&["design", "--law", "mv", "--ny", "3"], &["--ny does not apply to --law mv"]);
+    refused(
+        &["design", "--law", "gmv", "--lambda", "5", "--nu", "3"],
+        &["--nu does not apply to --law gmv"],
+    );
     refused(
         &["design", "--law", "uhpc", "--ny", "5", "--lambda", "-3"],
         &["controller.lambda", "-3"],

@@ -460,14 +460,18 @@ fn lockstep_equals_simulate_with_an_actuator_range_and_through_a_divergence() {
             "{file}: {}",
             String::from_utf8_lossy(&run.stderr)
         );
-        check(
-            &hil(&[
-                "simulate",
-                sc.to_str().unwrap(),
-                "--out",
-                offline.to_str().unwrap(),
-            ]),
-            "hil simulate",
+        // Like the live run, `hil simulate` exits 1 when the plant diverged.
+        let sim = hil(&[
+            "simulate",
+            sc.to_str().unwrap(),
+            "--out",
+            offline.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            sim.status.code(),
+            Some(if completes { 0 } else { 1 }),
+            "{file}: {}",
+            String::from_utf8_lossy(&sim.stderr)
         );
         assert_same_text(
             &live.join("trajectory.csv"),

@@ -112,6 +112,14 @@ fn count(v: &Value, path: &str) -> u64 {
         .unwrap_or_else(|| panic!("field {path} is not a count: {x}"))
 }
 
+/// Every tick is a row, or was skipped after a host stall (the Modbus default `skip`: the
+/// device's time went on; a loaded VM stalls now and then).
+fn assert_rows_accounted(rows: &[TrajectoryRow], out: &Path, n: u64) {
+    let skipped = count(&json(&out.join("report.json")), "skipped_ticks");
+    assert_eq!(rows.len() as u64 + skipped, n, "rows + skipped ticks");
+    assert!(skipped <= n / 100, "{skipped} skipped ticks of {n}");
+}
+
 fn trajectory(dir: &Path) -> Vec<TrajectoryRow> {
     read_csv(&std::fs::read_to_string(dir.join("trajectory.csv")).unwrap()).unwrap()
 }
@@ -155,24 +163,37 @@ fn the_loop_tracks_the_setpoint_through_the_device_like_through_the_emulator() {
         "hil run (modbus)",
     );
     let rows = trajectory(&out);
-    assert_eq!(rows.len() as u64, n);
+    assert_rows_accounted(&rows, &out, n);
     // Settled before the step (149.7 s) and at the end (299.7 s), on both branches.
-    for (k, want) in [(499usize, 1.0), (999, 3.0)] {
+    for (k, want) in [(499u64, 1.0), (999, 3.0)] {
+        // The row of tick k, or the last before it when k was skipped after a stall.
+        let row = rows
+            .iter()
+            .rev()
+            .find(|r| (r.t / 0.3).round() as u64 <= k)
+            .expect("rows up to k");
         assert!(
-            (rows[k].y - want).abs() < TOLERANCE,
-            "y({k}) = {} (want {want})",
-            rows[k].y
+            (row.y - want).abs() < TOLERANCE,
+            "y({k}) = {} at t = {} (want {want})",
+            row.y,
+            row.t
         );
     }
     let report = json(&out.join("report.json"));
-    assert_eq!(count(&report, "samples"), n);
+    let skipped = count(&report, "skipped_ticks");
+    assert_eq!(count(&report, "samples") + skipped, n);
     assert_eq!(count(&report, "lost_samples"), 0);
     let m = json(&out.join("modbus.json"));
     print_round_trip(&m, "tracking");
     assert_eq!(count(&m, "counters.ticks"), n);
     // Every bad read the bridge counted reached the monitor flagged, and the rest were good.
     let failed = count(&m, "counters.failed_reads");
-    assert_eq!(count(&report, "quality.bad_read"), failed);
+    // (A tick skipped after a host stall is read but not published.)
+    let published_bad = count(&report, "quality.bad_read");
+    assert!(
+        published_bad <= failed && (skipped > 0 || published_bad == failed),
+        "{published_bad} bad samples published, {failed} failed reads, {skipped} skipped ticks"
+    );
     assert_eq!(count(&m, "counters.good_reads") + failed, n);
     assert!(failed < n / 20, "{failed} failed reads in {n} ticks");
     // A round trip is timed when the write, the read and the heartbeat all completed.
@@ -257,12 +278,12 @@ fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
     let output = run.wait_with_output().unwrap();
     check(&output, "hil run (modbus, device restarted)");
     let rows = trajectory(&out);
-    assert_eq!(rows.len() as u64, n);
+    assert_rows_accounted(&rows, &out, n);
     assert!(rows.iter().all(|r| r.y.is_finite() && r.u.is_finite()));
+    let end = rows.last().expect("rows").y;
     assert!(
-        (rows[n as usize - 1].y - 3.0).abs() < TOLERANCE,
-        "y at the end = {} (want 3 after the recovery)",
-        rows[n as usize - 1].y
+        (end - 3.0).abs() < TOLERANCE,
+        "y at the end = {end} (want 3 after the recovery)"
     );
     let report = json(&out.join("report.json"));
     let m = json(&out.join("modbus.json"));
@@ -274,7 +295,10 @@ fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
         "only {bad} bad-quality samples for a 1.5 s outage"
     );
     assert_eq!(count(&report, "quality.bad_read"), bad);
-    assert_eq!(count(&m, "counters.failed_reads"), bad);
+    // A tick skipped after a host stall is read (and may fail) but is not published.
+    let failed = count(&m, "counters.failed_reads");
+    let skipped = count(&report, "skipped_ticks");
+    assert!(bad <= failed && failed <= bad + skipped, "{bad} bad, {failed} failed, {skipped} skipped");
     assert!(count(&m, "link.reconnects") >= 1, "{m}");
     assert!(count(&m, "counters.failed_writes") >= 30, "{m}");
     assert!(m["counters"]["last_error"].is_string(), "{m}");

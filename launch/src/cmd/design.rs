@@ -188,7 +188,6 @@ pub fn main(args: Args) -> Result<ExitCode> {
         Some(p) => load_model(p)?,
         None => ModelSpec::default(),
     };
-    check_flags(&args)?;
     let model = Carma::from_spec(&spec).map_err(|e| anyhow::anyhow!("model: {e}"))?;
     let cspec = ControllerSpec {
         nu: args.nu,
@@ -199,6 +198,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
         ..ControllerSpec::new(args.law, args.ny, args.lambda.unwrap_or(0.0))
     };
     let law = design(&model, &cspec, args.ts).map_err(|e| anyhow::anyhow!("command line: {e}"))?;
+    // After the design, so that a bad model or an out-of-range value is named first.
+    check_flags(&args)?;
     let analysis = analyze(&model, &law);
     let report = DesignReport::new(&law, &analysis);
     if args.json {
