@@ -45,14 +45,27 @@ fn a_partial_pid_keeps_the_default_gains_and_a_scenario_is_a_model_file() {
     let kp = json(&["design", "--json", "--law", "pid", "--kp", "0.1"]);
     let (d, g) = (&default["pid_gains"], &kp["pid_gains"]);
     assert_eq!(g[0].as_f64(), Some(0.1));
-    assert_eq!((g[1].as_f64(), g[2].as_f64()), (d[1].as_f64(), d[2].as_f64()));
+    assert_eq!(
+        (g[1].as_f64(), g[2].as_f64()),
+        (d[1].as_f64(), d[2].as_f64())
+    );
     assert!(d[1].as_f64().unwrap() > 0.2, "{d}");
     let fig4 = root().join("scenarios/fig4.toml");
     let v = json(&[
-        "design", "--json", "--law", "uhpc", "--ny", "18", "--lambda", "10", "--model",
+        "design",
+        "--json",
+        "--law",
+        "uhpc",
+        "--ny",
+        "18",
+        "--lambda",
+        "10",
+        "--model",
         fig4.to_str().unwrap(),
     ]);
-    let paper = json(&["design", "--json", "--law", "uhpc", "--ny", "18", "--lambda", "10"]);
+    let paper = json(&[
+        "design", "--json", "--law", "uhpc", "--ny", "18", "--lambda", "10",
+    ]);
     assert_eq!(v["r"], paper["r"]);
 }
 
@@ -165,7 +178,9 @@ fn bad_arguments_and_files_are_refused_naming_field_and_value() {
         &["--law uhpc needs --lambda"],
     );
     refused(
-        &["design", "--law", "uhpc", "--ny", "18", "--lambda", "10", "--kp", "1"],
+        &[
+            "design", "--law", "uhpc", "--ny", "18", "--lambda", "10", "--kp", "1",
+        ],
         &["--kp does not apply to --law uhpc", "--ny, --lambda"],
     );
     refused(
@@ -177,7 +192,9 @@ fn bad_arguments_and_files_are_refused_naming_field_and_value() {
         &["controller.lambda", "-3"],
     );
     refused(
-        &["design", "--law", "gpc", "--ny", "5", "--nu", "9", "--lambda", "1"],
+        &[
+            "design", "--law", "gpc", "--ny", "5", "--nu", "9", "--lambda", "1",
+        ],
         &["controller.nu", "9"],
     );
     refused(&["design", "--law", "banana"], &["banana"]);

@@ -68,11 +68,18 @@ impl Device {
     pub fn start(dir: &Path, port: u16, period_s: f64) -> Self {
         let log = dir.join("device-u.log").display().to_string();
         let state = dir.join("device-state.json").display().to_string();
-        let args = ["--period", &period_s.to_string(), "--substeps", "10", "--log", &log]
-            .into_iter()
-            .chain(["--state", &state])
-            .map(String::from)
-            .collect();
+        let args = [
+            "--period",
+            &period_s.to_string(),
+            "--substeps",
+            "10",
+            "--log",
+            &log,
+        ]
+        .into_iter()
+        .chain(["--state", &state])
+        .map(String::from)
+        .collect();
         Self::start_with(dir, port, args)
     }
 
@@ -156,4 +163,3 @@ impl Drop for Device {
         self.kill();
     }
 }
-

@@ -178,10 +178,26 @@ fn a_toml_error_keeps_its_lines_names_the_field_and_suggests_the_key() {
         "name = \"t\"\nsamples = 10\n[controller]\nlaw = \"uhpc\"\nny = 18\nlamda = 10.0\n",
     );
     let out = dir().join("lamda-out");
-    let err = exit_2(&["simulate", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-    assert!(err.contains("lamda.toml: field `controller.lamda`: TOML parse error at line 6, column 1\n"), "{err}");
-    assert!(err.contains("\n6 | lamda = 10.0\n") && err.contains("^^^^^"), "{err}");
-    assert!(err.contains("did you mean `lambda`?") && !err.contains(" | | "), "{err}");
+    let err = exit_2(&[
+        "simulate",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        err.contains(
+            "lamda.toml: field `controller.lamda`: TOML parse error at line 6, column 1\n"
+        ),
+        "{err}"
+    );
+    assert!(
+        err.contains("\n6 | lamda = 10.0\n") && err.contains("^^^^^"),
+        "{err}"
+    );
+    assert!(
+        err.contains("did you mean `lambda`?") && !err.contains(" | | "),
+        "{err}"
+    );
 }
 
 #[test]
@@ -189,33 +205,58 @@ fn a_launch_file_is_told_from_a_scenario_by_its_keys_and_its_scenario_path_expla
     let d = dir().join("kind");
     std::fs::create_dir_all(&d).unwrap();
     let nostack = d.join("nostack.toml");
-    std::fs::write(&nostack, "scenario = \"fig4.toml\"\n[time]\nmode = \"lockstep\"\n").unwrap();
+    std::fs::write(
+        &nostack,
+        "scenario = \"fig4.toml\"\n[time]\nmode = \"lockstep\"\n",
+    )
+    .unwrap();
     let err = exit_2(&["run", nostack.to_str().unwrap()]);
-    assert!(err.contains("missing field `stack`") && err.contains("read as a launch file"), "{err}");
+    assert!(
+        err.contains("missing field `stack`") && err.contains("read as a launch file"),
+        "{err}"
+    );
     // The README's launch example copied outside the repository.
     let away = d.join("rig.toml");
-    std::fs::write(&away, "stack = \"rig1\"\nscenario = \"scenarios/fig4.toml\"\n").unwrap();
+    std::fs::write(
+        &away,
+        "stack = \"rig1\"\nscenario = \"scenarios/fig4.toml\"\n",
+    )
+    .unwrap();
     let err = exit_2(&["run", away.to_str().unwrap()]);
     let tried = d.join("scenarios/fig4.toml");
-    assert!(err.contains(&format!("cannot read {}", tried.display())), "{err}");
-    assert!(err.contains("taken from the launch file's directory"), "{err}");
+    assert!(
+        err.contains(&format!("cannot read {}", tried.display())),
+        "{err}"
+    );
+    assert!(
+        err.contains("taken from the launch file's directory"),
+        "{err}"
+    );
     // A scenario that is not one says what a scenario needs.
     let bare = d.join("bare.toml");
     std::fs::write(&bare, "samples = 10\n").unwrap();
     let err = exit_2(&["run", bare.to_str().unwrap()]);
-    assert!(err.contains("read as a scenario") && err.contains("controller"), "{err}");
+    assert!(
+        err.contains("read as a scenario") && err.contains("controller"),
+        "{err}"
+    );
 }
 
 #[test]
 fn a_launch_that_cannot_work_is_refused_before_any_process_starts() {
     let d = dir().join("preflight");
     std::fs::create_dir_all(&d).unwrap();
-    let modbus = std::fs::read_to_string(workspace().join("scenarios/hw/cstr_device.toml")).unwrap();
+    let modbus =
+        std::fs::read_to_string(workspace().join("scenarios/hw/cstr_device.toml")).unwrap();
     let sc = d.join("hw.toml");
     std::fs::write(&sc, &modbus).unwrap();
     let launch = d.join("hw-launch.toml");
     let stack = format!("pre{}", std::process::id());
-    std::fs::write(&launch, format!("stack = \"{stack}\"\nscenario = \"hw.toml\"\n")).unwrap();
+    std::fs::write(
+        &launch,
+        format!("stack = \"{stack}\"\nscenario = \"hw.toml\"\n"),
+    )
+    .unwrap();
     let typo = d.join("typo-launch.toml");
     std::fs::write(
         &typo,
@@ -229,15 +270,29 @@ fn a_launch_that_cannot_work_is_refused_before_any_process_starts() {
     )
     .unwrap();
     let out = d.join("out");
-    let (l, t, o) = (launch.to_str().unwrap(), typo.to_str().unwrap(), out.to_str().unwrap());
+    let (l, t, o) = (
+        launch.to_str().unwrap(),
+        typo.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
     let sc_name = sc.display().to_string();
     for (args, needles) in [
-        (vec!["run", l, "--lockstep", "--out", o], vec![sc_name.as_str(), "not --lockstep", l]),
+        (
+            vec!["run", l, "--lockstep", "--out", o],
+            vec![sc_name.as_str(), "not --lockstep", l],
+        ),
         (
             vec!["run", l, "--time-scale", "100", "--out", o],
-            vec![sc_name.as_str(), "plant.modbus.timeout_ms` = 10", "(3000 µs)"],
+            vec![
+                sc_name.as_str(),
+                "plant.modbus.timeout_ms` = 10",
+                "(3000 µs)",
+            ],
         ),
-        (vec!["run", t, "--time-scale", "10", "--out", o], vec![t, "process `controller`", "hil-contoller does not exist"]),
+        (
+            vec!["run", t, "--time-scale", "10", "--out", o],
+            vec![t, "process `controller`", "hil-contoller does not exist"],
+        ),
         (
             vec!["run", doubled.to_str().unwrap(), "--out", o],
             vec!["process[0].args[0]` = \"--out\""],
@@ -258,7 +313,10 @@ fn a_soak_on_a_stack_in_use_is_refused_and_writes_nothing() {
     let case = hil_tests::StackDir::new("b", "soakbusy");
     let busy = case.dir.join("busy");
     let mut run = Command::new(bin("hil"))
-        .args(["run", workspace().join("scenarios/fig4.toml").to_str().unwrap()])
+        .args([
+            "run",
+            workspace().join("scenarios/fig4.toml").to_str().unwrap(),
+        ])
         .args(["--time-scale", "100", "--stack", case.stack(), "--out"])
         .arg(&busy)
         .stdout(std::process::Stdio::null())
@@ -276,7 +334,10 @@ fn a_soak_on_a_stack_in_use_is_refused_and_writes_nothing() {
     }
     let soak = case.dir.join("soak");
     let out = Command::new(bin("hil"))
-        .args(["soak", workspace().join("scenarios/demo.toml").to_str().unwrap()])
+        .args([
+            "soak",
+            workspace().join("scenarios/demo.toml").to_str().unwrap(),
+        ])
         .args(["--duration", "3s", "--stack", case.stack(), "--out"])
         .arg(&soak)
         .output()

@@ -47,7 +47,12 @@ fn identification_on_the_live_stack_validates_and_feeds_the_design() {
             &std::fs::read_to_string(out.join(name).join("report.json")).unwrap(),
         )
         .unwrap();
-        for key in ["deadline_misses", "bad_quality_samples", "lost_samples", "expected_samples"] {
+        for key in [
+            "deadline_misses",
+            "bad_quality_samples",
+            "lost_samples",
+            "expected_samples",
+        ] {
             assert_eq!(r[key], report[key], "{name}.{key}");
         }
         let faulty = (report["deadline_misses"].as_u64().unwrap()
@@ -61,7 +66,10 @@ fn identification_on_the_live_stack_validates_and_feeds_the_design() {
         assert_eq!(warned, faulty > 0.005, "{name}: {rep}");
     }
     let md = std::fs::read_to_string(out.join("identify.md")).unwrap();
-    assert!(md.contains("| live run | ticks | deadline misses |"), "{md}");
+    assert!(
+        md.contains("| live run | ticks | deadline misses |"),
+        "{md}"
+    );
     let d = Command::new(bin("hil"))
         .args([
             "design",

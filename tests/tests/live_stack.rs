@@ -403,9 +403,14 @@ fn a_setpoint_changed_while_running_holds_until_the_next_scheduled_step() {
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let sp = &report["setpoints"][0];
-    let k = sp["k"].as_u64().unwrap_or_else(|| panic!("setpoint tick: {sp}"));
+    let k = sp["k"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("setpoint tick: {sp}"));
     assert_eq!(sp["hold"], "until_next_step");
-    assert!((sp["t_s"].as_f64().unwrap() - k as f64 * 0.3).abs() < 1e-9, "{sp}");
+    assert!(
+        (sp["t_s"].as_f64().unwrap() - k as f64 * 0.3).abs() < 1e-9,
+        "{sp}"
+    );
     // It holds until the schedule's next step (3.0 at k = 500, 5.0 at k = 1334), which
     // then applies as scheduled.
     let (next, then) = match k {
@@ -419,11 +424,17 @@ fn a_setpoint_changed_while_running_holds_until_the_next_scheduled_step() {
             .unwrap_or_else(|| panic!("no row for tick {j}"))
             .y_r
     };
-    assert_eq!((y_r(k - 1) == 2.0, y_r(k), y_r(next - 1)), (false, 2.0, 2.0));
+    assert_eq!(
+        (y_r(k - 1) == 2.0, y_r(k), y_r(next - 1)),
+        (false, 2.0, 2.0)
+    );
     assert_eq!(y_r(next), then);
     assert_eq!(rows.last().unwrap().y_r, 5.0);
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(md.contains(&format!("| {k} | ")) && md.contains("until the next scheduled step"), "{md}");
+    assert!(
+        md.contains(&format!("| {k} | ")) && md.contains("until the next scheduled step"),
+        "{md}"
+    );
 }
 
 #[test]

@@ -298,7 +298,10 @@ fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
     // A tick skipped after a host stall is read (and may fail) but is not published.
     let failed = count(&m, "counters.failed_reads");
     let skipped = count(&report, "skipped_ticks");
-    assert!(bad <= failed && failed <= bad + skipped, "{bad} bad, {failed} failed, {skipped} skipped");
+    assert!(
+        bad <= failed && failed <= bad + skipped,
+        "{bad} bad, {failed} failed, {skipped} skipped"
+    );
     assert!(count(&m, "link.reconnects") >= 1, "{m}");
     assert!(count(&m, "counters.failed_writes") >= 30, "{m}");
     assert!(m["counters"]["last_error"].is_string(), "{m}");

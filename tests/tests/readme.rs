@@ -75,7 +75,10 @@ fn every_sh_block_is_under_test() {
         .iter()
         .map(|b| commands(b).first().cloned().unwrap_or_default())
         .collect();
-    assert_eq!(firsts, SH_BLOCKS, "a README sh block changed: update its test");
+    assert_eq!(
+        firsts, SH_BLOCKS,
+        "a README sh block changed: update its test"
+    );
 }
 
 #[test]
@@ -141,7 +144,11 @@ impl BlockRun {
         let mut it = words[1..].iter().peekable();
         while let Some(&w) = it.next() {
             let takes_value = matches!(w, "--out" | "--stack" | "--duration");
-            let value = if takes_value { it.next().copied() } else { None };
+            let value = if takes_value {
+                it.next().copied()
+            } else {
+                None
+            };
             match (w, value) {
                 ("--out", Some(v)) => args.extend(["--out".into(), self.tmp(v)]),
                 ("--stack", Some(_)) => args.extend(["--stack".into(), self.case.stack().into()]),
@@ -176,7 +183,11 @@ impl BlockRun {
     fn start_device(&mut self, line: &str) {
         let port = free_port();
         let words: Vec<&str> = line.split_whitespace().collect();
-        assert_eq!(&words[..3], ["python3", "tools/cstr_device.py", "5020"], "{line}");
+        assert_eq!(
+            &words[..3],
+            ["python3", "tools/cstr_device.py", "5020"],
+            "{line}"
+        );
         let mut args = Vec::new();
         let mut it = words[3..].iter();
         while let Some(&w) = it.next() {
@@ -200,7 +211,10 @@ impl BlockRun {
             if let Some(st) = child.try_wait().unwrap() {
                 panic!("`{what}` exited before it was ready: {st}");
             }
-            assert!(t0.elapsed() < Duration::from_secs(30), "`{what}` never became ready");
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "`{what}` never became ready"
+            );
             std::thread::sleep(Duration::from_millis(20));
         }
     }
@@ -235,7 +249,11 @@ impl BlockRun {
         cmd.args(&args).current_dir(workspace());
         let name = program.file_name().unwrap().to_string_lossy().to_string();
         let ready = match name.as_str() {
-            "hil-monitor" => Some(vec![ServiceId::Sensor, ServiceId::Command, ServiceId::Stats]),
+            "hil-monitor" => Some(vec![
+                ServiceId::Sensor,
+                ServiceId::Command,
+                ServiceId::Stats,
+            ]),
             "hil-controller" => Some(vec![ServiceId::Ready("controller".into())]),
             "hil" if background => Some(vec![ServiceId::Ready("plant".into())]),
             _ => None,
@@ -273,8 +291,10 @@ impl Drop for BlockRun {
 }
 
 fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
-        .unwrap()
+    serde_json::from_str(
+        &std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+    )
+    .unwrap()
 }
 
 #[test]
@@ -297,8 +317,12 @@ fn installing_names_the_four_binaries_hil_runs() {
         ("monitor", "hil-monitor"),
     ] {
         assert!(line.contains(&format!("--path {package}")), "{line}");
-        let manifest = std::fs::read_to_string(workspace().join(package).join("Cargo.toml")).unwrap();
-        let src = workspace().join(package).join("src/bin").join(format!("{binary}.rs"));
+        let manifest =
+            std::fs::read_to_string(workspace().join(package).join("Cargo.toml")).unwrap();
+        let src = workspace()
+            .join(package)
+            .join("src/bin")
+            .join(format!("{binary}.rs"));
         assert!(
             manifest.contains(&format!("name = \"{binary}\"")) || src.is_file(),
             "{package} has no binary {binary}"
@@ -405,6 +429,10 @@ fn identification_through_a_launch_file_runs_on_the_device() {
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
     // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
-    let log = std::fs::read_to_string(b.case.dir.join("runs/ident-hw/estimation/plant.log")).unwrap();
-    assert!(log.contains(&format!("stack `{}`", b.case.stack())), "{log}");
+    let log =
+        std::fs::read_to_string(b.case.dir.join("runs/ident-hw/estimation/plant.log")).unwrap();
+    assert!(
+        log.contains(&format!("stack `{}`", b.case.stack())),
+        "{log}"
+    );
 }

@@ -141,8 +141,13 @@ mod tests {
     #[test]
     fn an_unknown_key_names_its_path_keeps_the_caret_and_suggests_the_close_key() {
         let text = "name = \"x\"\n[controller]\nlaw = \"uhpc\"\nlamda = 10.0\n";
-        let e = from_toml::<Outer>(text, "typo.toml").unwrap_err().to_string();
-        assert!(e.starts_with("typo.toml: field `controller.lamda`: "), "{e}");
+        let e = from_toml::<Outer>(text, "typo.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with("typo.toml: field `controller.lamda`: "),
+            "{e}"
+        );
         assert!(e.contains("line 4, column 1"), "{e}");
         assert!(e.contains("\n4 | lamda = 10.0\n"), "{e}");
         assert!(e.contains("^^^^^"), "{e}");
@@ -157,7 +162,9 @@ mod tests {
         let text = "[controller]\nlaw = \"uhpc\"\nny = \"eighteen\"\n";
         let e = from_toml::<Outer>(text, "t.toml").unwrap_err().to_string();
         assert!(e.starts_with("t.toml: field `controller.ny`: "), "{e}");
-        let e = from_toml::<Outer>("name = [\n", "s.toml").unwrap_err().to_string();
+        let e = from_toml::<Outer>("name = [\n", "s.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("s.toml: TOML parse error"), "{e}");
     }
 }

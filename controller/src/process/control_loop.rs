@@ -6,8 +6,7 @@
 use hil_common::clock::{Clock, NS_PER_S, Throttle};
 use hil_common::samples::{
     ActuatorCommand, SensorSample, Setpoint, Stats, command_flags, quality, sensor_flags,
-    setpoint_hold,
-    stats_source,
+    setpoint_hold, stats_source,
 };
 use hil_common::seq::SeqTracker;
 use hil_common::transport::TransportError;

@@ -99,7 +99,8 @@ pub fn load_records(path: &Path) -> Result<Records> {
     }
     if path.extension().is_some_and(|e| e == "bin") {
         // The reader's error already carries the OS error; `{e}` only, not its source again.
-        let recs = read_file(path).map_err(|e| anyhow::anyhow!("{name}: cannot read samples: {e}"))?;
+        let recs =
+            read_file(path).map_err(|e| anyhow::anyhow!("{name}: cannot read samples: {e}"))?;
         let mut y = BTreeMap::new();
         let mut u = BTreeMap::new();
         for r in recs {
@@ -196,7 +197,8 @@ fn live_experiments(
 fn run_health(name: &str, dir: &Path, kept: usize) -> Result<RunHealth> {
     let path = dir.join("report.json");
     let r: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read", path.display()))?,
+        &std::fs::read_to_string(&path)
+            .with_context(|| format!("{}: cannot read", path.display()))?,
     )
     .with_context(|| format!("{}: not a report", path.display()))?;
     let n = |k: &str| r[k].as_u64().unwrap_or(0);

@@ -322,7 +322,14 @@ fn rt_config_error(origin: &str, e: &RtError) -> ConfigError {
 }
 
 /// Top-level keys only a launch file has.
-pub const LAUNCH_KEYS: [&str; 6] = ["stack", "scenario", "time", "process", "rt", "ready_timeout_s"];
+pub const LAUNCH_KEYS: [&str; 6] = [
+    "stack",
+    "scenario",
+    "time",
+    "process",
+    "rt",
+    "ready_timeout_s",
+];
 
 /// Whether TOML text is a launch file rather than a scenario: it has a top-level key only a
 /// launch file has (`stack`, `scenario`, `[time]`, `[[process]]`, `[rt]`,

@@ -36,7 +36,13 @@ pub(super) struct LaunchToml {
 use crate::time_mode::TimeTable as TimeToml;
 
 /// Arguments `hil run` passes to the processes itself (see the module docs of `launchfile`).
-const STANDARD_ARGS: [&str; 5] = ["--scenario", "--stack", "--out", "--time-scale", "--lockstep"];
+const STANDARD_ARGS: [&str; 5] = [
+    "--scenario",
+    "--stack",
+    "--out",
+    "--time-scale",
+    "--lockstep",
+];
 
 /// One `[[process]]` table.
 #[derive(Debug, Serialize, Deserialize)]
