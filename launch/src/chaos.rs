@@ -172,6 +172,7 @@ fn send_malformed(names: &StackNames) -> Result<(), hil_common::transport::Trans
             seq: 0,
             t_ns: now_ns(),
             value,
+            hold: hil_common::samples::setpoint_hold::UNTIL_NEXT_STEP,
         })?;
     }
     // Subscribers attach to a new publisher lazily (at their next receive): keep it until

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod chaos;
 mod cmd;
 mod floor;
+mod preflight;
 mod supervise;
 
 use cmd::{bench, design, export, identify, paper, probe, replay, run, setpoint, simulate, soak};

@@ -256,7 +256,7 @@ impl Session {
 
     fn write_plots(&self, report: &mut Report) {
         let title = format!(
-            "{}: {} ({})",
+            "{}: {}, {}",
             self.meta.scenario,
             self.meta.law,
             self.meta.time_mode.label(self.meta.ts_s)
