@@ -1,7 +1,9 @@
 //! Library side of the `hil` command, shared with the end-to-end tests:
 //!
 //! - [`offline_sim`]: the offline simulator behind `hil simulate`;
-//! - [`ident_experiment`]: the identification experiments and fit behind `hil identify`.
+//! - [`ident_experiment`]: the identification experiments and fit behind `hil identify`;
+//! - [`watch`]: the stacks of this host and the live view behind `hil ls` and `hil top`.
 
 pub mod ident_experiment;
 pub mod offline_sim;
+pub mod watch;

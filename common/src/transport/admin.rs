@@ -117,6 +117,40 @@ pub fn alive_nodes(names: &StackNames) -> Result<Vec<NodeInfo>> {
     Ok(alive)
 }
 
+/// The nodes of the stack whose process is gone without cleaning up (a crash, SIGKILL):
+/// what [`remove_stale_nodes`] would remove.
+pub fn dead_nodes(names: &StackNames) -> Result<Vec<NodeInfo>> {
+    let mut dead = Vec::new();
+    Node::<ipc::Service>::list(&names.iceoryx_config(), |st| {
+        if let NodeState::Dead(v) = &st {
+            dead.push(node_info(v));
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| TransportError::Nodes {
+        stack: names.stack().into(),
+        source: e,
+    })?;
+    Ok(dead)
+}
+
+/// The full names of every service that exists in the stack's domain (iceoryx2 service
+/// discovery), sorted, e.g. `hil/demo/sensor`.
+pub fn service_names(names: &StackNames) -> Result<Vec<String>> {
+    let mut out = Vec::new();
+    <ipc::Service as iceoryx2::service::Service>::list(&names.iceoryx_config(), |s| {
+        out.push(s.static_details.name().as_str().to_string());
+        CallbackProgression::Continue
+    })
+    .map_err(|e| TransportError::Services {
+        stack: names.stack().into(),
+        source: e,
+    })?;
+    out.sort();
+    out.dedup();
+    Ok(out)
+}
+
 /// Remove the resources (services, ports, shared memory) left by dead nodes of the stack,
 /// e.g. after a SIGKILL. Nodes of other stacks are never touched (their own domain).
 pub fn remove_stale_nodes(names: &StackNames) -> Result<StaleCleanup> {

@@ -114,6 +114,14 @@ pub enum TransportError {
         /// iceoryx2's error.
         source: NodeListFailure,
     },
+    /// Listing the services of a stack failed.
+    #[error("cannot list the iceoryx2 services of stack `{stack}`: {source:?}")]
+    Services {
+        /// Stack name.
+        stack: String,
+        /// iceoryx2's error.
+        source: iceoryx2::service::ServiceListError,
+    },
     /// A service's existence could not be queried.
     #[error("cannot query service `{service}`: {source:?}")]
     Query {

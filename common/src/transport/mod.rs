@@ -4,7 +4,7 @@
 //! process), typed [`Sender`]s (publisher + notifier: "send, then notify") and
 //! [`Receiver`]s (subscriber + listener), a [`Waiter`] that sleeps on one or more event
 //! listeners with a timeout, the launcher's helpers [`missing_services`],
-//! [`alive_nodes`] and [`remove_stale_nodes`], and [`remove_domain`] for tests and
+//! [`alive_nodes`], [`dead_nodes`], [`service_names`] and [`remove_stale_nodes`], and [`remove_domain`] for tests and
 //! benchmarks. A later network link (Zenoh) implements the same surface; nothing outside
 //! this module names an iceoryx2 type (but for the `ZeroCopySend` derive of the samples),
 //! and iceoryx2's errors reach callers only as the sources of a [`TransportError`].
@@ -53,8 +53,8 @@ mod signals;
 mod waiting;
 
 pub use admin::{
-    CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, missing_services,
-    remove_stale_nodes,
+    CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, dead_nodes, missing_services,
+    remove_stale_nodes, service_names,
 };
 pub use domain::remove_domain;
 pub use error::{SourceError, TransportError};
@@ -166,6 +166,12 @@ impl Transport {
     pub fn sensor_receiver(&self) -> Result<Receiver<SensorSample>> {
         self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent))
     }
+    /// Sensor samples in without a listener, for observers that poll (`hil top`): the
+    /// plant's notify never reaches them, so watching costs the loop one queue push per
+    /// sample and no wake-up.
+    pub fn sensor_observer(&self) -> Result<Receiver<SensorSample>> {
+        self.receiver(ServiceId::Sensor, None)
+    }
     /// Commands out (controller): the only publisher of `command`, notifier of `command_event`.
     pub fn command_sender(&self) -> Result<Sender<ActuatorCommand>> {
         self.sender(ServiceId::Command, Some(ServiceId::CommandEvent))
@@ -173,6 +179,11 @@ impl Transport {
     /// Commands in (plant, monitor), with a listener on `command_event`.
     pub fn command_receiver(&self) -> Result<Receiver<ActuatorCommand>> {
         self.receiver(ServiceId::Command, Some(ServiceId::CommandEvent))
+    }
+    /// Commands in without a listener, for observers that poll (see
+    /// [`sensor_observer`](Self::sensor_observer)).
+    pub fn command_observer(&self) -> Result<Receiver<ActuatorCommand>> {
+        self.receiver(ServiceId::Command, None)
     }
     /// Setpoints out (`hil setpoint`), no event: the controller polls each iteration.
     pub fn setpoint_sender(&self) -> Result<Sender<Setpoint>> {

@@ -4,6 +4,7 @@
 //! - [`simulate`]: run a scenario offline (`hil_launch::offline_sim` does the work);
 //! - [`run`]: start, supervise and stop a stack (`crate::supervise` holds the plumbing);
 //! - [`setpoint`]: change the setpoint of a running stack;
+//! - [`ls`]: the stacks running on this host;
 //! - [`soak`]: a long run with every process's memory and descriptors sampled;
 //! - [`identify`]: from an experiment or recorded data to a model file
 //!   (`hil_launch::ident_experiment` runs the experiments and the fit);
@@ -13,6 +14,7 @@
 pub mod bench;
 pub mod design;
 pub mod identify;
+pub mod ls;
 pub mod probe;
 pub mod run;
 pub mod setpoint;

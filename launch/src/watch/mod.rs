@@ -1,0 +1,16 @@
+//! Watching running stacks from outside: `hil ls` and `hil top`.
+//!
+//! - [`discover`]: the stacks of this host from iceoryx2 discovery (domains, nodes,
+//!   services) and the plant's command line (scenario, time mode);
+//! - [`live`]: the read-only subscriptions ([`live::LiveSource`]) behind the
+//!   [`live::WatchSource`] and [`live::SetpointSink`] traits;
+//! - [`state`]: the view of one stack fed with samples ([`state::StackView`]) and what it
+//!   shows ([`state::Snapshot`]), pure;
+//! - [`window`]: sliding-window latency percentiles;
+//! - [`procfs`]: CPU and memory of a process from `/proc`.
+
+pub mod discover;
+pub mod live;
+pub mod procfs;
+pub mod state;
+pub mod window;
