@@ -9,7 +9,7 @@ mod cmd;
 mod floor;
 mod supervise;
 
-use cmd::{bench, design, identify, ls, probe, run, setpoint, simulate, soak};
+use cmd::{bench, design, identify, ls, probe, run, setpoint, simulate, soak, top};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -31,6 +31,8 @@ enum Cmd {
     Setpoint(setpoint::Args),
     /// List the stacks running on this host (processes, time mode, ticks, misses).
     Ls(ls::Args),
+    /// Watch one running stack live: processes, misses, latency percentiles, y/y_r/u.
+    Top(top::Args),
     /// Run a stack for a long time and sample every process's memory and file descriptors.
     Soak(soak::Args),
     /// Identify a CARMA model (ELS) from an excitation experiment or recorded data.
@@ -50,6 +52,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Run(a) => run::main(a),
         Cmd::Setpoint(a) => setpoint::main(a),
         Cmd::Ls(a) => ls::main(a),
+        Cmd::Top(a) => top::main(a),
         Cmd::Soak(a) => soak::main(a),
         Cmd::Identify(a) => identify::main(a),
         Cmd::Probe(a) => probe::main(a),

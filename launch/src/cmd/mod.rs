@@ -5,6 +5,7 @@
 //! - [`run`]: start, supervise and stop a stack (`crate::supervise` holds the plumbing);
 //! - [`setpoint`]: change the setpoint of a running stack;
 //! - [`ls`]: the stacks running on this host;
+//! - [`top`]: a live view of one running stack (`hil_launch::watch` does the work);
 //! - [`soak`]: a long run with every process's memory and descriptors sampled;
 //! - [`identify`]: from an experiment or recorded data to a model file
 //!   (`hil_launch::ident_experiment` runs the experiments and the fit);
@@ -20,3 +21,4 @@ pub mod run;
 pub mod setpoint;
 pub mod simulate;
 pub mod soak;
+pub mod top;

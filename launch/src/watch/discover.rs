@@ -182,7 +182,10 @@ mod tests {
         assert_eq!(m.ticks_expected, Some(500));
         assert!((m.period_s.unwrap() - 0.003).abs() < 1e-12);
         let m = meta_from_cmdline("s", &["hil-plant".into(), "--lockstep".into()]);
-        assert_eq!((m.time_mode.as_str(), m.period_s, m.law), ("lockstep", None, None));
+        assert_eq!(
+            (m.time_mode.as_str(), m.period_s, m.law),
+            ("lockstep", None, None)
+        );
         let m = meta_from_cmdline("s", &["--time-scale=300".into()]);
         assert_eq!(m.time_scale, Some(300.0));
         std::fs::remove_dir_all(&dir).unwrap();

@@ -7,10 +7,14 @@
 //! - [`state`]: the view of one stack fed with samples ([`state::StackView`]) and what it
 //!   shows ([`state::Snapshot`]), pure;
 //! - [`window`]: sliding-window latency percentiles;
-//! - [`procfs`]: CPU and memory of a process from `/proc`.
+//! - [`procfs`]: CPU and memory of a process from `/proc`;
+//! - [`app`]: the keys and modes of `hil top`;
+//! - [`render`]: the ratatui drawing of a snapshot.
 
+pub mod app;
 pub mod discover;
 pub mod live;
 pub mod procfs;
+pub mod render;
 pub mod state;
 pub mod window;

@@ -12,8 +12,9 @@ use super::window::{SlidingHistogram, WindowedSummary};
 
 /// Emulated time the chart covers, s.
 pub const CHART_SPAN_S: f64 = 60.0;
-/// Sensor samples kept to pair with their commands.
-const PENDING_SENSORS: usize = 256;
+/// Sensor samples kept to pair with their commands (a command follows its sensor within a
+/// few ticks).
+const PENDING_SENSORS: usize = 64;
 
 /// What `hil ls` and `hil top` know of a stack from outside its samples.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -279,42 +280,33 @@ impl StackView {
         self.plant.last.is_some() && self.controller.last.is_some()
     }
 
-    /// Take a batch of samples received at wall-clock time `now_ns`.
+    /// Two stats samples or more received from both plant and controller, so their
+    /// iteration rates are known.
+    pub fn has_rates_of_both(&self) -> bool {
+        self.plant.rate.is_some() && self.controller.rate.is_some()
+    }
+
+    /// Take a batch of samples received at wall-clock time `now_ns`. Sensors and commands
+    /// are taken in tick order (each sensor before the commands of its tick and later), so a
+    /// command finds its sensor however large the batch.
     pub fn ingest(&mut self, batch: &Batch, now_ns: u64) {
-        for s in &batch.sensors {
-            self.view.sensors += 1;
-            self.view.missed += gap(&mut self.last_sensor_seq, s.seq);
-            self.last_k = self.last_k.max(s.k);
-            if s.t_sched_ns != 0 {
-                self.lateness
-                    .record(now_ns, s.t_pub_ns.saturating_sub(s.t_sched_ns));
-            }
-            if s.flags & sensor_flags::END_OF_RUN != 0 {
-                self.ended = true;
-            }
-            if self.sensors.len() == PENDING_SENSORS {
-                self.sensors.pop_front();
-            }
-            self.sensors.push_back(*s);
-        }
+        let mut next_sensor = 0;
         for c in &batch.commands {
-            self.view.commands += 1;
-            self.view.missed += gap(&mut self.last_command_seq, c.seq);
-            self.law.record(now_ns, c.compute_ns);
-            if let Some(s) = self.sensors.iter().rev().find(|s| s.k == c.k) {
-                self.s2c
-                    .record(now_ns, c.t_send_ns.saturating_sub(s.t_pub_ns));
-                let t = self.meta.ts_s.map_or(c.k as f64, |ts| c.k as f64 * ts);
-                self.chart.push_back(ChartPoint {
-                    t,
-                    y: s.y,
-                    y_r: c.y_r,
-                    u: c.u,
-                });
+            while let Some(s) = batch.sensors.get(next_sensor).filter(|s| s.k <= c.k) {
+                self.on_sensor(s, now_ns);
+                next_sensor += 1;
             }
+            self.on_command(c, now_ns);
+        }
+        for s in &batch.sensors[next_sensor..] {
+            self.on_sensor(s, now_ns);
         }
         if let Some(last) = self.chart.back().map(|p| p.t) {
-            while self.chart.front().is_some_and(|p| p.t < last - CHART_SPAN_S) {
+            while self
+                .chart
+                .front()
+                .is_some_and(|p| p.t < last - CHART_SPAN_S)
+            {
                 self.chart.pop_front();
             }
         }
@@ -337,6 +329,40 @@ impl StackView {
                 self.last_k = self.last_k.max(st.k);
             }
             track.last = Some(*st);
+        }
+    }
+
+    fn on_sensor(&mut self, s: &SensorSample, now_ns: u64) {
+        self.view.sensors += 1;
+        self.view.missed += gap(&mut self.last_sensor_seq, s.seq);
+        self.last_k = self.last_k.max(s.k);
+        if s.t_sched_ns != 0 {
+            self.lateness
+                .record(now_ns, s.t_pub_ns.saturating_sub(s.t_sched_ns));
+        }
+        if s.flags & sensor_flags::END_OF_RUN != 0 {
+            self.ended = true;
+        }
+        if self.sensors.len() == PENDING_SENSORS {
+            self.sensors.pop_front();
+        }
+        self.sensors.push_back(*s);
+    }
+
+    fn on_command(&mut self, c: &ActuatorCommand, now_ns: u64) {
+        self.view.commands += 1;
+        self.view.missed += gap(&mut self.last_command_seq, c.seq);
+        self.law.record(now_ns, c.compute_ns);
+        if let Some(s) = self.sensors.iter().rev().find(|s| s.k == c.k) {
+            self.s2c
+                .record(now_ns, c.t_send_ns.saturating_sub(s.t_pub_ns));
+            let t = self.meta.ts_s.map_or(c.k as f64, |ts| c.k as f64 * ts);
+            self.chart.push_back(ChartPoint {
+                t,
+                y: s.y,
+                y_r: c.y_r,
+                u: c.u,
+            });
         }
     }
 
