@@ -23,6 +23,11 @@ pub struct Args {
     /// time without either.
     #[command(flatten)]
     pub time: TimeModeArgs,
+    /// Serve live metrics (OpenMetrics text, `GET /metrics`) on ADDR, e.g. 127.0.0.1:9464;
+    /// overrides the scenario's `[monitor] metrics`. Loopback only unless the scenario sets
+    /// `metrics_remote = true`.
+    #[arg(long, value_name = "ADDR")]
+    pub metrics: Option<String>,
     /// The monitor's own real-time settings (normal priority by default).
     #[command(flatten)]
     pub rt: hil_common::rt::RtArgs,

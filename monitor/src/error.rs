@@ -42,6 +42,9 @@ pub enum MonitorError {
     /// A time scale that cannot work.
     #[error(transparent)]
     TimeMode(#[from] hil_common::time_mode::TimeScaleError),
+    /// The metrics endpoint cannot be served (bad address, port in use).
+    #[error("metrics: {0}")]
+    Metrics(String),
     /// A real-time setting was refused, or could not be obtained with `--rt-required`.
     #[error("real-time settings: {0}")]
     Rt(#[from] hil_common::rt::RtError),

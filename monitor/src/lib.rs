@@ -10,6 +10,7 @@
 //! - [`report`]: `report.json` / `report.md`;
 //! - [`plot`]: `trajectory.svg` and `latency.svg` (also for the offline simulator);
 //! - [`session`]: a run directory with all of the above;
+//! - [`metrics`]: live counters, gauges and histograms served to Prometheus over HTTP;
 //! - [`pump`]: the wait / drain / record / stop loop over any [`pump::SampleSource`];
 //! - [`source`]: the iceoryx2 subscriptions through `hil_common::transport`;
 //! - [`cli`]: the command line of `hil-monitor`;
@@ -18,6 +19,7 @@
 pub mod cli;
 pub mod csv;
 pub mod error;
+pub mod metrics;
 pub mod plot;
 pub mod pump;
 pub mod record;

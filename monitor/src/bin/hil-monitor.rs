@@ -1,21 +1,26 @@
-//! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep] [--rt ...]`
+//! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep] [--metrics ADDR] [--rt ...]`
 //!
 //! Subscribes to the stack, records until the run ends (END_OF_RUN and its command, a grace
 //! time after END_OF_RUN, both peers' final stats, or SIGINT/SIGTERM), writes the run's
 //! files and prints a one-line summary. Exit codes: 0 the run was recorded; 1 the transport
 //! or an output file failed (the report is still written as far as possible); 2 bad
 //! arguments or scenario, the output directory cannot be created, or a real-time setting
-//! could not be obtained with `--rt-required`.
+//! could not be obtained with `--rt-required`, or the metrics address cannot be served.
+//!
+//! With `--metrics ADDR` (or the scenario's `[monitor] metrics`) it serves live metrics
+//! (`hil_monitor::metrics`) while it records; the endpoint closes when the recording ends.
 
 use clap::Parser;
 use hil_common::Scenario;
 use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, TransportError};
 use hil_monitor::cli::Args;
+use hil_monitor::metrics::{Metered, Metrics, MetricsServer};
 use hil_monitor::pump::{PumpConfig, PumpEnd, pump};
 use hil_monitor::source::StackSource;
 use hil_monitor::{EndReason, MonitorError, RecorderConfig, RunMeta, Session};
 use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 fn main() -> ExitCode {
@@ -41,8 +46,29 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     meta.monitor_rt = Some(rt);
     let mut session = Session::create(&args.out, meta, RecorderConfig::new(scenario.ts, phi))?;
 
+    let metrics = match args
+        .metrics
+        .as_deref()
+        .or(scenario.monitor.metrics.as_deref())
+    {
+        Some(addr) => {
+            if let Some(why) =
+                hil_common::scenario::metrics_addr_problem(addr, scenario.monitor.metrics_remote)
+            {
+                return Err(MonitorError::Metrics(format!("--metrics {addr}: {why}")));
+            }
+            let m = Arc::new(Mutex::new(Metrics::new(names.stack())));
+            let addr = addr.parse().expect("checked above");
+            let srv = MetricsServer::start(addr, m.clone(), names.clone())
+                .map_err(MonitorError::Metrics)?;
+            println!("hil-monitor: metrics on http://{}/metrics", srv.addr());
+            Some((m, srv))
+        }
+        None => None,
+    };
     let end = match StackSource::open(&names) {
-        Ok(mut source) => {
+        Ok(source) => {
+            let mut source = Metered::new(source, metrics.as_ref().map(|(m, _)| m.clone()));
             let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);
             let end = pump(
                 &mut source,
@@ -51,6 +77,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
                 &PumpConfig::for_period(period),
             );
             drop(source); // release the iceoryx2 node before the (slower) plotting
+            drop(metrics); // the recording is over: the endpoint closes
             end
         }
         Err(e) => PumpEnd {

@@ -9,7 +9,8 @@
 //!
 //! One file per table of the scenario: [`ModelSpec`] (`[model]`), [`ControllerSpec`]
 //! (`[controller]`), [`PlantSpec`] (`[plant]`), [`ReferenceSpec`] and its schedule in ticks
-//! (`[reference]`), [`Event`] and [`ExcitationSpec`] (`[[events]]`, `[excitation]`); the
+//! (`[reference]`), [`Event`] and [`ExcitationSpec`] (`[[events]]`, `[excitation]`),
+//! [`MonitorSpec`] (`[monitor]`); the
 //! checks of all of them are in one place, `validate.rs`.
 
 use serde::{Deserialize, Serialize};
@@ -20,6 +21,7 @@ use crate::config::error::ConfigError;
 mod controller;
 mod events;
 mod model;
+mod monitor;
 mod plant;
 mod reference;
 mod validate;
@@ -27,6 +29,7 @@ mod validate;
 pub use controller::{ControllerSpec, LawKind, Limits};
 pub use events::{Event, ExcitationSpec};
 pub use model::ModelSpec;
+pub use monitor::{MonitorSpec, metrics_addr_problem};
 pub use plant::{CstrParams, OverrunPolicy, PlantKind, PlantSpec, WatchdogSpec};
 pub use reference::{ReferenceSchedule, ReferenceSpec, Step, sample_time, tick_of};
 
@@ -66,6 +69,9 @@ pub struct Scenario {
     /// Excitation for identification experiments (none by default).
     #[serde(default)]
     pub excitation: Option<ExcitationSpec>,
+    /// What the monitor serves live (`[monitor]`, e.g. the metrics endpoint).
+    #[serde(default)]
+    pub monitor: MonitorSpec,
 }
 
 fn default_name() -> String {
@@ -108,6 +114,34 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_metrics_address_is_loopback_unless_allowed() {
+        let head = "[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n";
+        let sc = |m: &str| Scenario::from_toml_str(&format!("{head}[monitor]\n{m}\n"), "m.toml");
+        let ok = sc("metrics = \"127.0.0.1:9464\"").unwrap();
+        assert_eq!(
+            ok.monitor.metrics_addr(),
+            Some("127.0.0.1:9464".parse().unwrap())
+        );
+        let e = sc("metrics = \"0.0.0.0:9464\"").unwrap_err().to_string();
+        assert!(
+            e.contains("monitor.metrics") && e.contains("0.0.0.0:9464") && e.contains("loopback"),
+            "{e}"
+        );
+        assert!(sc("metrics = \"0.0.0.0:9464\"\nmetrics_remote = true").is_ok());
+        let e = sc("metrics = \"localhost\"").unwrap_err().to_string();
+        assert!(
+            e.contains("localhost") && e.contains("IP address and port"),
+            "{e}"
+        );
+        assert!(
+            sc("metric = \"127.0.0.1:1\"").is_err(),
+            "unknown keys are refused"
+        );
+        let none = Scenario::from_toml_str(head, "m.toml").unwrap();
+        assert_eq!(none.monitor.metrics_addr(), None);
+    }
 
     #[test]
     fn minimal_scenario_takes_paper_defaults() {

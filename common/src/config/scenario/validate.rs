@@ -41,6 +41,11 @@ impl Scenario {
         for (i, e) in self.events.iter().enumerate() {
             e.validate(origin, i)?;
         }
+        if let Some(a) = &self.monitor.metrics
+            && let Some(why) = super::metrics_addr_problem(a, self.monitor.metrics_remote)
+        {
+            return invalid(origin, "monitor.metrics", a, why);
+        }
         Ok(())
     }
 
