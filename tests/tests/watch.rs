@@ -45,7 +45,7 @@ impl Running {
             .arg(dir.stack())
             .arg("--out")
             .arg(&out)
-            .stdout(Stdio::null())
+            .stdout(std::fs::File::create(dir.dir.join("run.stdout")).unwrap())
             .stderr(Stdio::null())
             .spawn()
             .expect("hil run starts");
@@ -74,6 +74,13 @@ impl Running {
         unsafe { libc::kill(self.run.id() as i32, libc::SIGINT) };
         let st = self.run.wait().expect("hil run ends");
         assert_eq!(st.code(), Some(130), "hil run stopped by SIGINT: {st}");
+        // Not a terminal: the usual lines, no progress line.
+        let stdout = std::fs::read_to_string(self.dir.dir.join("run.stdout")).unwrap();
+        assert!(stdout.contains("hil run: plant ready"), "{stdout}");
+        assert!(
+            !stdout.contains("ticks ·"),
+            "a progress line in a pipe: {stdout}"
+        );
         let text = std::fs::read_to_string(self.out.join("report.json")).expect("report.json");
         serde_json::from_str(&text).expect("report.json parses")
     }
@@ -466,4 +473,72 @@ fn metrics_are_scraped_during_the_run_and_the_endpoint_closes_after() {
         "the endpoint still answers after the run: {after:?}"
     );
     assert!(after.unwrap_err().contains("cannot scrape"));
+}
+
+#[test]
+fn run_draws_one_progress_line_on_a_terminal() {
+    let Some(tmux) = tmux() else {
+        eprintln!("skipped: tmux is not installed and `apt-get install -y tmux` failed");
+        return;
+    };
+    let dir = StackDir::new("w", "progress");
+    let sc = dir.fig4_scenario(3000, "");
+    let status = dir.dir.join("run.status");
+    let session = format!("hilrun{}", std::process::id());
+    let cmd = format!(
+        "{} run {} --time-scale 100 --stack {} --out {}; echo $? > {}",
+        bin("hil").display(),
+        sc.display(),
+        dir.stack(),
+        dir.dir.join("run").display(),
+        status.display()
+    );
+    let ok = Command::new(tmux)
+        .args([
+            "new-session",
+            "-d",
+            "-s",
+            &session,
+            "-x",
+            "160",
+            "-y",
+            "30",
+            &cmd,
+        ])
+        .status()
+        .unwrap();
+    assert!(ok.success(), "tmux new-session");
+    struct Kill(String);
+    impl Drop for Kill {
+        fn drop(&mut self) {
+            let _ = Command::new("tmux")
+                .args(["kill-session", "-t", &self.0])
+                .output();
+        }
+    }
+    let _kill = Kill(session.clone());
+    let t0 = Instant::now();
+    let mut seen = None;
+    while !status.is_file() {
+        let o = Command::new(tmux)
+            .args(["capture-pane", "-p", "-t", &session])
+            .output()
+            .unwrap();
+        let c = String::from_utf8_lossy(&o.stdout).into_owned();
+        if let Some(l) = c.lines().find(|l| l.contains("/3000 ticks ·")) {
+            seen = Some(l.to_string());
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "hil run did not end:\n{c}"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(std::fs::read_to_string(&status).unwrap().trim(), "0");
+    let line = seen.expect("no progress line was drawn");
+    assert!(
+        line.contains("misses") && line.contains("watchdog trips") && line.contains("elapsed"),
+        "{line}"
+    );
 }

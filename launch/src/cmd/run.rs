@@ -183,7 +183,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         hil_dir,
         shutdown: shutdown.clone(),
     };
-    let summary = run.run()?;
+    let progress = hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts);
+    let summary = run.run();
+    if let Some(p) = progress {
+        p.finish();
+    }
+    let summary = summary?;
     // Killed processes leave dead nodes behind: clean them now, not at the next run.
     if !summary.killed.is_empty() {
         remove_stale_nodes(&names)?;

@@ -9,12 +9,14 @@
 //! - [`window`]: sliding-window latency percentiles;
 //! - [`procfs`]: CPU and memory of a process from `/proc`;
 //! - [`app`]: the keys and modes of `hil top`;
-//! - [`render`]: the ratatui drawing of a snapshot.
+//! - [`render`]: the ratatui drawing of a snapshot;
+//! - [`progress`]: the live progress line of `hil run` and `hil soak` on a terminal.
 
 pub mod app;
 pub mod discover;
 pub mod live;
 pub mod procfs;
+pub mod progress;
 pub mod render;
 pub mod state;
 pub mod window;
