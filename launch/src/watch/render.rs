@@ -101,7 +101,7 @@ pub fn draw(f: &mut Frame, app: &App, snap: &Snapshot) {
     f.render_widget(
         Paragraph::new(vec![
             Line::from(format!(
-                "misses {} (plant late {}, command late {}) · watchdog trips {} · stale commands {} · rejected inputs {} · lost inputs {} · host stalls {}",
+                "misses {} (plant late {}, command late {}) · watchdog trips {} · stale {} · rejected {} · lost {} · host stalls {}",
                 c.deadline_misses,
                 c.misses_plant_late,
                 c.misses_command_late,
