@@ -64,10 +64,10 @@ impl App {
                 KeyCode::Backspace => {
                     text.pop();
                 }
-                KeyCode::Char(c) if c.is_ascii_digit() || "+-.eE".contains(c) => {
-                    if text.len() < 24 {
-                        text.push(c);
-                    }
+                KeyCode::Char(c)
+                    if (c.is_ascii_digit() || "+-.eE".contains(c)) && text.len() < 24 =>
+                {
+                    text.push(c);
                 }
                 _ => {}
             }

@@ -71,7 +71,7 @@ mod tests {
         assert_eq!(rss_kib("Name:\tzombie\n"), Some(0));
         let me = read(std::process::id() as i32).expect("own /proc entry");
         assert!(me.rss_kib > 0);
-        assert!(cmdline(std::process::id() as i32).len() >= 1);
+        assert!(!cmdline(std::process::id() as i32).is_empty());
         assert!(read(i32::MAX).is_none());
     }
 }

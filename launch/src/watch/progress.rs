@@ -8,7 +8,7 @@
 //! batch.
 
 use std::io::{IsTerminal, Read, Seek, SeekFrom};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
@@ -101,7 +101,7 @@ impl Drop for Progress {
     }
 }
 
-fn draw(names: &StackNames, csv: &PathBuf, expected: u64, ts_s: f64, stop: &AtomicBool) {
+fn draw(names: &StackNames, csv: &Path, expected: u64, ts_s: f64, stop: &AtomicBool) {
     // The line starts once the plant runs, below the start-up messages.
     let plant = [ServiceId::Ready("plant".into())];
     while !missing_services(names, &plant).map_or(true, |m| m.is_empty()) {
