@@ -4,6 +4,7 @@
 //! ```text
 //! hil bench scale [--scenario FILE] [--fast-stacks 1,2,3,4,6,8] [--fast-samples 5000] [--fast-time-scale 300]
 //!                 [--slow-stacks 1,8,16] [--slow-samples 100] [--out DIR]
+//!                 [--rt fifo:50] [--lock-memory] [--cpus ..]   (passed to every `hil run`)
 //! ```
 //!
 //! For each period (1 ms = `--time-scale 300`, then 0.3 s = real time) and each N of its
@@ -36,9 +37,10 @@ pub struct ScaleArgs {
     /// Scenario every stack runs (its `samples` is overridden).
     #[arg(long, default_value = "scenarios/demo.toml")]
     pub scenario: PathBuf,
-    /// Stack counts of the fast runs (`--fast-time-scale`, 1 ms by default), in increasing order.
-    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,6,8")]
-    pub fast_stacks: Vec<usize>,
+    /// Stack counts of the fast runs (`--fast-time-scale`, 1 ms by default), comma-separated,
+    /// in increasing order; `none` skips them.
+    #[arg(long, default_value = "1,2,3,4,6,8", value_parser = stack_counts)]
+    pub fast_stacks: StackCounts,
     /// Ticks per stack at 1 ms.
     #[arg(long, default_value_t = 5_000)]
     pub fast_samples: u64,
@@ -46,16 +48,55 @@ pub struct ScaleArgs {
     /// scenarios at once).
     #[arg(long, default_value_t = 300.0)]
     pub fast_time_scale: f64,
-    /// Stack counts at 0.3 s (real time), in increasing order (empty: skip).
-    #[arg(long, value_delimiter = ',', default_value = "1,8,16")]
-    pub slow_stacks: Vec<usize>,
+    /// Stack counts at 0.3 s (real time), comma-separated, in increasing order; `none`
+    /// skips them.
+    #[arg(long, default_value = "1,8,16", value_parser = stack_counts)]
+    pub slow_stacks: StackCounts,
     /// Ticks per stack at 0.3 s.
     #[arg(long, default_value_t = 100)]
     pub slow_samples: u64,
     /// Output directory of scale.json.
     #[arg(long, default_value = "target/bench")]
     pub out: PathBuf,
+    /// Pause between two stack starts, ms (0: all at once). With a ramp, give the stacks
+    /// enough ticks to overlap: every stack must still run when the last one starts.
+    #[arg(long, default_value_t = 0)]
+    pub ramp_ms: u64,
+    /// Real-time settings of every stack's loop processes (passed to each `hil run`).
+    #[command(flatten)]
+    pub rt: hil_common::rt::RtArgs,
 }
+
+/// The stack counts of one period (`1,8,16`, or `none`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct StackCounts(pub Vec<usize>);
+
+/// `1,8,16` (each ≥ 1, increasing) or `none` (an empty list).
+fn stack_counts(s: &str) -> Result<StackCounts, String> {
+    let s = s.trim();
+    if s.is_empty() || s == "none" {
+        return Ok(StackCounts(Vec::new()));
+    }
+    let v = s
+        .split(',')
+        .map(|p| {
+            p.trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|&n| (1..=MAX_STACKS).contains(&n))
+                .ok_or_else(|| {
+                    format!("`{p}`: a stack count is a whole number in 1..={MAX_STACKS}")
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    if v.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(format!("`{s}`: the counts must increase"));
+    }
+    Ok(StackCounts(v))
+}
+
+/// Most stacks one step may start (4 processes each).
+pub const MAX_STACKS: usize = 2_000;
 
 /// One process of one stack, sampled while it ran.
 #[derive(Debug, Clone, Serialize)]
@@ -79,6 +120,14 @@ pub struct StackRow {
     pub samples: u64,
     /// `report.json` `deadline_misses`.
     pub deadline_misses: u64,
+    /// `report.json` `deadline_misses_by_cause.plant_late`.
+    pub misses_plant_late: u64,
+    /// `report.json` `deadline_misses_by_cause.command_late`.
+    pub misses_command_late: u64,
+    /// `report.json` `host_stalls.count`.
+    pub host_stalls: u64,
+    /// `report.json` `host_stalls.longest_us`, µs.
+    pub longest_stall_us: f64,
     /// `report.json` `lost_samples`.
     pub lost_samples: u64,
     /// `report.json` `latency.sensor_to_command_us.p99`, µs.
@@ -110,6 +159,8 @@ pub struct Step {
     pub wall_s: f64,
     /// Deadline misses of all stacks.
     pub deadline_misses: u64,
+    /// Stacks that ended without a report (their `hil run` error went to stderr).
+    pub failed_stacks: usize,
     /// Load average when the step started.
     pub load_before: String,
     /// Each stack.
@@ -238,6 +289,8 @@ fn step(
     samples: u64,
     scenario: &Path,
     work: &Path,
+    rt_args: &[String],
+    ramp_ms: u64,
 ) -> anyhow::Result<Step> {
     let exe = crate::self_exe()?;
     let period_s = 0.3 / time_scale;
@@ -255,20 +308,30 @@ fn step(
             .arg(names.stack())
             .arg("--out")
             .arg(&out)
+            .args(rt_args)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
-            .stderr(Stdio::null())
+            .stderr(std::fs::File::create(
+                work.join(format!("{}.stderr", names.stack())),
+            )?)
             .spawn()
             .context("cannot start hil run")?;
+        if ramp_ms > 0 && i + 1 < n {
+            std::thread::sleep(Duration::from_millis(ramp_ms));
+        }
         running.push(Running {
             names,
             pid: child.id() as i32,
             out,
         });
     }
-    // Two snapshots in the steady state (the processes start within ~100 ms).
+    // Two snapshots in the steady state (the processes start within ~100 ms of the last
+    // start).
+    let started = now_ns();
     let wait_until = |frac: f64| {
-        let t = t0 + 200_000_000 + (expected_ns as f64 * frac) as u64;
+        let t = started
+            + 200_000_000
+            + ((t0 + expected_ns).saturating_sub(started) as f64 * frac) as u64;
         hil_common::clock::sleep_until_ns(t);
     };
     wait_until(0.4);
@@ -338,6 +401,14 @@ fn step(
             exit_code: code,
             samples: got,
             deadline_misses: u("deadline_misses"),
+            misses_plant_late: report["deadline_misses_by_cause"]["plant_late"]
+                .as_u64()
+                .unwrap_or(0),
+            misses_command_late: report["deadline_misses_by_cause"]["command_late"]
+                .as_u64()
+                .unwrap_or(0),
+            host_stalls: report["host_stalls"]["count"].as_u64().unwrap_or(0),
+            longest_stall_us: report["host_stalls"]["longest_us"].as_f64().unwrap_or(0.0),
             lost_samples: u("lost_samples"),
             sensor_to_command_p99_us: report["latency"]["sensor_to_command_us"]["p99"]
                 .as_f64()
@@ -352,12 +423,26 @@ fn step(
         remove_domain(&r.names);
         let _ = std::fs::remove_dir_all(&r.out);
     }
-    if let Some(bad) = rows.iter().find(|r| r.exit_code != 0 && r.samples == 0) {
-        bail!(
-            "stack `{}` failed (exit {}) without a report",
-            bad.stack,
-            bad.exit_code
+    let failed: Vec<String> = rows
+        .iter()
+        .filter(|r| r.exit_code != 0 && r.samples == 0)
+        .map(|r| r.stack.clone())
+        .collect();
+    for bad in rows.iter().filter(|r| failed.contains(&r.stack)).take(3) {
+        let err =
+            std::fs::read_to_string(work.join(format!("{}.stderr", bad.stack))).unwrap_or_default();
+        let why = err
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .unwrap_or("");
+        eprintln!(
+            "hil bench scale: stack `{}` failed (exit {}) without a report: {why}",
+            bad.stack, bad.exit_code
         );
+    }
+    for r in &running {
+        let _ = std::fs::remove_file(work.join(format!("{}.stderr", r.names.stack())));
     }
     Ok(Step {
         period_ms: period_s * 1e3,
@@ -365,14 +450,17 @@ fn step(
         stacks: n,
         wall_s,
         deadline_misses: rows.iter().map(|r| r.deadline_misses).sum(),
+        failed_stacks: failed.len(),
         load_before,
         rows,
     })
 }
 
 fn print_step(s: &Step) {
-    let n = s.rows.len().max(1) as f64;
-    let mean = |f: &dyn Fn(&StackRow) -> f64| s.rows.iter().map(f).sum::<f64>() / n;
+    // Means over the stacks that ran (a failed stack has no ticks to spread its CPU over).
+    let ran = || s.rows.iter().filter(|r| r.samples > 0);
+    let n = ran().count().max(1) as f64;
+    let mean = |f: &dyn Fn(&StackRow) -> f64| ran().map(f).sum::<f64>() / n;
     let by_name = |name: &str| {
         let v: Vec<&ProcSample> = s
             .rows
@@ -394,9 +482,42 @@ fn print_step(s: &Step) {
         "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} % | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
         s.period_ms,
         s.stacks,
-        s.deadline_misses,
+        {
+            let sum = |f: &dyn Fn(&StackRow) -> u64| s.rows.iter().map(f).sum::<u64>();
+            let stalls = sum(&|r| r.host_stalls);
+            let longest = s
+                .rows
+                .iter()
+                .map(|r| r.longest_stall_us)
+                .fold(0.0, f64::max);
+            let mut m = if s.deadline_misses > 0 {
+                format!(
+                    "{} ({} plant / {} command late)",
+                    s.deadline_misses,
+                    sum(&|r| r.misses_plant_late),
+                    sum(&|r| r.misses_command_late)
+                )
+            } else {
+                "0".to_string()
+            };
+            if stalls > 0 {
+                m += &format!(", {stalls} stalls (longest {:.1} ms)", longest / 1e3);
+            }
+            if s.failed_stacks > 0 {
+                m += &format!(", {} stacks failed", s.failed_stacks);
+            }
+            m
+        },
         mean(&|r| r.cpu_us_per_tick),
-        mean(&|r| r.sensor_to_command_p99_us),
+        {
+            let v: Vec<f64> = s
+                .rows
+                .iter()
+                .map(|r| r.sensor_to_command_p99_us)
+                .filter(|x| x.is_finite())
+                .collect();
+            v.iter().sum::<f64>() / v.len().max(1) as f64
+        },
         pc,
         cc,
         mc,
@@ -430,11 +551,12 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         "\n| period | stacks | misses | CPU µs/tick/stack | s→c p99 µs | CPU plant/ctl/mon/hil | RSS plant/ctl/mon/hil | shm/stack | shm alloc KiB | load before |"
     );
     println!("|---|---:|---:|---:|---:|---|---|---:|---:|---|");
+    let rt_args = args.rt.settings()?.to_args();
     let mut steps = Vec::new();
     let mut best = BTreeMap::new();
     for (time_scale, samples, counts) in [
-        (args.fast_time_scale, args.fast_samples, &args.fast_stacks),
-        (1.0, args.slow_samples, &args.slow_stacks),
+        (args.fast_time_scale, args.fast_samples, &args.fast_stacks.0),
+        (1.0, args.slow_samples, &args.slow_stacks.0),
     ] {
         let scenario = {
             let dir = work.join(format!("x{time_scale}"));
@@ -445,10 +567,18 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         let mut missed = false;
         let mut key = String::new();
         for &n in counts.iter() {
-            let s = step(n, time_scale, samples, &scenario, &work)?;
+            let s = step(
+                n,
+                time_scale,
+                samples,
+                &scenario,
+                &work,
+                &rt_args,
+                args.ramp_ms,
+            )?;
             print_step(&s);
             key = format!("{}", s.period_ms);
-            missed |= s.deadline_misses > 0;
+            missed |= s.deadline_misses > 0 || s.failed_stacks > 0;
             if !missed {
                 ok = Some(n);
             }

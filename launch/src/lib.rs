@@ -2,8 +2,10 @@
 //!
 //! - [`offline_sim`]: the offline simulator behind `hil simulate`;
 //! - [`ident_experiment`]: the identification experiments and fit behind `hil identify`;
+//! - [`paper`]: the tables and figures of `hil paper`;
 //! - [`watch`]: the stacks of this host and the live view behind `hil ls` and `hil top`.
 
 pub mod ident_experiment;
 pub mod offline_sim;
+pub mod paper;
 pub mod watch;

@@ -9,7 +9,9 @@ mod cmd;
 mod floor;
 mod supervise;
 
-use cmd::{bench, design, identify, ls, probe, run, setpoint, simulate, soak, top};
+use cmd::{
+    bench, design, export, identify, ls, paper, probe, replay, run, setpoint, simulate, soak, top,
+};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -39,6 +41,12 @@ enum Cmd {
     Identify(identify::Args),
     /// Read the mapped signals of a Modbus device once (raw registers, engineering values).
     Probe(probe::Args),
+    /// Export a run's record (samples.bin) as an MCAP file for Foxglove and other viewers.
+    Export(export::Args),
+    /// Publish a recorded run onto a stack's services at the recorded pace.
+    Replay(replay::Args),
+    /// Regenerate the paper's tables and figures (paper.md, SVGs, paper.html).
+    Paper(paper::Args),
     /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`), the
     /// host's timer floor (`jitter`).
     Bench(bench::Args),
@@ -56,6 +64,9 @@ fn main() -> std::process::ExitCode {
         Cmd::Soak(a) => soak::main(a),
         Cmd::Identify(a) => identify::main(a),
         Cmd::Probe(a) => probe::main(a),
+        Cmd::Export(a) => export::main(a),
+        Cmd::Replay(a) => replay::main(a),
+        Cmd::Paper(a) => paper::main(a),
         Cmd::Bench(a) => bench::main(a),
     };
     match result {
