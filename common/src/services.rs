@@ -344,6 +344,7 @@ mod tests {
         // ... a written tolerance is refused there, naming field, value and limit.
         let asked = MonitorSpec {
             stall_tolerance_s: Some(100.0),
+            ..MonitorSpec::default()
         };
         let e = monitor_queue(&asked, Some(0.001)).unwrap_err();
         assert_eq!(e.needed, 100_064);
@@ -356,6 +357,7 @@ mod tests {
         );
         let small = MonitorSpec {
             stall_tolerance_s: Some(8.0),
+            ..MonitorSpec::default()
         };
         assert_eq!(monitor_queue(&small, Some(0.001)), Ok(8_064));
     }

@@ -11,7 +11,9 @@ mod floor;
 mod preflight;
 mod supervise;
 
-use cmd::{bench, design, export, identify, paper, probe, replay, run, setpoint, simulate, soak};
+use cmd::{
+    bench, design, export, identify, ls, paper, probe, replay, run, setpoint, simulate, soak, top,
+};
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
 #[derive(Debug, Parser)]
@@ -31,6 +33,10 @@ enum Cmd {
     Run(run::Args),
     /// Change the setpoint of a running stack.
     Setpoint(setpoint::Args),
+    /// List the stacks running on this host (processes, time mode, ticks, misses).
+    Ls(ls::Args),
+    /// Watch one running stack live: processes, misses, latency percentiles, y/y_r/u.
+    Top(top::Args),
     /// Run a stack for a long time and sample every process's memory and file descriptors.
     Soak(soak::Args),
     /// Identify a CARMA model (ELS) from an excitation experiment or recorded data.
@@ -55,6 +61,8 @@ fn main() -> std::process::ExitCode {
         Cmd::Simulate(a) => simulate::main(a),
         Cmd::Run(a) => run::main(a),
         Cmd::Setpoint(a) => setpoint::main(a),
+        Cmd::Ls(a) => ls::main(a),
+        Cmd::Top(a) => top::main(a),
         Cmd::Soak(a) => soak::main(a),
         Cmd::Identify(a) => identify::main(a),
         Cmd::Probe(a) => probe::main(a),

@@ -13,6 +13,7 @@
 //! - [`output`]: failed writes as data (path, OS error, how much was lost) and the room
 //!   kept for the report;
 //! - [`say`]: stdout/stderr lines that never panic;
+//! - [`metrics`]: live counters, gauges and histograms served to Prometheus over HTTP;
 //! - [`pump`]: the wait / drain / record / stop loop over any [`pump::SampleSource`];
 //! - [`source`]: the iceoryx2 subscriptions through `hil_common::transport`;
 //! - [`cli`]: the command line of `hil-monitor`;
@@ -25,6 +26,7 @@ pub mod csv;
 pub mod error;
 pub mod mcap_export;
 pub mod output;
+pub mod metrics;
 pub mod plot;
 pub mod pump;
 pub mod record;

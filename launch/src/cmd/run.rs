@@ -207,7 +207,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         hil_dir,
         shutdown: shutdown.clone(),
     };
-    let summary = run.run()?;
+    let progress = hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts);
+    let summary = run.run();
+    if let Some(p) = progress {
+        p.finish();
+    }
+    let summary = summary?;
     // Nothing of the stack stays behind: dead nodes' resources (killed processes) and, once
     // no node is alive, the whole domain.
     if !summary.killed.is_empty() {

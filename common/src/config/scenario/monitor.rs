@@ -1,4 +1,14 @@
-//! `[monitor]`: what the monitor must survive without losing a sample.
+//! The `[monitor]` table: what the monitor must survive without losing a sample, and what
+//! it serves while the stack runs.
+//!
+//! ```toml
+//! [monitor]
+//! stall_tolerance_s = 10         # stopped this long, the monitor still loses nothing
+//! metrics = "127.0.0.1:9464"     # Prometheus/OpenMetrics endpoint, loopback only by default
+//! # metrics_remote = true        # allow an address other hosts can reach
+//! ```
+
+use std::net::SocketAddr;
 
 use serde::{Deserialize, Serialize};
 
@@ -12,7 +22,7 @@ pub const DEFAULT_STALL_TOLERANCE_S: f64 = 10.0;
 pub const MAX_STALL_TOLERANCE_S: f64 = 3600.0;
 
 /// The monitor's table of a scenario.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MonitorSpec {
     /// How long the monitor may be stopped (descheduled, SIGSTOPped, paging) without losing
@@ -21,6 +31,13 @@ pub struct MonitorSpec {
     /// at the run's period; a value written in the file is refused beyond that limit.
     #[serde(default)]
     pub stall_tolerance_s: Option<f64>,
+    /// `HOST:PORT` of the metrics endpoint (`GET /metrics`); none by default. Port 0 takes
+    /// any free port.
+    #[serde(default)]
+    pub metrics: Option<String>,
+    /// Allow a metrics address that is not loopback (the endpoint has no authentication).
+    #[serde(default)]
+    pub metrics_remote: bool,
 }
 
 impl MonitorSpec {
@@ -37,5 +54,22 @@ impl MonitorSpec {
             ));
         }
         Ok(())
+    }
+
+    /// The metrics address, parsed (checked by the scenario's validation).
+    pub fn metrics_addr(&self) -> Option<SocketAddr> {
+        self.metrics.as_deref().and_then(|a| a.parse().ok())
+    }
+}
+
+/// Why a metrics address is refused (`None`: it is fine): not `HOST:PORT` with an IP
+/// address, or not loopback without `remote`.
+pub fn metrics_addr_problem(addr: &str, remote: bool) -> Option<&'static str> {
+    match addr.parse::<SocketAddr>() {
+        Err(_) => Some("must be an IP address and port, e.g. \"127.0.0.1:9464\""),
+        Ok(a) if !a.ip().is_loopback() && !remote => Some(
+            "must be a loopback address (127.0.0.1 or [::1]); set metrics_remote = true to serve other hosts",
+        ),
+        Ok(_) => None,
     }
 }

@@ -42,6 +42,11 @@ impl Scenario {
             e.validate(origin, i)?;
         }
         self.monitor.validate(origin)?;
+        if let Some(a) = &self.monitor.metrics
+            && let Some(why) = super::metrics_addr_problem(a, self.monitor.metrics_remote)
+        {
+            return invalid(origin, "monitor.metrics", a, why);
+        }
         Ok(())
     }
 
