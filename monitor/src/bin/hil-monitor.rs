@@ -21,8 +21,8 @@ use hil_common::exit_code;
 use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, TransportError};
 use hil_monitor::cli::Args;
-use hil_monitor::output::exit_code_of;
 use hil_monitor::metrics::{Metered, Metrics, MetricsServer};
+use hil_monitor::output::exit_code_of;
 use hil_monitor::pump::{PumpConfig, PumpEnd, pump};
 use hil_monitor::say;
 use hil_monitor::source::StackSource;
@@ -83,7 +83,10 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
             let addr = addr.parse().expect("checked above");
             let srv = MetricsServer::start(addr, m.clone(), names.clone())
                 .map_err(MonitorError::Metrics)?;
-            say::out(&format!("hil-monitor: metrics on http://{}/metrics", srv.addr()));
+            say::out(&format!(
+                "hil-monitor: metrics on http://{}/metrics",
+                srv.addr()
+            ));
             Some((m, srv))
         }
         None => None,
