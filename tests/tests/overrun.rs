@@ -21,26 +21,20 @@ fn scenario(case: &StackDir, overrun: &str) -> PathBuf {
     case.fig4_scenario(SAMPLES, &format!("\n[plant]\noverrun = \"{overrun}\"\n"))
 }
 
-fn plant_pid(stack: &str) -> i32 {
+/// The plant of `stack`, once its loop has begun (its readiness mark exists: the stop must
+/// land inside the loop, not in a start-up slowed down by a loaded host).
+fn plant_pid(case: &StackDir) -> i32 {
+    use hil_common::services::ServiceId;
     let t0 = Instant::now();
+    let ready = [ServiceId::Ready("plant".into())];
     loop {
-        for e in std::fs::read_dir("/proc").unwrap().flatten() {
-            let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
-                continue;
-            };
-            let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-                continue;
-            };
-            let parts: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
-            if parts.first().is_some_and(|p| p.ends_with(b"hil-plant"))
-                && parts
-                    .windows(2)
-                    .any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
-            {
-                return pid;
-            }
+        if let Some(pid) = hil_tests::find_pid("hil-plant", case.stack())
+            && hil_common::transport::missing_services(&case.names, &ready)
+                .is_ok_and(|m| m.is_empty())
+        {
+            return pid;
         }
-        assert!(t0.elapsed() < Duration::from_secs(10), "no plant");
+        assert!(t0.elapsed() < Duration::from_secs(30), "no plant ready");
         std::thread::sleep(Duration::from_millis(5));
     }
 }
@@ -69,7 +63,7 @@ fn run_with_a_stall(test: &str, overrun: &str) -> Stalled {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let pid = plant_pid(case.stack());
+    let pid = plant_pid(&case);
     std::thread::sleep(Duration::from_millis(1_000));
     // SAFETY: kill(2) on the plant's pid.
     unsafe { libc::kill(pid, libc::SIGSTOP) };
@@ -120,7 +114,9 @@ fn common_checks(r: &Value) {
     let longest_ms = f(r, &["host_stalls", "longest_us"]) / 1e3;
     assert!(
         longest_ms >= (STOP_MS - 2 * PERIOD_MS) as f64,
-        "longest stall {longest_ms} ms"
+        "longest stall {longest_ms} ms; host_stalls {}, wake_gaps {}",
+        r["host_stalls"],
+        r["wake_gaps"]
     );
     assert!(r["diverged_at_s"].is_null());
     assert_eq!(u(r, &["lost_samples"]), 0);

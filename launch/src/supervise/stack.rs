@@ -123,6 +123,9 @@ impl StackRun<'_> {
             }
             match child.is_running() {
                 Ok(true) => {}
+                // It did its whole job (a short run, or the launcher was descheduled longer
+                // than the run lasted): it was ready; the supervision sees it ended.
+                Ok(false) if child.succeeded() => return Ok(()),
                 Ok(false) => {
                     return Err(NotReady::Failed(format!(
                         "{} ended ({}) before it was ready; see {}",
