@@ -57,14 +57,19 @@ fn commands(block: &[String]) -> Vec<String> {
 }
 
 /// The first line of every sh block, in order: one test below each.
-const SH_BLOCKS: [&str; 9] = [
+const SH_BLOCKS: [&str; 14] = [
     "cargo build --release --bins && target/release/hil run scenarios/demo.toml --time-scale 100 --out runs/demo",
     "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor",
+    "hil paper --out runs/paper",
     "hil run scenarios/fig4.toml",
     "hil run scenarios/fig4.toml --time-scale 100 --stack demo --out runs/setpoint &",
+    "hil export runs/demo --mcap runs/demo/samples.mcap",
+    "hil-monitor --scenario runs/demo/scenario.toml --stack again --out runs/again --time-scale 100 &",
     "target/release/hil-monitor    --scenario scenarios/fig4.toml --stack demo --out runs/manual --time-scale 300",
+    "hil ls",
     "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 --log u.log --state dev.json &",
     "hil soak scenarios/demo.toml --duration 2h --time-scale 300 --out runs/soak-2h",
+    "hil soak scenarios/demo.toml --duration 30m --time-scale 300 --chaos 7 --out runs/chaos",
     "hil identify scenarios/identify.toml --out runs/ident",
     "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 &",
 ];
@@ -136,6 +141,7 @@ impl BlockRun {
         let words: Vec<&str> = line.split_whitespace().collect();
         let program = match words[0] {
             "hil" => bin("hil"),
+            p @ ("hil-monitor" | "hil-controller" | "hil-plant") => bin(p),
             p if p.starts_with("target/release/") => bin(p.trim_start_matches("target/release/")),
             other => panic!("README line `{line}`: no rule for `{other}`"),
         };
@@ -333,7 +339,7 @@ fn installing_names_the_four_binaries_hil_runs() {
 #[test]
 fn one_command_runs_a_scenario_and_a_launch_file() {
     let mut b = BlockRun::new("run");
-    b.run_block(2);
+    b.run_block(3);
     let today = b.case.dir.join("runs/today");
     let md = std::fs::read_to_string(today.join("report.md")).unwrap();
     assert!(md.contains("scaled ×300 (1 ms period)"), "{md}");
@@ -342,7 +348,7 @@ fn one_command_runs_a_scenario_and_a_launch_file() {
 #[test]
 fn a_live_setpoint_holds_until_the_next_step_and_with_hold_for_good() {
     let mut b = BlockRun::new("setpoint");
-    b.run_block(3);
+    b.run_block(4);
     let out = b.case.dir.join("runs/setpoint");
     let sp = &json(&out.join("report.json"))["setpoints"];
     assert_eq!(sp[0]["hold"], "until_next_step", "{sp}");
@@ -358,14 +364,14 @@ fn a_live_setpoint_holds_until_the_next_step_and_with_hold_for_good() {
 #[test]
 fn each_process_by_hand_runs_a_stack() {
     let mut b = BlockRun::new("manual");
-    b.run_block(4);
+    b.run_block(7);
     assert!(b.case.dir.join("runs/manual/report.json").is_file());
 }
 
 #[test]
 fn a_modbus_device_walkthrough_runs_on_the_shipped_files() {
     let mut b = BlockRun::new("hw");
-    b.run_block(5);
+    b.run_block(9);
     let out = b.case.dir.join("runs/hw");
     let r = json(&out.join("report.json"));
     // Every tick accounted for: published, or skipped after a host stall (`skip`, the
@@ -408,7 +414,7 @@ fn a_modbus_device_walkthrough_runs_on_the_shipped_files() {
 #[test]
 fn a_soak_runs_shortened() {
     let mut b = BlockRun::new("soak");
-    b.run_block(6);
+    b.run_block(10);
     let d = b.case.dir.join("runs/soak-2h");
     for f in ["soak.md", "soak.json", "soak.svg", "report.json"] {
         assert!(d.join(f).is_file(), "{f}");
@@ -418,14 +424,14 @@ fn a_soak_runs_shortened() {
 #[test]
 fn identification_offline_live_and_from_records_feeds_the_design() {
     let mut b = BlockRun::new("ident");
-    b.run_block(7);
+    b.run_block(12);
     assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
 }
 
 #[test]
 fn identification_through_a_launch_file_runs_on_the_device() {
     let mut b = BlockRun::new("identhw");
-    b.run_block(8);
+    b.run_block(13);
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
     // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
@@ -435,4 +441,70 @@ fn identification_through_a_launch_file_runs_on_the_device() {
         log.contains(&format!("stack `{}`", b.case.stack())),
         "{log}"
     );
+}
+
+#[test]
+fn the_paper_is_regenerated() {
+    let mut b = BlockRun::new("paper");
+    b.run_block(2);
+    let d = b.case.dir.join("runs/paper");
+    for f in ["paper.md", "paper.html", "fig4-uhpc.svg"] {
+        assert!(d.join(f).is_file(), "{f}");
+    }
+}
+
+/// The quick start's run, and a copy of it cut short (`runs/killed`), for the record blocks.
+fn with_a_recorded_demo(b: &mut BlockRun) {
+    b.run_block(0);
+    let demo = b.case.dir.join("runs/demo");
+    let killed = b.case.dir.join("runs/killed");
+    std::fs::create_dir_all(&killed).unwrap();
+    let bin = std::fs::read(demo.join("samples.bin")).unwrap();
+    std::fs::write(killed.join("samples.bin"), &bin[..bin.len() - 7]).unwrap();
+}
+
+#[test]
+fn a_run_exports_to_mcap_and_a_cut_one_is_salvaged() {
+    let mut b = BlockRun::new("export");
+    with_a_recorded_demo(&mut b);
+    b.run_block(5);
+    assert!(b.case.dir.join("runs/demo/samples.mcap").is_file());
+    assert!(b.case.dir.join("runs/part.mcap").is_file());
+}
+
+#[test]
+fn a_replayed_run_is_recorded_again() {
+    let mut b = BlockRun::new("replay");
+    with_a_recorded_demo(&mut b);
+    b.run_block(6);
+    let a = std::fs::read_to_string(b.case.dir.join("runs/demo/trajectory.csv")).unwrap();
+    let again = std::fs::read_to_string(b.case.dir.join("runs/again/trajectory.csv")).unwrap();
+    assert!(a == again, "the replayed trajectory differs");
+}
+
+#[test]
+fn the_watchers_list_and_snapshot_a_running_stack() {
+    // The block's commands against a stack of the test's own, started in the background;
+    // `hil top` without `--once` is interactive (tests/tests/watch.rs drives it in tmux).
+    let mut b = BlockRun::new("watch");
+    b.run_line("hil run scenarios/fig4.toml --time-scale 100 --stack demo --out runs/watched &");
+    let block = blocks("sh").into_iter().nth(8).expect("the block");
+    for line in commands(&block) {
+        if line.starts_with("hil top") && !line.contains("--once") {
+            continue;
+        }
+        b.run_line(&line);
+    }
+    for (what, mut child) in b.background.drain(..) {
+        let st = child.wait().unwrap();
+        assert!(st.success(), "`{what}` (in the background) failed: {st}");
+    }
+}
+
+#[test]
+fn a_chaos_soak_runs_shortened() {
+    let mut b = BlockRun::new("chaos");
+    b.run_block(11);
+    let d = b.case.dir.join("runs/chaos");
+    assert!(json(&d.join("soak.json"))["chaos"].is_object());
 }
