@@ -4,8 +4,7 @@
 use std::io::Read;
 use std::net::{Ipv4Addr, TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::OnceLock;
+use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use crate::workspace;
@@ -15,34 +14,7 @@ pub const PYMODBUS: &str = "3.16.1";
 
 /// Install pymodbus once for this test process if `python3` does not have it.
 pub fn ensure_pymodbus() {
-    static READY: OnceLock<Result<(), String>> = OnceLock::new();
-    let r = READY.get_or_init(|| {
-        let check = format!("import pymodbus, sys; sys.exit(pymodbus.__version__ != '{PYMODBUS}')");
-        let has = Command::new("python3")
-            .args(["-c", &check])
-            .stderr(Stdio::null())
-            .status()
-            .map_err(|e| format!("python3 cannot run: {e}"))?;
-        if has.success() {
-            return Ok(());
-        }
-        let out = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet"])
-            .arg(format!("pymodbus=={PYMODBUS}"))
-            .output()
-            .map_err(|e| format!("pip cannot run: {e}"))?;
-        if out.status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "pip install pymodbus=={PYMODBUS} failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            ))
-        }
-    });
-    if let Err(e) = r {
-        panic!("the device emulator needs pymodbus: {e}");
-    }
+    crate::ensure_python_package("pymodbus", &format!("pymodbus=={PYMODBUS}"));
 }
 
 /// A loopback port nobody listens on right now.

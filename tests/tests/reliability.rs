@@ -4,7 +4,7 @@
 use hil_common::Scenario;
 use hil_controller::Controller;
 use hil_monitor::record::{Sample, read_file};
-use hil_tests::{StackDir, bin, workspace};
+use hil_tests::{StackDir, bin, find_pid, workspace};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -76,36 +76,6 @@ impl Drop for Case {
             }
         }
     }
-}
-
-/// A live process whose executable is `name` and whose arguments hold `--stack STACK`.
-fn find_pid(name: &str, stack: &str) -> Option<i32> {
-    for e in std::fs::read_dir("/proc").ok()?.flatten() {
-        let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
-            continue;
-        };
-        let Ok(cmd) = std::fs::read(e.path().join("cmdline")) else {
-            continue;
-        };
-        let parts: Vec<&[u8]> = cmd.split(|&b| b == 0).collect();
-        let exe_ok = parts.first().is_some_and(|p| p.ends_with(name.as_bytes()));
-        let zombie = std::fs::read_to_string(e.path().join("stat"))
-            .map(|s| {
-                s.rsplit(')')
-                    .next()
-                    .is_some_and(|r| r.trim_start().starts_with('Z'))
-            })
-            .unwrap_or(true);
-        if exe_ok
-            && !zombie
-            && parts
-                .windows(2)
-                .any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
-        {
-            return Some(pid);
-        }
-    }
-    None
 }
 
 fn signal(pid: i32, sig: i32) {

@@ -330,33 +330,10 @@ fn top_draws_under_tmux_and_quits_on_q() {
 
 /// Install Python `prometheus_client` once for this test process when missing.
 fn ensure_prometheus_client() {
-    static READY: OnceLock<Result<(), String>> = OnceLock::new();
-    let r = READY.get_or_init(|| {
-        let has = Command::new("python3")
-            .args(["-c", "import prometheus_client.openmetrics.parser"])
-            .stderr(Stdio::null())
-            .status()
-            .map_err(|e| format!("python3 cannot run: {e}"))?;
-        if has.success() {
-            return Ok(());
-        }
-        let out = Command::new("python3")
-            .args(["-m", "pip", "install", "--quiet"])
-            .arg(format!("prometheus-client=={PROMETHEUS_CLIENT}"))
-            .output()
-            .map_err(|e| format!("pip cannot run: {e}"))?;
-        if out.status.success() {
-            Ok(())
-        } else {
-            Err(format!(
-                "pip install prometheus-client failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            ))
-        }
-    });
-    if let Err(e) = r {
-        panic!("the scrape parser needs prometheus_client: {e}");
-    }
+    hil_tests::ensure_python_package(
+        "prometheus_client",
+        &format!("prometheus-client=={PROMETHEUS_CLIENT}"),
+    );
 }
 
 /// Scrapes `url`, parses it with prometheus_client's OpenMetrics parser and prints what the
