@@ -40,6 +40,9 @@ pub struct Args {
     pub timeout_s: f64,
 }
 
+/// How long the setpoint's publisher stays after the controller applied it.
+pub const LINGER: Duration = Duration::from_secs(1);
+
 /// Entry point of `hil setpoint`.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     if !args.value.is_finite() {
@@ -93,6 +96,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
                     "until the scenario's next reference step"
                 }
             );
+            // The monitor takes a new publisher's samples at its next receive, which maps
+            // the publisher's segment: keep it until a monitor slowed by a busy host has
+            // recorded the change too.
+            std::thread::sleep(LINGER);
             return Ok(ExitCode::SUCCESS);
         }
     }
