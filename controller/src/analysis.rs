@@ -48,6 +48,16 @@ pub struct ClosedLoop {
     pub p: Poly,
 }
 
+/// The loop's polynomials evaluated at one frequency (see `ClosedLoop::parts`).
+struct Parts {
+    qinv: Complex<f64>,
+    a: Complex<f64>,
+    b: Complex<f64>,
+    r: Complex<f64>,
+    s: Complex<f64>,
+    p: Complex<f64>,
+}
+
 /// Frequency response at one ω.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FreqPoint {
@@ -82,48 +92,43 @@ impl ClosedLoop {
         }
     }
 
-    /// Response at ω (rad/sample).
-    pub fn at(&self, omega: f64) -> FreqPoint {
+    /// A, q^−d·B, R_u, S and P at ω (rad/sample), and q^−1 there.
+    fn parts(&self, omega: f64) -> Parts {
         let qinv = Complex::from_polar(1.0, -omega);
         let delay = Complex::from_polar(1.0, -omega * self.d as f64);
-        let lead = Complex::from_polar(1.0, omega * self.t_lead as f64);
-        let a = self.a.eval_qinv(qinv);
-        let b = self.b.eval_qinv(qinv) * delay;
-        let r = self.r_u.eval_qinv(qinv);
-        let s = self.s.eval_qinv(qinv);
-        let p = self.p.eval_qinv(qinv);
-        FreqPoint {
-            omega,
-            l: b * s / (a * r),
-            s_o: a * r / p,
-            t_cl: b * self.t.eval_qinv(qinv) * lead / p,
-            s_i: b * r / p,
+        Parts {
+            qinv,
+            a: self.a.eval_qinv(qinv),
+            b: self.b.eval_qinv(qinv) * delay,
+            r: self.r_u.eval_qinv(qinv),
+            s: self.s.eval_qinv(qinv),
+            p: self.p.eval_qinv(qinv),
         }
+    }
+
+    /// Response at ω (rad/sample).
+    pub fn at(&self, omega: f64) -> FreqPoint {
+        self.at_with_t(omega).0
     }
 
     /// L and S_o at ω (rad/sample) without the reference side: the same arithmetic as
     /// [`Self::at`] for these two, without evaluating T (GPC's T has Ny coefficients).
     fn loop_at(&self, omega: f64) -> (Complex<f64>, Complex<f64>) {
-        let qinv = Complex::from_polar(1.0, -omega);
-        let delay = Complex::from_polar(1.0, -omega * self.d as f64);
-        let a = self.a.eval_qinv(qinv);
-        let b = self.b.eval_qinv(qinv) * delay;
-        let r = self.r_u.eval_qinv(qinv);
-        let s = self.s.eval_qinv(qinv);
-        let p = self.p.eval_qinv(qinv);
+        let Parts { a, b, r, s, p, .. } = self.parts(omega);
         (b * s / (a * r), a * r / p)
     }
 
     /// [`Self::at`] and the value of T at ω, for callers that reuse T (the same arithmetic).
     fn at_with_t(&self, omega: f64) -> (FreqPoint, Complex<f64>) {
-        let qinv = Complex::from_polar(1.0, -omega);
-        let delay = Complex::from_polar(1.0, -omega * self.d as f64);
+        let Parts {
+            qinv,
+            a,
+            b,
+            r,
+            s,
+            p,
+        } = self.parts(omega);
         let lead = Complex::from_polar(1.0, omega * self.t_lead as f64);
-        let a = self.a.eval_qinv(qinv);
-        let b = self.b.eval_qinv(qinv) * delay;
-        let r = self.r_u.eval_qinv(qinv);
-        let s = self.s.eval_qinv(qinv);
-        let p = self.p.eval_qinv(qinv);
         let t = self.t.eval_qinv(qinv);
         let pt = FreqPoint {
             omega,

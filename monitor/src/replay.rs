@@ -4,14 +4,14 @@
 //! ```
 //! use hil_common::clock::ManualClock;
 //! use hil_monitor::record::{Record, Sample};
-//! use hil_monitor::replay::{Pace, replay, VecSink};
+//! use hil_monitor::replay::{VecSink, replay};
 //! let recs = vec![
 //!     Record { t_recv_ns: 1_000, sample: Sample::Setpoint(Default::default()) },
 //!     Record { t_recv_ns: 3_000, sample: Sample::Setpoint(Default::default()) },
 //! ];
 //! let clock = ManualClock::new(0);
 //! let mut sink = VecSink::default();
-//! let n = replay(recs.into_iter().map(Ok), &mut sink, &clock, Pace::Speed(2.0)).unwrap();
+//! let n = replay(recs.into_iter().map(Ok), &mut sink, &clock, 2.0).unwrap();
 //! assert_eq!(n, 2);
 //! // The second record went out (3000 − 1000) / 2 ns after the first.
 //! assert_eq!(sink.sent_at, vec![0, 1_000]);
@@ -27,13 +27,6 @@
 use hil_common::clock::Clock;
 
 use crate::record::{Record, RecordError, Sample};
-
-/// How fast to replay.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Pace {
-    /// `speed` times the recorded pace (1 = as recorded).
-    Speed(f64),
-}
 
 /// Where replayed samples go (the stack's services, or a vector in tests).
 pub trait ReplaySink {
@@ -64,19 +57,19 @@ pub enum ReplayError<E: std::error::Error + 'static> {
     },
 }
 
-/// Publish every record at its recorded time scaled by `pace`; returns the count.
+/// Publish every record at `speed` times its recorded pace (1 = as recorded); returns the
+/// count.
 pub fn replay<I, S, C>(
     records: I,
     sink: &mut S,
     clock: &C,
-    pace: Pace,
+    speed: f64,
 ) -> Result<u64, ReplayError<S::Error>>
 where
     I: IntoIterator<Item = Result<Record, RecordError>>,
     S: ReplaySink,
     C: Clock + ?Sized,
 {
-    let Pace::Speed(speed) = pace;
     let start = clock.now_ns();
     let mut first: Option<u64> = None;
     let mut n = 0;
@@ -150,7 +143,7 @@ mod tests {
         ];
         let clock = ManualClock::new(5);
         let mut sink = VecSink::default();
-        let e = replay(recs, &mut sink, &clock, Pace::Speed(4.0)).unwrap_err();
+        let e = replay(recs, &mut sink, &clock, 4.0).unwrap_err();
         assert!(matches!(e, ReplayError::Record { published: 3, .. }), "{e}");
         assert_eq!(sink.sent_at, vec![0, 1_000, 5_000]);
         assert_eq!(

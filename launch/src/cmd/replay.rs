@@ -23,7 +23,7 @@ use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats, stats_
 use hil_common::services::{ServiceId, StackNames};
 use hil_common::transport::{Sender, Transport, TransportError, missing_services};
 use hil_monitor::record::{RecordReader, Sample};
-use hil_monitor::replay::{Pace, ReplaySink, replay};
+use hil_monitor::replay::{ReplaySink, replay};
 
 /// Fastest replay, × the recorded pace.
 pub const MAX_SPEED: f64 = 10_000.0;
@@ -111,7 +111,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         controller_stats: t.stats_sender()?,
     };
     let t0 = Instant::now();
-    let n = replay(reader, &mut sink, &MonotonicClock, Pace::Speed(args.speed))?;
+    let n = replay(reader, &mut sink, &MonotonicClock, args.speed)?;
     println!(
         "hil replay: {n} samples of {} on stack `{}` in {:.1} s (×{})",
         path.display(),
