@@ -264,23 +264,66 @@ pub fn validate_stack_name(name: &str) -> Result<(), StackNameError> {
 }
 
 /// All names of one stack.
+///
+/// A stack split across hosts (`hil run rig.toml --host sim-pc`) keeps its service names
+/// (`hil/<stack>/…`, also the Zenoh key expressions between the hosts) but each host's part
+/// gets an iceoryx2 domain of its own, `<stack>@<host>`: two hosts' parts run on one
+/// machine (tests, a rehearsal) never meet in shared memory, only over the bridge. Every
+/// process takes the host in its `--stack` argument (`--stack rig1@sim-pc`, see
+/// [`StackNames::arg`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct StackNames {
     stack: String,
+    host: Option<String>,
 }
 
 impl StackNames {
-    /// Names of stack `stack` (validated, see [`validate_stack_name`]).
+    /// Names of stack `stack`, or of the part on one host with `stack@host` (both names
+    /// validated, see [`validate_stack_name`]).
     pub fn new(stack: &str) -> Result<Self, StackNameError> {
+        match stack.split_once('@') {
+            Some((s, h)) => Self::on_host(s, h),
+            None => {
+                validate_stack_name(stack)?;
+                Ok(Self {
+                    stack: stack.into(),
+                    host: None,
+                })
+            }
+        }
+    }
+
+    /// Names of the part of stack `stack` that runs on host `host`.
+    pub fn on_host(stack: &str, host: &str) -> Result<Self, StackNameError> {
         validate_stack_name(stack)?;
+        validate_stack_name(host)?;
         Ok(Self {
             stack: stack.into(),
+            host: Some(host.into()),
         })
     }
 
-    /// The stack name.
+    /// The stack name (without the host).
     pub fn stack(&self) -> &str {
         &self.stack
+    }
+
+    /// The host this part of the stack runs on, if the stack is split across hosts.
+    pub fn host(&self) -> Option<&str> {
+        self.host.as_deref()
+    }
+
+    /// What a process is given as `--stack`: `rig1`, or `rig1@sim-pc` for one host's part.
+    pub fn arg(&self) -> String {
+        self.domain()
+    }
+
+    /// The iceoryx2 domain's name: the stack, or `<stack>@<host>`.
+    fn domain(&self) -> String {
+        match &self.host {
+            Some(h) => format!("{}@{h}", self.stack),
+            None => self.stack.clone(),
+        }
     }
 
     /// Full service name, e.g. `hil/demo/sensor`.
@@ -313,15 +356,16 @@ impl StackNames {
         self.service(&ServiceId::Stats)
     }
 
-    /// iceoryx2 file prefix of this stack: `hil_<stack>_`. Every file the stack leaves in
-    /// /dev/shm starts with it (CI and tests may delete `/dev/shm/<prefix>*` afterwards).
+    /// iceoryx2 file prefix of this stack: `hil_<stack>_` (`hil_<stack>@<host>_` for one
+    /// host's part). Every file the stack leaves in /dev/shm starts with it (CI and tests
+    /// may delete `/dev/shm/<prefix>*` afterwards).
     pub fn iox_prefix(&self) -> String {
-        format!("hil_{}_", self.stack)
+        format!("hil_{}_", self.domain())
     }
 
-    /// iceoryx2 root path of this stack: `/tmp/hil-iox/<stack>/`.
+    /// iceoryx2 root path of this stack: `/tmp/hil-iox/<stack>/` (`<stack>@<host>/`).
     pub fn iox_root_path(&self) -> String {
-        format!("{IOX_ROOT}/{}/", self.stack)
+        format!("{IOX_ROOT}/{}/", self.domain())
     }
 }
 
@@ -378,6 +422,25 @@ mod tests {
         let c = n.iceoryx_config();
         assert_eq!(c.global.prefix.as_bytes(), b"hil_demo_");
         assert_eq!(c.global.root_path().as_bytes(), b"/tmp/hil-iox/demo/");
+    }
+
+    #[test]
+    fn a_hosts_part_keeps_the_service_names_in_a_domain_of_its_own() {
+        let n = StackNames::new("rig1@sim-pc").unwrap();
+        assert_eq!(n, StackNames::on_host("rig1", "sim-pc").unwrap());
+        assert_eq!((n.stack(), n.host()), ("rig1", Some("sim-pc")));
+        assert_eq!(n.sensor(), "hil/rig1/sensor");
+        assert_eq!(n.arg(), "rig1@sim-pc");
+        let c = n.iceoryx_config();
+        assert_eq!(c.global.prefix.as_bytes(), b"hil_rig1@sim-pc_");
+        assert_eq!(c.global.root_path().as_bytes(), b"/tmp/hil-iox/rig1@sim-pc/");
+        // Not inside the single-host stack's prefix (its cleanup never touches the part).
+        assert!(!n.iox_prefix().starts_with(&StackNames::new("rig1").unwrap().iox_prefix()));
+        assert_eq!(StackNames::new("rig1").unwrap().arg(), "rig1");
+        let e = StackNames::new("rig1@").unwrap_err();
+        assert!(matches!(e, StackNameError::Empty(_)), "{e}");
+        let e = StackNames::new("rig1@a@b").unwrap_err().to_string();
+        assert!(e.contains('@'), "{e}");
     }
 
     #[test]

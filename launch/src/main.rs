@@ -7,12 +7,13 @@ use clap::{Parser, Subcommand};
 
 mod chaos;
 mod cmd;
+mod cross_host;
 mod floor;
 mod preflight;
 mod supervise;
 
 use cmd::{
-    bench, design, export, identify, ls, paper, probe, replay, run, setpoint, simulate, soak, top,
+    bench, bridge, design, export, identify, ls, paper, probe, replay, run, setpoint, simulate, soak, top,
 };
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
@@ -31,6 +32,8 @@ enum Cmd {
     Simulate(simulate::Args),
     /// Start, supervise and stop a whole stack (controller, plant, monitor) from one file.
     Run(run::Args),
+    /// Link this host's part of a stack to the other hosts' over Zenoh (runs hil-bridge).
+    Bridge(bridge::Args),
     /// Change the setpoint of a running stack.
     Setpoint(setpoint::Args),
     /// List the stacks running on this host (processes, time mode, ticks, misses).
@@ -60,6 +63,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Design(a) => design::main(a),
         Cmd::Simulate(a) => simulate::main(a),
         Cmd::Run(a) => run::main(a),
+        Cmd::Bridge(a) => bridge::main(a),
         Cmd::Setpoint(a) => setpoint::main(a),
         Cmd::Ls(a) => ls::main(a),
         Cmd::Top(a) => top::main(a),

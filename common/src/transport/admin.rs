@@ -15,7 +15,14 @@ impl Transport {
     /// Create this process's readiness mark `ready/<role>` (an event service). Call it once
     /// every port is set up; the service exists as long as the returned mark is held.
     pub fn announce_ready(&self) -> Result<ReadyMark> {
-        let (_, factory) = self.event(&ServiceId::Ready(self.role.clone()))?;
+        self.announce_ready_of(&self.role)
+    }
+
+    /// Create the readiness mark `ready/<role>` of a process that runs on another host
+    /// (the bridge holds it here while that process is ready there), so that the processes
+    /// of this host wait for it exactly as for a local one.
+    pub fn announce_ready_of(&self, role: &str) -> Result<ReadyMark> {
+        let (_, factory) = self.event(&ServiceId::Ready(role.into()))?;
         Ok(ReadyMark { _factory: factory })
     }
 }

@@ -3,6 +3,7 @@
 //! - [`design`]: design a law, print R, S, T and its robustness;
 //! - [`simulate`]: run a scenario offline (`hil_launch::offline_sim` does the work);
 //! - [`run`]: start, supervise and stop a stack (`crate::supervise` holds the plumbing);
+//! - [`bridge`]: run `hil-bridge`, the gateway of a stack split across hosts;
 //! - [`setpoint`]: change the setpoint of a running stack;
 //! - [`ls`]: the stacks running on this host;
 //! - [`top`]: a live view of one running stack (`hil_launch::watch` does the work);
@@ -16,6 +17,7 @@
 //! - [`bench`]: the benchmarks of the `hil-bench` crate.
 
 pub mod bench;
+pub mod bridge;
 pub mod design;
 pub mod export;
 pub mod identify;

@@ -58,6 +58,10 @@ pub struct Args {
     /// Stack name (overrides the launch file's).
     #[arg(long)]
     pub stack: Option<String>,
+    /// Run this host's part of a stack split across hosts (a launch file with `[hosts]`):
+    /// its processes and its bridge.
+    #[arg(long)]
+    pub host: Option<String>,
     /// Real-time settings of plant and controller (override the launch file's `[rt]`).
     #[command(flatten)]
     pub rt: RtArgs,
@@ -96,11 +100,21 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
     Ok((launch, is_launch))
 }
 
+/// The host of `role` if it is not `here` (`None`: the same host, or a stack of one host).
+fn launch_host_of(launch: &LaunchFile, role: hil_common::launchfile::Role, here: &Option<String>) -> Option<String> {
+    let h = launch.process(role).host.clone();
+    if h == *here { None } else { h }
+}
+
 /// Entry point of `hil run`.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let shutdown = ShutdownFlag::install()?;
     let (launch, is_launch) = effective_launch(&args)?;
-    let names = StackNames::new(&launch.stack)?;
+    let part = supervise::hosts::HostPart::of(&launch, args.host.as_deref())?;
+    let names = match &part {
+        Some(p) => p.names(&launch.stack)?,
+        None => StackNames::new(&launch.stack)?,
+    };
     let hil_dir = std::env::current_exe()
         .context("cannot locate the running hil executable")?
         .parent()
@@ -163,10 +177,19 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
 
     println!(
         "hil run: stack `{}`, {}, run directory {}",
-        names.stack(),
+        names.arg(),
         launch.time.label(sc.ts),
         dir.display()
     );
+    if let Some(p) = &part {
+        println!(
+            "hil run: host {} runs {}; {} on {}",
+            p.host,
+            p.here.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", "),
+            p.remote.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", "),
+            p.peers.join(", ")
+        );
+    }
     for p in &launch.processes {
         let rt = launch.rt_settings(p.role, &Default::default())?;
         if !rt.is_default() {
@@ -199,6 +222,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         None => None,
     };
 
+    let run_host = part.as_ref().map(|p| p.host.clone());
+    let run_part_monitor_elsewhere = part
+        .as_ref()
+        .is_some_and(|p| !p.here.contains(&hil_common::launchfile::Role::Monitor));
     let run = StackRun {
         launch: &launch,
         names: names.clone(),
@@ -206,6 +233,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         scenario,
         hil_dir,
         shutdown: shutdown.clone(),
+        part,
     };
     let progress = hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts);
     let summary = run.run();
@@ -237,7 +265,20 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     if let (Some(f), true) = (&floor, report.is_file()) {
         crate::floor::record(&dir, f)?;
     }
-    if report.is_file() {
+    let stamp_hosts = crate::cross_host::StampHosts {
+        plant: launch_host_of(&launch, hil_common::launchfile::Role::Plant, &run_host),
+        controller: launch_host_of(&launch, hil_common::launchfile::Role::Controller, &run_host),
+    };
+    if crate::cross_host::merge(&dir, &stamp_hosts)? {
+        println!("hil run: the bridge's counts and network hops are in the report (`network`)");
+    }
+    let monitor_elsewhere = run_part_monitor_elsewhere;
+    if monitor_elsewhere {
+        println!(
+            "hil run: the report is written on the monitor's host; this host's bridge account is {}",
+            dir.join("bridge.json").display()
+        );
+    } else if report.is_file() {
         println!("hil run: report {}", report.display());
     } else {
         eprintln!(

@@ -3,5 +3,6 @@
 
 pub mod child;
 pub mod child_log;
+pub mod hosts;
 pub mod run_dir;
 pub mod stack;

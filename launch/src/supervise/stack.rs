@@ -15,10 +15,11 @@ use std::time::{Duration, Instant};
 
 use hil_common::launchfile::{LaunchFile, ProcessSpec, Role};
 use hil_common::rt::RtTable;
-use hil_common::services::StackNames;
+use hil_common::services::{ServiceId, StackNames};
 use hil_common::transport::{ShutdownFlag, missing_services};
 
 use super::child::ChildProc;
+use super::hosts::HostPart;
 
 /// Poll interval of readiness and exit checks.
 pub const POLL: Duration = Duration::from_millis(5);
@@ -75,6 +76,18 @@ pub struct StackRun<'a> {
     pub hil_dir: PathBuf,
     /// SIGINT/SIGTERM of `hil run`.
     pub shutdown: ShutdownFlag,
+    /// This host's part of a stack split across hosts (`None`: the whole stack runs here).
+    pub part: Option<HostPart>,
+}
+
+/// The readiness mark of `role` (mirrored by the bridge when `role` runs elsewhere).
+fn ready_mark(role: Role) -> ServiceId {
+    ready_mark_of(role.as_str())
+}
+
+/// The readiness mark `ready/<name>`.
+fn ready_mark_of(name: &str) -> ServiceId {
+    ServiceId::Ready(name.into())
 }
 
 enum NotReady {
@@ -90,7 +103,7 @@ impl StackRun<'_> {
             "--scenario".to_string(),
             self.scenario.display().to_string(),
             "--stack".into(),
-            self.names.stack().into(),
+            self.names.arg(),
         ];
         match spec.role {
             Role::Monitor => {
@@ -116,6 +129,33 @@ impl StackRun<'_> {
 
     fn wait_ready(&self, child: &mut ChildProc, spec: &ProcessSpec) -> Result<(), NotReady> {
         let timeout = Duration::from_secs_f64(self.launch.ready_timeout_s);
+        self.wait_services(child, &spec.ready_services, timeout)
+    }
+
+    /// Wait for the processes of `roles`, which run on other hosts: their readiness marks,
+    /// mirrored here by the bridge, within the launch file's `peer_timeout_s`.
+    fn wait_remote(&self, bridge: &mut ChildProc, roles: &[Role]) -> Result<(), NotReady> {
+        if roles.is_empty() {
+            return Ok(());
+        }
+        let marks: Vec<ServiceId> = roles.iter().map(|r| ready_mark(*r)).collect();
+        let timeout = Duration::from_secs_f64(self.launch.peer_timeout_s);
+        self.wait_services(bridge, &marks, timeout).map_err(|e| match e {
+            NotReady::Failed(why) => NotReady::Failed(format!(
+                "{} on another host: {why} (the processes there start when their own `hil run --host` does)",
+                roles.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", ")
+            )),
+            other => other,
+        })
+    }
+
+    /// Wait until `services` exist while `child` runs, at most `timeout`.
+    fn wait_services(
+        &self,
+        child: &mut ChildProc,
+        services: &[ServiceId],
+        timeout: Duration,
+    ) -> Result<(), NotReady> {
         let t0 = Instant::now();
         loop {
             if self.shutdown.is_raised() {
@@ -136,7 +176,7 @@ impl StackRun<'_> {
                 }
                 Err(e) => return Err(NotReady::Failed(format!("{e:#}"))),
             }
-            let missing = missing_services(&self.names, &spec.ready_services)
+            let missing = missing_services(&self.names, services)
                 .map_err(|e| NotReady::Failed(e.to_string()))?;
             if missing.is_empty() {
                 return Ok(());
@@ -154,11 +194,81 @@ impl StackRun<'_> {
         }
     }
 
+    /// The role runs on this host.
+    fn is_here(&self, role: Role) -> bool {
+        self.part.as_ref().is_none_or(|p| p.here.contains(&role))
+    }
+
+    /// Start this host's bridge and wait until it sees its peers (`ready/bridge`).
+    fn start_bridge(&self, part: &HostPart) -> Result<ChildProc, (Option<ChildProc>, Ending)> {
+        let program = self.hil_dir.join("hil-bridge");
+        if !program.is_file() {
+            return Err((
+                None,
+                Ending::Failed(format!(
+                    "bridge: binary {} not found{}",
+                    program.display(),
+                    beside_hint(&program, &self.hil_dir)
+                )),
+            ));
+        }
+        let log = self.dir.join("bridge.log");
+        let args = part.bridge_args(self.launch, &self.dir);
+        let mut child = ChildProc::spawn("bridge", &program, &args, &log)
+            .map_err(|e| (None, Ending::Failed(format!("bridge: {e:#}"))))?;
+        // The bridge itself gives up after peer_timeout_s, naming the peers it waited for.
+        let timeout = Duration::from_secs_f64(self.launch.peer_timeout_s) + Duration::from_secs(5);
+        match self.wait_services(&mut child, &[ready_mark_of("bridge")], timeout) {
+            Ok(()) => {
+                println!("hil run: bridge ready (pid {}), peers {}", child.pid(), part.peers.join(", "));
+                Ok(child)
+            }
+            Err(e) => Err((Some(child), self.ending_of(e))),
+        }
+    }
+
+    fn ending_of(&self, e: NotReady) -> Ending {
+        match e {
+            NotReady::Interrupted => Ending::Interrupted(self.shutdown.signal()),
+            NotReady::Failed(why) => Ending::Failed(why),
+        }
+    }
+
     /// Start every process, supervise them until the run ends, stop what is left.
     pub fn run(&self) -> anyhow::Result<Summary> {
         let mut children: Vec<ChildProc> = Vec::new();
+        let mut specs: Vec<&ProcessSpec> = Vec::new();
+        let mut bridge: Option<ChildProc> = None;
         let mut stop: Option<Ending> = None;
-        for spec in &self.launch.processes {
+        // A host without the monitor starts its bridge first; the monitor's host right
+        // after the monitor, which creates the services with its deeper queues.
+        if let Some(part) = &self.part
+            && !part.here.contains(&Role::Monitor)
+        {
+            match self.start_bridge(part) {
+                Ok(b) => bridge = Some(b),
+                Err((b, e)) => {
+                    bridge = b;
+                    stop = Some(e);
+                }
+            }
+        }
+        let local = self.launch.processes.iter().filter(|p| self.is_here(p.role));
+        for spec in local {
+            if stop.is_some() {
+                break;
+            }
+            if let (Some(part), Some(b)) = (&self.part, bridge.as_mut()) {
+                let before: Vec<Role> = Role::ALL
+                    .into_iter()
+                    .take_while(|r| *r != spec.role)
+                    .filter(|r| part.remote.contains(r))
+                    .collect();
+                if let Err(e) = self.wait_remote(b, &before) {
+                    stop = Some(self.ending_of(e));
+                    break;
+                }
+            }
             let program = spec.binary.resolve(&self.hil_dir);
             if !program.is_file() {
                 stop = Some(Ending::Failed(format!(
@@ -175,27 +285,45 @@ impl StackRun<'_> {
             let ready = self.wait_ready(&mut child, spec);
             let pid = child.pid();
             children.push(child);
+            specs.push(spec);
             match ready {
                 Ok(()) => println!("hil run: {} ready (pid {pid})", spec.role.as_str()),
-                Err(NotReady::Interrupted) => {
-                    stop = Some(Ending::Interrupted(self.shutdown.signal()));
+                Err(e) => {
+                    stop = Some(self.ending_of(e));
                     break;
                 }
-                Err(NotReady::Failed(why)) => {
-                    stop = Some(Ending::Failed(why));
-                    break;
+            }
+            if let Some(part) = &self.part
+                && spec.role == Role::Monitor
+                && bridge.is_none()
+            {
+                match self.start_bridge(part) {
+                    Ok(b) => bridge = Some(b),
+                    Err((b, e)) => {
+                        bridge = b;
+                        stop = Some(e);
+                    }
                 }
             }
         }
         let ending = match stop {
             Some(e) => e,
-            None => self.supervise(&mut children)?,
+            None => self.supervise(&mut children, &specs, bridge.as_mut())?,
         };
         let signal = match ending {
             Ending::Interrupted(sig) => sig,
             _ => libc::SIGTERM,
         };
-        let killed = stop_all(&mut children, signal, &ending)?;
+        let mut killed = Vec::new();
+        if let Some(mut b) = bridge {
+            // The local processes are done: the bridge sends what they published last,
+            // writes bridge.json and ends.
+            if ending == Ending::Completed {
+                killed = stop_all(std::slice::from_mut(&mut b), libc::SIGTERM, &Ending::Failed(String::new()))?;
+            }
+            children.push(b);
+        }
+        killed.extend(stop_all(&mut children, signal, &ending)?);
         let lost = report_output(&mut children);
         // The run failed if any process did, even when the plant completed.
         let ending = match ending {
@@ -241,8 +369,19 @@ impl StackRun<'_> {
     ///
     /// Controller and monitor may exit 0 before the plant (they stop at its END_OF_RUN
     /// sample). From the first clean exit on, every process has [`FINISH_GRACE`] to end.
-    fn supervise(&self, children: &mut [ChildProc]) -> anyhow::Result<Ending> {
+    fn supervise(
+        &self,
+        children: &mut [ChildProc],
+        specs: &[&ProcessSpec],
+        mut bridge: Option<&mut ChildProc>,
+    ) -> anyhow::Result<Ending> {
         let mut first_exit: Option<Instant> = None;
+        let mut remote_gone: Option<Instant> = None;
+        let remote_marks: Vec<ServiceId> = self
+            .part
+            .iter()
+            .flat_map(|p| p.remote.iter().map(|r| ready_mark(*r)))
+            .collect();
         let n = children.len();
         let mut restarts = vec![0u32; n];
         let mut restart_at: Vec<Option<Instant>> = vec![None; n];
@@ -251,9 +390,36 @@ impl StackRun<'_> {
             if self.shutdown.is_raised() {
                 return Ok(Ending::Interrupted(self.shutdown.signal()));
             }
+            if let Some(b) = bridge.as_deref_mut()
+                && b.poll()?.is_some()
+            {
+                return Ok(Ending::Failed(format!(
+                    "the bridge ended with {}; see {}",
+                    b.describe(),
+                    b.log.display()
+                )));
+            }
+            // A process on another host that stays gone (its host's run ended or failed,
+            // or the link is down) for FINISH_GRACE ends the run here too.
+            if !remote_marks.is_empty() {
+                let gone = !missing_services(&self.names, &remote_marks)?.is_empty();
+                match (gone, remote_gone) {
+                    (true, None) => remote_gone = Some(Instant::now()),
+                    (false, Some(_)) => remote_gone = None,
+                    _ => {}
+                }
+                if remote_gone.is_some_and(|t| t.elapsed() > FINISH_GRACE) {
+                    return Ok(Ending::Failed(format!(
+                        "the processes on the other hosts ({}) were gone for {} s while {} still ran here",
+                        self.part.as_ref().map(|p| p.remote.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", ")).unwrap_or_default(),
+                        FINISH_GRACE.as_secs(),
+                        children.iter().map(|c| c.name.clone()).collect::<Vec<_>>().join(", ")
+                    )));
+                }
+            }
             let mut running = Vec::new();
             for (i, c) in children.iter_mut().enumerate() {
-                let spec = &self.launch.processes[i];
+                let spec = specs[i];
                 match c.poll()? {
                     None => running.push(c.name.clone()),
                     Some(status) if !status.success() => {
@@ -328,7 +494,7 @@ impl StackRun<'_> {
             }
             for i in 0..n {
                 if restart_at[i].is_some_and(|t| Instant::now() >= t) {
-                    let spec = &self.launch.processes[i];
+                    let spec = specs[i];
                     let program = spec.binary.resolve(&self.hil_dir);
                     let fresh = children[i].respawn(&program, &self.args_of(spec)?)?;
                     restarts[i] += 1;

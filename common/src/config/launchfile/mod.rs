@@ -58,8 +58,10 @@ use crate::config::error::ConfigError;
 use crate::rt::{CpuCheck, RtError, RtLayer, RtSettings, RtTable, resolve_layers};
 use crate::services::{ServiceId, validate_stack_name};
 
+mod hosts;
 mod schema;
 
+pub use hosts::{DEFAULT_PEER_TIMEOUT_S, HostSpec, TlsFiles, check_endpoint};
 use schema::LaunchToml;
 
 /// Default time a process may take to become ready, seconds.
@@ -69,7 +71,7 @@ pub const DEFAULT_READY_TIMEOUT_S: f64 = 10.0;
 pub use crate::time_mode::TimeMode;
 
 /// The three processes of a stack.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
     /// Records everything and writes the report.
@@ -177,6 +179,8 @@ pub struct ProcessSpec {
     pub role: Role,
     /// Its executable.
     pub binary: Binary,
+    /// The host it runs on (a stack split across hosts; `None` on one host).
+    pub host: Option<String>,
     /// Extra arguments after the standard ones.
     pub args: Vec<String>,
     /// Services that must exist before the next process starts.
@@ -193,6 +197,7 @@ impl ProcessSpec {
         Self {
             role,
             binary: Binary::BesideHil(role.default_binary().into()),
+            host: None,
             args: vec![],
             ready_services: role.default_ready_services(),
             restart: RestartPolicy::default_for(role),
@@ -212,8 +217,12 @@ pub struct LaunchFile {
     pub time: TimeMode,
     /// How long each process may take to become ready, seconds.
     pub ready_timeout_s: f64,
+    /// How long a host waits for the other hosts' bridges and processes, seconds.
+    pub peer_timeout_s: f64,
     /// Monitor, controller, plant, in start order.
     pub processes: Vec<ProcessSpec>,
+    /// The hosts of a stack split across machines (empty: one host), see `hosts.rs`.
+    pub hosts: Vec<HostSpec>,
     /// The `[rt]` table: real-time settings of plant and controller.
     pub rt: RtTable,
 }
@@ -289,10 +298,12 @@ impl LaunchFile {
             scenario: scenario.to_path_buf(),
             time: TimeMode::Realtime,
             ready_timeout_s: DEFAULT_READY_TIMEOUT_S,
+            peer_timeout_s: DEFAULT_PEER_TIMEOUT_S,
             processes: Role::ALL
                 .iter()
                 .map(|r| ProcessSpec::standard(*r))
                 .collect(),
+            hosts: vec![],
             rt: RtTable::default(),
         })
     }
@@ -302,6 +313,20 @@ impl LaunchFile {
     pub fn to_toml(&self, scenario: &str) -> String {
         toml::to_string(&LaunchToml::from_launch(self, scenario))
             .expect("a launch file of strings, numbers and booleans serializes")
+    }
+
+    /// The host `name` of a split stack.
+    pub fn host(&self, name: &str) -> Option<&HostSpec> {
+        self.hosts.iter().find(|h| h.name == name)
+    }
+
+    /// The roles that run on host `name` (all of them on a stack of one host).
+    pub fn roles_on(&self, name: Option<&str>) -> Vec<Role> {
+        self.processes
+            .iter()
+            .filter(|p| name.is_none() || p.host.as_deref() == name)
+            .map(|p| p.role)
+            .collect()
     }
 
     /// The spec of one process.
@@ -322,13 +347,15 @@ fn rt_config_error(origin: &str, e: &RtError) -> ConfigError {
 }
 
 /// Top-level keys only a launch file has.
-pub const LAUNCH_KEYS: [&str; 6] = [
+pub const LAUNCH_KEYS: [&str; 8] = [
     "stack",
     "scenario",
     "time",
     "process",
     "rt",
     "ready_timeout_s",
+    "peer_timeout_s",
+    "hosts",
 ];
 
 /// Whether TOML text is a launch file rather than a scenario: it has a top-level key only a

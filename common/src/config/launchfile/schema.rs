@@ -9,6 +9,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::hosts::{self, DEFAULT_PEER_TIMEOUT_S, HostToml};
 use super::{
     Binary, DEFAULT_READY_TIMEOUT_S, LaunchFile, ProcessSpec, RestartPolicy, Role, TimeMode,
 };
@@ -26,6 +27,10 @@ pub(super) struct LaunchToml {
     time: Option<TimeToml>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     ready_timeout_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    peer_timeout_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    hosts: Option<std::collections::BTreeMap<String, HostToml>>,
     #[serde(default)]
     process: Vec<ProcessToml>,
     #[serde(default, skip_serializing_if = "RtTable::is_empty")]
@@ -51,6 +56,8 @@ struct ProcessToml {
     name: String,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     binary: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    host: Option<String>,
     #[serde(default)]
     args: Vec<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -74,6 +81,9 @@ impl LaunchToml {
             scenario: scenario.into(),
             time: Some(TimeToml::from(launch.time)),
             ready_timeout_s: Some(launch.ready_timeout_s),
+            peer_timeout_s: (!launch.hosts.is_empty()).then_some(launch.peer_timeout_s),
+            hosts: (!launch.hosts.is_empty())
+                .then(|| launch.hosts.iter().map(|h| (h.name.clone(), h.to_toml())).collect()),
             process: launch
                 .processes
                 .iter()
@@ -106,11 +116,21 @@ impl LaunchToml {
                 "must name a scenario file",
             ));
         }
+        let hosts = hosts::hosts(self.hosts.as_ref(), origin, base_dir)?;
+        let placed: Vec<(usize, String, Option<String>)> = self
+            .process
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (i, p.name.clone(), p.host.clone()))
+            .collect();
+        hosts::check_placement(&hosts, &placed, origin)?;
         Ok(LaunchFile {
             scenario: base_dir.join(&self.scenario),
             time: time_mode(self.time.as_ref(), origin)?,
             ready_timeout_s: ready_timeout_s(self.ready_timeout_s, origin)?,
+            peer_timeout_s: peer_timeout_s(self.peer_timeout_s, origin)?,
             processes: processes(&self.process, origin, base_dir)?,
+            hosts,
             stack: self.stack,
             rt: self.rt,
         })
@@ -158,6 +178,21 @@ fn ready_timeout_s(given: Option<f64>, origin: &str) -> Result<f64, ConfigError>
             "ready_timeout_s",
             s.to_string(),
             "must be a positive number of seconds",
+        ))
+    }
+}
+
+/// `peer_timeout_s`: seconds in (0, 3600], [`DEFAULT_PEER_TIMEOUT_S`] when absent.
+fn peer_timeout_s(given: Option<f64>, origin: &str) -> Result<f64, ConfigError> {
+    let s = given.unwrap_or(DEFAULT_PEER_TIMEOUT_S);
+    if s.is_finite() && s > 0.0 && s <= 3600.0 {
+        Ok(s)
+    } else {
+        Err(ConfigError::invalid(
+            origin,
+            "peer_timeout_s",
+            s.to_string(),
+            "must be a number of seconds in (0, 3600]",
         ))
     }
 }
@@ -213,6 +248,7 @@ impl ProcessToml {
                 Binary::BesideHil(b) => b.clone(),
                 Binary::Path(path) => path.display().to_string(),
             }),
+            host: p.host.clone(),
             args: p.args.clone(),
             ready_services: Some(p.ready_services.iter().map(|s| s.relative_name()).collect()),
             restart: Some(
@@ -234,6 +270,7 @@ impl ProcessToml {
         Ok(ProcessSpec {
             role,
             binary: self.binary(role, at, base_dir)?,
+            host: self.host.clone(),
             args: self.args(at)?,
             ready_services: self.ready_services(role, at)?,
             restart: self.restart(role, at)?,

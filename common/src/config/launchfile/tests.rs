@@ -263,3 +263,68 @@ fn a_standard_argument_in_args_is_refused_naming_it() {
         "{e}"
     );
 }
+
+const TWO_HOSTS: &str = r#"
+stack = "rig"
+scenario = "fig4.toml"
+peer_timeout_s = 12
+[hosts.sim-pc]
+listen = ["tcp/198.18.0.1:7447"]
+[hosts.target]
+listen = ["tls/198.18.0.2:7447"]
+tls = { root_ca = "ca.pem", cert = "target.pem", key = "target.key" }
+[[process]]
+name = "plant"
+host = "sim-pc"
+[[process]]
+name = "monitor"
+host = "sim-pc"
+[[process]]
+name = "controller"
+host = "target"
+"#;
+
+#[test]
+fn a_stack_split_across_hosts_places_each_process() {
+    let l = parse(TWO_HOSTS).unwrap();
+    let hosts: Vec<&str> = l.hosts.iter().map(|h| h.name.as_str()).collect();
+    assert_eq!(hosts, ["sim-pc", "target"]);
+    assert_eq!(l.peer_timeout_s, 12.0);
+    assert_eq!(l.roles_on(Some("sim-pc")), vec![Role::Monitor, Role::Plant]);
+    assert_eq!(l.roles_on(Some("target")), vec![Role::Controller]);
+    let tls = l.host("target").unwrap().tls.clone().unwrap();
+    assert_eq!(tls.root_ca, PathBuf::from("/base/ca.pem"));
+    assert_eq!(tls.key, Some(PathBuf::from("/base/target.key")));
+    // Written back and read again: the same launch.
+    let again = parse(&l.to_toml("fig4.toml")).unwrap();
+    assert_eq!(again.hosts, l.hosts);
+    assert_eq!(again.roles_on(Some("target")), vec![Role::Controller]);
+    assert!(looks_like_launch_file("stack = \"a\"\n[hosts.x]\nlisten = []\n"));
+}
+
+#[test]
+fn a_bad_placement_names_the_field_and_the_hosts() {
+    let cases = [
+        (TWO_HOSTS.replace("host = \"target\"", "host = \"laptop\""), "process[2].host", "laptop"),
+        (TWO_HOSTS.replace("host = \"target\"", ""), "process[2].host", "sim-pc, target"),
+        (TWO_HOSTS.replace("host = \"target\"", "host = \"sim-pc\""), "hosts", "nothing to bridge"),
+        (TWO_HOSTS.replace("tcp/198.18.0.1:7447", "tcp/198.18.0.1"), "hosts.sim-pc.listen[0]", "HOST:PORT"),
+        (TWO_HOSTS.replace("tcp/198.18.0.1:7447", "http/198.18.0.1:80"), "hosts.sim-pc.listen[0]", "tcp/HOST:PORT"),
+        (TWO_HOSTS.replace("listen = [\"tcp/198.18.0.1:7447\"]", "listen = []"), "hosts.sim-pc.listen", "at least one"),
+        (TWO_HOSTS.replace(", cert = \"target.pem\", key = \"target.key\"", ""), "hosts.target.tls", "needs tls"),
+        (TWO_HOSTS.replace("peer_timeout_s = 12", "peer_timeout_s = 0"), "peer_timeout_s", "(0, 3600]"),
+        (
+            TWO_HOSTS.replace("[[process]]\nname = \"monitor\"\nhost = \"sim-pc\"\n", ""),
+            "process",
+            "no monitor",
+        ),
+    ];
+    for (text, field, says) in cases {
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(e.contains(field) && e.contains(says), "{field}: {e}");
+    }
+    let e = parse("stack = \"a\"\nscenario = \"f.toml\"\n[[process]]\nname = \"plant\"\nhost = \"x\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("process[0].host") && e.contains("[hosts]"), "{e}");
+}
