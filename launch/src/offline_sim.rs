@@ -29,10 +29,23 @@ pub enum SimError {
          with `hil run`, or simulate a copy of the scenario with kind = \"cstr\""
     )]
     HardwarePlant,
+    /// More samples than the simulator keeps rows for.
+    #[error(
+        "field `samples` = {samples}: at most {MAX_SIM_SAMPLES} for the offline simulator \
+         (MAX_SIM_SAMPLES: it keeps every row in memory, 40 B each); run longer experiments live \
+         with `hil run`, whose monitor streams them to disk"
+    )]
+    TooManySamples {
+        /// The scenario's `samples`.
+        samples: u64,
+    },
     /// The scenario's law cannot be designed.
     #[error(transparent)]
     Design(#[from] DesignError),
 }
+
+/// Most samples an offline run simulates (`samples`): 10 million rows, 400 MB.
+pub const MAX_SIM_SAMPLES: u64 = 10_000_000;
 
 /// The outcome of one offline run.
 #[derive(Debug, Clone)]
@@ -75,6 +88,11 @@ impl SimResult {
 pub fn simulate(sc: &Scenario) -> Result<SimResult, SimError> {
     if !sc.plant.kind.is_emulated() {
         return Err(SimError::HardwarePlant);
+    }
+    if sc.samples > MAX_SIM_SAMPLES {
+        return Err(SimError::TooManySamples {
+            samples: sc.samples,
+        });
     }
     let mut controller = Controller::from_scenario(sc)?;
     let mut plant = Emulator::from_scenario(sc);

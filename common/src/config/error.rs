@@ -23,6 +23,18 @@ pub enum ConfigError {
         /// Parser message (names the key and the line).
         reason: String,
     },
+    /// The file is larger than its limit (see [`crate::config::read`]).
+    #[error("{file}: {size} bytes: at most {limit} bytes ({what})")]
+    TooLarge {
+        /// Path of the file.
+        file: String,
+        /// Its size, bytes.
+        size: u64,
+        /// The limit, bytes.
+        limit: u64,
+        /// The limit's constant.
+        what: &'static str,
+    },
     /// A field holds a value that is out of its range.
     #[error("{file}: field `{field}` = {value}: {reason}")]
     Invalid {

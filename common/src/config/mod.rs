@@ -3,7 +3,8 @@
 //! - [`scenario`]: scenario files (model, law, tuning, plant, reference, events);
 //! - [`launchfile`]: launch files of `hil run` (stack, time mode, processes, real-time);
 //! - [`modbus_map`]: the register map of a Modbus TCP plant;
-//! - [`error`]: the errors of all three, naming file, field and value.
+//! - [`error`]: the errors of all three, naming file, field and value;
+//! - [`read`]: reading them (and `trajectory.csv`) within a size limit.
 //!
 //! The crate root re-exports the four modules, so that their paths stay
 //! `hil_common::scenario`, `hil_common::launchfile`, `hil_common::modbus_map` and
@@ -12,4 +13,5 @@
 pub mod error;
 pub mod launchfile;
 pub mod modbus_map;
+pub mod read;
 pub mod scenario;

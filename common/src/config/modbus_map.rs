@@ -432,7 +432,7 @@ impl SignalSpec {
     /// words, registers within the address space, a finite non-zero scale (engineering
     /// units per raw unit), a finite offset (engineering units), and a word order only
     /// where there are two words.
-    fn validate(&self, origin: &str, at: &str) -> Result<(), ConfigError> {
+    pub fn validate(&self, origin: &str, at: &str) -> Result<(), ConfigError> {
         let table = Table { origin, at };
         if matches!(self.kind, RegisterKind::Coil | RegisterKind::DiscreteInput) {
             return table.invalid(

@@ -1,11 +1,11 @@
 //! `hil design`: design a law on a model and print R, S, T with the section-4 analysis.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use hil_common::scenario::{ControllerSpec, LawKind, ModelSpec, PAPER_TS};
 use hil_controller::analysis::{Analysis, analyze};
 use hil_controller::design::design;
 use hil_controller::{Carma, RstLaw};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -54,43 +54,11 @@ pub(crate) fn parse_law(s: &str) -> Result<LawKind, String> {
     s.parse()
 }
 
-#[derive(Deserialize)]
-#[serde(untagged)]
-enum ModelFile {
-    Wrapped { model: ModelSpec },
-    Bare(ModelSpec),
-}
-
 /// Load a model file (bare or `[model]` table) or a scenario's model; errors name the file.
 pub fn load_model(path: &std::path::Path) -> Result<ModelSpec> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read", path.display()))?;
-    let table: toml::Table =
-        toml::from_str(&text).with_context(|| format!("{}: not valid TOML", path.display()))?;
-    if table.contains_key("controller") {
-        // A scenario: validated as one, its design model (the paper's by default).
-        let sc = hil_common::Scenario::from_toml_str(&text, &path.display().to_string())?;
-        return Ok(sc.model);
-    }
-    let file: ModelFile = if table.contains_key("model") {
-        let m = table["model"].clone();
-        ModelFile::Wrapped {
-            model: m
-                .try_into()
-                .with_context(|| format!("{}: [model]", path.display()))?,
-        }
-    } else {
-        ModelFile::Bare(
-            toml::Value::Table(table)
-                .try_into()
-                .with_context(|| format!("{}: expected a, b, c, d, incremental", path.display()))?,
-        )
-    };
-    let spec = match file {
-        ModelFile::Wrapped { model } | ModelFile::Bare(model) => model,
-    };
-    spec.validate(&path.display().to_string())?;
-    Ok(spec)
+    let origin = path.display().to_string();
+    let text = hil_common::config::read::read_config(path, &origin)?;
+    Ok(ModelSpec::from_model_file_str(&text, &origin)?)
 }
 
 /// The JSON object `hil design --json` prints.

@@ -93,7 +93,12 @@ pub const DEFAULT_STACK: &str = "identify";
 pub fn load_records(path: &Path) -> Result<Records> {
     let name = path.display().to_string();
     if path.extension().is_some_and(|e| e == "csv") {
-        let text = std::fs::read_to_string(path).with_context(|| format!("{name}: cannot read"))?;
+        let text = hil_common::config::read::read_text(
+            path,
+            &name,
+            hil_common::config::read::MAX_TRAJECTORY_FILE_BYTES,
+            "MAX_TRAJECTORY_FILE_BYTES",
+        )?;
         let rows = read_csv(&text).map_err(|e| anyhow::anyhow!("{name}: {e}"))?;
         return Ok(Records::from_rows(&rows));
     }
@@ -227,8 +232,7 @@ pub fn main(a: Args) -> Result<ExitCode> {
     };
     let is_toml = a.input.extension().is_some_and(|e| e == "toml");
     let launch = if is_toml {
-        let text = std::fs::read_to_string(&a.input)
-            .with_context(|| format!("{}: cannot read", a.input.display()))?;
+        let text = hil_common::config::read::read_config(&a.input, &a.input.display().to_string())?;
         hil_common::launchfile::looks_like_launch_file(&text)
             .then(|| hil_common::launchfile::LaunchFile::from_file(&a.input))
             .transpose()?

@@ -61,7 +61,7 @@ fn parse_device(url: &str) -> anyhow::Result<(String, u16)> {
 /// The map in `path`: a scenario's `[plant.modbus]` or a map file of its own.
 fn load_map(path: &std::path::Path) -> anyhow::Result<ModbusSpec> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("{origin}: cannot read"))?;
+    let text = hil_common::config::read::read_config(path, &origin)?;
     let value: toml::Table =
         toml::from_str(&text).with_context(|| format!("{origin}: not a TOML file"))?;
     if value.contains_key("plant") || value.contains_key("controller") {

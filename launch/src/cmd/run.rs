@@ -70,8 +70,7 @@ pub struct Args {
 /// The launch described by the file and the flags.
 fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
     let origin = args.file.display().to_string();
-    let text =
-        std::fs::read_to_string(&args.file).with_context(|| format!("{origin}: cannot read"))?;
+    let text = hil_common::config::read::read_config(&args.file, &origin)?;
     let is_launch = looks_like_launch_file(&text);
     let mut launch = if is_launch {
         let base = args.file.parent().unwrap_or_else(|| Path::new("."));

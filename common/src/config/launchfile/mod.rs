@@ -222,7 +222,7 @@ impl LaunchFile {
     /// Read, parse and validate a launch file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(&origin, &e))?;
+        let text = crate::config::read::read_config(path, &origin)?;
         let base = path.parent().unwrap_or_else(|| Path::new("."));
         Self::from_toml_str(&text, &origin, base)
     }

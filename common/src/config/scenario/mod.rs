@@ -32,7 +32,7 @@ pub use model::ModelSpec;
 pub use monitor::{
     DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec, metrics_addr_problem,
 };
-pub use plant::{CstrParams, OverrunPolicy, PlantKind, PlantSpec, WatchdogSpec};
+pub use plant::{CstrParams, MAX_SUBSTEPS, OverrunPolicy, PlantKind, PlantSpec, WatchdogSpec};
 pub use reference::{ReferenceSchedule, ReferenceSpec, Step, sample_time, tick_of};
 
 /// Sampling period of the paper's CSTR design model, seconds (section 5).
@@ -98,7 +98,7 @@ impl Scenario {
     /// Read, parse and validate a scenario file.
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::io(&origin, &e))?;
+        let text = crate::config::read::read_config(path, &origin)?;
         Self::from_toml_str(&text, &origin)
     }
 

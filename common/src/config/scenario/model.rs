@@ -45,3 +45,34 @@ impl Default for ModelSpec {
         }
     }
 }
+
+/// `[model]` with the rest of the file ignored (an identification run's `model.toml`
+/// carries its fit statistics beside the table).
+#[derive(Deserialize)]
+struct Wrapped {
+    model: ModelSpec,
+}
+
+impl ModelSpec {
+    /// Parse and validate a model file (`hil design --model FILE`): the keys `a`, `b`, `c`,
+    /// `d`, `incremental` at top level, or in a `[model]` table, or a scenario (a file with a
+    /// `[controller]` table, validated as one: its `[model]`, the paper's when it has none).
+    /// `origin` names the file in errors.
+    pub fn from_model_file_str(
+        text: &str,
+        origin: &str,
+    ) -> Result<Self, crate::config::error::ConfigError> {
+        use crate::config::error::from_toml;
+        let table: toml::Table = from_toml(text, origin)?;
+        if table.contains_key("controller") {
+            return Ok(super::Scenario::from_toml_str(text, origin)?.model);
+        }
+        let spec = if table.contains_key("model") {
+            from_toml::<Wrapped>(text, origin)?.model
+        } else {
+            from_toml::<ModelSpec>(text, origin)?
+        };
+        spec.validate(origin)?;
+        Ok(spec)
+    }
+}

@@ -102,6 +102,11 @@ impl PlantSpec {
     }
 }
 
+/// Most RK4 sub-steps per sampling period (`plant.substeps`; the default is 10): every tick
+/// integrates all of them, so the limit bounds the plant's work per tick (the 4·10⁹ a u32
+/// holds would take minutes per tick at tens of ns per sub-step).
+pub const MAX_SUBSTEPS: u32 = 1_000;
+
 fn default_substeps() -> u32 {
     10
 }

@@ -269,6 +269,17 @@ impl PlantSpec {
         if self.substeps == 0 {
             return invalid(origin, "plant.substeps", 0, "must be >= 1");
         }
+        if self.substeps > super::MAX_SUBSTEPS {
+            return invalid(
+                origin,
+                "plant.substeps",
+                self.substeps,
+                &format!(
+                    "at most {} (MAX_SUBSTEPS: each tick integrates every sub-step)",
+                    super::MAX_SUBSTEPS
+                ),
+            );
+        }
         Ok(())
     }
 

@@ -1,0 +1,51 @@
+//! The run records a user can hand back to the tools: `trajectory.csv` (`hil identify`)
+//! and `samples.bin` (`hil replay`, the chaos soak's recovery times).
+
+use hil_common::trajectory::{TrajectoryRow, read_csv, write_csv};
+use hil_monitor::{Record, RecordReader, RecordWriter};
+
+/// `trajectory.csv`: parse; an accepted file written back and read again gives the same
+/// rows, bit for bit.
+pub fn trajectory(data: &[u8]) {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let Ok(rows) = read_csv(text) else {
+        return;
+    };
+    let mut out = Vec::new();
+    write_csv(&mut out, &rows).expect("writing to memory");
+    let again = read_csv(std::str::from_utf8(&out).expect("the writer writes UTF-8"))
+        .unwrap_or_else(|e| panic!("the written trajectory is refused: {e}"));
+    let bits = |r: &[TrajectoryRow]| -> Vec<[u64; 5]> {
+        r.iter()
+            .map(|r| [r.t, r.y_r, r.y, r.u, r.du].map(f64::to_bits))
+            .collect()
+    };
+    assert_eq!(bits(&rows), bits(&again), "the round trip changed rows");
+}
+
+/// `samples.bin`: read every record up to the first error (never a panic, never an
+/// allocation beyond the record-length limit); the records read, written and read again
+/// are the same records, and writing them twice gives the same bytes.
+pub fn samples_bin(data: &[u8]) {
+    let Ok(reader) = RecordReader::new(data) else {
+        return;
+    };
+    let records: Vec<Record> = reader.map_while(Result::ok).collect();
+    let first = write(&records);
+    let again: Vec<Record> = RecordReader::new(&first[..])
+        .expect("the writer writes the magic")
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("the written records are refused: {e}"));
+    assert_eq!(again.len(), records.len(), "records lost in the round trip");
+    assert_eq!(write(&again), first, "the round trip changed a record");
+}
+
+fn write(records: &[Record]) -> Vec<u8> {
+    let mut w = RecordWriter::new(Vec::new()).expect("writing to memory");
+    for r in records {
+        w.write(r).expect("writing to memory");
+    }
+    w.into_inner().expect("writing to memory")
+}
