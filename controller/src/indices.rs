@@ -97,6 +97,9 @@ pub struct IndexAccumulator {
     window: VecDeque<TrajectoryRow>,
 }
 
+/// Rows of the φ window allocated up front; more are allocated as they come.
+const WINDOW_PREALLOC: usize = 4096;
+
 impl IndexAccumulator {
     /// An empty accumulator for φ with `phi` (Ny is raised to d if below it).
     pub fn new(phi: PhiParams) -> Self {
@@ -114,7 +117,9 @@ impl IndexAccumulator {
             u: Welford::default(),
             y: Welford::default(),
             phi: Welford::default(),
-            window: VecDeque::with_capacity(ny + 1),
+            // Grown as rows come (a scenario's Ny is bounded when it is read, but a
+            // PhiParams can be built by hand).
+            window: VecDeque::with_capacity(ny.saturating_add(1).min(WINDOW_PREALLOC)),
         }
     }
 

@@ -20,38 +20,17 @@
 //! The times below are wall clock of the release `hil design` (design and analysis) on the
 //! 2-core development machine while a release build ran beside it, the memory its peak
 //! resident set; "order-20 models" are A of order 20, B of 21 coefficients, d = 1 or 100.
+//!
+//! The constants of the scenario's sizes are defined in `hil_common::scenario::limits`, so
+//! that every process refuses a scenario past them when it reads it (the monitor sizes its
+//! index window from Ny and d without designing); they are re-exported here.
 
 use crate::DesignError;
 use crate::model::Carma;
 
-/// Largest output horizon Ny of UHPC, samples (`controller.ny`, `--ny`).
-///
-/// `hil design --law uhpc --ny 1000000 --lambda 1` takes 0.1 to 0.2 s and 52 MB on the
-/// paper's model, 0.4 to 1.4 s and 52 MB on order-20 models ([`MAX_MODEL_ORDER`], d up to
-/// [`MAX_DELAY`]).
-pub const MAX_NY: usize = 1_000_000;
-
-/// Largest output horizon Ny of GPC, samples (`controller.ny`, `--ny`).
-///
-/// The analysis evaluates the Ny preview gains on every frequency of its grid:
-/// `hil design --law gpc --ny 20000 --nu 50 --lambda 1` takes 0.6 to 0.9 s and 24 MB on the
-/// paper's model, 1.3 to 1.5 s and 45 MB on an order-20 model with d = 100.
-pub const MAX_GPC_NY: usize = 20_000;
-
-/// Largest Ny·Nu of GPC, entries of the step-response matrix G (`controller.nu`, `--nu`;
-/// Nu defaults to Ny). G and its transpose take 16 MB at the limit, GᵀG at most
-/// 8 MB (Nu <= 1000 since Nu <= Ny); `hil design --law gpc --ny 1000 --lambda 1`
-/// (Nu = Ny = 1000, O(Ny·Nu²) = 10^9) takes 0.4 s and 31 MB.
-pub const MAX_GPC_NY_NU: usize = 1_000_000;
-
-/// Largest order of each model polynomial (`model.a`, `model.b`, `model.c`: coefficients
-/// after the leading one; B's b_0 … b_nb count nb + 1), so at most `MAX_MODEL_ORDER + 1`
-/// coefficients each.
-pub const MAX_MODEL_ORDER: usize = 20;
-
-/// Largest model delay d, samples (`model.d`; identification `--d`). GMV/MV have Ny = d,
-/// and the degree of the closed loop, whose roots the analysis computes, grows with d.
-pub const MAX_DELAY: usize = 100;
+pub use hil_common::scenario::limits::{
+    MAX_DELAY, MAX_GPC_NY, MAX_GPC_NY_NU, MAX_MODEL_ORDER, MAX_NY,
+};
 
 /// Largest identification order of each polynomial (`--na`, `--nb`, `--nc`).
 pub const MAX_IDENT_ORDER: usize = MAX_MODEL_ORDER;

@@ -29,9 +29,11 @@ impl Carma {
     /// [`crate::limits`], C stable (the MVP of eq 11 divides by C, so a C with a root on or
     /// outside the unit circle is refused).
     pub fn from_spec(spec: &ModelSpec) -> Result<Self, DesignError> {
+        // The sizes first, as `DesignError::TooLarge` (the spec's own validation refuses
+        // them too, as a configuration error).
+        crate::limits::check_model(spec.a.len(), spec.b.len(), spec.c.len(), spec.d)?;
         spec.validate("model")
             .map_err(|e| DesignError::new(e.to_string()))?;
-        crate::limits::check_model(spec.a.len(), spec.b.len(), spec.c.len(), spec.d)?;
         let c = Poly::new(spec.c.clone());
         let rho = c.spectral_radius();
         if rho >= 1.0 {

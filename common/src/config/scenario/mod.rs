@@ -20,6 +20,7 @@ use crate::config::error::ConfigError;
 
 mod controller;
 mod events;
+pub mod limits;
 mod model;
 mod monitor;
 mod plant;
@@ -117,6 +118,67 @@ impl Scenario {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sizes_past_their_limits_are_refused_when_the_scenario_is_read() {
+        let sc = |extra: &str| {
+            Scenario::from_toml_str(
+                &format!("[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n{extra}"),
+                "s.toml",
+            )
+        };
+        let msg = |extra: &str| sc(extra).unwrap_err().to_string();
+        // The monitor sized its index window from Ny: i64::MAX was a capacity overflow.
+        assert!(sc("").is_ok());
+        let big = |ny: &str| {
+            Scenario::from_toml_str(
+                &format!("[controller]\nlaw = \"uhpc\"\nny = {ny}\nlambda = 10\n"),
+                "s.toml",
+            )
+            .unwrap_err()
+            .to_string()
+        };
+        let e = big("9223372036854775807");
+        assert!(
+            e.contains("field `controller.ny` = 9223372036854775807: at most 1000000 (MAX_NY"),
+            "{e}"
+        );
+        assert!(
+            Scenario::from_toml_str(
+                "[controller]\nlaw = \"uhpc\"\nny = 1000000\nlambda = 10\n",
+                "s.toml"
+            )
+            .is_ok()
+        );
+        let e = Scenario::from_toml_str(
+            "[controller]\nlaw = \"gpc\"\nny = 2000\nlambda = 1\n",
+            "s.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("field `controller.nu` = 2000: at most 500")
+                && e.contains("Nu defaults to Ny"),
+            "{e}"
+        );
+        let e = msg("[model]\na = [1.0]\nb = [1.0]\nd = 101\n");
+        assert!(
+            e.contains("field `model.d` = 101: at most 100 (MAX_DELAY"),
+            "{e}"
+        );
+        let a = vec!["0.0"; 21].join(", ");
+        let e = msg(&format!("[model]\na = [1.0, {a}]\nb = [1.0]\n"));
+        assert!(
+            e.contains("field `model.a` = order 21 (22 coefficients): at most order 20"),
+            "{e}"
+        );
+        let e = msg("[plant]\nkind = \"cstr-rk4\"\nsubsteps = 1001\n");
+        assert!(
+            e.contains("field `plant.substeps` = 1001: at most 1000 (MAX_SUBSTEPS"),
+            "{e}"
+        );
+        assert!(sc("[plant]\nkind = \"cstr-rk4\"\nsubsteps = 1000\n").is_ok());
+    }
 
     #[test]
     fn the_metrics_address_is_loopback_unless_allowed() {

@@ -6,6 +6,8 @@
 
 use std::fmt::Display;
 
+use super::LawKind;
+use super::limits::{MAX_DELAY, MAX_GPC_NY, MAX_GPC_NY_NU, MAX_MODEL_ORDER, MAX_NY};
 use super::{
     ControllerSpec, CstrParams, Event, ExcitationSpec, Limits, ModelSpec, PlantKind, PlantSpec,
     ReferenceSpec, Scenario, WatchdogSpec,
@@ -68,8 +70,10 @@ impl Scenario {
 }
 
 impl ModelSpec {
-    /// Check monic A and C, non-empty B, d >= 1, finite coefficients.
+    /// Check monic A and C, non-empty B, d >= 1, finite coefficients, the orders and the
+    /// delay within [`MAX_MODEL_ORDER`] and [`MAX_DELAY`].
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        self.validate_sizes(origin)?;
         for (name, p) in [
             ("model.a", &self.a),
             ("model.b", &self.b),
@@ -105,12 +109,47 @@ impl ModelSpec {
         }
         Ok(())
     }
+
+    /// Orders at most [`MAX_MODEL_ORDER`], the delay at most [`MAX_DELAY`] (the messages of
+    /// `hil_controller::limits`).
+    fn validate_sizes(&self, origin: &str) -> Result<(), ConfigError> {
+        for (name, p) in [
+            ("model.a", &self.a),
+            ("model.b", &self.b),
+            ("model.c", &self.c),
+        ] {
+            let order = p.len().saturating_sub(1);
+            if order > MAX_MODEL_ORDER {
+                return invalid(
+                    origin,
+                    name,
+                    format!("order {order} ({} coefficients)", p.len()),
+                    &format!(
+                        "at most order {MAX_MODEL_ORDER} (MAX_MODEL_ORDER: the design is O(Ny·order²) and the analysis finds the roots of polynomials of about that degree)"
+                    ),
+                );
+            }
+        }
+        if self.d > MAX_DELAY {
+            return invalid(
+                origin,
+                "model.d",
+                self.d,
+                &format!(
+                    "at most {MAX_DELAY} (MAX_DELAY: GMV's horizon is the delay and the closed loop's degree grows with it)"
+                ),
+            );
+        }
+        Ok(())
+    }
 }
 
 impl ControllerSpec {
-    /// Check λ >= 0, d <= Ny (`delay` d of the design model, samples), 1 <= Nu <= Ny, finite
-    /// PID gains, a positive filter time constant (seconds), then the limits.
+    /// Check λ >= 0, d <= Ny (`delay` d of the design model, samples), 1 <= Nu <= Ny, the
+    /// horizons within [`MAX_NY`] (GPC: [`MAX_GPC_NY`], Ny·Nu within [`MAX_GPC_NY_NU`]),
+    /// finite PID gains, a positive filter time constant (seconds), then the limits.
     pub fn validate(&self, origin: &str, delay: usize) -> Result<(), ConfigError> {
+        self.validate_horizons(origin)?;
         if !(self.lambda.is_finite() && self.lambda >= 0.0) {
             return invalid(
                 origin,
@@ -157,6 +196,55 @@ impl ControllerSpec {
             return invalid(origin, "controller.tf", tf, "must be > 0 seconds");
         }
         self.limits.validate(origin)
+    }
+
+    /// Ny at most [`MAX_NY`] (whatever the law: the monitor sizes its index window from
+    /// it); GPC's Ny at most [`MAX_GPC_NY`] and Ny·Nu (Nu defaults to Ny) at most
+    /// [`MAX_GPC_NY_NU`]. The messages are those of `hil_controller::limits`.
+    fn validate_horizons(&self, origin: &str) -> Result<(), ConfigError> {
+        let Some(ny) = self.ny else {
+            return Ok(());
+        };
+        let gpc = self.law == LawKind::Gpc;
+        let (limit, name, why) = if gpc {
+            (
+                MAX_GPC_NY,
+                "MAX_GPC_NY",
+                "GPC's preview gains have Ny coefficients, evaluated at every frequency of the analysis",
+            )
+        } else {
+            (
+                MAX_NY,
+                "MAX_NY",
+                "the design takes O(Ny) time and memory; R's tail beyond the model's orders is zero for every Ny, so the law hardly changes at such horizons",
+            )
+        };
+        if ny > limit {
+            return invalid(
+                origin,
+                "controller.ny",
+                ny,
+                &format!("at most {limit} ({name}: {why})"),
+            );
+        }
+        let nu = self.nu.unwrap_or(ny);
+        let max_nu = MAX_GPC_NY_NU / ny.max(1);
+        if gpc && nu > max_nu {
+            return invalid(
+                origin,
+                "controller.nu",
+                nu,
+                &format!(
+                    "at most {max_nu} (MAX_GPC_NY_NU: GPC's matrix G is Ny×Nu and Ny·Nu must be <= {MAX_GPC_NY_NU}, so Nu <= {max_nu} for Ny = {ny}{})",
+                    if self.nu.is_none() {
+                        "; Nu defaults to Ny: give a smaller Nu"
+                    } else {
+                        ""
+                    }
+                ),
+            );
+        }
+        Ok(())
     }
 }
 
