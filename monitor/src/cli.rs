@@ -28,6 +28,12 @@ pub struct Args {
     /// `metrics_remote = true`.
     #[arg(long, value_name = "ADDR")]
     pub metrics: Option<String>,
+    /// Continue the run directory's `samples.bin` instead of starting it anew: a monitor
+    /// restarted after it died (`hil run` passes it). The record must be of this stack and
+    /// scenario (`samples.json`); a partial last record is cut off, and the report covers
+    /// the whole run.
+    #[arg(long)]
+    pub resume: bool,
     /// The monitor's own real-time settings (normal priority by default).
     #[command(flatten)]
     pub rt: hil_common::rt::RtArgs,
@@ -83,6 +89,7 @@ mod tests {
         let s = a.rt.settings().unwrap();
         assert_eq!(s.to_args(), ["--rt", "rr:5", "--cpus", "0"]);
         assert!(parse(&[]).unwrap().rt.settings().unwrap().is_default());
+        assert!(parse(&["--resume"]).unwrap().resume && !parse(&[]).unwrap().resume);
         assert!(parse(&["--rt", "fifo:0"]).is_err());
     }
 }

@@ -45,6 +45,9 @@ pub enum MonitorError {
     /// The metrics endpoint cannot be served (bad address, port in use).
     #[error("metrics: {0}")]
     Metrics(String),
+    /// `--resume` found another run's record, or a corrupt one (see [`crate::resume`]).
+    #[error("--resume: {0}")]
+    Resume(#[from] crate::resume::ResumeError),
     /// A real-time setting was refused, or could not be obtained with `--rt-required`.
     #[error("real-time settings: {0}")]
     Rt(#[from] hil_common::rt::RtError),

@@ -10,6 +10,7 @@
 //! - [`report`]: `report.json` / `report.md`;
 //! - [`plot`]: `trajectory.svg` and `latency.svg` (also for the offline simulator);
 //! - [`session`]: a run directory with all of the above;
+//! - [`resume`]: a restarted monitor continuing its run's `samples.bin`;
 //! - [`output`]: failed writes as data (path, OS error, how much was lost) and the room
 //!   kept for the report;
 //! - [`say`]: stdout/stderr lines that never panic;
@@ -33,6 +34,7 @@ pub mod record;
 pub mod recorder;
 pub mod replay;
 pub mod report;
+pub mod resume;
 pub mod say;
 pub use hil_common::seq;
 pub mod session;

@@ -94,6 +94,17 @@ impl RecordWriter<BufWriter<File>> {
     pub fn create(path: &Path) -> Result<Self, RecordError> {
         Self::new(BufWriter::new(File::create(path)?))
     }
+
+    /// Continue the record at `path` after its first `len` bytes (the magic and whole
+    /// records, as [`RecordReader::offset`] counted them): whatever follows, a record cut by
+    /// a killed writer, is cut off; new records go after it.
+    pub fn append(path: &Path, len: u64) -> Result<Self, RecordError> {
+        let f = std::fs::OpenOptions::new().write(true).open(path)?;
+        f.set_len(len)?;
+        let mut w = BufWriter::new(f);
+        io::Seek::seek(&mut w, io::SeekFrom::End(0))?;
+        Ok(Self { w, records: 0 })
+    }
 }
 
 impl<W: Write> RecordWriter<W> {
@@ -168,6 +179,12 @@ impl<R: Read> RecordReader<R> {
             offset: MAGIC.len() as u64,
             done: false,
         })
+    }
+
+    /// Bytes read so far as the magic and whole records: where the next record starts (or
+    /// where a partial or corrupt one did).
+    pub fn offset(&self) -> u64 {
+        self.offset
     }
 
     fn next_record(&mut self) -> Result<Option<Record>, RecordError> {
@@ -344,6 +361,34 @@ mod tests {
             other => panic!("expected a truncation, got {other:?}"),
         }
         assert!(it.next().is_none());
+    }
+
+    #[test]
+    fn a_record_continues_after_its_last_whole_record() {
+        let dir = std::env::temp_dir().join(format!("hil-monitor-app-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("samples.bin");
+        let recs = some_records();
+        let bytes = encode(&recs[..2]);
+        // A third record cut after 3 of its bytes, as a SIGKILL mid-write leaves it.
+        let third = encode(&recs[2..3]);
+        let mut cut = bytes.clone();
+        cut.extend_from_slice(&third[MAGIC.len()..MAGIC.len() + 3]);
+        std::fs::write(&path, &cut).unwrap();
+        let mut it = RecordReader::open(&path).unwrap();
+        assert!(it.next().unwrap().is_ok() && it.next().unwrap().is_ok());
+        let whole = it.offset();
+        assert_eq!(whole, bytes.len() as u64);
+        assert!(matches!(
+            it.next(),
+            Some(Err(RecordError::Truncated { offset })) if offset == whole
+        ));
+        let mut w = RecordWriter::append(&path, whole).unwrap();
+        w.write(&recs[2]).unwrap();
+        w.write(&recs[3]).unwrap();
+        w.flush().unwrap();
+        assert_eq!(read_file(&path).unwrap(), recs);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

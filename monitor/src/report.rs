@@ -223,6 +223,12 @@ pub struct Report {
     /// directory): the file, the OS error, how much was written. Empty when all went well.
     #[serde(default)]
     pub output_errors: Vec<OutputFailure>,
+    /// Restarts of the monitor that continued this run's `samples.bin` (a monitor killed
+    /// and started again with `--resume`): every count, histogram and index above is
+    /// rebuilt from the whole record; what the plant published while no monitor ran is in
+    /// `lost_ranges`. Absent when the monitor ran once.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub resumes: Vec<crate::resume::Resume>,
 }
 
 /// A live setpoint change (`report.json` `setpoints[]`).
@@ -430,6 +436,7 @@ impl Report {
                 .collect(),
             setpoints: SetpointChange::pair(rec.setpoints(), rec.setpoints_applied(), meta.ts_s),
             output_errors: Vec::new(),
+            resumes: Vec::new(),
         }
     }
 
@@ -489,6 +496,7 @@ impl Report {
         self.md_rt(&mut m);
         self.md_setpoints(&mut m);
         self.md_output_errors(&mut m);
+        self.md_resumes(&mut m);
         self.md_plots(&mut m);
         m
     }
@@ -800,6 +808,30 @@ impl Report {
                 f.error.replace('|', "\\|"),
                 f.items_before,
                 f.items_not_written
+            );
+        }
+    }
+
+    /// `## Monitor restarts`: each restart that continued the record, if any.
+    fn md_resumes(&self, m: &mut String) {
+        if self.resumes.is_empty() {
+            return;
+        }
+        let _ = writeln!(
+            m,
+            "\n## Monitor restarts\n\nThe monitor was restarted on this run's samples.bin; the figures above are rebuilt from the whole record, and what was published while no monitor ran is counted as lost.\n\n\
+             | restart | at (CLOCK_MONOTONIC ns) | records kept | partial record cut at byte | bytes cut | history samples dropped |\n|---:|---:|---:|---:|---:|---:|"
+        );
+        for (i, r) in self.resumes.iter().enumerate() {
+            let _ = writeln!(
+                m,
+                "| {} | {} | {} | {} | {} | {} |",
+                i + 1,
+                r.t_ns,
+                r.records,
+                r.truncated_at.map_or("-".into(), |o| o.to_string()),
+                r.truncated_bytes,
+                r.duplicates
             );
         }
     }

@@ -13,9 +13,10 @@ use crate::csv::TrajectoryCsv;
 use crate::error::MonitorError;
 use crate::output::{OutputFailure, Reserve};
 use crate::plot::{LatencySeries, plot_latency, plot_trajectory};
-use crate::record::{Record, RecordWriter, Sample};
+use crate::record::{Record, RecordError, RecordReader, RecordWriter, Sample};
 use crate::recorder::{Recorder, RecorderConfig};
 use crate::report::{EndReason, Report, RunMeta};
+use crate::resume::{RecordOrigin, Resume, ResumeError};
 use hil_common::histogram::Unit;
 use std::fs::File;
 use std::io::{self, BufWriter};
@@ -32,6 +33,8 @@ pub mod files {
     pub const REPORT_JSON: &str = "report.json";
     /// The report as Markdown.
     pub const REPORT_MD: &str = "report.md";
+    /// Which run `samples.bin` records (see [`crate::resume`]).
+    pub const SAMPLES_JSON: &str = crate::resume::SAMPLES_JSON;
     /// y, y_r and u against t.
     pub const TRAJECTORY_SVG: &str = "trajectory.svg";
     /// Latency distributions.
@@ -132,6 +135,11 @@ pub struct Session {
     /// Failures that are not a stream's (the reserve, the report, the plots).
     other_failures: Vec<OutputFailure>,
     started: SystemTime,
+    /// Which run the record is (`samples.json`); none for a session without one.
+    origin: Option<RecordOrigin>,
+    /// After a resume: sensor samples up to this sequence number are already recorded (the
+    /// service's history delivers them again) and are dropped.
+    skip_sensor_upto: Option<u64>,
 }
 
 impl Session {
@@ -139,6 +147,129 @@ impl Session {
     /// `samples.bin` in it. Only a directory that cannot be created is an error; a file that
     /// cannot be created is given up like one that fails later.
     pub fn create(dir: &Path, meta: RunMeta, cfg: RecorderConfig) -> Result<Self, MonitorError> {
+        let (reserve, other_failures) = Self::prepare(dir)?;
+        let csv = Stream::open(dir, files::TRAJECTORY_CSV, TrajectoryCsv::create);
+        let bin = Stream::open(dir, files::SAMPLES_BIN, |p| {
+            RecordWriter::create(p).map_err(record_io)
+        });
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            meta,
+            rec: Recorder::new(cfg),
+            csv,
+            bin,
+            reserve,
+            other_failures,
+            started: SystemTime::now(),
+            origin: None,
+            skip_sensor_upto: None,
+        })
+    }
+
+    /// [`Self::create`], and `samples.json` saying which run the record is, so that a
+    /// restarted monitor can continue it ([`Self::resume`]).
+    pub fn start(
+        dir: &Path,
+        meta: RunMeta,
+        cfg: RecorderConfig,
+        origin: RecordOrigin,
+    ) -> Result<Self, MonitorError> {
+        let mut s = Self::create(dir, meta, cfg)?;
+        s.started = origin.started();
+        s.save_origin(origin);
+        Ok(s)
+    }
+
+    /// Continue the record of a monitor that died (see [`crate::resume`]): check that
+    /// `dir/samples.json` is `mine`'s run, read `samples.bin` back through the recorder
+    /// (which rebuilds `trajectory.csv`), cut off a partial last record, append after it.
+    /// Without a `samples.bin` there is nothing to continue: a new record is started
+    /// ([`Self::start`]). Another run's record, or a corrupt one, is refused untouched.
+    pub fn resume(
+        dir: &Path,
+        meta: RunMeta,
+        cfg: RecorderConfig,
+        mine: RecordOrigin,
+    ) -> Result<Self, MonitorError> {
+        let bin_path = dir.join(files::SAMPLES_BIN);
+        if !bin_path.is_file() {
+            crate::say::err(&format!(
+                "hil-monitor: --resume: {} does not exist; recording anew",
+                bin_path.display()
+            ));
+            return Self::start(dir, meta, cfg, mine);
+        }
+        let mut origin = RecordOrigin::read(dir)?;
+        origin.check_same_run(&mine, dir)?;
+        let unreadable = |source| ResumeError::Unreadable {
+            path: bin_path.clone(),
+            source,
+        };
+        let file_len = std::fs::metadata(&bin_path)
+            .map_err(|e| unreadable(RecordError::Io(e)))?
+            .len();
+        let mut reader = RecordReader::open(&bin_path).map_err(unreadable)?;
+        let (reserve, other_failures) = Self::prepare(dir)?;
+        let mut s = Self {
+            dir: dir.to_path_buf(),
+            meta,
+            rec: Recorder::new(cfg),
+            csv: Stream::open(dir, files::TRAJECTORY_CSV, TrajectoryCsv::create),
+            bin: Stream {
+                file: files::SAMPLES_BIN,
+                path: bin_path.clone(),
+                w: None,
+                items: 0,
+                failure: None,
+            },
+            reserve,
+            other_failures,
+            started: origin.started(),
+            origin: None,
+            skip_sensor_upto: None,
+        };
+        let mut resume = Resume::default();
+        for r in reader.by_ref() {
+            match r {
+                Ok(r) => {
+                    resume.records += 1;
+                    if let Sample::Sensor(x) = &r.sample {
+                        s.skip_sensor_upto = Some(x.seq);
+                    }
+                    s.feed(&r);
+                }
+                Err(RecordError::Truncated { offset }) => resume.truncated_at = Some(offset),
+                Err(e) => return Err(unreadable(e).into()),
+            }
+        }
+        let whole = reader.offset();
+        drop(reader);
+        resume.truncated_bytes = file_len - whole;
+        resume.t_ns = hil_common::clock::now_ns();
+        s.bin = Stream::open(dir, files::SAMPLES_BIN, |p| {
+            RecordWriter::append(p, whole).map_err(record_io)
+        });
+        s.bin.items = resume.records;
+        s.csv.flush(|w| w.flush());
+        crate::say::err(&format!(
+            "hil-monitor: resumed {}: {} whole records kept{}, recording on after byte {whole}",
+            bin_path.display(),
+            resume.records,
+            match resume.truncated_at {
+                Some(at) => format!(
+                    ", a record cut at byte {at} removed ({} bytes)",
+                    resume.truncated_bytes
+                ),
+                None => String::new(),
+            }
+        ));
+        origin.resumes.push(resume);
+        s.save_origin(origin);
+        Ok(s)
+    }
+
+    /// The run directory made, and the room for the report held.
+    fn prepare(dir: &Path) -> Result<(Option<Reserve>, Vec<OutputFailure>), MonitorError> {
         std::fs::create_dir_all(dir).map_err(|source| MonitorError::Create {
             path: dir.to_path_buf(),
             source,
@@ -155,27 +286,52 @@ impl Session {
                 None
             }
         };
-        let csv = Stream::open(dir, files::TRAJECTORY_CSV, TrajectoryCsv::create);
-        let bin = Stream::open(dir, files::SAMPLES_BIN, |p| {
-            RecordWriter::create(p).map_err(record_io)
-        });
-        Ok(Self {
-            dir: dir.to_path_buf(),
-            meta,
-            rec: Recorder::new(cfg),
-            csv,
-            bin,
-            reserve,
-            other_failures,
-            started: SystemTime::now(),
-        })
+        Ok((reserve, other_failures))
+    }
+
+    /// Write `samples.json`; a failure is an output failure like any other.
+    fn save_origin(&mut self, origin: RecordOrigin) {
+        if let Err(e) = origin.write(&self.dir) {
+            let f = OutputFailure::new(
+                files::SAMPLES_JSON,
+                &self.dir.join(files::SAMPLES_JSON),
+                &e,
+                0,
+            );
+            crate::say::err(&format!("hil-monitor: {}", f.message()));
+            self.other_failures.push(f);
+        }
+        self.origin = Some(origin);
+    }
+
+    /// The restarts of the monitor this record went through.
+    pub fn resumes(&self) -> &[Resume] {
+        self.origin.as_ref().map_or(&[], |o| &o.resumes)
     }
 
     /// Record one received sample: append it to `samples.bin`, feed the recorder, append the
     /// rows it completed to `trajectory.csv` (buffered until [`Self::flush`]). A file that
     /// fails is given up; the recorder takes the sample in any case.
     pub fn record(&mut self, r: &Record) {
+        if let (Some(upto), Sample::Sensor(x)) = (self.skip_sensor_upto, &r.sample) {
+            if x.seq <= upto {
+                if let Some(last) = self.origin.as_mut().and_then(|o| o.resumes.last_mut()) {
+                    last.duplicates += 1;
+                }
+                return;
+            }
+            // The history is over: the first sample not yet recorded.
+            self.skip_sensor_upto = None;
+            if let Some(o) = self.origin.take() {
+                self.save_origin(o);
+            }
+        }
         self.bin.put(|w| w.write(r).map_err(record_io));
+        self.feed(r);
+    }
+
+    /// The recorder takes `r`; the rows it completed go to `trajectory.csv`.
+    fn feed(&mut self, r: &Record) {
         match &r.sample {
             Sample::Sensor(s) => self.rec.on_sensor(s),
             Sample::Command(c) => self.rec.on_command(c),
@@ -231,6 +387,7 @@ impl Session {
             SystemTime::now(),
         );
         report.output_errors = self.output_failures();
+        report.resumes = self.resumes().to_vec();
         self.write_report(&mut report);
         let written = report.output_errors.len();
         self.write_plots(&mut report);
@@ -326,5 +483,130 @@ impl Session {
         std::fs::write(&path, text).inspect_err(|_| {
             let _ = std::fs::remove_file(&path);
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::read_file;
+    use crate::recorder::tests::{command, sensor};
+    use crate::report::{PhiParams, TimeMode};
+    use hil_common::samples::sensor_flags;
+
+    fn meta() -> (RunMeta, RecorderConfig) {
+        let meta = RunMeta {
+            scenario: "synthetic".into(),
+            law: "gpc".into(),
+            time_mode: TimeMode::Scaled(100.0),
+            ts_s: 0.3,
+            expected_samples: 20,
+            phi: PhiParams {
+                lambda: 1.0,
+                ny: 3,
+                d: 1,
+            },
+            monitor_rt: None,
+        };
+        let cfg = RecorderConfig::new(0.3, meta.phi);
+        (meta, cfg)
+    }
+
+    /// Sensor k (seq k) then command k, for k in `ks`; the last of 20 ticks is END_OF_RUN.
+    fn ticks(s: &mut Session, ks: std::ops::Range<u64>) {
+        for k in ks {
+            let mut x = sensor(k, k, 20_000, 0);
+            if k == 19 {
+                x.flags |= sensor_flags::END_OF_RUN;
+            }
+            s.record(&Record {
+                t_recv_ns: x.t_pub_ns,
+                sample: Sample::Sensor(x),
+            });
+            s.record(&Record {
+                t_recv_ns: x.t_pub_ns + 1,
+                sample: Sample::Command(command(&x, k, 40_000)),
+            });
+        }
+        s.flush();
+    }
+
+    #[test]
+    fn a_resumed_record_cuts_a_partial_record_drops_the_history_and_reports_the_whole_run() {
+        let d = std::env::temp_dir().join(format!("hil-monitor-resume-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        let origin = RecordOrigin::new("demo", "name = \"synthetic\"\n");
+        let (m, cfg) = meta();
+        let mut s = Session::start(&d, m, cfg, origin.clone()).unwrap();
+        ticks(&mut s, 0..10);
+        drop(s); // killed: no report
+        let bin = d.join(files::SAMPLES_BIN);
+        let whole = std::fs::metadata(&bin).unwrap().len();
+        // The start of a record that the kill cut: its length prefix and one byte.
+        let mut f = std::fs::OpenOptions::new().append(true).open(&bin).unwrap();
+        std::io::Write::write_all(&mut f, &[40, 0, 0, 0, 7]).unwrap();
+        drop(f);
+
+        // Another stack's monitor may not continue it, and leaves it alone.
+        let (m, cfg) = meta();
+        let e = Session::resume(&d, m, cfg, RecordOrigin::new("other", &origin.scenario))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("field `stack` = \"demo\""), "{e}");
+        assert_eq!(std::fs::metadata(&bin).unwrap().len(), whole + 5);
+
+        let (m, cfg) = meta();
+        let mut s = Session::resume(&d, m, cfg, origin.clone()).unwrap();
+        assert_eq!(s.resumes().len(), 1);
+        let r = s.resumes()[0];
+        assert_eq!(
+            (r.records, r.truncated_at, r.truncated_bytes),
+            (20, Some(whole), 5)
+        );
+        assert_eq!(s.recorder().completed_rows(), 10);
+        // The service's history hands seq 6..=9 again; 10..=14 were published while no
+        // monitor ran; 15..=19 are new.
+        for k in 6..10 {
+            let x = sensor(k, k, 20_000, 0);
+            s.record(&Record {
+                t_recv_ns: x.t_pub_ns,
+                sample: Sample::Sensor(x),
+            });
+        }
+        ticks(&mut s, 15..20);
+        let report = s.finish(EndReason::EndOfRun, None);
+        assert_eq!(report.resumes.len(), 1);
+        assert_eq!(report.resumes[0].duplicates, 4);
+        assert_eq!(report.samples, 15);
+        let sensor = &report.services["sensor"];
+        assert_eq!((sensor.received, sensor.lost), (15, 5));
+        assert_eq!(report.lost_ranges["sensor"].ranges, vec![[10, 14]]);
+        let recs = read_file(&bin).unwrap();
+        assert_eq!(recs.len(), 20 + 10);
+        let seqs: Vec<u64> = recs
+            .iter()
+            .filter_map(|r| match r.sample {
+                Sample::Sensor(x) => Some(x.seq),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(seqs, (0..10).chain(15..20).collect::<Vec<_>>());
+        let csv = std::fs::read_to_string(d.join(files::TRAJECTORY_CSV)).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 15, "{csv}");
+        let md = std::fs::read_to_string(d.join(files::REPORT_MD)).unwrap();
+        assert!(md.contains("## Monitor restarts"), "{md}");
+        let back = RecordOrigin::read(&d).unwrap();
+        assert_eq!(back.resumes[0].records, 20);
+        assert_eq!(back.started_unix_ns, origin.started_unix_ns);
+
+        // A record corrupt before its end is refused untouched.
+        let mut bytes = std::fs::read(&bin).unwrap();
+        bytes[8..12].copy_from_slice(&u32::MAX.to_le_bytes());
+        std::fs::write(&bin, &bytes).unwrap();
+        let (m, cfg) = meta();
+        let e = Session::resume(&d, m, cfg, origin).unwrap_err().to_string();
+        assert!(e.contains("not resumed, the file is left as it is"), "{e}");
+        assert_eq!(std::fs::read(&bin).unwrap(), bytes);
+        std::fs::remove_dir_all(&d).unwrap();
     }
 }

@@ -1,4 +1,4 @@
-//! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep] [--metrics ADDR] [--rt ...]`
+//! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep] [--metrics ADDR] [--resume] [--rt ...]`
 //!
 //! Subscribes to the stack, records until the run ends (END_OF_RUN and its command, a grace
 //! time after END_OF_RUN, both peers' final stats, or SIGINT/SIGTERM), writes the run's
@@ -12,6 +12,11 @@
 //! and its OS error.
 //! A failure to serve the metrics address is exit 2.
 //!
+//! With `--resume` (a monitor restarted by `hil run`) it continues the run directory's
+//! `samples.bin` (`hil_monitor::resume`): it subscribes first, so that nothing published
+//! while it reads the record back is lost, then rebuilds its state from the record and
+//! appends after it. Another run's record or a corrupt one is exit 2, files untouched.
+//!
 //! With `--metrics ADDR` (or the scenario's `[monitor] metrics`) it serves live metrics
 //! (`hil_monitor::metrics`) while it records; the endpoint closes when the recording ends.
 
@@ -24,6 +29,7 @@ use hil_monitor::cli::Args;
 use hil_monitor::metrics::{Metered, Metrics, MetricsServer};
 use hil_monitor::output::exit_code_of;
 use hil_monitor::pump::{PumpConfig, PumpEnd, pump};
+use hil_monitor::resume::RecordOrigin;
 use hil_monitor::say;
 use hil_monitor::source::StackSource;
 use hil_monitor::{EndReason, MonitorError, RecorderConfig, RunMeta, Session};
@@ -66,7 +72,21 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     let cfg = RecorderConfig::new(scenario.ts, phi)
         .with_queue(queue)
         .with_period_ns(period_ns);
-    let mut session = Session::create(&args.out, meta, cfg)?;
+    let text = std::fs::read_to_string(&args.scenario).map_err(|e| {
+        MonitorError::Scenario(hil_common::ConfigError::Parse {
+            file: args.scenario.display().to_string(),
+            reason: e.to_string(),
+        })
+    })?;
+    let origin = RecordOrigin::new(names.stack(), &text);
+    // A restarted monitor subscribes before it reads the record back: what the plant
+    // publishes meanwhile waits in its queue.
+    let early = args.resume.then(|| StackSource::open(&names, queue));
+    let mut session = if args.resume {
+        Session::resume(&args.out, meta, cfg, origin)?
+    } else {
+        Session::start(&args.out, meta, cfg, origin)?
+    };
 
     let metrics = match args
         .metrics
@@ -91,7 +111,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
         }
         None => None,
     };
-    let end = match StackSource::open(&names, queue) {
+    let end = match early.unwrap_or_else(|| StackSource::open(&names, queue)) {
         Ok(source) => {
             let mut source = Metered::new(source, metrics.as_ref().map(|(m, _)| m.clone()));
             let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);
