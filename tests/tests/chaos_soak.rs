@@ -1,8 +1,10 @@
 //! A short chaos soak (`hil soak --chaos SEED`, 20 s at 1 ms per tick, fixed seed): two
-//! controller kills, two plant stops, two bursts of malformed setpoints. Every fault is
-//! listed with its tick and recovery; every sensor sample the plant published is recorded or
-//! counted lost by sequence number; no non-finite or out-of-range value reached the
-//! actuator; every malformed setpoint was refused; the loop resumed after every fault.
+//! controller kills, two monitor kills, two plant stops, two bursts of malformed setpoints.
+//! Every fault is listed with its tick and recovery; the killed monitor came back on the
+//! same samples.bin, so the one report covers the whole run; every sensor sample the plant
+//! published is recorded or counted lost by sequence number; no non-finite or out-of-range
+//! value reached the actuator; every malformed setpoint was refused; the loop resumed after
+//! every fault.
 
 use hil_monitor::record::{Sample, read_file};
 use hil_tests::{StackDir, bin};
@@ -40,7 +42,7 @@ fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
         serde_json::from_str(&std::fs::read_to_string(out.join("soak.json")).unwrap()).unwrap();
     assert_eq!(soak["chaos"]["seed"], 7);
     let faults = soak["chaos"]["faults"].as_array().unwrap();
-    assert_eq!(faults.len(), 6, "{faults:?}");
+    assert_eq!(faults.len(), 8, "{faults:?}");
     for f in faults {
         assert!(f["skipped"].is_null(), "{f}");
         assert!(f["tick"].as_u64().is_some(), "{f}");
@@ -59,9 +61,15 @@ fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
         2
     );
     assert_eq!(kinds.iter().filter(|k| k.contains("stop-plant")).count(), 2);
+    assert_eq!(
+        kinds.iter().filter(|k| k.contains("kill-monitor")).count(),
+        2
+    );
     let md = std::fs::read_to_string(out.join("soak.md")).unwrap();
     assert!(
-        md.contains("## Chaos (seed 7)") && md.contains("| kill-controller |"),
+        md.contains("## Chaos (seed 7)")
+            && md.contains("| kill-controller |")
+            && md.contains("| kill-monitor |"),
         "{md}"
     );
 
@@ -125,4 +133,26 @@ fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
         report["processes"]["controller"]
     );
     assert_eq!(report["diverged_at_s"], Value::Null);
+
+    // The monitor came back twice on the same record, and its report is the whole run's:
+    // from tick 0 (recorded by the first monitor) to END_OF_RUN (by the last).
+    let resumes = report["resumes"].as_array().expect("report.json resumes");
+    assert_eq!(resumes.len(), 2, "{resumes:?}");
+    assert!(resumes[0]["records"].as_u64().unwrap() > 0);
+    assert!(resumes[1]["records"].as_u64() > resumes[0]["records"].as_u64());
+    assert_eq!(report["end_reason"], "end-of-run", "{}", report["end_reason"]);
+    assert!(seqs.contains(&0));
+    let first_k = recs.iter().find_map(|r| match r.sample {
+        Sample::Sensor(s) => Some(s.k),
+        _ => None,
+    });
+    assert_eq!(first_k, Some(0));
+    let monitor = soak["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["process"] == "hil-monitor")
+        .unwrap();
+    assert_eq!(monitor["pids"].as_array().unwrap().len(), 3, "{monitor}");
+    assert!(stdout.contains("monitor restarted"), "{stdout}");
 }

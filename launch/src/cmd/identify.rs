@@ -177,6 +177,7 @@ fn live_experiments(
             ),
             rt: Default::default(),
             floor: None,
+            monitor_restart: None,
         })?;
         if code != ExitCode::SUCCESS {
             bail!(

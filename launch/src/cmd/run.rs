@@ -65,6 +65,10 @@ pub struct Args {
     /// plant's real-time settings, into report.json `host_floor_us`.
     #[arg(long, value_parser = hil_common::duration::parse_duration)]
     pub floor: Option<std::time::Duration>,
+    /// The monitor's restart policy for this run, over the file's (not a flag: `hil soak
+    /// --chaos` sets it, since it kills the monitor).
+    #[arg(skip)]
+    pub monitor_restart: Option<hil_common::launchfile::RestartPolicy>,
 }
 
 /// The launch described by the file and the flags.
@@ -89,6 +93,15 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
     }
     if let Some(mode) = args.time.chosen()? {
         launch.time = mode;
+    }
+    if let Some(policy) = args.monitor_restart {
+        for p in launch
+            .processes
+            .iter_mut()
+            .filter(|p| p.role == hil_common::launchfile::Role::Monitor)
+        {
+            p.restart = policy;
+        }
     }
     launch
         .resolve_rt(&args.rt.to_table())

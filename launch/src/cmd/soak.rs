@@ -2,11 +2,16 @@
 //!
 //! ```text
 //! hil soak SCENARIO.toml --duration 2h --time-scale 300 [--stack NAME] [--out DIR] [--every 1]
-//!          [--chaos SEED] [--rt fifo:50] [--cpus 1] [--lock-memory] [...]   (as `hil run`)
+//!          [--chaos SEED [--chaos-device CMD]] [--rt fifo:50] [--cpus 1] [--lock-memory] [...]
 //! ```
 //!
 //! With `--chaos SEED` faults are injected at seeded random times while it runs (see
 //! `crate::chaos`); soak.json `chaos` and soak.md list each one: kind, time, tick, recovery.
+//! The monitor is then restarted when it dies (with `--resume`), since chaos kills it. On a
+//! `kind = "modbus"` plant the bridge talks to the device through chaos's link relay (the
+//! soak's scenario copy names the relay's loopback port), and `--chaos-device CMD` is the
+//! shell command that runs the device on the scenario's port: the soak starts it before
+//! the stack, restarts it as a fault, and stops it at the end.
 //!
 //! The scenario runs for `--duration` of wall-clock time: its sample count becomes
 //! duration × time-scale / Ts (the reference holds its last value beyond the schedule).
@@ -60,6 +65,11 @@ pub struct Args {
     /// malformed setpoints.
     #[arg(long, value_name = "SEED")]
     pub chaos: Option<u64>,
+    /// With --chaos on a Modbus plant: the shell command that runs the device on the
+    /// scenario's `[plant.modbus]` port; the soak starts it, restarts it as a fault
+    /// (SIGKILL of its process group, then started again) and stops it at the end.
+    #[arg(long, value_name = "CMD", requires = "chaos")]
+    pub chaos_device: Option<String>,
 }
 
 /// One resource sample of one process.
@@ -223,6 +233,14 @@ pub fn main(args: Args) -> Result<ExitCode> {
             n.pid
         );
     }
+    let modbus = sc.plant.kind == hil_common::scenario::PlantKind::Modbus;
+    if let (Some(cmd), false) = (&args.chaos_device, modbus) {
+        bail!(
+            "command line: field `--chaos-device` = {cmd:?}: needs a scenario whose plant is kind = \"modbus\" ({} has kind = {:?})",
+            args.scenario.display(),
+            sc.plant.kind
+        );
+    }
     let dur = args.duration.as_secs_f64();
     sc.samples = (dur * args.time_scale / sc.ts).ceil().max(1.0) as u64;
     let dir = match &args.out {
@@ -234,6 +252,30 @@ pub fn main(args: Args) -> Result<ExitCode> {
         )),
     };
     std::fs::create_dir_all(&dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    // A Modbus plant under chaos: its device started by the soak, its link through a relay.
+    let mut modbus_chaos = match (args.chaos, sc.plant.modbus.as_mut()) {
+        (Some(_), Some(m)) if modbus => {
+            let device = match &args.chaos_device {
+                Some(cmd) => Some(crate::chaos::device::DeviceProcess::start(
+                    cmd,
+                    &m.host,
+                    m.port,
+                    &dir.join("device.log"),
+                )?),
+                None => None,
+            };
+            let relay = crate::chaos::link::LinkRelay::start(&m.host, m.port)?;
+            println!(
+                "hil soak: chaos: the bridge talks to {} through the link relay on {}",
+                relay.device(),
+                relay.addr()
+            );
+            m.host = relay.addr().ip().to_string();
+            m.port = relay.addr().port();
+            Some(crate::chaos::ModbusChaos { relay, device })
+        }
+        _ => None,
+    };
     let soak_scenario = dir.join("soak-scenario.toml");
     std::fs::write(&soak_scenario, toml::to_string(&sc)?)?;
     println!(
@@ -251,11 +293,12 @@ pub fn main(args: Args) -> Result<ExitCode> {
         std::thread::spawn(move || sampler(stack, every, stop))
     };
     let chaos = args.chaos.map(|seed| {
-        let faults = crate::chaos::plan(seed, args.duration);
+        let faults = crate::chaos::plan(seed, args.duration, modbus);
         let names = hil_common::services::StackNames::new(&args.stack);
         let (stack, stop) = (args.stack.clone(), stop.clone());
         let period = Duration::from_secs_f64(sc.ts / args.time_scale);
         let t0 = Instant::now();
+        let mut modbus = modbus_chaos.take();
         let th = std::thread::spawn(move || match names {
             Ok(names) => {
                 let find = |name: &str| {
@@ -264,9 +307,17 @@ pub fn main(args: Args) -> Result<ExitCode> {
                         .find(|(n, _)| n == name)
                         .map(|(_, p)| p as i32)
                 };
-                crate::chaos::inject(faults, &names, period, t0, &stop, &find)
+                let mut target = crate::chaos::Target {
+                    names: &names,
+                    period,
+                    find: &find,
+                    modbus: modbus.as_mut(),
+                };
+                let faults = crate::chaos::inject(faults, &mut target, t0, &stop);
+                // The device and the relay live until the run is over (joined after it).
+                (faults, modbus)
             }
-            Err(_) => faults, // the run refuses the name itself
+            Err(_) => (faults, modbus), // the run refuses the name itself
         });
         (seed, th)
     });
@@ -280,13 +331,22 @@ pub fn main(args: Args) -> Result<ExitCode> {
         stack: Some(args.stack.clone()),
         rt: args.rt.clone(),
         floor: args.floor,
+        monitor_restart: args.chaos.map(|_| crate::chaos::MONITOR_RESTART),
     });
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();
     let chaos = chaos.map(|(seed, th)| {
-        let mut faults = th.join().unwrap_or_default();
+        let (mut faults, modbus) = th.join().unwrap_or_default();
         crate::chaos::Fault::measure(&mut faults, &dir.join("samples.bin"));
-        (seed, faults)
+        let link = modbus.map(|m| {
+            serde_json::json!({
+                "device": m.relay.device().to_string(),
+                "relay": m.relay.addr().to_string(),
+                "connections": m.relay.counts(),
+                "device_starts": m.device.as_ref().map(|d| d.starts()),
+            })
+        }); // the device is stopped here
+        (seed, faults, link)
     });
     // A run refused before it started (bad input, the stack already in use) has no
     // processes of its own: whatever the sampler saw is another stack's, so no soak files.
@@ -306,11 +366,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
         dir.join("soak.json"),
         serde_json::to_string_pretty(
             &serde_json::json!({ "duration_s": dur, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary, "timing": timing,
-                "chaos": chaos.as_ref().map(|(seed, faults)| serde_json::json!({ "seed": seed, "faults": faults })) }),
+                "chaos": chaos.as_ref().map(|(seed, faults, link)| serde_json::json!({ "seed": seed, "faults": faults, "link": link })) }),
         )? + "\n",
     )?;
     let mut md = markdown(&summary, &dir, dur, warmup, timing.as_ref());
-    if let Some((seed, faults)) = &chaos {
+    if let Some((seed, faults, _)) = &chaos {
         md = md.replacen(
             "\n![resources]",
             &format!("\n{}![resources]", crate::chaos::markdown(*seed, faults)),

@@ -5,8 +5,10 @@
 //! Then: the plant runs the scenario and ends with END_OF_RUN; the controller and monitor
 //! exit on their own after it. From the first clean exit on, all have [`FINISH_GRACE`] to
 //! end. A process that fails is restarted if its policy says so (the controller by
-//! default: 3 times with a doubling backoff); a failed monitor leaves the loop running
-//! unobserved; any other failure stops the run: the others get SIGTERM. SIGINT or
+//! default: 3 times with a doubling backoff; a monitor when its launch says so, started
+//! again with `--resume` so that it continues the run's `samples.bin`); a failed monitor
+//! that is not restarted leaves the loop running unobserved; any other failure stops the
+//! run: the others get SIGTERM. SIGINT or
 //! SIGTERM to `hil run` is forwarded to every child. Whatever is still running
 //! [`STOP_GRACE`] after a stop request is killed, and the summary says so.
 
@@ -258,9 +260,13 @@ impl StackRun<'_> {
                     None => running.push(c.name.clone()),
                     Some(status) if !status.success() => {
                         let policy = spec.restart;
+                        // A monitor that lost output (exit 3/4) recorded to the end: done.
+                        let finished_monitor =
+                            spec.role == Role::Monitor && c.lost_output().is_some();
                         if first_exit.is_none()
                             && policy.on_failure
                             && restarts[i] < policy.max_restarts
+                            && !finished_monitor
                         {
                             if restart_at[i].is_none() {
                                 let wait =
@@ -330,7 +336,12 @@ impl StackRun<'_> {
                 if restart_at[i].is_some_and(|t| Instant::now() >= t) {
                     let spec = &self.launch.processes[i];
                     let program = spec.binary.resolve(&self.hil_dir);
-                    let fresh = children[i].respawn(&program, &self.args_of(spec)?)?;
+                    let mut args = self.args_of(spec)?;
+                    if spec.role == Role::Monitor {
+                        // It continues the record of the one that died (same run directory).
+                        args.push("--resume".into());
+                    }
+                    let fresh = children[i].respawn(&program, &args)?;
                     restarts[i] += 1;
                     restart_at[i] = None;
                     println!("hil run: {} restarted (pid {})", fresh.name, fresh.pid());
