@@ -117,17 +117,22 @@ impl Device {
 
     /// Every command the actuator received, in order (both lifetimes of the device).
     pub fn written(&self) -> Vec<f64> {
-        std::fs::read_to_string(self.log())
-            .unwrap_or_default()
-            .lines()
-            .map(|l| {
-                let v = l.split(',').nth(1).expect("t_s,u");
-                v.trim()
-                    .parse::<f64>()
-                    .unwrap_or_else(|e| panic!("device log line `{l}`: {e}"))
-            })
-            .collect()
+        read_written(&self.log())
     }
+}
+
+/// The commands a device logged with `--log FILE` (`t_s,u` lines), in order.
+pub fn read_written(log: &Path) -> Vec<f64> {
+    std::fs::read_to_string(log)
+        .unwrap_or_default()
+        .lines()
+        .map(|l| {
+            let v = l.split(',').nth(1).expect("t_s,u");
+            v.trim()
+                .parse::<f64>()
+                .unwrap_or_else(|e| panic!("device log line `{l}`: {e}"))
+        })
+        .collect()
 }
 
 impl Drop for Device {

@@ -140,7 +140,11 @@ fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
     assert_eq!(resumes.len(), 2, "{resumes:?}");
     assert!(resumes[0]["records"].as_u64().unwrap() > 0);
     assert!(resumes[1]["records"].as_u64() > resumes[0]["records"].as_u64());
-    assert_eq!(report["end_reason"], "end-of-run", "{}", report["end_reason"]);
+    assert_eq!(
+        report["end_reason"], "end-of-run",
+        "{}",
+        report["end_reason"]
+    );
     assert!(seqs.contains(&0));
     let first_k = recs.iter().find_map(|r| match r.sample {
         Sample::Sensor(s) => Some(s.k),

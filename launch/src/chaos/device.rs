@@ -39,7 +39,9 @@ pub enum DeviceError {
         source: std::io::Error,
     },
     /// The command exited before it listened.
-    #[error("--chaos-device `{cmd}` exited ({status}) before {addr} accepted connections; see {log}")]
+    #[error(
+        "--chaos-device `{cmd}` exited ({status}) before {addr} accepted connections; see {log}"
+    )]
     Exited {
         /// The command line.
         cmd: String,
@@ -51,7 +53,9 @@ pub enum DeviceError {
         log: PathBuf,
     },
     /// The command did not listen in time.
-    #[error("--chaos-device `{cmd}`: {addr} does not accept connections {secs} s after the start; see {log}")]
+    #[error(
+        "--chaos-device `{cmd}`: {addr} does not accept connections {secs} s after the start; see {log}"
+    )]
     NotListening {
         /// The command line.
         cmd: String,

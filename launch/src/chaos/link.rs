@@ -289,7 +289,11 @@ mod tests {
         relay.stall(Duration::from_millis(150));
         let t0 = Instant::now();
         assert_eq!(round_trip(&mut c, b"late").unwrap(), b"late");
-        assert!(t0.elapsed() >= Duration::from_millis(140), "{:?}", t0.elapsed());
+        assert!(
+            t0.elapsed() >= Duration::from_millis(140),
+            "{:?}",
+            t0.elapsed()
+        );
 
         // A drop closes the connection under the client; a new one works.
         assert_eq!(relay.drop_all(), 1);
