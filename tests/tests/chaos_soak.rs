@@ -160,3 +160,33 @@ fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
     assert_eq!(monitor["pids"].as_array().unwrap().len(), 3, "{monitor}");
     assert!(stdout.contains("monitor restarted"), "{stdout}");
 }
+
+#[test]
+fn a_chaos_device_without_a_modbus_plant_is_refused_before_anything_starts() {
+    let sd = StackDir::new("c", "chaosdev");
+    let scenario = sd.fig4_scenario(100, "");
+    let out = sd.dir.join("soak");
+    let o = Command::new(bin("hil"))
+        .args(["soak", scenario.to_str().unwrap(), "--duration", "2s"])
+        .args(["--chaos", "1", "--chaos-device", "sleep 60", "--stack"])
+        .arg(sd.stack())
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("field `--chaos-device` = \"sleep 60\": needs a scenario whose plant is kind = \"modbus\""),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "a refused soak wrote {}", out.display());
+    // Without --chaos it is refused by the command line itself.
+    let o = Command::new(bin("hil"))
+        .args(["soak", scenario.to_str().unwrap(), "--duration", "2s"])
+        .args(["--chaos-device", "sleep 60"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--chaos"));
+}

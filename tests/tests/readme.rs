@@ -11,7 +11,7 @@
 //!   apart: a run without a time flag gets `--lockstep`, `--duration` becomes 3 s, every
 //!   stack name becomes the test's own, `--out`/`--log`/`--state` paths and `runs/…` inputs
 //!   go to the test's directory, the device's port 5020 becomes a free one (in the shipped
-//!   `scenarios/hw/` files too, copied). A line ending in `&` (and the monitor and controller
+//!   `scenarios/hw/` files too, copied, and in a quoted `--chaos-device` command). A line ending in `&` (and the monitor and controller
 //!   of "Each process by hand", three terminals) runs in the background until it is ready;
 //!   each must exit 0 by the end of the block. `cargo` lines are not run here: they build
 //!   and run this very suite, or install into the user's `~/.cargo`.
@@ -43,6 +43,21 @@ fn blocks(lang: &str) -> Vec<Vec<String>> {
             (Some(b), _) => b.push(line.to_string()),
             (None, _) => {}
         }
+    }
+    out
+}
+
+/// The words of a command line, a double-quoted one as one word (without its quotes).
+fn shell_words(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut rest = line.trim();
+    while !rest.is_empty() {
+        let (word, tail) = match rest.strip_prefix('"') {
+            Some(q) => q.split_once('"').unwrap_or((q, "")),
+            None => rest.split_once(char::is_whitespace).unwrap_or((rest, "")),
+        };
+        out.push(word.to_string());
+        rest = tail.trim_start();
     }
     out
 }
@@ -138,7 +153,8 @@ impl BlockRun {
 
     /// The command line as this test runs it.
     fn rewrite(&self, line: &str) -> (PathBuf, Vec<String>) {
-        let words: Vec<&str> = line.split_whitespace().collect();
+        let owned = shell_words(line);
+        let words: Vec<&str> = owned.iter().map(String::as_str).collect();
         let program = match words[0] {
             "hil" => bin("hil"),
             p @ ("hil-monitor" | "hil-controller" | "hil-plant") => bin(p),
@@ -149,7 +165,7 @@ impl BlockRun {
         let mut args = Vec::new();
         let mut it = words[1..].iter().peekable();
         while let Some(&w) = it.next() {
-            let takes_value = matches!(w, "--out" | "--stack" | "--duration");
+            let takes_value = matches!(w, "--out" | "--stack" | "--duration" | "--chaos-device");
             let value = if takes_value {
                 it.next().copied()
             } else {
@@ -159,6 +175,19 @@ impl BlockRun {
                 ("--out", Some(v)) => args.extend(["--out".into(), self.tmp(v)]),
                 ("--stack", Some(_)) => args.extend(["--stack".into(), self.case.stack().into()]),
                 ("--duration", Some(_)) => args.extend(["--duration".into(), "3s".into()]),
+                ("--chaos-device", Some(cmd)) => {
+                    // The device command the soak runs: its port and files are the test's.
+                    let port = self.port.expect("a chaos device gets a port").to_string();
+                    let cmd: Vec<String> = cmd
+                        .split_whitespace()
+                        .map(|w| match w {
+                            "5020" => port.clone(),
+                            w if w.starts_with("runs/") => self.tmp(w),
+                            w => w.to_string(),
+                        })
+                        .collect();
+                    args.extend(["--chaos-device".into(), cmd.join(" ")]);
+                }
                 (w, _) if w.starts_with("runs/") => args.push(self.tmp(w)),
                 (w, _) if w.starts_with("scenarios/hw/") => args.push(self.hw_file(w)),
                 (w, _) if w.contains(":5020") => {
@@ -258,6 +287,10 @@ impl BlockRun {
         };
         if line.starts_with("python3 tools/cstr_device.py") {
             return self.start_device(line);
+        }
+        if line.contains("--chaos-device") && self.port.is_none() {
+            hil_tests::device::ensure_pymodbus();
+            self.port = Some(free_port());
         }
         let (program, args) = self.rewrite(line);
         let mut cmd = Command::new(&program);
@@ -516,4 +549,10 @@ fn a_chaos_soak_runs_shortened() {
     b.run_block(11);
     let d = b.case.dir.join("runs/chaos");
     assert!(json(&d.join("soak.json"))["chaos"].is_object());
+    // The Modbus line: the soak ran the device itself.
+    let hw = json(&b.case.dir.join("runs/chaos-hw/soak.json"));
+    assert!(
+        hw["chaos"]["link"]["device_starts"].as_u64() >= Some(1),
+        "{hw}"
+    );
 }

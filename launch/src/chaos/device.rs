@@ -205,13 +205,6 @@ mod tests {
 
     #[test]
     fn a_device_is_started_restarted_on_its_port_and_stopped() {
-        if std::process::Command::new("python3")
-            .arg("--version")
-            .output()
-            .is_err()
-        {
-            panic!("python3 is needed for this test's stand-in device");
-        }
         let dir = std::env::temp_dir().join(format!("hil-chaos-device-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let port = std::net::TcpListener::bind(("127.0.0.1", 0))

@@ -98,7 +98,8 @@ pub struct Fault {
     pub at_s: f64,
     /// Start and end of the injection, CLOCK_MONOTONIC ns (0: not injected).
     pub start_ns: u64,
-    /// End of the injection (SIGCONT, last setpoint, the kill), CLOCK_MONOTONIC ns.
+    /// End of the injection (SIGCONT, last setpoint, the kill, the restarted device
+    /// accepting connections, the end of a stall), CLOCK_MONOTONIC ns.
     pub end_ns: u64,
     /// The pid it hit, if it signalled one.
     pub pid: Option<i32>,
@@ -360,13 +361,14 @@ impl Fault {
 /// The `## Chaos` section of soak.md.
 pub fn markdown(seed: u64, faults: &[Fault]) -> String {
     let mut s = format!(
-        "## Chaos (seed {seed})\n\n| fault | at (s) | tick | pid | recovery (ms) | note |\n|---|---:|---:|---:|---:|---|\n"
+        "## Chaos (seed {seed})\n\n| fault | at (s) | lasted (ms) | tick | pid | recovery (ms) | note |\n|---|---:|---:|---:|---:|---:|---|\n"
     );
     for f in faults {
         s.push_str(&format!(
-            "| {} | {:.3} | {} | {} | {} | {} |\n",
+            "| {} | {:.3} | {:.1} | {} | {} | {} | {} |\n",
             f.label(),
             f.at_s,
+            f.end_ns.saturating_sub(f.start_ns) as f64 / 1e6,
             f.tick.map_or("-".into(), |k| k.to_string()),
             f.pid.map_or("-".into(), |p| p.to_string()),
             f.recovery_s
