@@ -1,7 +1,9 @@
 //! One monitored run on disk: the recorder plus every output file of the run directory.
 //!
 //! While the run goes: `samples.bin` gets every record and `trajectory.csv` every completed
-//! row, flushed after each batch ([`Session::flush`]). At the end ([`Session::finish`]):
+//! row, flushed after each batch ([`Session::flush`]); `samples.json` says which run the
+//! record is ([`Session::start`]), so that a restarted monitor can continue it
+//! ([`Session::resume`], see [`crate::resume`]). At the end ([`Session::finish`]):
 //! `report.json`, `report.md`, `trajectory.svg` and `latency.svg`, in that order.
 //!
 //! No failed write stops the recording (see [`crate::output`]): the file is given up, the

@@ -111,6 +111,11 @@ impl LinkRelay {
         self.device
     }
 
+    /// Relayed connections open now.
+    pub fn open(&self) -> usize {
+        lock(&self.shared.conns).len()
+    }
+
     /// Reset every relayed connection now; returns how many there were.
     pub fn drop_all(&self) -> usize {
         let conns: Vec<_> = lock(&self.shared.conns).drain(..).collect();
@@ -296,6 +301,7 @@ mod tests {
         );
 
         // A drop closes the connection under the client; a new one works.
+        assert_eq!(relay.open(), 1);
         assert_eq!(relay.drop_all(), 1);
         assert!(round_trip(&mut c, b"gone").is_err());
         let mut c = TcpStream::connect(relay.addr()).unwrap();

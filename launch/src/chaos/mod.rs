@@ -159,6 +159,9 @@ pub fn plan(seed: u64, duration: Duration, modbus: bool) -> Vec<Fault> {
         .collect()
 }
 
+/// How long `drop-link` waits for the bridge to be connected before it gives up.
+const DROP_WAIT: Duration = Duration::from_secs(2);
+
 /// What chaos can do to a Modbus plant: its link (always, through the relay) and its
 /// device (with `--chaos-device`).
 #[derive(Debug)]
@@ -265,6 +268,12 @@ fn modbus_fault(f: &mut Fault, m: &mut ModbusChaos, period: Duration) {
             }
         },
         FaultKind::DropLink => {
+            // A bridge between two connections (its reconnect backoff after a timeout on a
+            // busy host) has nothing to drop: wait a little for it to be connected.
+            let t0 = Instant::now();
+            while m.relay.open() == 0 && t0.elapsed() < DROP_WAIT {
+                std::thread::sleep(Duration::from_millis(5));
+            }
             f.start_ns = now_ns();
             if m.relay.drop_all() == 0 {
                 f.skipped = Some("no connection to drop (the bridge was not connected)".into());

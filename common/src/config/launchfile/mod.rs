@@ -16,6 +16,7 @@
 //! args = ["--wake", "busy"]         # appended after the standard arguments (see below)
 //! ready_services = ["ready/controller"]   # optional, relative service names
 //! restart = "on-failure"            # or "never"; default: on-failure for the controller only
+//!                                   # (a restarted monitor gets --resume: same samples.bin)
 //! max_restarts = 3                  # default 3
 //! restart_backoff_s = 0.2           # first wait, doubled after each restart
 //! [process.rt]                      # optional: this process's real-time settings
