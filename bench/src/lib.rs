@@ -34,17 +34,14 @@ mod wire;
 
 use std::process::ExitCode;
 
+pub use machine::{Machine, loadavg};
+
 use clap::Subcommand;
 
-/// Arguments of `hil bench`.
-#[derive(Debug, clap::Args)]
-pub struct Args {
-    #[command(subcommand)]
-    cmd: BenchCmd,
-}
-
+/// The subcommands of `hil bench` this crate implements (`hil bench watch` lives with the
+/// watchers, in `hil-launch`, and is added there).
 #[derive(Debug, Subcommand)]
-enum BenchCmd {
+pub enum BenchCmd {
     /// Round trip plant → controller → plant between two processes, per transport.
     Loop(round_trip::LoopArgs),
     /// How many stacks one host carries; CPU, resident and shared memory per stack.
@@ -58,7 +55,7 @@ enum BenchCmd {
 
 /// The running `hil` executable. If it was rebuilt while the bench runs, the kernel reports
 /// the old file as `<path> (deleted)`; the new binary at `<path>` is used then.
-pub(crate) fn self_exe() -> anyhow::Result<std::path::PathBuf> {
+pub fn self_exe() -> anyhow::Result<std::path::PathBuf> {
     let exe = std::env::current_exe()
         .map_err(|e| anyhow::anyhow!("cannot locate the running hil executable: {e}"))?;
     let s = exe.to_string_lossy();
@@ -69,8 +66,8 @@ pub(crate) fn self_exe() -> anyhow::Result<std::path::PathBuf> {
 }
 
 /// Entry point of `hil bench`.
-pub fn main(args: Args) -> anyhow::Result<ExitCode> {
-    match args.cmd {
+pub fn main(cmd: BenchCmd) -> anyhow::Result<ExitCode> {
+    match cmd {
         BenchCmd::Loop(a) => round_trip::main(a),
         BenchCmd::Scale(a) => scale::main(a),
         BenchCmd::Jitter(a) => jitter_cmd::main(a),

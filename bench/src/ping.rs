@@ -105,6 +105,9 @@ impl Measured {
 /// Last time (CLOCK_MONOTONIC, ns) a round trip completed; read by the watchdog.
 pub static PROGRESS_NS: AtomicU64 = AtomicU64::new(0);
 
+/// Round trips completed so far (warm-up included); read by the progress line.
+pub static ROUND_TRIPS: AtomicU64 = AtomicU64::new(0);
+
 /// Kill the whole bench if no round trip completes for `limit_ns` (a transport that can
 /// only block without a timeout, such as the semaphore variant, cannot bound itself).
 pub fn start_watchdog(limit_ns: u64) {
@@ -172,6 +175,7 @@ fn drive(link: &mut dyn PingLink, plan: &Plan, sc: &Scenario) -> anyhow::Result<
             let t1 = now_ns();
             rtt.record_between(t0, t1);
             PROGRESS_NS.store(t1, Ordering::Relaxed);
+            ROUND_TRIPS.fetch_add(1, Ordering::Relaxed);
             u_prev = c.u;
             k += 1;
         }

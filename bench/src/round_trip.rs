@@ -18,7 +18,12 @@ use hil_common::histogram::Unit;
 
 use crate::machine::{Machine, loadavg};
 use crate::mode::Mode;
-use crate::ping::{Measured, Placement, Plan, measure, pin_to, start_watchdog};
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
+
+use hil_common::progress::{Line, Status, say};
+
+use crate::ping::{Measured, Placement, Plan, ROUND_TRIPS, measure, pin_to, start_watchdog};
 use crate::report::LoopReport;
 
 /// Arguments of `hil bench loop`.
@@ -104,9 +109,30 @@ pub fn main(args: LoopArgs) -> anyhow::Result<ExitCode> {
     // Round r measures its share of the iterations (the first rounds take the remainder).
     let share = |n: u64, r: u64| n / args.rounds + u64::from(r < n % args.rounds);
     let mut results: Vec<(Mode, Measured)> = Vec::new();
+    // On a terminal: one line of round trips done against all of them, with the mode in
+    // hand; the loop itself only bumps a relaxed counter.
+    let expected =
+        modes.len() as u64 * (args.rounds * plan.warmup + plan.back_to_back + plan.periodic);
+    let now = Arc::new(Mutex::new(String::new()));
+    let shown = now.clone();
+    let line = Line::start("", expected, "round trips", move || {
+        let base = ROUND_TRIPS.load(Ordering::Relaxed);
+        move || {
+            Some(Status {
+                done: ROUND_TRIPS.load(Ordering::Relaxed) - base,
+                message: shown.lock().map(|s| s.clone()).unwrap_or_default(),
+            })
+        }
+    });
     for r in 0..args.rounds {
-        println!("round {} of {}, load {}", r + 1, args.rounds, loadavg());
+        say(
+            line.as_ref(),
+            &format!("round {} of {}, load {}", r + 1, args.rounds, loadavg()),
+        );
         for &mode in &modes {
+            if let Ok(mut s) = now.lock() {
+                *s = format!("round {}/{} · {}", r + 1, args.rounds, mode.name());
+            }
             let chunk = Plan {
                 back_to_back: share(plan.back_to_back, r),
                 periodic: share(plan.periodic, r),
@@ -115,19 +141,25 @@ pub fn main(args: LoopArgs) -> anyhow::Result<ExitCode> {
             let m = measure(mode, &chunk, &args.scenario, &run_id, pong_cpu)?;
             let b = m.back_to_back.rtt.summary(Unit::Us);
             let p = m.periodic.rtt.summary(Unit::Us);
-            println!(
-                "  {:<18} back-to-back p50 {:>7.1} p99 {:>7.1} µs | periodic p50 {:>7.1} p99 {:>7.1} µs",
-                mode.name(),
-                b.p50,
-                b.p99,
-                p.p50,
-                p.p99
+            say(
+                line.as_ref(),
+                &format!(
+                    "  {:<18} back-to-back p50 {:>7.1} p99 {:>7.1} µs | periodic p50 {:>7.1} p99 {:>7.1} µs",
+                    mode.name(),
+                    b.p50,
+                    b.p99,
+                    p.p50,
+                    p.p99
+                ),
             );
             match results.iter_mut().find(|(x, _)| *x == mode) {
                 Some((_, acc)) => acc.merge(&m),
                 None => results.push((mode, m)),
             }
         }
+    }
+    if let Some(l) = line {
+        l.finish();
     }
     machine.load_after = loadavg();
     let command = std::env::args().collect::<Vec<_>>().join(" ");

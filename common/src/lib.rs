@@ -13,6 +13,7 @@
 //! - [`seq`]: lost samples from publisher sequence numbers (restarts are not gaps);
 //! - [`exit_code`]: the exit codes of the processes and `hil run` (out of space, ...);
 //! - [`duration`]: durations written on a command line (`500ms`, `90s`, `30m`, `2h`);
+//! - [`progress`]: the one live progress line of long commands on a terminal;
 //! - [`services`]: service names and the iceoryx2 domain of one stack;
 //! - [`transport`]: the only module that touches iceoryx2 (nodes, ports, waits, cleanup);
 //! - [`rt`]: real-time settings of a process (policy, priority, CPUs, memory lock, timer
@@ -26,6 +27,7 @@ pub mod config;
 pub mod duration;
 pub mod exit_code;
 pub mod histogram;
+pub mod progress;
 pub mod rt;
 pub mod samples;
 pub mod seq;

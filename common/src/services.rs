@@ -130,6 +130,16 @@ impl ServiceId {
     }
 }
 
+/// Subscribers admitted at once on `sensor`, `command` and `stats`: the loop's own two
+/// (controller and monitor on `sensor`, plant and monitor on `command`) and six more,
+/// shared by the watchers (`hil top`, `hil ls`, the progress line of `hil run`), a
+/// restarting controller while the killed one's slot is still taken and a `hil setpoint`
+/// waiting for its change on `command`. Each slot sizes the publisher's data segment by one
+/// more subscriber queue, mapped but touched only as far as that subscriber falls behind
+/// (see [`MAX_MONITOR_QUEUE`]). One more is refused with
+/// `TransportError::SubscriberLimit`, which names the service and this limit.
+pub const WATCHED_SUBSCRIBERS: usize = 8;
+
 /// Publish-subscribe QoS of one service, fixed for every process of every stack.
 ///
 /// Safe overflow stays on (iceoryx2's default) everywhere: a publisher never blocks on a
@@ -153,14 +163,14 @@ impl Qos {
     /// needs: [`monitor_queue`]; the other processes require at least this much).
     pub const SENSOR: Qos = Qos {
         max_publishers: 1,
-        max_subscribers: 4,
+        max_subscribers: WATCHED_SUBSCRIBERS,
         history_size: 16,
         subscriber_buffer: 4096,
     };
     /// Commands: exactly one controller may drive the plant (a second publisher is refused).
     pub const COMMAND: Qos = Qos {
         max_publishers: 1,
-        max_subscribers: 4,
+        max_subscribers: WATCHED_SUBSCRIBERS,
         history_size: 0,
         subscriber_buffer: 4096,
     };
@@ -174,16 +184,17 @@ impl Qos {
     /// Stats: plant and controller (and spares), about one sample per second each.
     pub const STATS: Qos = Qos {
         max_publishers: 4,
-        max_subscribers: 4,
+        max_subscribers: WATCHED_SUBSCRIBERS,
         history_size: 0,
         subscriber_buffer: 256,
     };
 }
 
 /// Largest sensor or command queue the monitor may ask for, samples. A publisher's data
-/// segment holds 4 subscribers' queues: ~496 B of shared memory per sample of queue
-/// (measured: 5.0 MB for the sensor service at 10,064 samples), so at most ~32 MiB per
-/// service, mapped but touched only as far as a stall fills it.
+/// segment holds [`WATCHED_SUBSCRIBERS`] subscribers' queues: about 124 B of shared memory
+/// per sample of queue and subscriber slot (measured with 4 slots: 5.0 MB for the sensor
+/// service at 10,064 samples; with 8, 10.0 MB), so at most ~64 MiB per service, mapped but
+/// touched only as far as a stall fills it.
 pub const MAX_MONITOR_QUEUE: usize = 65_536;
 
 /// Samples added to the queue beyond `tolerance / period` (the drain after a wake-up, the

@@ -50,7 +50,7 @@ enum Cmd {
     /// Regenerate the paper's tables and figures (paper.md, SVGs, paper.html).
     Paper(paper::Args),
     /// Benchmark the loop: round trip per transport (`loop`), stacks per host (`scale`), the
-    /// host's timer floor (`jitter`).
+    /// host's timer floor (`jitter`), the cost of watching a stack (`watch`).
     Bench(bench::Args),
 }
 

@@ -175,3 +175,75 @@ fn scale_produces_numbers_for_both_periods() {
         assert!(row["shm_files"].as_u64().unwrap() > 0, "{row}");
     }
 }
+
+#[test]
+fn watch_alternates_runs_with_and_without_watchers_and_counts_them() {
+    let s = Scratch::new("watch");
+    let sc = fig4();
+    let out = Command::new(hil())
+        .args(["bench", "watch", "--runs", "1", "--duration", "3s"])
+        .args(["--time-scale", "100", "--scenario", sc.to_str().unwrap()])
+        .arg("--out")
+        .arg(&s.0)
+        .output()
+        .expect("hil runs");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "hil bench watch: {}\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // In a pipe: the run lines and the table, no progress line.
+    assert!(
+        !stdout.contains("ticks ·"),
+        "a progress line in a pipe: {stdout}"
+    );
+    assert!(
+        stdout.contains("run 1/2 without") && stdout.contains("run 2/2 with"),
+        "{stdout}"
+    );
+    for figure in [
+        "sensor→command p50",
+        "sensor→command p99",
+        "tick lateness p99",
+    ] {
+        assert!(stdout.contains(figure), "{figure}: {stdout}");
+    }
+    let r = json(&s.0.join("watch.json"));
+    assert_eq!(r["samples_per_run"], 1000, "3 s at 3 ms");
+    let runs = r["runs"].as_array().unwrap();
+    let kinds: Vec<&str> = runs.iter().map(|x| x["kind"].as_str().unwrap()).collect();
+    assert_eq!(kinds, ["without", "with"]);
+    for x in runs {
+        // Every tick of every run is accounted for in its report.
+        let f = &x["figures"];
+        assert_eq!(
+            f["samples"].as_u64().unwrap() + f["lost_samples"].as_u64().unwrap(),
+            1000,
+            "{x}"
+        );
+        assert!(f["s2c_p99_us"].as_f64().unwrap() >= f["s2c_p50_us"].as_f64().unwrap());
+        let dir = Path::new(x["dir"].as_str().unwrap());
+        assert!(dir.join("report.json").is_file(), "{x}");
+        assert!(!dir.join("samples.bin").exists(), "not pruned: {x}");
+    }
+    let (without, with) = (&runs[0], &runs[1]);
+    assert!(without["top"].is_null() && without["scrapes"].is_null());
+    // The watched run had its hil top drawing for the whole run and quitting on q, and the
+    // metrics endpoint answered scrapes.
+    assert_eq!(with["top"]["exit_code"], 0, "{with}");
+    assert!(
+        with["top"]["drawn_bytes"].as_u64().unwrap() > 1000,
+        "{with}"
+    );
+    assert!(with["scrapes"]["ok"].as_u64().unwrap() >= 1, "{with}");
+    let cmp = r["comparison"].as_array().unwrap();
+    assert_eq!(cmp.len(), 4);
+    // One run of each kind: no spread, the difference is the two runs' own.
+    let d = cmp[0]["difference"].as_f64().unwrap();
+    let expect = with["figures"]["s2c_p50_us"].as_f64().unwrap()
+        - without["figures"]["s2c_p50_us"].as_f64().unwrap();
+    assert!((d - expect).abs() < 1e-9, "{d} vs {expect}");
+    assert_eq!(cmp[0]["noise"], 0.0);
+}

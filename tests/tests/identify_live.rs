@@ -30,6 +30,12 @@ fn identification_on_the_live_stack_validates_and_feeds_the_design() {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );
+    // In a pipe: the usual lines, no progress line (tests/tests/watch.rs has the terminal).
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        !stdout.contains("ticks ·"),
+        "a progress line in a pipe: {stdout}"
+    );
     // Both runs are real stack runs with their reports.
     for run in ["estimation", "validation"] {
         assert!(out.join(run).join("report.json").is_file(), "{run} report");

@@ -209,6 +209,43 @@ fn ls_and_top_once_follow_a_running_stack() {
     );
 }
 
+#[test]
+fn several_watchers_attach_to_one_stack_at_once() {
+    let mut s = Running::start("many", 30_000, "");
+    // Five `hil top --once --json` and a `hil ls` at the same time, with the loop's own
+    // subscribers: 7 of the 8 slots of `sensor`, `command` and `stats`. With 4 slots per
+    // service, two of the tops were refused.
+    let spawn = |args: &[&str]| {
+        Command::new(bin("hil"))
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("hil runs")
+    };
+    let once = ["top", "--once", "--json", "--stack", s.stack()];
+    let tops: Vec<Child> = (0..5).map(|_| spawn(&once)).collect();
+    let ls = spawn(&["ls", "--json"]);
+    for (i, t) in tops.into_iter().enumerate() {
+        let v = json_of(&t.wait_with_output().unwrap(), &format!("hil top {i}"));
+        assert_eq!(v["meta"]["stack"], s.stack());
+        assert!(u(&v, "/view/sensors") > 0, "top {i}: {v}");
+        assert!(u(&v, "/view/commands") > 0, "top {i}: {v}");
+    }
+    let ls = json_of(&ls.wait_with_output().unwrap(), "hil ls --json");
+    assert!(
+        ls["stacks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["stack"] == s.stack() && e["status"] == "running"),
+        "{ls}"
+    );
+    // The loop went on: nothing it sent was lost to the watchers.
+    let report = s.stop();
+    assert_eq!(u(&report, "/lost_samples"), 0, "{report}");
+}
+
 /// tmux, installed with apt-get when missing; `None` (the test then skips) if that fails.
 fn tmux() -> Option<&'static str> {
     static HAS: OnceLock<bool> = OnceLock::new();
@@ -452,24 +489,24 @@ fn metrics_are_scraped_during_the_run_and_the_endpoint_closes_after() {
     assert!(after.unwrap_err().contains("cannot scrape"));
 }
 
-#[test]
-fn run_draws_one_progress_line_on_a_terminal() {
-    let Some(tmux) = tmux() else {
-        eprintln!("skipped: tmux is not installed and `apt-get install -y tmux` failed");
-        return;
-    };
-    let dir = StackDir::new("w", "progress");
-    let sc = dir.fig4_scenario(3000, "");
-    let status = dir.dir.join("run.status");
-    let session = format!("hilrun{}", std::process::id());
-    let cmd = format!(
-        "{} run {} --time-scale 100 --stack {} --out {}; echo $? > {}",
-        bin("hil").display(),
-        sc.display(),
-        dir.stack(),
-        dir.dir.join("run").display(),
-        status.display()
+/// Run `cmd` (a shell command line) in a detached tmux session of 160 × 30 until it ends
+/// (at most `limit`), capturing the pane every 100 ms; returns its exit code and the last
+/// line seen that contains `needle`.
+fn on_tmux(
+    tmux: &str,
+    dir: &Path,
+    cmd: &str,
+    needle: &str,
+    limit: Duration,
+) -> (String, Option<String>) {
+    let status = dir.join("tmux.status");
+    let _ = std::fs::remove_file(&status);
+    let session = format!(
+        "hil{}{}",
+        std::process::id(),
+        dir.file_name().unwrap().len()
     );
+    let line = format!("{cmd}; echo $? > {}", status.display());
     let ok = Command::new(tmux)
         .args([
             "new-session",
@@ -480,7 +517,7 @@ fn run_draws_one_progress_line_on_a_terminal() {
             "160",
             "-y",
             "30",
-            &cmd,
+            &line,
         ])
         .status()
         .unwrap();
@@ -502,20 +539,101 @@ fn run_draws_one_progress_line_on_a_terminal() {
             .output()
             .unwrap();
         let c = String::from_utf8_lossy(&o.stdout).into_owned();
-        if let Some(l) = c.lines().find(|l| l.contains("/3000 ticks ·")) {
+        if let Some(l) = c.lines().find(|l| l.contains(needle)) {
             seen = Some(l.to_string());
         }
-        assert!(
-            t0.elapsed() < Duration::from_secs(120),
-            "hil run did not end:\n{c}"
-        );
+        assert!(t0.elapsed() < limit, "`{cmd}` did not end:\n{c}");
         std::thread::sleep(Duration::from_millis(100));
     }
     std::thread::sleep(Duration::from_millis(100));
-    assert_eq!(std::fs::read_to_string(&status).unwrap().trim(), "0");
+    let code = std::fs::read_to_string(&status).unwrap().trim().to_string();
+    (code, seen)
+}
+
+#[test]
+fn run_draws_one_progress_line_on_a_terminal() {
+    let Some(tmux) = tmux() else {
+        eprintln!("skipped: tmux is not installed and `apt-get install -y tmux` failed");
+        return;
+    };
+    let dir = StackDir::new("w", "progress");
+    let sc = dir.fig4_scenario(3000, "");
+    let cmd = format!(
+        "{} run {} --time-scale 100 --stack {} --out {}",
+        bin("hil").display(),
+        sc.display(),
+        dir.stack(),
+        dir.dir.join("run").display(),
+    );
+    let (code, seen) = on_tmux(
+        tmux,
+        &dir.dir,
+        &cmd,
+        "/3000 ticks ·",
+        Duration::from_secs(120),
+    );
+    assert_eq!(code, "0");
     let line = seen.expect("no progress line was drawn");
     assert!(
         line.contains("misses") && line.contains("watchdog trips") && line.contains("elapsed"),
         "{line}"
     );
+}
+
+#[test]
+fn identify_live_draws_the_line_of_each_experiment_on_a_terminal() {
+    let Some(tmux) = tmux() else {
+        eprintln!("skipped: tmux is not installed and `apt-get install -y tmux` failed");
+        return;
+    };
+    let dir = StackDir::new("w", "identprog");
+    let cmd = format!(
+        "{} identify {} --live --samples 1000 --time-scale 100 --stack {} --out {}",
+        bin("hil").display(),
+        hil_tests::workspace()
+            .join("scenarios/identify.toml")
+            .display(),
+        dir.stack(),
+        dir.dir.join("ident").display(),
+    );
+    // The validation run comes last: its line is the last one seen.
+    let (code, seen) = on_tmux(
+        tmux,
+        &dir.dir,
+        &cmd,
+        "/1000 ticks ·",
+        Duration::from_secs(180),
+    );
+    assert_eq!(code, "0", "hil identify --live failed");
+    let line = seen.expect("no progress line was drawn");
+    assert!(
+        line.starts_with("validation ") && line.contains("misses") && line.contains("y_r"),
+        "{line}"
+    );
+}
+
+#[test]
+fn bench_loop_draws_its_round_trips_on_a_terminal() {
+    let Some(tmux) = tmux() else {
+        eprintln!("skipped: tmux is not installed and `apt-get install -y tmux` failed");
+        return;
+    };
+    let dir = StackDir::new("w", "benchprog");
+    let cmd = format!(
+        "cd {} && {} bench loop --mode iox-stack --mode udp-blocking --rounds 1 --warmup 100 --iterations 2000 --periodic 3000 --out {}",
+        hil_tests::workspace().display(),
+        bin("hil").display(),
+        dir.dir.join("bench").display(),
+    );
+    // 2 modes × (100 + 2000 + 3000) round trips.
+    let (code, seen) = on_tmux(
+        tmux,
+        &dir.dir,
+        &cmd,
+        "/10200 round trips ·",
+        Duration::from_secs(120),
+    );
+    assert_eq!(code, "0", "hil bench loop failed");
+    let line = seen.expect("no progress line was drawn");
+    assert!(line.contains("round 1/1 · "), "{line}");
 }

@@ -59,7 +59,9 @@ pub enum TransportError {
         max: usize,
     },
     /// The service already has as many subscribers as it admits.
-    #[error("service `{service}` admits {max} subscriber(s) and already has them")]
+    #[error(
+        "service `{service}` admits {max} subscribers and all {max} are taken (the loop's own, and on `sensor`, `command` and `stats` one per watcher while it runs: each `hil top`, `hil ls`, progress line; limits in `services::Qos`): close a watcher of this stack and try again"
+    )]
     SubscriberLimit {
         /// Full service name.
         service: String,

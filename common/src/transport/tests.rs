@@ -80,6 +80,57 @@ fn a_second_controller_is_refused() {
 }
 
 #[test]
+fn watchers_fill_the_subscriber_slots_and_the_next_is_refused_by_name() {
+    use crate::services::WATCHED_SUBSCRIBERS;
+    let n = stack("slots");
+    {
+        let ctl = Transport::open(&n, "controller").unwrap();
+        let mon = Transport::open(&n, "monitor").unwrap();
+        let _loop_own = (
+            ctl.sensor_receiver().unwrap(),
+            mon.sensor_receiver().unwrap(),
+        );
+        // Every slot the loop leaves is a watcher's: six `hil top`s with the loop's two.
+        let tops: Vec<Transport> = (0..WATCHED_SUBSCRIBERS - 2)
+            .map(|i| Transport::open(&n, &format!("top-{i}")).unwrap())
+            .collect();
+        let _watching: Vec<_> = tops
+            .iter()
+            .map(|t| (t.sensor_observer().unwrap(), t.command_observer().unwrap()))
+            .collect();
+        let late = Transport::open(&n, "top-late").unwrap();
+        let e = late.sensor_observer().unwrap_err();
+        assert!(
+            matches!(
+                e,
+                TransportError::SubscriberLimit {
+                    max: WATCHED_SUBSCRIBERS,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&n.sensor())
+                && msg.contains("admits 8 subscribers")
+                && msg.contains("close a watcher"),
+            "{msg}"
+        );
+        // `command` is counted apart: the six, the late one and the monitor fill it.
+        let _c = (
+            late.command_observer().unwrap(),
+            mon.command_receiver().unwrap(),
+        );
+        assert!(matches!(
+            Transport::open(&n, "top-later").unwrap().command_observer(),
+            Err(TransportError::SubscriberLimit { .. })
+        ));
+    }
+    remove_domain(&n);
+}
+
+#[test]
 fn stacks_do_not_see_each_other() {
     let n1 = stack("iso1");
     let n2 = stack("iso2");

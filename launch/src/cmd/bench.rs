@@ -1,12 +1,31 @@
 //! `hil bench`: the loop (`loop`), stacks-per-host (`scale`) and timer-floor (`jitter`)
-//! benchmarks, implemented by the `hil-bench` crate.
+//! benchmarks of the `hil-bench` crate, and what watching costs the loop (`watch`,
+//! `hil_launch::watch::overhead`, next to the watchers it measures).
 
 use std::process::ExitCode;
 
+use clap::Subcommand;
+
 /// Arguments of `hil bench`.
-pub use hil_bench::Args;
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Debug, Subcommand)]
+enum Cmd {
+    /// What watching costs the loop: sensor→command and tick lateness with a `hil top`
+    /// attached and the metrics scraped at 1 Hz, against runs without, alternated.
+    Watch(hil_launch::watch::overhead::WatchArgs),
+    #[command(flatten)]
+    Crate(hil_bench::BenchCmd),
+}
 
 /// Entry point of `hil bench`.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
-    hil_bench::main(args)
+    match args.cmd {
+        Cmd::Watch(a) => hil_launch::watch::overhead::main(a),
+        Cmd::Crate(c) => hil_bench::main(c),
+    }
 }

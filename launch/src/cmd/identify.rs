@@ -177,6 +177,7 @@ fn live_experiments(
             ),
             rt: Default::default(),
             floor: None,
+            label: name.to_string(),
         })?;
         if code != ExitCode::SUCCESS {
             bail!(

@@ -13,7 +13,7 @@
 //! - [`export`]: a run's record as an MCAP file;
 //! - [`replay`]: a record published again onto a stack;
 //! - [`paper`]: the paper's tables and figures, regenerated (`hil_launch::paper`);
-//! - [`bench`]: the benchmarks of the `hil-bench` crate.
+//! - [`bench`]: the benchmarks of the `hil-bench` crate and `hil bench watch`.
 
 pub mod bench;
 pub mod design;

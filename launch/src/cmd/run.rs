@@ -65,6 +65,10 @@ pub struct Args {
     /// plant's real-time settings, into report.json `host_floor_us`.
     #[arg(long, value_parser = hil_common::duration::parse_duration)]
     pub floor: Option<std::time::Duration>,
+    /// Label of the progress line on a terminal (`hil identify` names its experiment);
+    /// not a flag.
+    #[arg(skip)]
+    pub label: String,
 }
 
 /// The launch described by the file and the flags.
@@ -207,7 +211,8 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         hil_dir,
         shutdown: shutdown.clone(),
     };
-    let progress = hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts);
+    let progress =
+        hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts, &args.label);
     let summary = run.run();
     if let Some(p) = progress {
         p.finish();

@@ -280,6 +280,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         stack: Some(args.stack.clone()),
         rt: args.rt.clone(),
         floor: args.floor,
+        label: String::new(),
     });
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();

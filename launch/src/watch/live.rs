@@ -5,8 +5,9 @@
 //! no more wake-ups. It polls its queues a few times a second. The services keep iceoryx2's
 //! safe overflow, so a watcher that falls behind (a slow terminal, a stopped `hil top`)
 //! loses its oldest samples, which it counts ([`super::state::ViewCounters::missed`]), and
-//! never blocks a publisher. It runs at normal priority and takes one of the four
-//! subscriber slots of `sensor`, `command` and `stats` (see `docs/transport.md`).
+//! never blocks a publisher. It runs at normal priority and takes one of the eight
+//! subscriber slots of `sensor`, `command` and `stats`
+//! (`hil_common::services::WATCHED_SUBSCRIBERS`, see `docs/transport.md`).
 
 use hil_common::clock::now_ns;
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};

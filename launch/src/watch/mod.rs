@@ -10,13 +10,18 @@
 //! - [`procfs`]: CPU and memory of a process from `/proc`;
 //! - [`app`]: the keys and modes of `hil top`;
 //! - [`render`]: the ratatui drawing of a snapshot;
-//! - [`progress`]: the live progress line of `hil run` and `hil soak` on a terminal.
+//! - [`progress`]: the live progress line of `hil run`, `hil soak`, `hil identify --live`
+//!   and `hil bench watch` on a terminal;
+//! - [`pty`]: a child process on a pseudo-terminal of its own (`hil top` in the bench);
+//! - [`overhead`]: `hil bench watch`, the loop's latency with and without watchers.
 
 pub mod app;
 pub mod discover;
 pub mod live;
+pub mod overhead;
 pub mod procfs;
 pub mod progress;
+pub mod pty;
 pub mod render;
 pub mod state;
 pub mod window;

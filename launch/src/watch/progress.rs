@@ -1,4 +1,5 @@
-//! The one live progress line of `hil run` (and so of `hil soak`) on a terminal: ticks
+//! The one live progress line of `hil run` (and so of `hil soak` and `hil identify --live`)
+//! and of `hil bench watch` on a terminal ([`hil_common::progress::Line`]): ticks
 //! done/expected, elapsed and left, misses and watchdog trips so far, the last y against
 //! y_r. Nothing is drawn when stdout is not a terminal.
 //!
@@ -7,23 +8,16 @@
 //! the last row of the monitor's `trajectory.csv`, which the monitor flushes after every
 //! batch.
 
-use std::io::{IsTerminal, Read, Seek, SeekFrom};
-use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::thread::JoinHandle;
-use std::time::Duration;
+use std::io::{Read, Seek, SeekFrom};
+use std::path::{Path, PathBuf};
 
 use hil_common::clock::now_ns;
+use hil_common::progress::{Line, Status, stack_message};
 use hil_common::services::{ServiceId, StackNames};
 use hil_common::transport::missing_services;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::live::{LiveSource, WatchSource};
 use super::state::{Batch, StackMeta, StackView};
-
-/// Redraw interval of the line.
-const TICK: Duration = Duration::from_millis(250);
 
 /// The last `t,y_r,y,u,du` row of a trajectory CSV text: (t, y_r, y), `None` before the
 /// first complete row.
@@ -38,10 +32,7 @@ pub fn last_row(text: &str) -> Option<(f64, f64, f64)> {
 
 /// The message part of the line: misses, watchdog trips, y against y_r.
 pub fn message(misses: u64, trips: u64, last: Option<(f64, f64, f64)>) -> String {
-    let y = last
-        .map(|(_, y_r, y)| format!(" · y {y:.3} vs y_r {y_r:.3}"))
-        .unwrap_or_default();
-    format!("misses {misses} · watchdog trips {trips}{y}")
+    stack_message(misses, trips, last.map(|(_, y_r, y)| (y_r, y)))
 }
 
 /// The tail (last 4 KiB) of `path`, empty if it cannot be read.
@@ -57,101 +48,98 @@ fn tail(path: &Path) -> String {
     s
 }
 
-/// A running progress line; [`Progress::finish`] (or drop) clears it.
+/// A running progress line of one stack; [`Progress::finish`] (or drop) clears it.
 pub struct Progress {
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    line: Line,
 }
 
 impl Progress {
-    /// Start the line for stack `names` running `expected` ticks of `ts_s` seconds, the
-    /// monitor writing into `run_dir`; `None` when stdout is not a terminal.
-    pub fn start(names: &StackNames, run_dir: &Path, expected: u64, ts_s: f64) -> Option<Self> {
-        if !std::io::stdout().is_terminal() {
-            return None;
-        }
-        let stop = Arc::new(AtomicBool::new(false));
-        let (names, csv, flag) = (names.clone(), run_dir.join("trajectory.csv"), stop.clone());
-        let thread = std::thread::Builder::new()
-            .name("progress".into())
-            .spawn(move || draw(&names, &csv, expected, ts_s, &flag))
-            .ok()?;
-        Some(Self {
-            stop,
-            thread: Some(thread),
-        })
+    /// Start the line `label` (may be empty; `hil identify` names its experiment, `hil
+    /// bench watch` its run) for stack `names` running `expected` ticks of `ts_s` seconds,
+    /// the monitor writing into `run_dir`; `None` when stdout is not a terminal.
+    pub fn start(
+        names: &StackNames,
+        run_dir: &Path,
+        expected: u64,
+        ts_s: f64,
+        label: &str,
+    ) -> Option<Self> {
+        let (names, csv) = (names.clone(), run_dir.join("trajectory.csv"));
+        let make = move || {
+            let mut follow = Follow {
+                view: StackView::new(
+                    StackMeta {
+                        stack: names.stack().into(),
+                        ..Default::default()
+                    },
+                    1,
+                ),
+                names,
+                csv,
+                ts_s,
+                source: None,
+                batch: Batch::default(),
+                started: false,
+            };
+            move || follow.poll()
+        };
+        let line = Line::start(label, expected, "ticks", make)?;
+        Some(Self { line })
     }
 
     /// Clear the line and stop drawing.
-    pub fn finish(mut self) {
-        self.halt();
-    }
-
-    fn halt(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+    pub fn finish(self) {
+        self.line.finish();
     }
 }
 
-impl Drop for Progress {
-    fn drop(&mut self) {
-        self.halt();
-    }
+/// What the line of one stack reads, on the line's own thread.
+struct Follow {
+    names: StackNames,
+    csv: PathBuf,
+    ts_s: f64,
+    source: Option<LiveSource>,
+    view: StackView,
+    batch: Batch,
+    started: bool,
 }
 
-fn draw(names: &StackNames, csv: &Path, expected: u64, ts_s: f64, stop: &AtomicBool) {
-    // The line starts once the plant runs, below the start-up messages.
-    let plant = [ServiceId::Ready("plant".into())];
-    while !missing_services(names, &plant).map_or(true, |m| m.is_empty()) {
-        if stop.load(Ordering::Relaxed) {
-            return;
+impl Follow {
+    fn poll(&mut self) -> Option<Status> {
+        if !self.started {
+            // The line starts once the plant runs, below the start-up messages.
+            let plant = [ServiceId::Ready("plant".into())];
+            if !missing_services(&self.names, &plant).is_ok_and(|m| m.is_empty()) {
+                return None;
+            }
+            self.started = true;
+            self.source =
+                LiveSource::open_stats(&self.names, &format!("progress-{}", std::process::id()))
+                    .ok();
         }
-        std::thread::sleep(TICK);
-    }
-    let bar = ProgressBar::with_draw_target(Some(expected), ProgressDrawTarget::stdout());
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:24} {pos}/{len} ticks · {elapsed} elapsed, {eta} left · {msg}",
-        )
-        .expect("a valid template")
-        .progress_chars("█▌ "),
-    );
-    let mut source =
-        LiveSource::open_stats(names, &format!("progress-{}", std::process::id())).ok();
-    let mut view = StackView::new(
-        StackMeta {
-            stack: names.stack().into(),
-            ..Default::default()
-        },
-        1,
-    );
-    let mut batch = Batch::default();
-    while !stop.load(Ordering::Relaxed) {
-        if let Some(src) = &mut source {
-            batch.clear();
-            if src.drain(&mut batch).is_ok() {
-                view.ingest(&batch, now_ns());
+        if let Some(src) = &mut self.source {
+            self.batch.clear();
+            if src.drain(&mut self.batch).is_ok() {
+                self.view.ingest(&self.batch, now_ns());
             }
         }
-        let snap = view.snapshot(now_ns());
-        let last = last_row(&tail(csv));
-        // The trajectory moves every batch, the stats about once a second.
-        let k_row = last.map_or(0, |(t, _, _)| (t / ts_s).round() as u64 + 1);
-        bar.set_position(snap.ticks_done.max(k_row).min(expected));
-        bar.set_message(message(
-            snap.counters.deadline_misses,
-            snap.counters.watchdog_trips,
-            last,
-        ));
+        let snap = self.view.snapshot(now_ns());
+        let last = last_row(&tail(&self.csv));
         if snap.ended {
             // Let go of the stats service at the end of the run, so the stack can close.
-            source = None;
+            self.source = None;
         }
-        std::thread::sleep(TICK);
+        // The trajectory moves every batch, the stats about once a second.
+        let k_row = last.map_or(0, |(t, _, _)| (t / self.ts_s).round() as u64 + 1);
+        Some(Status {
+            done: snap.ticks_done.max(k_row),
+            message: message(
+                snap.counters.deadline_misses,
+                snap.counters.watchdog_trips,
+                last,
+            ),
+        })
     }
-    bar.finish_and_clear();
 }
 
 #[cfg(test)]
