@@ -188,8 +188,10 @@ pub fn table(rows: &[Comparison]) -> String {
                 "no spread (one run without)"
             } else if r.within_noise {
                 "within noise"
+            } else if r.difference > 0.0 {
+                "higher with watchers, beyond noise"
             } else {
-                "beyond noise"
+                "lower with watchers, beyond noise"
             }
         );
     }
