@@ -73,6 +73,10 @@ pub struct Args {
     /// --chaos` sets it, since it kills the monitor).
     #[arg(skip)]
     pub monitor_restart: Option<hil_common::launchfile::RestartPolicy>,
+    /// Label of the progress line on a terminal (`hil identify` names its experiment);
+    /// not a flag.
+    #[arg(skip)]
+    pub label: String,
 }
 
 /// The launch described by the file and the flags.
@@ -247,7 +251,8 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         shutdown: shutdown.clone(),
         part,
     };
-    let progress = hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts);
+    let progress =
+        hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts, &args.label);
     let summary = run.run();
     if let Some(p) = progress {
         p.finish();

@@ -332,6 +332,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         rt: args.rt.clone(),
         floor: args.floor,
         monitor_restart: args.chaos.map(|_| crate::chaos::MONITOR_RESTART),
+        label: String::new(),
     });
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();
