@@ -174,9 +174,9 @@ impl Ledger {
         match e {
             DecodeError::Oversized { .. } => r.oversized += 1,
             DecodeError::WrongKind { .. } => r.wrong_kind += 1,
-            DecodeError::Malformed { .. } | DecodeError::Version { .. } | DecodeError::BadOrigin(_) => {
-                r.malformed += 1
-            }
+            DecodeError::Malformed { .. }
+            | DecodeError::Version { .. }
+            | DecodeError::BadOrigin(_) => r.malformed += 1,
         }
     }
 
@@ -243,7 +243,14 @@ impl Ledger {
                     )
                 })
                 .collect(),
+            cpu: CpuUse::default(),
         }
+    }
+
+    /// Samples that crossed: sent to Zenoh plus received and published locally.
+    pub fn samples_crossed(&self) -> u64 {
+        self.sent.values().map(|s| s.forwarded).sum::<u64>()
+            + self.received.values().map(|r| r.forwarded).sum::<u64>()
     }
 }
 
@@ -260,6 +267,34 @@ pub struct BridgeReport {
     pub received: BTreeMap<KindKey, ReceivedReport>,
     /// By host, the peers: clock offset (peer − this host, ns) and outages.
     pub peers: BTreeMap<String, PeerReport>,
+    /// CPU time the bridge process used over its life (all threads, Zenoh's included).
+    pub cpu: CpuUse,
+}
+
+/// CPU time of the bridge process, and per sample that crossed it.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct CpuUse {
+    /// User time, s.
+    pub user_s: f64,
+    /// System time, s.
+    pub system_s: f64,
+    /// Samples sent plus samples received and published (every kind).
+    pub samples: u64,
+    /// (user + system) / samples, µs; null without samples.
+    pub us_per_sample: Option<f64>,
+}
+
+impl CpuUse {
+    /// `user_s` and `system_s` over `samples` (the per-sample figure only with samples).
+    pub fn new(user_s: f64, system_s: f64, samples: u64) -> Self {
+        let us_per_sample = (samples > 0).then(|| (user_s + system_s) * 1e6 / samples as f64);
+        Self {
+            user_s,
+            system_s,
+            samples,
+            us_per_sample,
+        }
+    }
 }
 
 /// What came in of one kind.
@@ -330,7 +365,13 @@ mod tests {
     fn refused_payloads_are_counted_by_cause() {
         let mut l = Ledger::default();
         l.refused(Kind::Command, &DecodeError::Oversized { len: 9000 });
-        l.refused(Kind::Command, &DecodeError::Malformed { len: 3, why: "x".into() });
+        l.refused(
+            Kind::Command,
+            &DecodeError::Malformed {
+                len: 3,
+                why: "x".into(),
+            },
+        );
         l.refused(Kind::Command, &DecodeError::Version { got: 9 });
         l.refused(
             Kind::Command,
@@ -340,6 +381,9 @@ mod tests {
             },
         );
         let r = &l.report("h", vec![]).received["command"];
-        assert_eq!((r.oversized, r.malformed, r.wrong_kind, r.forwarded), (1, 2, 1, 0));
+        assert_eq!(
+            (r.oversized, r.malformed, r.wrong_kind, r.forwarded),
+            (1, 2, 1, 0)
+        );
     }
 }

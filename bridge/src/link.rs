@@ -5,9 +5,11 @@
 //! - mode `peer`, the given `listen` and `connect` endpoints; multicast and gossip
 //!   scouting **off** (a bridge talks only to the endpoints it is given, never to whatever
 //!   answers on the LAN; a `--zenoh-config` may turn scouting back on);
-//! - connecting does not block the start (`connect/timeout_ms = 0`): Zenoh retries the
-//!   endpoints in the background, every 0.25 s up to 1 s apart, also after a link was lost,
-//!   so a peer started later, or a cable plugged back, is picked up;
+//! - connecting does not block the start and never gives up (`connect/timeout_ms = -1`
+//!   with `exit_on_failure = false`: Zenoh connects in the background; a timeout of 0 would
+//!   mean one try and no retry): the endpoints are retried every 0.25 s, up to 1 s apart,
+//!   also after a link was lost, so a peer started later, or a cable plugged back, is
+//!   picked up;
 //! - a link lease of 1 s with 4 keep-alives per lease: a cut link is noticed within about a
 //!   second (Zenoh's default, 10 s, is 33 periods of the paper's loop);
 //! - TLS files from the options (`transport/link/tls/*`), with mutual authentication when
@@ -105,19 +107,30 @@ pub fn config(o: &BridgeOptions) -> Result<Config, LinkError> {
     if !o.connect.is_empty() {
         set(&mut c, "connect/endpoints", json_list(&o.connect))?;
     }
-    set(&mut c, "connect/timeout_ms", "0".into())?;
+    set(&mut c, "connect/timeout_ms", "-1".into())?;
     set(&mut c, "connect/exit_on_failure", "false".into())?;
-    set(&mut c, "connect/retry/period_init_ms", "250".into())?;
-    set(&mut c, "connect/retry/period_max_ms", "1000".into())?;
+    set(
+        &mut c,
+        "connect/retry",
+        "{period_init_ms: 250, period_max_ms: 1000, period_increase_factor: 2}".into(),
+    )?;
     set(&mut c, "transport/link/tx/lease", "1000".into())?;
     set(&mut c, "transport/link/tx/keep_alive", "4".into())?;
     if let Some(ca) = &o.tls.root_ca {
-        set(&mut c, "transport/link/tls/root_ca_certificate", tls_path("--tls-root-ca", ca)?)?;
+        set(
+            &mut c,
+            "transport/link/tls/root_ca_certificate",
+            tls_path("--tls-root-ca", ca)?,
+        )?;
     }
     if let (Some(cert), Some(key)) = (&o.tls.cert, &o.tls.key) {
         let cert = tls_path("--tls-cert", cert)?;
         let key = tls_path("--tls-key", key)?;
-        set(&mut c, "transport/link/tls/listen_certificate", cert.clone())?;
+        set(
+            &mut c,
+            "transport/link/tls/listen_certificate",
+            cert.clone(),
+        )?;
         set(&mut c, "transport/link/tls/listen_private_key", key.clone())?;
         set(&mut c, "transport/link/tls/connect_certificate", cert)?;
         set(&mut c, "transport/link/tls/connect_private_key", key)?;

@@ -16,13 +16,30 @@ struct Rig {
     case: StackDir,
     launch: PathBuf,
     hosts: Vec<String>,
+    /// The network namespace each host runs in (none: this one).
+    netns: std::collections::HashMap<String, String>,
 }
 
 impl Rig {
     /// `placement`: (process, host) for monitor, controller and plant.
     fn new(test: &str, placement: [(&str, &str); 3], samples: u64, peer_timeout_s: f64) -> Self {
+        Self::with(test, placement, samples, peer_timeout_s, "", &mut |_| {
+            format!("tcp/127.0.0.1:{}", free_port())
+        })
+    }
+
+    /// As [`Rig::new`], with `extra` appended to the scenario and each host's listen
+    /// endpoint from `listen`.
+    fn with(
+        test: &str,
+        placement: [(&str, &str); 3],
+        samples: u64,
+        peer_timeout_s: f64,
+        extra: &str,
+        listen: &mut dyn FnMut(&str) -> String,
+    ) -> Self {
         let case = StackDir::new("mh", test);
-        let sc = case.fig4_scenario(samples, "");
+        let sc = case.fig4_scenario(samples, extra);
         let mut hosts: Vec<String> = placement.iter().map(|(_, h)| h.to_string()).collect();
         hosts.sort();
         hosts.dedup();
@@ -32,14 +49,19 @@ impl Rig {
             sc.display()
         );
         for h in &hosts {
-            text.push_str(&format!("[hosts.{h}]\nlisten = [\"tcp/127.0.0.1:{}\"]\n", free_port()));
+            text.push_str(&format!("[hosts.{h}]\nlisten = [\"{}\"]\n", listen(h)));
         }
         for (p, h) in placement {
             text.push_str(&format!("[[process]]\nname = \"{p}\"\nhost = \"{h}\"\n"));
         }
         let launch = case.dir.join("rig.toml");
         std::fs::write(&launch, text).unwrap();
-        Self { case, launch, hosts }
+        Self {
+            case,
+            launch,
+            hosts,
+            netns: Default::default(),
+        }
     }
 
     fn out(&self, host: &str) -> PathBuf {
@@ -49,8 +71,15 @@ impl Rig {
     /// `hil run rig.toml --host HOST` with `extra` flags, output in `<dir>/<host>.out`.
     fn start(&self, host: &str, extra: &[&str]) -> Child {
         let log = std::fs::File::create(self.case.dir.join(format!("{host}.out"))).unwrap();
-        Command::new(bin("hil"))
-            .arg("run")
+        let mut cmd = match self.netns.get(host) {
+            Some(ns) => {
+                let mut c = Command::new("ip");
+                c.args(["netns", "exec", ns]).arg(bin("hil"));
+                c
+            }
+            None => Command::new(bin("hil")),
+        };
+        cmd.arg("run")
             .arg(&self.launch)
             .args(["--host", host, "--out"])
             .arg(self.out(host))
@@ -76,7 +105,10 @@ impl Rig {
                 }
                 if t0.elapsed() > limit {
                     let _ = c.kill();
-                    panic!("host {host} still running after {limit:?}:\n{}", self.output_of(&host));
+                    panic!(
+                        "host {host} still running after {limit:?}:\n{}",
+                        self.output_of(&host)
+                    );
                 }
                 std::thread::sleep(Duration::from_millis(50));
             };
@@ -96,8 +128,10 @@ impl Drop for Rig {
 }
 
 fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
-        .unwrap()
+    serde_json::from_str(
+        &std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+    )
+    .unwrap()
 }
 
 fn u(v: &serde_json::Value) -> u64 {
@@ -111,12 +145,24 @@ fn hil(args: &[&str]) -> Output {
 #[test]
 fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sample() {
     let n = 200;
-    let rig = Rig::new("two", [("monitor", "simpc"), ("controller", "target"), ("plant", "simpc")], n, 30.0);
+    let rig = Rig::new(
+        "two",
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        n,
+        30.0,
+    );
     // The controller's host first, as an operator would; its run waits for the other.
     let target = rig.start("target", &["--time-scale", "10"]);
     std::thread::sleep(Duration::from_millis(300));
     let simpc = rig.start("simpc", &["--time-scale", "10"]);
-    rig.wait_all(vec![("target".into(), target), ("simpc".into(), simpc)], Duration::from_secs(90));
+    rig.wait_all(
+        vec![("target".into(), target), ("simpc".into(), simpc)],
+        Duration::from_secs(90),
+    );
 
     let r = json(&rig.out("simpc").join("report.json"));
     assert_eq!(u(&r["lost_samples"]), 0, "{r:#}");
@@ -129,7 +175,10 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
     // stated uncertainty of it.
     let off = peer["clock_offset_ns"].as_i64().unwrap();
     let unc = u(&peer["clock_uncertainty_ns"]);
-    assert!(off.unsigned_abs() <= unc, "offset {off} ns, uncertainty {unc} ns");
+    assert!(
+        off.unsigned_abs() <= unc,
+        "offset {off} ns, uncertainty {unc} ns"
+    );
     assert_eq!(u(&r["network"]["received"]["command"]["malformed"]), 0);
     // The controller's host received every sensor sample (the END_OF_RUN one included).
     let b = json(&rig.out("target").join("bridge.json"));
@@ -139,10 +188,17 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
     // The loop tracked its reference as on one host: the same indices as the offline
     // simulation unless the host's misses held the actuator (counted, then looser).
     let sim = rig.case.dir.join("sim");
-    let o = hil(&["simulate", rig.case.dir.join("scenario.toml").to_str().unwrap(), "--out", sim.to_str().unwrap()]);
+    let o = hil(&[
+        "simulate",
+        rig.case.dir.join("scenario.toml").to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let live_ise = r["indices"]["ise"].as_f64().unwrap_or(f64::NAN);
-    let sim_ise = json(&sim.join("indices.json"))["indices"]["ise"].as_f64().unwrap_or(f64::NAN);
+    let sim_ise = json(&sim.join("indices.json"))["ise"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
     let misses = u(&r["deadline_misses"]);
     let tol = if misses == 0 { 1e-6 } else { 0.25 };
     assert!(
@@ -155,7 +211,16 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
 
 #[test]
 fn lockstep_across_three_hosts_equals_the_offline_simulation_as_text() {
-    let rig = Rig::new("lock3", [("monitor", "laptop"), ("controller", "target"), ("plant", "simpc")], 120, 30.0);
+    let rig = Rig::new(
+        "lock3",
+        [
+            ("monitor", "laptop"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        120,
+        30.0,
+    );
     let mut kids = Vec::new();
     for h in ["target", "laptop", "simpc"] {
         kids.push((h.to_string(), rig.start(h, &["--lockstep"])));
@@ -163,27 +228,54 @@ fn lockstep_across_three_hosts_equals_the_offline_simulation_as_text() {
     }
     rig.wait_all(kids, Duration::from_secs(90));
     let sim = rig.case.dir.join("sim");
-    let o = hil(&["simulate", rig.case.dir.join("scenario.toml").to_str().unwrap(), "--out", sim.to_str().unwrap()]);
+    let o = hil(&[
+        "simulate",
+        rig.case.dir.join("scenario.toml").to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
     assert!(o.status.success());
     let live = std::fs::read_to_string(rig.out("laptop").join("trajectory.csv")).unwrap();
     let offline = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
-    assert!(live == offline, "trajectory.csv differs from hil simulate's");
+    assert!(
+        live == offline,
+        "trajectory.csv differs from hil simulate's"
+    );
     let r = json(&rig.out("laptop").join("report.json"));
     assert_eq!(u(&r["lost_samples"]), 0);
     // The monitor alone on its host received all three kinds, and both peers' clocks.
     for k in ["sensor", "command", "stats"] {
-        assert!(u(&r["network"]["received"][k]["forwarded"]) > 0, "{k}: {:#}", r["network"]);
+        assert!(
+            u(&r["network"]["received"][k]["forwarded"]) > 0,
+            "{k}: {:#}",
+            r["network"]
+        );
     }
     for h in ["simpc", "target"] {
         assert!(u(&r["network"]["peers"][h]["clock_exchanges"]) > 0, "{h}");
     }
     // Plant and controller on two hosts: the sensor-to-command figure is the corrected one.
-    assert!(r["latency"]["sensor_to_command_clock_uncertainty_us"].as_f64().is_some(), "{:#}", r["latency"]);
+    assert!(
+        r["latency"]["sensor_to_command_clock_uncertainty_us"]
+            .as_f64()
+            .is_some(),
+        "{:#}",
+        r["latency"]
+    );
 }
 
 #[test]
 fn a_peer_that_never_appears_is_named_with_its_locator_after_the_timeout() {
-    let rig = Rig::new("nopeer", [("monitor", "simpc"), ("controller", "target"), ("plant", "simpc")], 50, 2.0);
+    let rig = Rig::new(
+        "nopeer",
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        50,
+        2.0,
+    );
     let t0 = Instant::now();
     let out = Command::new(bin("hil"))
         .arg("run")
@@ -192,13 +284,17 @@ fn a_peer_that_never_appears_is_named_with_its_locator_after_the_timeout() {
         .arg(rig.out("target"))
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    let err =
+        String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(t0.elapsed() < Duration::from_secs(30), "{:?}", t0.elapsed());
     let text = std::fs::read_to_string(&rig.launch).unwrap();
     let simpc_ep = text.lines().find(|l| l.contains("tcp/127.0.0.1")).unwrap();
     let ep = simpc_ep.split('"').nth(1).unwrap();
-    assert!(err.contains("simpc") && err.contains(ep) && err.contains("did not appear"), "{err}");
+    assert!(
+        err.contains("simpc") && err.contains(ep) && err.contains("did not appear"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -208,7 +304,16 @@ fn a_second_bridge_for_the_same_commands_is_refused() {
     let names = StackNames::on_host(case.stack(), host).unwrap();
     let bridge = |port: u16| {
         Command::new(bin("hil-bridge"))
-            .args(["--stack", case.stack(), "--host", host, "--here", "plant,monitor", "--peer-timeout-s", "20"])
+            .args([
+                "--stack",
+                case.stack(),
+                "--host",
+                host,
+                "--here",
+                "plant,monitor",
+                "--peer-timeout-s",
+                "20",
+            ])
             .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -219,8 +324,14 @@ fn a_second_bridge_for_the_same_commands_is_refused() {
     let mut first = bridge(free_port());
     // The first holds the local command publisher once its services exist.
     let t0 = Instant::now();
-    while hil_common::transport::service_names(&names).map(|s| !s.iter().any(|n| n.ends_with("/command"))).unwrap_or(true) {
-        assert!(t0.elapsed() < Duration::from_secs(20), "the first bridge never opened its services");
+    while hil_common::transport::service_names(&names)
+        .map(|s| !s.iter().any(|n| n.ends_with("/command")))
+        .unwrap_or(true)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "the first bridge never opened its services"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let second = bridge(free_port()).wait_with_output().unwrap();
@@ -229,5 +340,197 @@ fn a_second_bridge_for_the_same_commands_is_refused() {
     hil_common::transport::remove_domain(&names);
     let err = String::from_utf8_lossy(&second.stderr);
     assert_eq!(second.status.code(), Some(1), "{err}");
-    assert!(err.contains("command") && err.contains("publisher"), "{err}");
+    assert!(
+        err.contains("command") && err.contains("publisher"),
+        "{err}"
+    );
+}
+
+/// Two network namespaces joined by a veth pair, `198.18.<n>.1/30` and `.2/30` (the
+/// benchmarking range, on the two veth ends only, no default route); removed on drop.
+struct NetnsPair {
+    ns: [String; 2],
+    dev: [String; 2],
+    addr: [String; 2],
+}
+
+impl NetnsPair {
+    /// `None` (with the reason) where this machine does not let the test create them.
+    fn create() -> Result<Self, String> {
+        let pid = std::process::id();
+        let n = pid % 250 + 1;
+        let pair = Self {
+            ns: [format!("hil{pid}a"), format!("hil{pid}b")],
+            dev: [format!("hv{pid}a"), format!("hv{pid}b")],
+            addr: [format!("198.18.{n}.1"), format!("198.18.{n}.2")],
+        };
+        let ip = |args: &[&str]| -> Result<(), String> {
+            let o = Command::new("ip")
+                .args(args)
+                .output()
+                .map_err(|e| format!("ip: {e}"))?;
+            if o.status.success() {
+                Ok(())
+            } else {
+                Err(format!(
+                    "ip {}: {}",
+                    args.join(" "),
+                    String::from_utf8_lossy(&o.stderr).trim()
+                ))
+            }
+        };
+        for ns in &pair.ns {
+            ip(&["netns", "add", ns])?;
+        }
+        // From here on, Drop removes what was made.
+        ip(&[
+            "link",
+            "add",
+            &pair.dev[0],
+            "type",
+            "veth",
+            "peer",
+            "name",
+            &pair.dev[1],
+        ])?;
+        for i in 0..2 {
+            ip(&["link", "set", &pair.dev[i], "netns", &pair.ns[i]])?;
+            ip(&[
+                "-n",
+                &pair.ns[i],
+                "addr",
+                "add",
+                &format!("{}/30", pair.addr[i]),
+                "dev",
+                &pair.dev[i],
+            ])?;
+            ip(&["-n", &pair.ns[i], "link", "set", &pair.dev[i], "up"])?;
+            ip(&["-n", &pair.ns[i], "link", "set", "lo", "up"])?;
+        }
+        Ok(pair)
+    }
+
+    /// Bring side `i`'s veth end down or up.
+    fn set_link(&self, i: usize, up: bool) {
+        let st = Command::new("ip")
+            .args([
+                "-n",
+                &self.ns[i],
+                "link",
+                "set",
+                &self.dev[i],
+                if up { "up" } else { "down" },
+            ])
+            .status()
+            .unwrap();
+        assert!(st.success(), "ip link set {}", self.dev[i]);
+    }
+}
+
+impl Drop for NetnsPair {
+    fn drop(&mut self) {
+        for ns in &self.ns {
+            // Deleting a namespace deletes the veth end in it, and so the pair.
+            let _ = Command::new("ip").args(["netns", "del", ns]).status();
+        }
+        let _ = Command::new("ip")
+            .args(["link", "del", &self.dev[0]])
+            .stderr(Stdio::null())
+            .status();
+    }
+}
+
+/// The controller in one namespace, plant and monitor in the other: the loop closes over
+/// Zenoh TCP across the veth pair only (each side its own iceoryx2 domain). The link is cut
+/// for two seconds mid-run: the plant falls back to its watchdog's safe state, the loop
+/// recovers when commands flow again, and the report counts it all.
+#[test]
+fn across_two_network_namespaces_the_loop_survives_a_link_cut() {
+    let pair = match NetnsPair::create() {
+        Ok(p) => p,
+        Err(why) => {
+            eprintln!("SKIPPED: cannot create network namespaces here ({why})");
+            return;
+        }
+    };
+    let n = 1000; // 10 s at ×30
+    let addr = pair.addr.clone();
+    let mut rig = Rig::with(
+        "netns",
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        n,
+        30.0,
+        "",
+        &mut |h| {
+            format!(
+                "tcp/{}:7447",
+                if h == "target" { &addr[0] } else { &addr[1] }
+            )
+        },
+    );
+    rig.netns.insert("target".into(), pair.ns[0].clone());
+    rig.netns.insert("simpc".into(), pair.ns[1].clone());
+    let target = rig.start("target", &["--time-scale", "30"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let simpc = rig.start("simpc", &["--time-scale", "30"]);
+    // Cut the link once the loop runs (the plant's ready mark on its host), 3 s in.
+    let plant_ready = hil_common::services::ServiceId::Ready("plant".into());
+    let names = StackNames::on_host(rig.case.stack(), "simpc").unwrap();
+    let t0 = Instant::now();
+    while hil_common::transport::missing_services(&names, &[plant_ready.clone()])
+        .map(|m| !m.is_empty())
+        .unwrap_or(true)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the plant never started:\n{}",
+            rig.output_of("simpc")
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(3));
+    pair.set_link(0, false);
+    std::thread::sleep(Duration::from_secs(2));
+    pair.set_link(0, true);
+    rig.wait_all(
+        vec![("target".into(), target), ("simpc".into(), simpc)],
+        Duration::from_secs(120),
+    );
+
+    let r = json(&rig.out("simpc").join("report.json"));
+    // The plant's watchdog tripped during the cut, and applied its safe value.
+    assert!(u(&r["watchdog_trips_by_cause"]["trips"]) >= 1, "{r:#}");
+    assert!(r["safe_value_applied"].as_f64().is_some(), "{r:#}");
+    assert!(
+        u(&r["loop_counts"]["safe_state_samples"]) >= 10,
+        "{:#}",
+        r["loop_counts"]
+    );
+    // Every tick of the plant (same host as the monitor) is in the record.
+    assert!(
+        u(&r["samples"]) + u(&r["loop_counts"]["incomplete_ticks"]) >= n - 1,
+        "{r:#}"
+    );
+    // Commands lost on the way are counted by sequence, and the loop recovered: the
+    // command stream went on after the cut to the run's end.
+    let hop = &r["latency"]["network_hop_us"]["command"];
+    assert!(u(&hop["count"]) >= n / 2, "{hop}");
+    // The monitor's host saw the controller's bridge go and come back.
+    let outages = r["network"]["peers"]["target"]["outages"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    assert!(!outages.is_empty(), "{:#}", r["network"]);
+    assert!(
+        outages.iter().all(|o| o["back_ns"].as_u64().is_some()),
+        "{outages:?}"
+    );
+    let md = std::fs::read_to_string(rig.out("simpc").join("report.md")).unwrap();
+    assert!(md.contains("## Across hosts"), "{md}");
+    drop(rig);
+    drop(pair);
 }

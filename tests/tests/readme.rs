@@ -72,9 +72,9 @@ fn commands(block: &[String]) -> Vec<String> {
 }
 
 /// The first line of every sh block, in order: one test below each.
-const SH_BLOCKS: [&str; 14] = [
+const SH_BLOCKS: [&str; 15] = [
     "cargo build --release --bins && target/release/hil run scenarios/demo.toml --time-scale 100 --out runs/demo",
-    "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor",
+    "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor && cargo install --locked --path bridge",
     "hil paper --out runs/paper",
     "hil run scenarios/fig4.toml",
     "hil run scenarios/fig4.toml --time-scale 100 --stack demo --out runs/setpoint &",
@@ -83,6 +83,7 @@ const SH_BLOCKS: [&str; 14] = [
     "target/release/hil-monitor    --scenario scenarios/fig4.toml --stack demo --out runs/manual --time-scale 300",
     "hil ls",
     "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 --log u.log --state dev.json &",
+    "hil run scenarios/launch/two-hosts.toml --host target --time-scale 100 --out runs/target &",
     "hil soak scenarios/demo.toml --duration 2h --time-scale 300 --out runs/soak-2h",
     "hil soak scenarios/demo.toml --duration 30m --time-scale 300 --chaos 7 --out runs/chaos",
     "hil identify scenarios/identify.toml --out runs/ident",
@@ -151,6 +152,23 @@ impl BlockRun {
             .to_string()
     }
 
+    /// A launch file across hosts: a copy in the test's directory whose hosts listen on
+    /// free loopback ports (made once per block) and whose scenario path is absolute.
+    fn hosts_file(&self, token: &str) -> String {
+        let copy = self.case.dir.join(Path::new(token).file_name().unwrap());
+        if !copy.is_file() {
+            let src = workspace().join(token);
+            let text = std::fs::read_to_string(&src).unwrap();
+            let scenarios = src.parent().unwrap().join("..").canonicalize().unwrap();
+            let text = text
+                .replace("\"../", &format!("\"{}/", scenarios.display()))
+                .replace("127.0.0.1:17447", &format!("127.0.0.1:{}", free_port()))
+                .replace("127.0.0.1:17448", &format!("127.0.0.1:{}", free_port()));
+            std::fs::write(&copy, text).unwrap();
+        }
+        copy.display().to_string()
+    }
+
     /// The command line as this test runs it.
     fn rewrite(&self, line: &str) -> (PathBuf, Vec<String>) {
         let owned = shell_words(line);
@@ -190,6 +208,7 @@ impl BlockRun {
                 }
                 (w, _) if w.starts_with("runs/") => args.push(self.tmp(w)),
                 (w, _) if w.starts_with("scenarios/hw/") => args.push(self.hw_file(w)),
+                (w, _) if w == "scenarios/launch/two-hosts.toml" => args.push(self.hosts_file(w)),
                 (w, _) if w.contains(":5020") => {
                     let port = self.port.expect("a block that probes starts the device");
                     args.push(w.replace(":5020", &format!(":{port}")));
@@ -303,6 +322,18 @@ impl BlockRun {
                 ServiceId::Stats,
             ]),
             "hil-controller" => Some(vec![ServiceId::Ready("controller".into())]),
+            // One host's part of a stack across hosts waits for the others: started, not waited for.
+            "hil" if background && args.iter().any(|a| a == "--host") => {
+                let log = std::fs::File::create(self.tmp("host.log")).unwrap();
+                let child = cmd
+                    .stdout(log.try_clone().unwrap())
+                    .stderr(log)
+                    .stdin(Stdio::null())
+                    .spawn()
+                    .unwrap();
+                self.background.push((line.to_string(), child));
+                return;
+            }
             "hil" if background => Some(vec![ServiceId::Ready("plant".into())]),
             _ => None,
         };
@@ -353,7 +384,7 @@ fn the_quick_start_runs_the_demo() {
 }
 
 #[test]
-fn installing_names_the_four_binaries_hil_runs() {
+fn installing_names_the_binaries_hil_runs() {
     // Not run here (it would install into ~/.cargo); what it says must stay true: the four
     // packages exist, and they hold the binaries `hil run` starts next to `hil`.
     let b = &blocks("sh")[1];
@@ -363,6 +394,7 @@ fn installing_names_the_four_binaries_hil_runs() {
         ("controller", "hil-controller"),
         ("plant", "hil-plant"),
         ("monitor", "hil-monitor"),
+        ("bridge", "hil-bridge"),
     ] {
         assert!(line.contains(&format!("--path {package}")), "{line}");
         let manifest =
@@ -454,9 +486,44 @@ fn a_modbus_device_walkthrough_runs_on_the_shipped_files() {
 }
 
 #[test]
+fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
+    /// Each host's iceoryx2 domain, removed also when the test fails.
+    struct Domains(String);
+    impl Drop for Domains {
+        fn drop(&mut self) {
+            for h in ["sim-pc", "target"] {
+                if let Ok(n) = hil_common::services::StackNames::on_host(&self.0, h) {
+                    hil_common::transport::remove_domain(&n);
+                }
+            }
+        }
+    }
+    let _domains: Domains; // declared first: dropped after the block's processes
+    let mut b = BlockRun::new("hosts");
+    _domains = Domains(b.case.stack().to_string());
+    b.run_block(10);
+    let runs = b.case.dir.join("runs");
+    let r = json(&runs.join("sim-pc/report.json"));
+    assert_eq!(r["lost_samples"].as_u64(), Some(0), "{r:#}");
+    assert!(
+        r["latency"]["network_hop_us"]["command"]["count"]
+            .as_u64()
+            .unwrap_or(0)
+            > 0,
+        "{:#}",
+        r["latency"]
+    );
+    for host in ["sim-pc", "target"] {
+        assert!(runs.join(host).join("bridge.json").is_file(), "{host}");
+    }
+    let md = std::fs::read_to_string(runs.join("sim-pc/report.md")).unwrap();
+    assert!(md.contains("## Across hosts"), "{md}");
+}
+
+#[test]
 fn a_soak_runs_shortened() {
     let mut b = BlockRun::new("soak");
-    b.run_block(10);
+    b.run_block(11);
     let d = b.case.dir.join("runs/soak-2h");
     for f in ["soak.md", "soak.json", "soak.svg", "report.json"] {
         assert!(d.join(f).is_file(), "{f}");
@@ -466,14 +533,14 @@ fn a_soak_runs_shortened() {
 #[test]
 fn identification_offline_live_and_from_records_feeds_the_design() {
     let mut b = BlockRun::new("ident");
-    b.run_block(12);
+    b.run_block(13);
     assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
 }
 
 #[test]
 fn identification_through_a_launch_file_runs_on_the_device() {
     let mut b = BlockRun::new("identhw");
-    b.run_block(13);
+    b.run_block(14);
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
     // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
@@ -546,7 +613,7 @@ fn the_watchers_list_and_snapshot_a_running_stack() {
 #[test]
 fn a_chaos_soak_runs_shortened() {
     let mut b = BlockRun::new("chaos");
-    b.run_block(11);
+    b.run_block(12);
     let d = b.case.dir.join("runs/chaos");
     assert!(json(&d.join("soak.json"))["chaos"].is_object());
     // The Modbus line: the soak ran the device itself.

@@ -92,8 +92,14 @@ impl Armed<'_, '_> {
     /// notifications of those that fired (so that the next wait sleeps again).
     ///
     /// The WaitSet's timeout has a resolution of about 1 ms (epoll): pass a deadline that
-    /// must be met to a loop that checks the clock, not to a single wait.
+    /// must be met to a loop that checks the clock, not to a single wait. With no listener
+    /// attached (a bridge that sends only setpoints, say) it sleeps `timeout` and returns
+    /// [`Wake::Timeout`] (an empty iceoryx2 WaitSet refuses to wait).
     pub fn wait(&self, timeout: Duration) -> Result<Wake> {
+        if self.guards.is_empty() {
+            std::thread::sleep(timeout);
+            return Ok(Wake::Timeout);
+        }
         let mut fired = 0u64;
         let mut drain_err = None;
         let result = self

@@ -222,7 +222,11 @@ impl StackRun<'_> {
         let timeout = Duration::from_secs_f64(self.launch.peer_timeout_s) + Duration::from_secs(5);
         match self.wait_services(&mut child, &[ready_mark_of("bridge")], timeout) {
             Ok(()) => {
-                println!("hil run: bridge ready (pid {}), peers {}", child.pid(), part.peers.join(", "));
+                println!(
+                    "hil run: bridge ready (pid {}), peers {}",
+                    child.pid(),
+                    part.peers.join(", ")
+                );
                 Ok(child)
             }
             Err(e) => Err((Some(child), self.ending_of(e))),
@@ -255,7 +259,11 @@ impl StackRun<'_> {
                 }
             }
         }
-        let local = self.launch.processes.iter().filter(|p| self.is_here(p.role));
+        let local = self
+            .launch
+            .processes
+            .iter()
+            .filter(|p| self.is_here(p.role));
         for spec in local {
             if stop.is_some() {
                 break;
@@ -321,7 +329,11 @@ impl StackRun<'_> {
             // The local processes are done: the bridge sends what they published last,
             // writes bridge.json and ends.
             if ending == Ending::Completed {
-                killed = stop_all(std::slice::from_mut(&mut b), libc::SIGTERM, &Ending::Failed(String::new()))?;
+                killed = stop_all(
+                    std::slice::from_mut(&mut b),
+                    libc::SIGTERM,
+                    &Ending::Failed(String::new()),
+                )?;
             }
             children.push(b);
         }
@@ -413,9 +425,21 @@ impl StackRun<'_> {
                 if remote_gone.is_some_and(|t| t.elapsed() > FINISH_GRACE) {
                     return Ok(Ending::Failed(format!(
                         "the processes on the other hosts ({}) were gone for {} s while {} still ran here",
-                        self.part.as_ref().map(|p| p.remote.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", ")).unwrap_or_default(),
+                        self.part
+                            .as_ref()
+                            .map(|p| p
+                                .remote
+                                .iter()
+                                .map(|r| r.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", "))
+                            .unwrap_or_default(),
                         FINISH_GRACE.as_secs(),
-                        children.iter().map(|c| c.name.clone()).collect::<Vec<_>>().join(", ")
+                        children
+                            .iter()
+                            .map(|c| c.name.clone())
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     )));
                 }
             }

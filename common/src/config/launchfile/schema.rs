@@ -82,8 +82,13 @@ impl LaunchToml {
             time: Some(TimeToml::from(launch.time)),
             ready_timeout_s: Some(launch.ready_timeout_s),
             peer_timeout_s: (!launch.hosts.is_empty()).then_some(launch.peer_timeout_s),
-            hosts: (!launch.hosts.is_empty())
-                .then(|| launch.hosts.iter().map(|h| (h.name.clone(), h.to_toml())).collect()),
+            hosts: (!launch.hosts.is_empty()).then(|| {
+                launch
+                    .hosts
+                    .iter()
+                    .map(|h| (h.name.clone(), h.to_toml()))
+                    .collect()
+            }),
             process: launch
                 .processes
                 .iter()
@@ -124,6 +129,15 @@ impl LaunchToml {
             .map(|(i, p)| (i, p.name.clone(), p.host.clone()))
             .collect();
         hosts::check_placement(&hosts, &placed, origin)?;
+        if !hosts.is_empty() {
+            let args: Vec<(usize, String, Vec<String>)> = self
+                .process
+                .iter()
+                .enumerate()
+                .map(|(i, p)| (i, p.name.clone(), p.args.clone()))
+                .collect();
+            hosts::check_wake_across_hosts(&placed, &args, origin)?;
+        }
         Ok(LaunchFile {
             scenario: base_dir.join(&self.scenario),
             time: time_mode(self.time.as_ref(), origin)?,
