@@ -481,7 +481,7 @@ fn across_two_network_namespaces_the_loop_survives_a_link_cut() {
     let plant_ready = hil_common::services::ServiceId::Ready("plant".into());
     let names = StackNames::on_host(rig.case.stack(), "simpc").unwrap();
     let t0 = Instant::now();
-    while hil_common::transport::missing_services(&names, &[plant_ready.clone()])
+    while hil_common::transport::missing_services(&names, std::slice::from_ref(&plant_ready))
         .map(|m| !m.is_empty())
         .unwrap_or(true)
     {
