@@ -183,6 +183,7 @@ fn live_experiments(
             rt: Default::default(),
             floor: None,
             monitor_restart: None,
+            host: None,
             label: name.to_string(),
         })?;
         if code != ExitCode::SUCCESS {

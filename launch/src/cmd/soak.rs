@@ -332,6 +332,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         rt: args.rt.clone(),
         floor: args.floor,
         monitor_restart: args.chaos.map(|_| crate::chaos::MONITOR_RESTART),
+        host: None,
         label: String::new(),
     });
     stop.store(true, Ordering::Relaxed);
