@@ -202,6 +202,10 @@ impl StackRun<'_> {
     }
 
     /// Start this host's bridge and wait until it sees its peers (`ready/bridge`).
+    #[expect(
+        clippy::result_large_err,
+        reason = "called once at start-up; the error carries the child to stop"
+    )]
     fn start_bridge(&self, part: &HostPart) -> Result<ChildProc, (Option<ChildProc>, Ending)> {
         let program = self.hil_dir.join("hil-bridge");
         if !program.is_file() {
