@@ -27,6 +27,19 @@ use std::f64::consts::PI;
 /// Number of grid points on [0, π] used for maxima and crossings (then refined).
 pub const GRID_POINTS: usize = 8192;
 
+/// A closed-loop pole counts as stable only strictly inside the circle of radius
+/// 1 − `STABILITY_MARGIN`: the roots of the characteristic polynomial are computed in
+/// double precision, and a pole on the unit circle (B(1) = 0 under integral action, a
+/// common root of ΔA and B at z = 1) comes out at |z| = 1 ± round-off, as often below 1
+/// as above. A pole that close is a mode that never decays in practice.
+pub const STABILITY_MARGIN: f64 = 1e-9;
+
+/// Whether a closed-loop pole is stable: |p| < 1 − [`STABILITY_MARGIN`] (a NaN pole, one
+/// that could not be computed, is not).
+pub fn is_stable_pole(p: &Complex<f64>) -> bool {
+    p.norm() < 1.0 - STABILITY_MARGIN
+}
+
 /// The closed loop of a design model and a law, as polynomials.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClosedLoop {
@@ -216,21 +229,29 @@ pub struct Analysis {
     pub mt_without_delay: f64,
     /// Roots of P.
     pub closed_loop_poles: Vec<Complex<f64>>,
-    /// All closed-loop poles strictly inside the unit circle.
+    /// All closed-loop poles strictly inside the unit circle, by [`STABILITY_MARGIN`]
+    /// ([`is_stable_pole`]).
     pub stable: bool,
     /// (1/π) ∫_0^π ln|S_o| dω, evaluated numerically.
     pub bode_integral: f64,
     /// Σ ln|p| over open-loop poles outside the unit circle (what the integral must equal).
     pub bode_unstable_poles: f64,
+    /// What the figures do not say by themselves: a pole on the unit circle, no static gain,
+    /// a common root of A and B, a cancelled unstable zero, C near the unit circle, a
+    /// poorly conditioned law ([`crate::diagnose`]); empty when none applies.
+    pub warnings: Vec<String>,
 }
 
 /// Analyse the loop of `law` on `model`.
 pub fn analyze(model: &Carma, law: &RstLaw) -> Analysis {
     let cl = ClosedLoop::new(model, law);
-    analyze_loop(&cl, law.incremental)
+    let mut a = analyze_loop(&cl, law.incremental);
+    a.warnings = crate::diagnose::findings(model, law, &a.closed_loop_poles);
+    a
 }
 
-/// Analyse a closed loop; `incremental` tells that R_u contains the factor Δ.
+/// Analyse a closed loop; `incremental` tells that R_u contains the factor Δ (no
+/// [`Analysis::warnings`]: they need the model, see [`analyze`]).
 pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
     let n = GRID_POINTS;
     let grid: Vec<f64> = (0..=n).map(|i| PI * i as f64 / n as f64).collect();
@@ -298,7 +319,7 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
         }
     }
     let poles = cl.poles();
-    let stable = poles.iter().all(|p| p.norm() < 1.0);
+    let stable = poles.iter().all(is_stable_pole);
     let bode_unstable_poles = cl
         .open_loop_poles()
         .iter()
@@ -323,6 +344,7 @@ pub fn analyze_loop(cl: &ClosedLoop, incremental: bool) -> Analysis {
         stable,
         bode_integral: bode_integral(cl, incremental),
         bode_unstable_poles,
+        warnings: Vec::new(),
     }
 }
 

@@ -258,14 +258,19 @@ impl Controller {
 /// circle (section 4 analysis): running it would only show the instability on the plant.
 pub fn check_stable(model: &Carma, law: &RstLaw) -> Result<(), DesignError> {
     let cl = crate::analysis::ClosedLoop::new(model, law);
-    let worst = cl.poles().iter().map(|p| p.norm()).fold(0.0f64, f64::max);
-    if worst >= 1.0 {
+    let poles = cl.poles();
+    if !poles.iter().all(crate::analysis::is_stable_pole) {
+        // A pole that could not be computed (NaN) is the worst of all.
+        let worst = poles.iter().map(|p| p.norm()).fold(0.0f64, |m, v| {
+            if v.is_nan() { f64::INFINITY } else { m.max(v) }
+        });
         let tuning = format!("{} Ny = {} λ = {}", law.law.as_str(), law.ny, law.lambda);
         return Err(DesignError::field(
             "controller",
             tuning,
             format!(
-                "the design predicts an unstable closed loop (a pole of ΔA·R + q^-d B·S at |z| = {worst:.4}); change the tuning, or set controller.allow_unstable = true to run it anyway"
+                "the design predicts an unstable closed loop (a pole of ΔA·R + q^-d B·S at |z| = {worst:.9}, on or outside the unit circle within {}); change the tuning, or set controller.allow_unstable = true to run it anyway",
+                crate::analysis::STABILITY_MARGIN
             ),
         ));
     }

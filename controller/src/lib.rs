@@ -6,6 +6,8 @@
 //! - [`design`]: UHPC through state space (eqs 15-21), the Diophantine route (eqs 6, 8),
 //!   GMV/MV, GPC and PID, all in RST form ([`rst`]);
 //! - [`rst_runtime`]: one RST iteration per tick with limits and anti-windup;
+//! - [`analysis`]: the section-4 robustness analysis, and [`diagnose`]: the conditions of a
+//!   model and a law that its figures do not show (a pole on the unit circle, B(1) = 0, ...);
 //! - [`indices`]: ISE, IAE, ISU, TVC and variances (eqs 33-36);
 //! - [`limits`]: the largest horizons, orders and delays the design accepts;
 //! - [`law`]: the scenario's law as processes and simulator step it ([`Controller`]);
@@ -13,6 +15,7 @@
 
 pub mod analysis;
 pub mod design;
+pub mod diagnose;
 pub mod error;
 pub mod ident;
 pub mod indices;

@@ -215,9 +215,16 @@ proptest! {
                 if matches!(law.law, LawKind::Uhpc | LawKind::Gmv | LawKind::Mv) {
                     prop_assert!(law.r.len() <= hil_controller::design::uhpc::r_len(&m));
                 }
+                // R, S and T are never NaN or infinite (design refuses an overflow).
+                for p in [&law.r, &law.r_full, &law.s, &law.t] {
+                    prop_assert!(p.coeffs().iter().all(|v| v.is_finite()), "{:?}", p);
+                }
                 // The analysis hil design prints returns, whatever the law's numbers.
                 let a = analyze(&m, &law);
-                prop_assert_eq!(a.stable, a.closed_loop_poles.iter().all(|p| p.norm() < 1.0));
+                prop_assert_eq!(
+                    a.stable,
+                    a.closed_loop_poles.iter().all(hil_controller::analysis::is_stable_pole)
+                );
             }
         }
     }

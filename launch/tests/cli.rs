@@ -154,6 +154,58 @@ fn design_reads_a_model_file() {
     ]);
     assert_eq!(v["d"], 2);
     assert_eq!(v["stable"], true);
+    assert_eq!(v["warnings"], serde_json::json!([]));
+}
+
+#[test]
+fn design_says_what_its_figures_do_not_on_extreme_models() {
+    let d = tmp("extreme");
+    std::fs::create_dir_all(&d).unwrap();
+    let model = |name: &str, text: &str| {
+        let f = d.join(name);
+        std::fs::write(&f, text).unwrap();
+        f.to_str().unwrap().to_string()
+    };
+    // B(1) = 0: a pole at z = 1 with integral action; not called stable, and said why.
+    let zero_gain = model(
+        "zero-gain.toml",
+        "a = [1.0, -0.8]\nb = [0.1, -0.1]\nd = 1\n",
+    );
+    let out = hil(&[
+        "design", "--law", "gmv", "--lambda", "1", "--model", &zero_gain,
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}");
+    assert!(text.contains("stable         NO"), "{text}");
+    assert!(
+        text.contains("warning        B(1) = 0e0: the model has no static gain"),
+        "{text}"
+    );
+    // A common root of A and B outside the unit circle: in the JSON warnings.
+    let common = model(
+        "common.toml",
+        "a = [1.0, -1.7, 0.6]\nb = [0.1, -0.12]\nd = 1\n",
+    );
+    let v = json(&["design", "--json", "--law", "mv", "--model", &common]);
+    assert_eq!(v["stable"], false);
+    let w = v["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().contains("no law can stabilize it")),
+        "{w:?}"
+    );
+    // r0 lost in round-off: refused with exit 2 and the reason.
+    let tiny = model(
+        "tiny-b0.toml",
+        "a = [1.0, -0.8]\nb = [1e-290, 0.2]\nd = 1\n",
+    );
+    let out = hil(&["design", "--law", "mv", "--model", &tiny]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("r0 = 1e-290") && err.contains("MAX_R0_RATIO"),
+        "{err}"
+    );
 }
 
 fn refused(args: &[&str], needles: &[&str]) {

@@ -64,7 +64,63 @@ fn check_lambda(lambda: f64) -> Result<(), DesignError> {
 }
 
 /// Design the law a scenario's controller table asks for; `ts` is the period (s, for PID).
+///
+/// A law that cannot be applied in double precision is refused ([`check_numbers`]): R, S
+/// and T are never NaN or infinite, and r0, which Δu(k) is divided by, is not lost in the
+/// round-off of the other coefficients.
 pub fn design(model: &Carma, spec: &ControllerSpec, ts: f64) -> Result<RstLaw, DesignError> {
+    let law = design_law(model, spec, ts)?;
+    check_numbers(&law)?;
+    Ok(law)
+}
+
+/// Largest |coefficient of R, S or T| / |r0| of a law that is designed (see
+/// [`check_numbers`]); `hil_controller::diagnose` warns from 10^-2 of it.
+pub const MAX_R0_RATIO: f64 = 1e12;
+
+/// Refuse a law with a coefficient of R (as written or applied), S or T that is not finite
+/// (a model or a λ so large that the design overflows), or whose r0 is below
+/// 1/[`MAX_R0_RATIO`] of its largest coefficient: the law computes Δu(k) as a sum of terms
+/// up to that many times larger than r0·Δu(k), so its round-off, not the model, decides
+/// Δu(k), and the closed loop's roots computed from it are not those of the loop it runs.
+pub fn check_numbers(law: &RstLaw) -> Result<(), DesignError> {
+    let tuning = || format!("{} Ny = {} λ = {}", law.law.as_str(), law.ny, law.lambda);
+    for (name, p) in [
+        ("R", &law.r),
+        ("R as written", &law.r_full),
+        ("S", &law.s),
+        ("T", &law.t),
+    ] {
+        if let Some((i, v)) = p.coeffs().iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(DesignError::field(
+                "controller",
+                tuning(),
+                format!(
+                    "the design overflows double precision ({name} has coefficient {i} = {v}): the model's coefficients or λ are too large; scale the model (y and u in other units) or lower λ"
+                ),
+            ));
+        }
+    }
+    let r0 = law.r.coeff(0).abs();
+    let biggest = [&law.r, &law.s, &law.t]
+        .iter()
+        .flat_map(|p| p.coeffs().iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    if biggest > MAX_R0_RATIO * r0 {
+        return Err(DesignError::field(
+            "controller",
+            tuning(),
+            format!(
+                "the law's r0 = {:e} is {:.1e} times smaller than its largest coefficient ({biggest:e}), beyond {MAX_R0_RATIO:e} (MAX_R0_RATIO): Δu(k) = (T y_r − S y − …)/r0 would be round-off; use λ > 0 (or a larger one), or a shorter horizon",
+                law.r.coeff(0),
+                biggest / r0
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn design_law(model: &Carma, spec: &ControllerSpec, ts: f64) -> Result<RstLaw, DesignError> {
     let need_ny = |name: &str| {
         spec.ny.ok_or_else(|| {
             DesignError::field(

@@ -87,6 +87,15 @@ pub fn gmv_derived_gains(model: &Carma, lambda: f64, ts: f64) -> Result<PidGains
     }
     let r1 = r.at_one();
     let s: Vec<f64> = (0..3).map(|i| f.coeff(i) / r1).collect();
+    if !(r1.is_finite() && s.iter().all(|v| v.is_finite())) {
+        return Err(DesignError::field(
+            "controller.kp",
+            "none",
+            format!(
+                "the GMV-derived default PID divides S by R(1) = {r1:e} of the GMV law at λ = {lambda}, which gives no finite gains on this model; give kp, ki and kd"
+            ),
+        ));
+    }
     Ok(PidGains {
         kp: -s[1] - 2.0 * s[2],
         ki: (s[0] + s[1] + s[2]) / ts,

@@ -100,8 +100,12 @@ pub struct DesignReport {
     pub margin_bounds: [f64; 4],
     /// Closed-loop poles [re, im].
     pub closed_loop_poles: Vec<[f64; 2]>,
-    /// All poles strictly inside the unit circle.
+    /// All poles strictly inside the unit circle (by `STABILITY_MARGIN`).
     pub stable: bool,
+    /// What the figures do not show: a pole on the unit circle, B(1) = 0, a common root of
+    /// A and B, a cancelled unstable zero, C near the unit circle, a poorly conditioned law
+    /// (`hil_controller::diagnose`); empty when none applies.
+    pub warnings: Vec<String>,
     /// PID gains [kp, ki, kd] when law = pid.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pid_gains: Option<[f64; 3]>,
@@ -139,6 +143,7 @@ impl DesignReport {
             ],
             closed_loop_poles: a.closed_loop_poles.iter().map(|p| [p.re, p.im]).collect(),
             stable: a.stable,
+            warnings: a.warnings.clone(),
             pid_gains: law.pid.map(|g| [g.kp, g.ki, g.kd]),
         }
     }
@@ -292,4 +297,7 @@ fn print_table(r: &DesignReport) {
             "NO: a closed-loop pole is on or outside the unit circle"
         }
     );
+    for w in &r.warnings {
+        println!("warning        {w}");
+    }
 }
