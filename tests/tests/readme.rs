@@ -457,7 +457,15 @@ fn the_paper_is_regenerated() {
     let mut b = BlockRun::new("paper");
     b.run_block(2);
     let d = b.case.dir.join("runs/paper");
-    for f in ["paper.md", "paper.html", "fig4-uhpc.svg"] {
+    for f in [
+        "paper.md",
+        "paper.html",
+        "fig4-uhpc.svg",
+        "fig6-ny18.svg",
+        "fig9.svg",
+        "static-curve.svg",
+        "identification.svg",
+    ] {
         assert!(d.join(f).is_file(), "{f}");
     }
 }

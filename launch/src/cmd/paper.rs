@@ -4,11 +4,13 @@
 //! hil paper --out DIR [--seeds 5]
 //! ```
 //!
-//! Writes `DIR/paper.md`, the trajectory SVGs of Figs 3-5 (UHPC and GPC) and a
-//! self-contained `DIR/paper.html` (figures inlined): Table 3 (printed, with the paper's
-//! convention, true), Table 4 (printed counts and times, ours as written and effective, one
-//! iteration measured on this machine), Table 2 over `--seeds` noise seeds, and the list of
-//! the project's departures from the paper. Everything but the measured times is
+//! Writes `DIR/paper.md`, the SVGs (trajectories of Figs 3-5 for UHPC and GPC, the
+//! sensitivity functions of Fig 6 per tuning, Figs 7-11 overlaid, the static curve, the
+//! identification's validation) and a self-contained `DIR/paper.html` (figures inlined):
+//! Table 3 (printed, with the paper's convention, true), Table 4 (printed counts and times,
+//! ours as written and effective, one iteration measured on this machine), Table 2 over
+//! `--seeds` noise seeds, the identification next to the paper's A, B, C and R², and the
+//! list of the project's departures from the paper. Everything but the measured times is
 //! deterministic. The work is in `hil_launch::paper`.
 
 use std::path::PathBuf;
@@ -51,13 +53,14 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         &seeds,
     )?;
     render::figures(&args.out)?;
-    let md = render::markdown(&t3, &t4, &measured, &t2);
+    let extras = render::extra_figures(&args.out)?;
+    let md = render::markdown(&t3, &t4, &measured, &t2, &extras);
     std::fs::write(args.out.join("paper.md"), &md)?;
     std::fs::write(args.out.join("paper.html"), render::html(&md, &args.out)?)?;
     println!(
-        "hil paper: {} (Tables 2-4, {} figures, paper.html)",
+        "hil paper: {} (Tables 2-4, the identification, {} figures, paper.html)",
         args.out.join("paper.md").display(),
-        render::FIGURES.len()
+        render::all_figure_files().len()
     );
     Ok(ExitCode::SUCCESS)
 }

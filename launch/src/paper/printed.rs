@@ -32,3 +32,15 @@ pub const TABLE_2_GPC: [f64; 8] = [
 pub const TABLE_2_UHPC: [f64; 8] = [
     1.8721e2, 2.0734e2, 6.4999e2, 1.0158e3, 8.2690e-1, 4.5500e-1, 1.9696, 3.9386e1,
 ];
+
+/// Section 5: the identified CSTR model, A(q⁻¹) (q⁰ first).
+pub const IDENT_A: [f64; 3] = [1.0, -1.8419, 0.8422];
+
+/// Section 5: B(q⁻¹), acting on q⁻¹u (d = 1).
+pub const IDENT_B: [f64; 2] = [0.0900, -0.0888];
+
+/// Section 5: C(q⁻¹).
+pub const IDENT_C: [f64; 3] = [1.0, -0.0681, -0.0401];
+
+/// Section 5: R² (eq 38) of the identified model on its validation data.
+pub const IDENT_R2: f64 = 0.9886;

@@ -7,6 +7,7 @@ use hil_controller::analysis::analyze;
 use hil_controller::design::design_uhpc;
 use hil_controller::design::gpc::design_gpc;
 use hil_controller::indices::PerformanceIndices;
+use hil_controller::rst::RstLaw;
 use hil_controller::{Carma, Controller};
 
 use super::printed;
@@ -33,21 +34,28 @@ pub struct Table3Row {
     pub mt: f64,
 }
 
+/// A Table 3 tuning designed on the paper's model: `gpc` (Nu = Ny, on the model with C = 1,
+/// as GPC assumes) or `uhpc`; returns the model the law was designed on, and the law.
+pub fn design(law: &str, ny: usize, lambda: f64) -> (Carma, RstLaw) {
+    let m = Carma::paper();
+    if law == "gpc" {
+        let model = m.with_unit_c();
+        let l = design_gpc(&model, ny, ny, lambda).expect("the paper's GPC tunings design");
+        (model, l)
+    } else {
+        let l =
+            design_uhpc(&m, ny, lambda, LawKind::Uhpc).expect("the paper's UHPC tunings design");
+        (m, l)
+    }
+}
+
 /// Table 3 (eqs 24-30): M_S and M_T of the six tunings of Figs 3-5.
 pub fn table_3() -> Vec<Table3Row> {
-    let m = Carma::paper();
     printed::TABLE_3
         .iter()
         .map(|&(law, ny, lambda, mt_paper, ms_paper)| {
-            let a = if law == "gpc" {
-                let model = m.with_unit_c();
-                let l = design_gpc(&model, ny, ny, lambda).expect("the paper's GPC tunings design");
-                analyze(&model, &l)
-            } else {
-                let l = design_uhpc(&m, ny, lambda, LawKind::Uhpc)
-                    .expect("the paper's UHPC tunings design");
-                analyze(&m, &l)
-            };
+            let (model, l) = design(law, ny, lambda);
+            let a = analyze(&model, &l);
             Table3Row {
                 law,
                 ny,
