@@ -3,6 +3,7 @@
 //! - [`design`]: design a law, print R, S, T and its robustness;
 //! - [`simulate`]: run a scenario offline (`hil_launch::offline_sim` does the work);
 //! - [`run`]: start, supervise and stop a stack (`crate::supervise` holds the plumbing);
+//! - [`bridge`]: run `hil-bridge`, the gateway of a stack split across hosts;
 //! - [`setpoint`]: change the setpoint of a running stack;
 //! - [`ls`]: the stacks running on this host;
 //! - [`top`]: a live view of one running stack (`hil_launch::watch` does the work);
@@ -13,9 +14,10 @@
 //! - [`export`]: a run's record as an MCAP file;
 //! - [`replay`]: a record published again onto a stack;
 //! - [`paper`]: the paper's tables and figures, regenerated (`hil_launch::paper`);
-//! - [`bench`]: the benchmarks of the `hil-bench` crate.
+//! - [`bench`]: the benchmarks of the `hil-bench` crate and `hil bench watch`.
 
 pub mod bench;
+pub mod bridge;
 pub mod design;
 pub mod export;
 pub mod identify;
