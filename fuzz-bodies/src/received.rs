@@ -89,7 +89,7 @@ fn sensor(b: &mut Bytes) -> SensorSample {
         cmd_arrival_ns: b.u64(),
         y: b.number(),
         u_applied: b.number(),
-        quality: u32::from(b.u8() % 8 == 0) * b.u32(),
+        quality: u32::from(b.u8().is_multiple_of(8)) * b.u32(),
         flags: b.u32() & !hil_common::samples::sensor_flags::END_OF_RUN,
     }
 }
@@ -122,7 +122,7 @@ pub fn received(data: &[u8]) {
                 bus.batches.push(std::mem::take(&mut batch));
                 bus.setpoints.push(std::mem::take(&mut sps));
             }
-            _ => offered.push((b.u8() % 4 != 0).then(|| b.number())),
+            _ => offered.push((!b.u8().is_multiple_of(4)).then(|| b.number())),
         }
     }
     bus.batches.push(batch);

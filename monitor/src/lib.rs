@@ -19,13 +19,16 @@
 //! - [`source`]: the iceoryx2 subscriptions through `hil_common::transport`;
 //! - [`cli`]: the command line of `hil-monitor`;
 //! - [`replay`]: a record published again at its recorded pace (`hil replay`);
-//! - [`mcap_export`]: `samples.bin` as an MCAP file (JSON messages with JSON Schemas);
+//! - [`mcap_export`]: `samples.bin` as an MCAP file (JSON messages with JSON Schemas), and
+//!   the writer the monitor also uses live;
+//! - [`mcap_import`]: an MCAP file of that layout read back into records (`null` floats NaN);
 //! - [`error`]: the error type of the crate, [`MonitorError`].
 
 pub mod cli;
 pub mod csv;
 pub mod error;
 pub mod mcap_export;
+pub mod mcap_import;
 pub mod metrics;
 pub mod output;
 pub mod plot;

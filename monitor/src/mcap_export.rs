@@ -40,7 +40,7 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats, stats_source};
@@ -85,9 +85,6 @@ pub enum ExportError {
         /// What the MCAP writer said.
         source: mcap::McapError,
     },
-    /// A sample could not be encoded as JSON (not expected for plain-data samples).
-    #[error("cannot encode a sample as JSON: {0}")]
-    Json(#[from] serde_json::Error),
 }
 
 /// What an export wrote.
@@ -151,6 +148,137 @@ pub fn message_of(s: &Sample) -> Result<Vec<u8>, serde_json::Error> {
     }
 }
 
+/// The attachments of a run, in the order they are written: (file name, media type).
+pub const ATTACHMENTS: [(&str, &str); 3] = [
+    ("scenario.toml", "application/toml"),
+    ("report.json", "application/json"),
+    ("report.md", "text/markdown"),
+];
+
+/// An MCAP file being written record by record in the layout of this module: the schemas
+/// and channels first, then one message per [`Record`] (in chunks of about 1 MiB, zstd),
+/// then, at [`McapSink::finish`], the attachments and the `hil.run` metadata. Memory is one
+/// chunk, whatever the length of the run. `hil export` and the monitor's live
+/// `samples.mcap` (`[monitor] record`) both write through it, so the two files have the
+/// same layout.
+pub struct McapSink<W: Write + Seek> {
+    w: mcap::Writer<W>,
+    channels: BTreeMap<&'static str, u16>,
+    per_topic: BTreeMap<String, u64>,
+}
+
+impl<W: Write + Seek> std::fmt::Debug for McapSink<W> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink")
+            .field("per_topic", &self.per_topic)
+            .finish_non_exhaustive()
+    }
+}
+
+impl McapSink<BufWriter<File>> {
+    /// Create (or truncate) `path` and write the schemas and channels.
+    pub fn create(path: &Path) -> Result<Self, mcap::McapError> {
+        let file = File::create(path).map_err(mcap::McapError::Io)?;
+        Self::new(BufWriter::new(file))
+    }
+}
+
+fn json_error(e: serde_json::Error) -> mcap::McapError {
+    mcap::McapError::Io(std::io::Error::other(e))
+}
+
+impl<W: Write + Seek> McapSink<W> {
+    /// Start an MCAP stream on `out`: header, schemas and channels.
+    pub fn new(out: W) -> Result<Self, mcap::McapError> {
+        let mut w = mcap::Writer::new(out)?;
+        let mut channels = BTreeMap::new();
+        for (topic, name, schema) in [
+            (TOPICS[0], "hil.SensorSample", json_schema::<SensorSample>()),
+            (
+                TOPICS[1],
+                "hil.ActuatorCommand",
+                json_schema::<ActuatorCommand>(),
+            ),
+            (TOPICS[2], "hil.Setpoint", json_schema::<Setpoint>()),
+            (TOPICS[3], "hil.Stats", json_schema::<Stats>()),
+            (TOPICS[4], "hil.Stats", json_schema::<Stats>()),
+        ] {
+            let bytes = serde_json::to_vec(&schema).map_err(json_error)?;
+            let schema_id = w.add_schema(name, "jsonschema", &bytes)?;
+            let id = w.add_channel(schema_id, topic, "json", &BTreeMap::new())?;
+            channels.insert(topic, id);
+        }
+        let per_topic = TOPICS.iter().map(|t| (t.to_string(), 0)).collect();
+        Ok(Self {
+            w,
+            channels,
+            per_topic,
+        })
+    }
+
+    /// Append one record as a message on its topic (log time: receive time; publish time
+    /// and sequence: the sample's).
+    pub fn write(&mut self, rec: &Record) -> Result<(), mcap::McapError> {
+        let (topic, publish_time, seq) = topic_of(&rec.sample);
+        self.w.write_to_known_channel(
+            &MessageHeader {
+                channel_id: self.channels[topic],
+                sequence: seq as u32,
+                log_time: rec.t_recv_ns,
+                publish_time,
+            },
+            &message_of(&rec.sample).map_err(json_error)?,
+        )?;
+        *self.per_topic.entry(topic.to_string()).or_default() += 1;
+        Ok(())
+    }
+
+    /// Close the current chunk and push it to the file: a reader sees every message up to
+    /// here even if the writer dies before [`Self::finish`].
+    pub fn close_chunk(&mut self) -> Result<(), mcap::McapError> {
+        self.w.flush()
+    }
+
+    /// Messages written per topic.
+    pub fn per_topic(&self) -> &BTreeMap<String, u64> {
+        &self.per_topic
+    }
+
+    /// Attach the files of [`ATTACHMENTS`] that exist in `run_dir`, write the `hil.run`
+    /// metadata (`source`, `messages` and `extra`) and the summary; returns the attached
+    /// file names.
+    pub fn finish(
+        mut self,
+        run_dir: &Path,
+        extra: BTreeMap<String, String>,
+    ) -> Result<Vec<String>, mcap::McapError> {
+        let mut attached = Vec::new();
+        for (name, media_type) in ATTACHMENTS {
+            let Ok(data) = std::fs::read(run_dir.join(name)) else {
+                continue;
+            };
+            self.w.attach(&mcap::Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: name.to_string(),
+                media_type: media_type.to_string(),
+                data: std::borrow::Cow::Owned(data),
+            })?;
+            attached.push(name.to_string());
+        }
+        let mut meta = extra;
+        meta.insert("source".to_string(), run_dir.display().to_string());
+        let messages: u64 = self.per_topic.values().sum();
+        meta.insert("messages".to_string(), messages.to_string());
+        self.w.write_metadata(&Metadata {
+            name: "hil.run".to_string(),
+            metadata: meta,
+        })?;
+        self.w.finish()?;
+        Ok(attached)
+    }
+}
+
 /// Export `run_dir/samples.bin` (and its attachments) to `out`.
 pub fn export_run(run_dir: &Path, out: &Path, salvage: bool) -> Result<ExportSummary, ExportError> {
     let bin = run_dir.join("samples.bin");
@@ -168,32 +296,8 @@ pub fn export_run(run_dir: &Path, out: &Path, salvage: bool) -> Result<ExportSum
         path: out.to_path_buf(),
         source,
     };
-    let file = File::create(out).map_err(|e| wr(mcap::McapError::Io(e)))?;
-    let mut w = mcap::Writer::new(BufWriter::new(file)).map_err(wr)?;
-    let mut channels = BTreeMap::new();
-    for (topic, name, schema) in [
-        (TOPICS[0], "hil.SensorSample", json_schema::<SensorSample>()),
-        (
-            TOPICS[1],
-            "hil.ActuatorCommand",
-            json_schema::<ActuatorCommand>(),
-        ),
-        (TOPICS[2], "hil.Setpoint", json_schema::<Setpoint>()),
-        (TOPICS[3], "hil.Stats", json_schema::<Stats>()),
-        (TOPICS[4], "hil.Stats", json_schema::<Stats>()),
-    ] {
-        let schema_id = w
-            .add_schema(name, "jsonschema", &serde_json::to_vec(&schema)?)
-            .map_err(wr)?;
-        let id = w
-            .add_channel(schema_id, topic, "json", &BTreeMap::new())
-            .map_err(wr)?;
-        channels.insert(topic, id);
-    }
+    let mut sink = McapSink::create(out).map_err(wr)?;
     let mut summary = ExportSummary::default();
-    for t in TOPICS {
-        summary.per_topic.insert(t.to_string(), 0);
-    }
     for rec in reader {
         let rec: Record = match rec {
             Ok(r) => r,
@@ -203,54 +307,19 @@ pub fn export_run(run_dir: &Path, out: &Path, salvage: bool) -> Result<ExportSum
                 break;
             }
             Err(source) => {
-                drop(w);
+                drop(sink);
                 let _ = std::fs::remove_file(out);
                 return Err(ExportError::Record { path: bin, source });
             }
         };
-        let (topic, publish_time, seq) = topic_of(&rec.sample);
-        w.write_to_known_channel(
-            &MessageHeader {
-                channel_id: channels[topic],
-                sequence: seq as u32,
-                log_time: rec.t_recv_ns,
-                publish_time,
-            },
-            &message_of(&rec.sample)?,
-        )
-        .map_err(wr)?;
-        *summary.per_topic.entry(topic.to_string()).or_default() += 1;
+        sink.write(&rec).map_err(wr)?;
     }
-    for (name, media_type) in [
-        ("scenario.toml", "application/toml"),
-        ("report.json", "application/json"),
-        ("report.md", "text/markdown"),
-    ] {
-        let Ok(data) = std::fs::read(run_dir.join(name)) else {
-            continue;
-        };
-        w.attach(&mcap::Attachment {
-            log_time: 0,
-            create_time: 0,
-            name: name.to_string(),
-            media_type: media_type.to_string(),
-            data: std::borrow::Cow::Owned(data),
-        })
-        .map_err(wr)?;
-        summary.attachments.push(name.to_string());
-    }
-    let mut meta = BTreeMap::new();
-    meta.insert("source".to_string(), run_dir.display().to_string());
-    meta.insert("messages".to_string(), summary.messages().to_string());
+    summary.per_topic = sink.per_topic().clone();
+    let mut extra = BTreeMap::new();
     if let Some(at) = summary.broken_at {
-        meta.insert("salvaged_before_byte".to_string(), at.to_string());
+        extra.insert("salvaged_before_byte".to_string(), at.to_string());
     }
-    w.write_metadata(&Metadata {
-        name: "hil.run".to_string(),
-        metadata: meta,
-    })
-    .map_err(wr)?;
-    w.finish().map_err(wr)?;
+    summary.attachments = sink.finish(run_dir, extra).map_err(wr)?;
     Ok(summary)
 }
 
@@ -383,6 +452,80 @@ mod tests {
         assert_eq!(s.messages(), recs.len() as u64 - 1);
         assert!(s.broken_at.is_some_and(|at| at < len));
         assert_eq!(read_back(&out).len(), recs.len() - 1);
+    }
+
+    /// The monitor's live `samples.mcap` and the export of its `samples.bin` hold the same
+    /// channels, schemas and messages (only the `hil.run` metadata says which is which).
+    #[test]
+    fn a_live_mcap_equals_the_export_of_the_same_runs_samples_bin() {
+        use crate::report::{EndReason, PhiParams, RunMeta, TimeMode};
+        use crate::{RecorderConfig, Session};
+        let dir = tempfile::tempdir().unwrap();
+        let meta = RunMeta {
+            scenario: "synthetic".into(),
+            law: "uhpc".into(),
+            time_mode: TimeMode::Lockstep,
+            ts_s: 0.3,
+            expected_samples: 50,
+            phi: PhiParams {
+                lambda: 1.0,
+                ny: 3,
+                d: 1,
+            },
+            monitor_rt: None,
+        };
+        let phi = meta.phi;
+        let mut session = Session::create(dir.path(), meta, RecorderConfig::new(0.3, phi))
+            .unwrap()
+            .with_mcap();
+        let recs = records();
+        for (i, r) in recs.iter().enumerate() {
+            session.record(r);
+            if i % 7 == 0 {
+                session.flush();
+            }
+        }
+        let report = session.finish(EndReason::EndOfRun, None);
+        assert!(
+            report.output_errors.is_empty(),
+            "{:?}",
+            report.output_errors
+        );
+        let live = dir.path().join("samples.mcap");
+        let exported = dir.path().join("exported.mcap");
+        export_run(dir.path(), &exported, false).unwrap();
+        let (a, b) = (read_back(&live), read_back(&exported));
+        assert_eq!(a.len(), recs.len());
+        assert_eq!(a, b, "same topics, headers and JSON, in the same order");
+        let summary = |p: &Path| {
+            let data = std::fs::read(p).unwrap();
+            let s = mcap::Summary::read(&data).unwrap().unwrap();
+            let mut ch: Vec<(String, String, String)> = s
+                .channels
+                .values()
+                .map(|c| {
+                    let sc = c.schema.as_ref().unwrap();
+                    (
+                        c.topic.clone(),
+                        sc.name.clone(),
+                        String::from_utf8_lossy(&sc.data).into(),
+                    )
+                })
+                .collect();
+            ch.sort();
+            let att: Vec<String> = s
+                .attachment_indexes
+                .iter()
+                .map(|a| a.name.clone())
+                .collect();
+            (ch, att)
+        };
+        let (ca, aa) = summary(&live);
+        let (cb, ab) = summary(&exported);
+        assert_eq!(ca, cb, "same channels and schemas");
+        assert_eq!(ca.len(), 5);
+        assert_eq!(aa, ab, "the same attachments");
+        assert!(aa.contains(&"report.json".to_string()), "{aa:?}");
     }
 
     #[test]

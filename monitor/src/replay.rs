@@ -11,7 +11,8 @@
 //! ];
 //! let clock = ManualClock::new(0);
 //! let mut sink = VecSink::default();
-//! let n = replay(recs.into_iter().map(Ok), &mut sink, &clock, 2.0).unwrap();
+//! let recs = recs.into_iter().map(Ok::<_, hil_monitor::record::RecordError>);
+//! let n = replay(recs, &mut sink, &clock, 2.0).unwrap();
 //! assert_eq!(n, 2);
 //! // The second record went out (3000 − 1000) / 2 ns after the first.
 //! assert_eq!(sink.sent_at, vec![0, 1_000]);
@@ -36,16 +37,16 @@ pub trait ReplaySink {
     fn publish(&mut self, sample: &Sample, now_ns: u64) -> Result<(), Self::Error>;
 }
 
-/// Errors of a replay.
+/// Errors of a replay: `E` the sink's, `R` the record's (`samples.bin` or an MCAP file).
 #[derive(Debug, thiserror::Error)]
-pub enum ReplayError<E: std::error::Error + 'static> {
+pub enum ReplayError<E: std::error::Error + 'static, R: std::error::Error + 'static = RecordError> {
     /// The record breaks (the records before it were published).
     #[error("after {published} samples: {source}")]
     Record {
         /// Samples published before the break.
         published: u64,
         /// Where and how the record breaks.
-        source: RecordError,
+        source: R,
     },
     /// A publication failed.
     #[error("publishing sample {index}: {source}")]
@@ -59,14 +60,15 @@ pub enum ReplayError<E: std::error::Error + 'static> {
 
 /// Publish every record at `speed` times its recorded pace (1 = as recorded); returns the
 /// count.
-pub fn replay<I, S, C>(
+pub fn replay<I, S, C, R>(
     records: I,
     sink: &mut S,
     clock: &C,
     speed: f64,
-) -> Result<u64, ReplayError<S::Error>>
+) -> Result<u64, ReplayError<S::Error, R>>
 where
-    I: IntoIterator<Item = Result<Record, RecordError>>,
+    I: IntoIterator<Item = Result<Record, R>>,
+    R: std::error::Error + 'static,
     S: ReplaySink,
     C: Clock + ?Sized,
 {

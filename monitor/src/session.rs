@@ -3,8 +3,14 @@
 //! While the run goes: `samples.bin` gets every record and `trajectory.csv` every completed
 //! row, flushed after each batch ([`Session::flush`]); `samples.json` says which run the
 //! record is ([`Session::start`]), so that a restarted monitor can continue it
-//! ([`Session::resume`], see [`crate::resume`]). At the end ([`Session::finish`]):
-//! `report.json`, `report.md`, `trajectory.svg` and `latency.svg`, in that order.
+//! ([`Session::resume`], see [`crate::resume`]). With [`Session::with_mcap`]
+//! (`[monitor] record = ["bin", "mcap"]`) `samples.mcap` gets every record too, in the layout
+//! of `hil export` ([`crate::mcap_export::McapSink`]), its chunk closed and pushed to the file
+//! at the first flush after [`MCAP_CHUNK_INTERVAL`] (so a killed monitor loses at most that
+//! much of it; `samples.bin` has everything; a resumed monitor writes `samples.mcap` anew
+//! from `samples.bin` and goes on live). At the end ([`Session::finish`]):
+//! `report.json`, `report.md`, then the MCAP's attachments (the report among them) and
+//! summary, then `trajectory.svg` and `latency.svg`.
 //!
 //! No failed write stops the recording (see [`crate::output`]): the file is given up, the
 //! failure (path, OS error, items written and not) goes to stderr once and into the report's
@@ -13,6 +19,7 @@
 
 use crate::csv::TrajectoryCsv;
 use crate::error::MonitorError;
+use crate::mcap_export::McapSink;
 use crate::output::{OutputFailure, Reserve};
 use crate::plot::{LatencySeries, plot_latency, plot_trajectory};
 use crate::record::{Record, RecordError, RecordReader, RecordWriter, Sample};
@@ -23,7 +30,7 @@ use hil_common::histogram::Unit;
 use std::fs::File;
 use std::io::{self, BufWriter};
 use std::path::{Path, PathBuf};
-use std::time::SystemTime;
+use std::time::{Instant, SystemTime};
 
 /// File names inside the run directory.
 pub mod files {
@@ -31,6 +38,8 @@ pub mod files {
     pub const TRAJECTORY_CSV: &str = "trajectory.csv";
     /// Every sample received, length-delimited bincode records.
     pub const SAMPLES_BIN: &str = "samples.bin";
+    /// Every sample received as MCAP (`[monitor] record = ["bin", "mcap"]`).
+    pub const SAMPLES_MCAP: &str = "samples.mcap";
     /// The report as JSON.
     pub const REPORT_JSON: &str = "report.json";
     /// The report as Markdown.
@@ -45,6 +54,10 @@ pub mod files {
 
 /// Bins of the latency histograms in `latency.svg`.
 const LATENCY_BINS: usize = 60;
+
+/// Wall-clock time after which a flush also closes the MCAP chunk (a chunk is otherwise
+/// closed when it reaches 1 MiB).
+pub const MCAP_CHUNK_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// One streamed output file: written until its first failure, then given up.
 #[derive(Debug)]
@@ -125,6 +138,13 @@ fn record_io(e: crate::record::RecordError) -> io::Error {
     }
 }
 
+fn mcap_io(e: mcap::McapError) -> io::Error {
+    match e {
+        mcap::McapError::Io(e) => e,
+        other => io::Error::other(other.to_string()),
+    }
+}
+
 /// A run being recorded into a directory.
 #[derive(Debug)]
 pub struct Session {
@@ -133,6 +153,8 @@ pub struct Session {
     rec: Recorder,
     csv: Stream<TrajectoryCsv<BufWriter<File>>>,
     bin: Stream<RecordWriter<BufWriter<File>>>,
+    mcap: Option<Stream<McapSink<BufWriter<File>>>>,
+    mcap_chunk_started: Instant,
     reserve: Option<Reserve>,
     /// Failures that are not a stream's (the reserve, the report, the plots).
     other_failures: Vec<OutputFailure>,
@@ -160,6 +182,8 @@ impl Session {
             rec: Recorder::new(cfg),
             csv,
             bin,
+            mcap: None,
+            mcap_chunk_started: Instant::now(),
             reserve,
             other_failures,
             started: SystemTime::now(),
@@ -224,6 +248,8 @@ impl Session {
                 items: 0,
                 failure: None,
             },
+            mcap: None,
+            mcap_chunk_started: Instant::now(),
             reserve,
             other_failures,
             started: origin.started(),
@@ -311,9 +337,42 @@ impl Session {
         self.origin.as_ref().map_or(&[], |o| &o.resumes)
     }
 
-    /// Record one received sample: append it to `samples.bin`, feed the recorder, append the
-    /// rows it completed to `trajectory.csv` (buffered until [`Self::flush`]). A file that
-    /// fails is given up; the recorder takes the sample in any case.
+    /// Also write `samples.mcap`, live, from the next record on (a file that cannot be
+    /// created is given up like one that fails later). A resumed session first writes the
+    /// records `samples.bin` already has into it: the MCAP of a monitor that was killed has
+    /// no summary and misses its last chunk, so it is written anew rather than continued.
+    pub fn with_mcap(mut self) -> Self {
+        let mut m = Stream::open(&self.dir, files::SAMPLES_MCAP, |p| {
+            McapSink::create(p).map_err(mcap_io)
+        });
+        if self.bin.items > 0 {
+            self.bin.flush(|w| w.flush().map_err(record_io));
+            match RecordReader::open(&self.bin.path) {
+                Ok(reader) => {
+                    // Only the records written before (`bin.items`): the file ends there.
+                    for r in reader.take(self.bin.items as usize) {
+                        match r {
+                            Ok(r) => m.put(|w| w.write(&r).map_err(mcap_io)),
+                            Err(e) => {
+                                m.fail(&record_io(e));
+                                break;
+                            }
+                        }
+                    }
+                }
+                Err(e) => m.fail(&record_io(e)),
+            }
+            m.flush(|w| w.close_chunk().map_err(mcap_io));
+        }
+        self.mcap = Some(m);
+        self.mcap_chunk_started = Instant::now();
+        self
+    }
+
+    /// Record one received sample: append it to `samples.bin` (and `samples.mcap`), feed
+    /// the recorder, append the rows it completed to `trajectory.csv` (buffered until
+    /// [`Self::flush`]). A file that fails is given up; the recorder takes the sample in any
+    /// case.
     pub fn record(&mut self, r: &Record) {
         if let (Some(upto), Sample::Sensor(x)) = (self.skip_sensor_upto, &r.sample) {
             if x.seq <= upto {
@@ -329,6 +388,9 @@ impl Session {
             }
         }
         self.bin.put(|w| w.write(r).map_err(record_io));
+        if let Some(m) = &mut self.mcap {
+            m.put(|w| w.write(r).map_err(mcap_io));
+        }
         self.feed(r);
     }
 
@@ -345,10 +407,17 @@ impl Session {
         }
     }
 
-    /// Push buffered rows and records to their files.
+    /// Push buffered rows and records to their files (the MCAP chunk once
+    /// [`MCAP_CHUNK_INTERVAL`] has passed since the last one).
     pub fn flush(&mut self) {
         self.csv.flush(|w| w.flush());
         self.bin.flush(|w| w.flush().map_err(record_io));
+        if let Some(m) = &mut self.mcap
+            && self.mcap_chunk_started.elapsed() >= MCAP_CHUNK_INTERVAL
+        {
+            m.flush(|w| w.close_chunk().map_err(mcap_io));
+            self.mcap_chunk_started = Instant::now();
+        }
     }
 
     /// What was recorded so far.
@@ -361,12 +430,33 @@ impl Session {
         &self.dir
     }
 
-    /// Every output failure so far: the reserve's, `trajectory.csv`'s, `samples.bin`'s.
+    /// Every output failure so far: the reserve's, `trajectory.csv`'s, `samples.bin`'s,
+    /// `samples.mcap`'s.
     pub fn output_failures(&self) -> Vec<OutputFailure> {
         let mut v = self.other_failures.clone();
         v.extend(self.csv.failure.clone());
         v.extend(self.bin.failure.clone());
+        v.extend(self.mcap.iter().flat_map(|m| m.failure.clone()));
         v
+    }
+
+    /// Attach the run's files to `samples.mcap` and write its summary; a failure is added
+    /// to `report.output_errors` (the chunks already written stay readable).
+    fn finish_mcap(&mut self, report: &mut Report) {
+        let Some(m) = &mut self.mcap else {
+            return;
+        };
+        let Some(w) = m.w.take() else {
+            return;
+        };
+        let mut extra = std::collections::BTreeMap::new();
+        extra.insert("written".to_string(), "live, by hil-monitor".to_string());
+        if let Err(e) = w.finish(&self.dir, extra) {
+            let f = OutputFailure::new(m.file, &m.path, &mcap_io(e), m.items);
+            crate::say::err(&format!("hil-monitor: {}", f.message()));
+            m.failure = Some(f.clone());
+            report.output_errors.push(f);
+        }
     }
 
     /// Flush and close the streams, then write the report (`report.json`, `report.md`,
@@ -392,10 +482,11 @@ impl Session {
         report.resumes = self.resumes().to_vec();
         self.write_report(&mut report);
         let written = report.output_errors.len();
+        self.finish_mcap(&mut report);
         self.write_plots(&mut report);
         if report.output_errors.len() > written {
-            // The report on disk misses the plots' failures: replace it (the failed plots
-            // were removed, so there is room for it again).
+            // The report on disk misses the MCAP's or the plots' failures: replace it (the
+            // failed plots were removed, so there is room for it again).
             let mut again = report.clone();
             self.write_report(&mut again);
             report = again;
@@ -531,6 +622,40 @@ mod tests {
             });
         }
         s.flush();
+    }
+
+    #[test]
+    fn a_resumed_monitor_writes_samples_mcap_anew_from_samples_bin_and_goes_on_live() {
+        let d = std::env::temp_dir().join(format!("hil-monitor-mcap-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        let origin = RecordOrigin::new("demo", "name = \"synthetic\"\n");
+        let (m, cfg) = meta();
+        let mut s = Session::start(&d, m, cfg, origin.clone())
+            .unwrap()
+            .with_mcap();
+        ticks(&mut s, 0..10);
+        drop(s); // killed: samples.mcap has no summary
+        let (m, cfg) = meta();
+        let mut s = Session::resume(&d, m, cfg, origin).unwrap().with_mcap();
+        ticks(&mut s, 10..20);
+        let report = s.finish(EndReason::EndOfRun, None);
+        assert!(
+            report.output_errors.is_empty(),
+            "{:?}",
+            report.output_errors
+        );
+        let bin = read_file(&d.join(files::SAMPLES_BIN)).unwrap();
+        assert_eq!(bin.len(), 40);
+        let bytes = std::fs::read(d.join(files::SAMPLES_MCAP)).unwrap();
+        let back: Vec<Record> = crate::mcap_import::records(&bytes)
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap();
+        assert_eq!(
+            back, bin,
+            "the MCAP holds the whole record, history and live"
+        );
+        std::fs::remove_dir_all(&d).unwrap();
     }
 
     #[test]

@@ -28,7 +28,17 @@ fn record(
     samples: u64,
     mode: &[&str],
 ) -> (std::path::PathBuf, std::path::PathBuf) {
-    let sc = case.fig4_scenario(samples, "");
+    record_with(case, samples, mode, "")
+}
+
+/// [`record`] with `extra` appended to the scenario.
+fn record_with(
+    case: &StackDir,
+    samples: u64,
+    mode: &[&str],
+    extra: &str,
+) -> (std::path::PathBuf, std::path::PathBuf) {
+    let sc = case.fig4_scenario(samples, extra);
     let run = case.dir.join("run");
     let o = Command::new(bin("hil"))
         .args(["run", sc.to_str().unwrap()])
@@ -185,11 +195,13 @@ fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
 }
 
-#[test]
-fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
-    let orig = StackDir::new("x", "replay_a");
-    let again = StackDir::new("x", "replay_b");
-    let (sc, run) = record(&orig, 300, &["--lockstep"]);
+/// A lockstep monitor on `again`'s stack fed by `hil replay RECORD`; returns its run
+/// directory once both ended.
+fn replay_into_a_monitor(
+    sc: &std::path::Path,
+    record: &std::path::Path,
+    again: &StackDir,
+) -> std::path::PathBuf {
     let out = again.dir.join("run");
     let monitor = Command::new(bin("hil-monitor"))
         .args(["--scenario", sc.to_str().unwrap(), "--lockstep", "--stack"])
@@ -214,7 +226,7 @@ fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
     let o = Command::new(bin("hil"))
         .args([
             "replay",
-            run.to_str().unwrap(),
+            record.to_str().unwrap(),
             "--wait-monitor",
             "20",
             "--stack",
@@ -225,6 +237,15 @@ fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let m = monitor.0.take().unwrap().wait_with_output().unwrap();
     assert!(m.status.success(), "{}", String::from_utf8_lossy(&m.stderr));
+    out
+}
+
+#[test]
+fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
+    let orig = StackDir::new("x", "replay_a");
+    let again = StackDir::new("x", "replay_b");
+    let (sc, run) = record(&orig, 300, &["--lockstep"]);
+    let out = replay_into_a_monitor(&sc, &run, &again);
     let a = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
     let b = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
     assert_eq!(a.lines().count(), 301, "header + 300 rows");
@@ -262,4 +283,103 @@ fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no monitor is ready"));
+}
+
+/// The records of an MCAP file as JSON messages, with their receive times.
+fn mcap_messages(path: &std::path::Path) -> Vec<(u64, Vec<u8>)> {
+    let bytes = std::fs::read(path).unwrap();
+    hil_monitor::mcap_import::records(&bytes)
+        .unwrap()
+        .map(|r| {
+            let r = r.unwrap();
+            let json = hil_monitor::mcap_export::message_of(&r.sample).unwrap();
+            (r.t_recv_ns, json)
+        })
+        .collect()
+}
+
+#[test]
+fn a_run_recorded_live_to_mcap_matches_its_export_and_replays_into_the_same_trajectory() {
+    ensure_python_package("mcap", MCAP_PY);
+    let orig = StackDir::new("x", "mcaplive_a");
+    let again = StackDir::new("x", "mcaplive_b");
+    let (sc, run) = record_with(
+        &orig,
+        300,
+        &["--lockstep"],
+        "\n[monitor]\nrecord = [\"bin\", \"mcap\"]\n",
+    );
+    let live = run.join("samples.mcap");
+    assert!(live.is_file(), "the monitor wrote samples.mcap");
+    let exported = orig.dir.join("exported.mcap");
+    let o = Command::new(bin("hil"))
+        .args(["export", run.to_str().unwrap(), "--mcap"])
+        .arg(&exported)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The same messages, in the same order, as the record itself.
+    let want: Vec<(u64, Vec<u8>)> = read_file(&run.join("samples.bin"))
+        .unwrap()
+        .iter()
+        .map(|r| {
+            let json = hil_monitor::mcap_export::message_of(&r.sample).unwrap();
+            (r.t_recv_ns, json)
+        })
+        .collect();
+    assert!(want.len() > 600, "{} records", want.len());
+    assert!(
+        mcap_messages(&live) == want,
+        "the live MCAP decodes to the record"
+    );
+    assert!(mcap_messages(&exported) == want, "so does the export");
+    // Channels and counts per channel, read by the independent reader.
+    let script = r#"
+import json, sys
+from mcap.reader import make_reader
+out = []
+for p in sys.argv[1:]:
+    with open(p, "rb") as f:
+        r = make_reader(f)
+        s = r.get_summary()
+        chans = sorted((c.topic, s.schemas[c.schema_id].name) for c in s.channels.values())
+        counts = {}
+        for _, channel, _ in r.iter_messages():
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+        out.append({"channels": chans, "counts": counts})
+print(json.dumps(out))
+"#;
+    let o = Command::new("python3")
+        .args(["-c", script])
+        .arg(&live)
+        .arg(&exported)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v[0], v[1], "same channels and counts");
+    for (topic, n) in counts_of(&run) {
+        assert_eq!(v[0]["counts"][&topic].as_u64(), Some(n), "{topic}: {v}");
+    }
+    // The live MCAP replayed into a fresh monitor: the original trajectory again.
+    let out = replay_into_a_monitor(&sc, &live, &again);
+    let a = std::fs::read_to_string(run.join("trajectory.csv")).unwrap();
+    let b = std::fs::read_to_string(out.join("trajectory.csv")).unwrap();
+    assert_eq!(a.lines().count(), 301, "header + 300 rows");
+    assert!(a == b, "the trajectory replayed from MCAP differs");
+    // A file that is not MCAP is refused before anything is published.
+    let bad = orig.dir.join("bad.mcap");
+    std::fs::write(&bad, b"not an mcap file").unwrap();
+    let o = Command::new(bin("hil"))
+        .args(["replay", bad.to_str().unwrap(), "--stack"])
+        .arg(again.stack())
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a readable MCAP file"));
 }

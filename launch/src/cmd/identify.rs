@@ -182,6 +182,7 @@ fn live_experiments(
             ),
             rt: Default::default(),
             floor: None,
+            host: None,
             monitor_restart: None,
             label: name.to_string(),
         })?;

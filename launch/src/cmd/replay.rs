@@ -1,8 +1,12 @@
 //! `hil replay`: publish a recorded run onto a stack's services at the recorded pace.
 //!
 //! ```text
-//! hil replay RUN_DIR|samples.bin [--stack S] [--speed N] [--wait-monitor SECONDS]
+//! hil replay RUN_DIR|samples.bin|FILE.mcap [--stack S] [--speed N] [--wait-monitor SECONDS]
 //! ```
+//!
+//! A `.mcap` file (from `hil export` or the monitor's live `samples.mcap`) is read back with
+//! `hil_monitor::mcap_import`: each message is the record it was written from, a `null`
+//! float is NaN.
 //!
 //! Every sample of the record goes out on `S`'s services (sensor, command, setpoint, and the
 //! stats of plant and controller on a publisher each) as recorded, with its own sequence
@@ -22,7 +26,8 @@ use hil_common::clock::MonotonicClock;
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats, stats_source};
 use hil_common::services::{ServiceId, StackNames};
 use hil_common::transport::{Sender, Transport, TransportError, missing_services};
-use hil_monitor::record::{RecordReader, Sample};
+use hil_monitor::mcap_import::{ImportError, records};
+use hil_monitor::record::{Record, RecordReader, Sample};
 use hil_monitor::replay::{ReplaySink, replay};
 
 /// Fastest replay, × the recorded pace.
@@ -31,7 +36,7 @@ pub const MAX_SPEED: f64 = 10_000.0;
 /// Arguments of `hil replay`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// A run directory (its samples.bin) or a samples.bin file.
+    /// A run directory (its samples.bin), a samples.bin file or an MCAP file (`.mcap`).
     pub record: PathBuf,
     /// Stack to publish on.
     #[arg(long, default_value = "replay")]
@@ -42,6 +47,12 @@ pub struct Args {
     /// Wait up to this long for the stack's monitor to be ready before the first sample, s.
     #[arg(long, value_name = "SECONDS")]
     pub wait_monitor: Option<f64>,
+}
+
+/// The records to replay: `samples.bin` or an MCAP file's messages.
+enum Records<'a> {
+    Bin(RecordReader<std::io::BufReader<std::fs::File>>),
+    Mcap(Box<dyn Iterator<Item = Result<Record, ImportError>> + 'a>),
 }
 
 /// The stack's publishers, one per service (two for stats).
@@ -86,7 +97,20 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     } else {
         args.record.clone()
     };
-    let reader = RecordReader::open(&path).with_context(|| format!("{}", path.display()))?;
+    let is_mcap = path.extension().is_some_and(|e| e == "mcap");
+    // An MCAP file is read whole (compressed; its chunks are decoded one at a time).
+    let mcap_bytes = if is_mcap {
+        std::fs::read(&path).with_context(|| format!("{}: cannot read", path.display()))?
+    } else {
+        Vec::new()
+    };
+    let reader = if is_mcap {
+        Records::Mcap(Box::new(
+            records(&mcap_bytes).with_context(|| format!("{}", path.display()))?,
+        ))
+    } else {
+        Records::Bin(RecordReader::open(&path).with_context(|| format!("{}", path.display()))?)
+    };
     let names = StackNames::new(&args.stack)?;
     if let Some(w) = args.wait_monitor {
         let until = Instant::now() + Duration::from_secs_f64(w);
@@ -111,7 +135,11 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         controller_stats: t.stats_sender()?,
     };
     let t0 = Instant::now();
-    let n = replay(reader, &mut sink, &MonotonicClock, args.speed)?;
+    let n = match reader {
+        Records::Bin(r) => replay(r, &mut sink, &MonotonicClock, args.speed)?,
+        Records::Mcap(r) => replay(r, &mut sink, &MonotonicClock, args.speed)
+            .with_context(|| format!("{}", path.display()))?,
+    };
     println!(
         "hil replay: {n} samples of {} on stack `{}` in {:.1} s (×{})",
         path.display(),

@@ -331,6 +331,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         stack: Some(args.stack.clone()),
         rt: args.rt.clone(),
         floor: args.floor,
+        host: None,
         monitor_restart: args.chaos.map(|_| crate::chaos::MONITOR_RESTART),
         label: String::new(),
     });

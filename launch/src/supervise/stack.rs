@@ -201,8 +201,9 @@ impl StackRun<'_> {
         self.part.as_ref().is_none_or(|p| p.here.contains(&role))
     }
 
-    /// Start this host's bridge and wait until it sees its peers (`ready/bridge`).
-    fn start_bridge(&self, part: &HostPart) -> Result<ChildProc, (Option<ChildProc>, Ending)> {
+    /// Start this host's bridge and wait until it sees its peers (`ready/bridge`); on a
+    /// failure, the bridge if it started (boxed: the error stays small) and why.
+    fn start_bridge(&self, part: &HostPart) -> Result<ChildProc, (Option<Box<ChildProc>>, Ending)> {
         let program = self.hil_dir.join("hil-bridge");
         if !program.is_file() {
             return Err((
@@ -222,10 +223,14 @@ impl StackRun<'_> {
         let timeout = Duration::from_secs_f64(self.launch.peer_timeout_s) + Duration::from_secs(5);
         match self.wait_services(&mut child, &[ready_mark_of("bridge")], timeout) {
             Ok(()) => {
-                println!("hil run: bridge ready (pid {}), peers {}", child.pid(), part.peers.join(", "));
+                println!(
+                    "hil run: bridge ready (pid {}), peers {}",
+                    child.pid(),
+                    part.peers.join(", ")
+                );
                 Ok(child)
             }
-            Err(e) => Err((Some(child), self.ending_of(e))),
+            Err(e) => Err((Some(Box::new(child)), self.ending_of(e))),
         }
     }
 
@@ -250,12 +255,16 @@ impl StackRun<'_> {
             match self.start_bridge(part) {
                 Ok(b) => bridge = Some(b),
                 Err((b, e)) => {
-                    bridge = b;
+                    bridge = b.map(|b| *b);
                     stop = Some(e);
                 }
             }
         }
-        let local = self.launch.processes.iter().filter(|p| self.is_here(p.role));
+        let local = self
+            .launch
+            .processes
+            .iter()
+            .filter(|p| self.is_here(p.role));
         for spec in local {
             if stop.is_some() {
                 break;
@@ -302,7 +311,7 @@ impl StackRun<'_> {
                 match self.start_bridge(part) {
                     Ok(b) => bridge = Some(b),
                     Err((b, e)) => {
-                        bridge = b;
+                        bridge = b.map(|b| *b);
                         stop = Some(e);
                     }
                 }
@@ -321,7 +330,11 @@ impl StackRun<'_> {
             // The local processes are done: the bridge sends what they published last,
             // writes bridge.json and ends.
             if ending == Ending::Completed {
-                killed = stop_all(std::slice::from_mut(&mut b), libc::SIGTERM, &Ending::Failed(String::new()))?;
+                killed = stop_all(
+                    std::slice::from_mut(&mut b),
+                    libc::SIGTERM,
+                    &Ending::Failed(String::new()),
+                )?;
             }
             children.push(b);
         }
@@ -413,9 +426,21 @@ impl StackRun<'_> {
                 if remote_gone.is_some_and(|t| t.elapsed() > FINISH_GRACE) {
                     return Ok(Ending::Failed(format!(
                         "the processes on the other hosts ({}) were gone for {} s while {} still ran here",
-                        self.part.as_ref().map(|p| p.remote.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", ")).unwrap_or_default(),
+                        self.part
+                            .as_ref()
+                            .map(|p| p
+                                .remote
+                                .iter()
+                                .map(|r| r.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", "))
+                            .unwrap_or_default(),
                         FINISH_GRACE.as_secs(),
-                        children.iter().map(|c| c.name.clone()).collect::<Vec<_>>().join(", ")
+                        children
+                            .iter()
+                            .map(|c| c.name.clone())
+                            .collect::<Vec<_>>()
+                            .join(", ")
                     )));
                 }
             }

@@ -87,6 +87,9 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     } else {
         Session::start(&args.out, meta, cfg, origin)?
     };
+    if scenario.monitor.records_mcap() {
+        session = session.with_mcap();
+    }
 
     let metrics = match args
         .metrics

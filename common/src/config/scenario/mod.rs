@@ -31,7 +31,8 @@ pub use controller::{ControllerSpec, LawKind, Limits};
 pub use events::{Event, ExcitationSpec};
 pub use model::ModelSpec;
 pub use monitor::{
-    DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec, metrics_addr_problem,
+    DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec, RecordFormat,
+    metrics_addr_problem,
 };
 pub use plant::{CstrParams, MAX_SUBSTEPS, OverrunPolicy, PlantKind, PlantSpec, WatchdogSpec};
 pub use reference::{ReferenceSchedule, ReferenceSpec, Step, sample_time, tick_of};
@@ -206,6 +207,30 @@ mod tests {
         );
         let none = Scenario::from_toml_str(head, "m.toml").unwrap();
         assert_eq!(none.monitor.metrics_addr(), None);
+    }
+
+    #[test]
+    fn the_record_files_keep_samples_bin_and_take_mcap_on_request() {
+        let head = "[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n";
+        let sc = |m: &str| Scenario::from_toml_str(&format!("{head}[monitor]\n{m}\n"), "m.toml");
+        assert!(
+            !Scenario::from_toml_str(head, "m.toml")
+                .unwrap()
+                .monitor
+                .records_mcap()
+        );
+        assert!(!sc("record = [\"bin\"]").unwrap().monitor.records_mcap());
+        assert!(
+            sc("record = [\"bin\", \"mcap\"]")
+                .unwrap()
+                .monitor
+                .records_mcap()
+        );
+        for bad in ["[\"mcap\"]", "[]", "[\"bin\", \"bin\"]"] {
+            let e = sc(&format!("record = {bad}")).unwrap_err().to_string();
+            assert!(e.contains("monitor.record") && e.contains("\"bin\""), "{e}");
+        }
+        assert!(sc("record = [\"bin\", \"csv\"]").is_err(), "unknown format");
     }
 
     #[test]

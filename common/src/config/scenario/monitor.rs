@@ -6,6 +6,7 @@
 //! stall_tolerance_s = 10         # stopped this long, the monitor still loses nothing
 //! metrics = "127.0.0.1:9464"     # Prometheus/OpenMetrics endpoint, loopback only by default
 //! # metrics_remote = true        # allow an address other hosts can reach
+//! record = ["bin", "mcap"]       # samples.bin (always) and samples.mcap, written live
 //! ```
 
 use std::net::SocketAddr;
@@ -38,6 +39,21 @@ pub struct MonitorSpec {
     /// Allow a metrics address that is not loopback (the endpoint has no authentication).
     #[serde(default)]
     pub metrics_remote: bool,
+    /// The record files the monitor writes while the run goes: `"bin"` (`samples.bin`,
+    /// always, what `hil export`, `hil identify` and the soak read) and optionally `"mcap"`
+    /// (`samples.mcap`, the layout of `hil export`). Default `["bin"]`.
+    #[serde(default)]
+    pub record: Option<Vec<RecordFormat>>,
+}
+
+/// A record file of the monitor (`[monitor] record`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RecordFormat {
+    /// `samples.bin`: length-delimited bincode records.
+    Bin,
+    /// `samples.mcap`: MCAP, JSON messages with JSON Schemas.
+    Mcap,
 }
 
 impl MonitorSpec {
@@ -53,7 +69,25 @@ impl MonitorSpec {
                 &format!("must be a positive number of seconds, at most {MAX_STALL_TOLERANCE_S}"),
             ));
         }
+        if let Some(r) = &self.record {
+            let dup = r.iter().enumerate().any(|(i, f)| r[..i].contains(f));
+            if !r.contains(&RecordFormat::Bin) || dup {
+                return Err(ConfigError::invalid(
+                    origin,
+                    "monitor.record",
+                    format!("{r:?}").to_lowercase(),
+                    "must list \"bin\" (samples.bin, which hil export, hil identify and the soak read), optionally \"mcap\", each once",
+                ));
+            }
+        }
         Ok(())
+    }
+
+    /// The monitor writes `samples.mcap` live (`record` lists `"mcap"`).
+    pub fn records_mcap(&self) -> bool {
+        self.record
+            .as_ref()
+            .is_some_and(|r| r.contains(&RecordFormat::Mcap))
     }
 
     /// The metrics address, parsed (checked by the scenario's validation).

@@ -1,0 +1,310 @@
+//! An MCAP file of the layout of [`crate::mcap_export`] (from `hil export` or written live
+//! by the monitor) read back into [`Record`]s, e.g. for `hil replay FILE.mcap`.
+//!
+//! ```
+//! use hil_common::samples::SensorSample;
+//! use hil_monitor::mcap_export::McapSink;
+//! use hil_monitor::mcap_import::records;
+//! use hil_monitor::record::{Record, Sample};
+//! let rec = Record {
+//!     t_recv_ns: 7,
+//!     sample: Sample::Sensor(SensorSample { y: f64::NAN, ..Default::default() }),
+//! };
+//! let mut buf = std::io::Cursor::new(Vec::new());
+//! let mut sink = McapSink::new(&mut buf).unwrap();
+//! sink.write(&rec).unwrap();
+//! sink.finish(std::path::Path::new("."), Default::default()).unwrap();
+//! let bytes = buf.into_inner();
+//! let back: Vec<Record> = records(&bytes).unwrap().collect::<Result<_, _>>().unwrap();
+//! let Sample::Sensor(s) = back[0].sample else { unreachable!() };
+//! assert!(s.y.is_nan(), "null came back as NaN");
+//! assert_eq!(back[0].t_recv_ns, 7);
+//! ```
+//!
+//! Each message becomes the record it was written from: the receive time is the message's
+//! log time, the sample is decoded from the JSON by topic (`/sensor`, `/command`,
+//! `/setpoint`, `/stats/plant`, `/stats/controller`) with the sample type's own field names.
+//!
+//! **`null` floats.** JSON has no NaN or infinity, so the export writes every non-finite
+//! float as `null`; on the way back a `null` float field is **NaN** (an infinity comes back
+//! as NaN too: the only non-finite floats the stack produces are NaN markers such as
+//! `Stats::safe_u` before any trip). A `null` in a field that is not a float is an error.
+//!
+//! Messages are decoded lazily, one chunk in memory at a time, in the file's order (the order
+//! they were written: the monitor's order of reception).
+
+use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
+use serde::de::DeserializeOwned;
+
+use crate::mcap_export::TOPICS;
+use crate::record::{Record, Sample};
+
+/// What is wrong with an MCAP file or one of its messages.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    /// The file does not start with the MCAP magic.
+    #[error("not a readable MCAP file: it does not start with the MCAP magic bytes")]
+    NotMcap,
+    /// The file breaks (the MCAP reader's words).
+    #[error("not a readable MCAP file: {0}")]
+    Mcap(#[from] mcap::McapError),
+    /// A message on a topic this layout does not have.
+    #[error("message {index}: topic `{topic}` is not one of {TOPICS:?}")]
+    Topic {
+        /// Index of the message in the file (0 first).
+        index: u64,
+        /// Its topic.
+        topic: String,
+    },
+    /// A message whose JSON is not the topic's sample type.
+    #[error("message {index} on `{topic}`: {why}")]
+    Message {
+        /// Index of the message in the file (0 first).
+        index: u64,
+        /// Its topic.
+        topic: String,
+        /// What does not decode.
+        why: String,
+    },
+}
+
+/// The float field `field` of `s`, if it has one by that name.
+fn float_field<'a>(s: &'a mut Sample, field: &str) -> Option<&'a mut f64> {
+    match (s, field) {
+        (Sample::Sensor(x), "y") => Some(&mut x.y),
+        (Sample::Sensor(x), "u_applied") => Some(&mut x.u_applied),
+        (Sample::Command(x), "u") => Some(&mut x.u),
+        (Sample::Command(x), "du") => Some(&mut x.du),
+        (Sample::Command(x), "y_r") => Some(&mut x.y_r),
+        (Sample::Setpoint(x), "value") => Some(&mut x.value),
+        (Sample::Stats(x), "safe_u") => Some(&mut x.safe_u),
+        _ => None,
+    }
+}
+
+fn decode<T: DeserializeOwned>(v: serde_json::Value) -> Result<T, String> {
+    serde_json::from_value(v).map_err(|e| e.to_string())
+}
+
+/// A default sample of the type carried on `topic`.
+fn prototype(topic: &str) -> Result<Sample, String> {
+    Ok(match topic {
+        "/sensor" => Sample::Sensor(Default::default()),
+        "/command" => Sample::Command(Default::default()),
+        "/setpoint" => Sample::Setpoint(Default::default()),
+        "/stats/plant" | "/stats/controller" => Sample::Stats(Default::default()),
+        other => return Err(format!("no sample type for topic `{other}`")),
+    })
+}
+
+/// The sample of a message on `topic` with JSON `data`, `null` floats as NaN.
+pub fn sample_of(topic: &str, data: &[u8]) -> Result<Sample, String> {
+    let mut proto = prototype(topic)?;
+    let mut v: serde_json::Value = serde_json::from_slice(data).map_err(|e| e.to_string())?;
+    let obj = v.as_object_mut().ok_or("not a JSON object")?;
+    let nulls: Vec<String> = obj
+        .iter()
+        .filter(|(_, x)| x.is_null())
+        .map(|(k, _)| k.clone())
+        .collect();
+    for k in &nulls {
+        if float_field(&mut proto, k).is_none() {
+            return Err(format!("field `{k}` is null but not a float"));
+        }
+        obj.insert(k.clone(), serde_json::json!(0.0));
+    }
+    let mut s = match proto {
+        Sample::Sensor(_) => Sample::Sensor(decode::<SensorSample>(v)?),
+        Sample::Command(_) => Sample::Command(decode::<ActuatorCommand>(v)?),
+        Sample::Setpoint(_) => Sample::Setpoint(decode::<Setpoint>(v)?),
+        Sample::Stats(_) => Sample::Stats(decode::<Stats>(v)?),
+    };
+    for k in &nulls {
+        if let Some(f) = float_field(&mut s, k) {
+            *f = f64::NAN;
+        }
+    }
+    Ok(s)
+}
+
+/// The records of an MCAP file's bytes, in file order; the magic is checked here, each
+/// message when the iterator reaches it (a file cut short yields the messages before the
+/// cut, then the error).
+pub fn records(
+    bytes: &[u8],
+) -> Result<impl Iterator<Item = Result<Record, ImportError>> + '_, ImportError> {
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(ImportError::NotMcap);
+    }
+    let stream = mcap::MessageStream::new(bytes)?;
+    Ok(stream.enumerate().map(|(i, m)| {
+        let index = i as u64;
+        let m = m?;
+        let topic = m.channel.topic.as_str();
+        if !TOPICS.contains(&topic) {
+            return Err(ImportError::Topic {
+                index,
+                topic: topic.to_string(),
+            });
+        }
+        let sample = sample_of(topic, &m.data).map_err(|why| ImportError::Message {
+            index,
+            topic: topic.to_string(),
+            why,
+        })?;
+        Ok(Record {
+            t_recv_ns: m.log_time,
+            sample,
+        })
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mcap_export::{McapSink, json_schema, message_of};
+    use hil_common::samples::stats_source;
+
+    /// Every number of every schema has its entry in `float_field`: a float added to a
+    /// sample type without it would make its `null` unreadable.
+    #[test]
+    fn every_float_of_the_schemas_comes_back_from_null() {
+        let types: [(Sample, serde_json::Value); 4] = [
+            (
+                Sample::Sensor(Default::default()),
+                json_schema::<SensorSample>(),
+            ),
+            (
+                Sample::Command(Default::default()),
+                json_schema::<ActuatorCommand>(),
+            ),
+            (
+                Sample::Setpoint(Default::default()),
+                json_schema::<Setpoint>(),
+            ),
+            (Sample::Stats(Default::default()), json_schema::<Stats>()),
+        ];
+        let mut seen = 0;
+        for (mut s, schema) in types {
+            for (name, p) in schema["properties"].as_object().unwrap() {
+                if p["type"] == serde_json::json!(["number", "null"]) {
+                    assert!(float_field(&mut s, name).is_some(), "{s:?}: {name}");
+                    seen += 1;
+                }
+            }
+        }
+        assert_eq!(seen, 7, "y, u_applied, u, du, y_r, value, safe_u");
+    }
+
+    /// Every finite float comes back bit for bit (serde_json's default parser is off by an
+    /// ulp now and then, e.g. for −0.9869259949947059 of a recorded u_applied: the crate
+    /// needs its `float_roundtrip` feature, or a replay from MCAP is not the record).
+    #[test]
+    fn floats_come_back_bit_for_bit() {
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut values = vec![
+            -0.9869259949947059,
+            0.1 + 0.2,
+            1e-300,
+            f64::MIN_POSITIVE,
+            -0.0,
+        ];
+        for _ in 0..10_000 {
+            // xorshift64: any bit pattern that is a finite float.
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if v.is_finite() {
+                values.push(v);
+            }
+            values.push((x >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0);
+        }
+        for v in values {
+            let s = Sample::Sensor(SensorSample {
+                y: v,
+                u_applied: -v,
+                ..Default::default()
+            });
+            let Sample::Sensor(b) = sample_of("/sensor", &message_of(&s).unwrap()).unwrap() else {
+                unreachable!()
+            };
+            assert_eq!(
+                (b.y.to_bits(), b.u_applied.to_bits()),
+                (v.to_bits(), (-v).to_bits()),
+                "{v:e}"
+            );
+        }
+    }
+
+    #[test]
+    fn records_round_trip_through_mcap_with_nan_as_null() {
+        let recs: Vec<Record> = (0..20u64)
+            .flat_map(|k| {
+                [
+                    Record {
+                        t_recv_ns: 100 + 10 * k,
+                        sample: Sample::Sensor(SensorSample {
+                            seq: k,
+                            k,
+                            y: if k == 3 { f64::NAN } else { 0.5 * k as f64 },
+                            ..Default::default()
+                        }),
+                    },
+                    Record {
+                        t_recv_ns: 105 + 10 * k,
+                        sample: Sample::Stats(Stats {
+                            source: if k % 2 == 0 {
+                                stats_source::CONTROLLER
+                            } else {
+                                stats_source::PLANT
+                            },
+                            safe_u: f64::INFINITY,
+                            ..Default::default()
+                        }),
+                    },
+                ]
+            })
+            .collect();
+        let mut buf = std::io::Cursor::new(Vec::new());
+        let mut sink = McapSink::new(&mut buf).unwrap();
+        for r in &recs {
+            sink.write(r).unwrap();
+        }
+        sink.finish(std::path::Path::new("/nonexistent"), Default::default())
+            .unwrap();
+        let bytes = buf.into_inner();
+        let back: Vec<Record> = records(&bytes).unwrap().map(Result::unwrap).collect();
+        assert_eq!(back.len(), recs.len());
+        for (a, b) in recs.iter().zip(&back) {
+            assert_eq!(a.t_recv_ns, b.t_recv_ns);
+            // Equal as JSON (NaN and ∞ both null), and every null float is NaN.
+            assert_eq!(
+                message_of(&a.sample).unwrap(),
+                message_of(&b.sample).unwrap()
+            );
+        }
+        let Sample::Sensor(s) = back[6].sample else {
+            panic!("{:?}", back[6])
+        };
+        assert!(s.y.is_nan());
+        let Sample::Stats(s) = back[1].sample else {
+            panic!()
+        };
+        assert!(s.safe_u.is_nan(), "∞ comes back as NaN");
+        assert!(matches!(records(b"not mcap"), Err(ImportError::NotMcap)));
+        // Cut short: the messages before the cut, then an error.
+        let cut = &bytes[..bytes.len() / 2];
+        let got: Vec<_> = records(cut).unwrap().collect();
+        assert!(
+            got.iter().any(Result::is_err) || got.len() < recs.len(),
+            "{}",
+            got.len()
+        );
+        let e = sample_of("/sensor", br#"{"k": null}"#).unwrap_err();
+        assert!(e.contains("field `k` is null but not a float"), "{e}");
+        let e = sample_of("/sensor", br#"{"y": 1.0}"#).unwrap_err();
+        assert!(e.contains("missing field"), "{e}");
+        assert!(sample_of("/nope", b"{}").unwrap_err().contains("/nope"));
+    }
+}
