@@ -167,8 +167,12 @@ pub fn decode(payload: &[u8], expected: Kind) -> Result<Envelope, DecodeError> {
     if env.version != WIRE_VERSION {
         return Err(DecodeError::Version { got: env.version });
     }
-    if env.origin.len() > MAX_HOST_LEN || hil_common::services::validate_stack_name(&env.origin).is_err() {
-        return Err(DecodeError::BadOrigin(env.origin.chars().take(MAX_HOST_LEN).collect()));
+    if env.origin.len() > MAX_HOST_LEN
+        || hil_common::services::validate_stack_name(&env.origin).is_err()
+    {
+        return Err(DecodeError::BadOrigin(
+            env.origin.chars().take(MAX_HOST_LEN).collect(),
+        ));
     }
     let got = env.body.kind();
     if got != expected {
@@ -226,10 +230,19 @@ mod tests {
         );
         let mut v = Envelope::new("sim-pc", 1, sensor());
         v.version = 2;
-        assert_eq!(decode(&encode(&v), Kind::Sensor), Err(DecodeError::Version { got: 2 }));
+        assert_eq!(
+            decode(&encode(&v), Kind::Sensor),
+            Err(DecodeError::Version { got: 2 })
+        );
         let bad = Envelope::new("a/b", 1, sensor());
-        assert!(matches!(decode(&encode(&bad), Kind::Sensor), Err(DecodeError::BadOrigin(_))));
-        assert!(matches!(decode(&[], Kind::Sensor), Err(DecodeError::Malformed { .. })));
+        assert!(matches!(
+            decode(&encode(&bad), Kind::Sensor),
+            Err(DecodeError::BadOrigin(_))
+        ));
+        assert!(matches!(
+            decode(&[], Kind::Sensor),
+            Err(DecodeError::Malformed { .. })
+        ));
     }
 
     #[test]
@@ -238,7 +251,11 @@ mod tests {
         // and counted there, as on one host).
         let mut s = SensorSample::default();
         s.y = f64::NAN;
-        let e = decode(&encode(&Envelope::new("h", 0, Body::Sensor(s))), Kind::Sensor).unwrap();
+        let e = decode(
+            &encode(&Envelope::new("h", 0, Body::Sensor(s))),
+            Kind::Sensor,
+        )
+        .unwrap();
         let Body::Sensor(back) = e.body else { panic!() };
         assert!(back.y.is_nan());
     }

@@ -125,17 +125,28 @@ mod tests {
         let mut est = OffsetEstimator::default();
         let truth = 123_456_789i64;
         // Asymmetric, queued exchanges, and one quiet one.
-        for (i, (up, down)) in [(900_000, 50_000), (30_000, 700_000), (20_000, 25_000), (400_000, 400_000)]
-            .into_iter()
-            .enumerate()
+        for (i, (up, down)) in [
+            (900_000, 50_000),
+            (30_000, 700_000),
+            (20_000, 25_000),
+            (400_000, 400_000),
+        ]
+        .into_iter()
+        .enumerate()
         {
             est.add(x(1_000_000 * (i as u64 + 1), truth, up, 5_000, down));
         }
         let o = est.estimate().unwrap();
         assert_eq!(o.exchanges, 4);
         assert_eq!(o.uncertainty_ns, 22_500);
-        assert!((o.offset_ns - truth).unsigned_abs() <= o.uncertainty_ns, "{o:?}");
-        assert_eq!(o.to_local(truth as u64 + 10), 10 + (truth - o.offset_ns) as i128);
+        assert!(
+            (o.offset_ns - truth).unsigned_abs() <= o.uncertainty_ns,
+            "{o:?}"
+        );
+        assert_eq!(
+            o.to_local(truth as u64 + 10),
+            10 + (truth - o.offset_ns) as i128
+        );
     }
 
     #[test]
@@ -147,7 +158,12 @@ mod tests {
             est.add(x(1_000 + i, 2_000, 50, 1, 50));
         }
         assert_eq!(est.estimate().unwrap().offset_ns, 2_000);
-        est.add(Exchange { t1: 10, t2: 5, t3: 6, t4: 9 });
+        est.add(Exchange {
+            t1: 10,
+            t2: 5,
+            t3: 6,
+            t4: 9,
+        });
         assert_eq!(est.estimate().unwrap().exchanges, WINDOW as u64 + 1);
     }
 }

@@ -66,12 +66,21 @@ pub fn ask(session: &Session, stack: &str, peer: &str) -> Option<Exchange> {
 }
 
 /// Ask every peer that is up, [`RATE_HZ`] times a second, until `stop` is set.
-pub fn keep_asking(session: &Session, stack: &str, ledger: Arc<Mutex<Ledger>>, stop: Arc<AtomicBool>) {
+pub fn keep_asking(
+    session: &Session,
+    stack: &str,
+    ledger: Arc<Mutex<Ledger>>,
+    stop: Arc<AtomicBool>,
+) {
     let period = Duration::from_nanos(1_000_000_000 / RATE_HZ);
     while !stop.load(Ordering::Relaxed) {
         let peers: Vec<String> = {
             let l = ledger.lock().expect("ledger");
-            l.peers.iter().filter(|(_, p)| p.up).map(|(h, _)| h.clone()).collect()
+            l.peers
+                .iter()
+                .filter(|(_, p)| p.up)
+                .map(|(h, _)| h.clone())
+                .collect()
         };
         for p in peers {
             let x = ask(session, stack, &p);

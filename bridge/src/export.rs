@@ -63,10 +63,22 @@ pub fn take_local(
 ) -> Result<(), TransportError> {
     let keys = Keys::new(names.stack());
     let t = Transport::open(names, "bridge-out")?;
-    let sensor = plan.sends(Kind::Sensor).then(|| t.sensor_receiver()).transpose()?;
-    let command = plan.sends(Kind::Command).then(|| t.command_receiver()).transpose()?;
-    let setpoint = plan.sends(Kind::Setpoint).then(|| t.setpoint_receiver()).transpose()?;
-    let stats = plan.sends(Kind::Stats).then(|| t.stats_receiver()).transpose()?;
+    let sensor = plan
+        .sends(Kind::Sensor)
+        .then(|| t.sensor_receiver())
+        .transpose()?;
+    let command = plan
+        .sends(Kind::Command)
+        .then(|| t.command_receiver())
+        .transpose()?;
+    let setpoint = plan
+        .sends(Kind::Setpoint)
+        .then(|| t.setpoint_receiver())
+        .transpose()?;
+    let stats = plan
+        .sends(Kind::Stats)
+        .then(|| t.stats_receiver())
+        .transpose()?;
     let waiter = t.waiter()?;
     let listeners: Vec<_> = sensor
         .iter()
@@ -83,28 +95,41 @@ pub fn take_local(
             }
         }
     };
-    let (mut s_buf, mut c_buf, mut p_buf, mut st_buf) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut s_buf, mut c_buf, mut p_buf, mut st_buf) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     loop {
         let last = stop.load(Ordering::Relaxed);
         if let Some(r) = &sensor {
             s_buf.clear();
             r.drain_into(&mut s_buf)?;
             for s in &s_buf {
-                queue(Kind::Sensor, keys.samples(Kind::Sensor, None), Body::Sensor(*s));
+                queue(
+                    Kind::Sensor,
+                    keys.samples(Kind::Sensor, None),
+                    Body::Sensor(*s),
+                );
             }
         }
         if let Some(r) = &command {
             c_buf.clear();
             r.drain_into(&mut c_buf)?;
             for c in &c_buf {
-                queue(Kind::Command, keys.samples(Kind::Command, None), Body::Command(*c));
+                queue(
+                    Kind::Command,
+                    keys.samples(Kind::Command, None),
+                    Body::Command(*c),
+                );
             }
         }
         if let Some(r) = &setpoint {
             p_buf.clear();
             r.drain_into(&mut p_buf)?;
             for p in &p_buf {
-                queue(Kind::Setpoint, keys.samples(Kind::Setpoint, None), Body::Setpoint(*p));
+                queue(
+                    Kind::Setpoint,
+                    keys.samples(Kind::Setpoint, None),
+                    Body::Setpoint(*p),
+                );
             }
         }
         if let Some(r) = &stats {
@@ -112,8 +137,13 @@ pub fn take_local(
             r.drain_into(&mut st_buf)?;
             // Only this host's processes' stats: the others' came in over the bridge.
             for s in &st_buf {
-                if let Some(role) = source_role(s.source).filter(|r| plan.stats_sources.contains(r)) {
-                    queue(Kind::Stats, keys.samples(Kind::Stats, Some(role)), Body::Stats(*s));
+                if let Some(role) = source_role(s.source).filter(|r| plan.stats_sources.contains(r))
+                {
+                    queue(
+                        Kind::Stats,
+                        keys.samples(Kind::Stats, Some(role)),
+                        Body::Stats(*s),
+                    );
                 }
             }
         }

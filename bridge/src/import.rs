@@ -19,8 +19,8 @@ use std::time::Duration;
 use hil_common::clock::now_ns;
 use hil_common::services::StackNames;
 use hil_common::transport::{Transport, TransportError};
-use zenoh::{Session, Wait};
 use zenoh::pubsub::Subscriber;
+use zenoh::{Session, Wait};
 
 use crate::bridge_to_bridge::{Body, Envelope, Kind, decode};
 use crate::keys::Keys;
@@ -57,7 +57,11 @@ pub fn subscribe(
                     Ok(env) => match tx.try_send(Incoming { env, t_arrival_ns }) {
                         Ok(()) => {}
                         Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                            ledger.lock().expect("ledger").received(kind).dropped_queue_full += 1;
+                            ledger
+                                .lock()
+                                .expect("ledger")
+                                .received(kind)
+                                .dropped_queue_full += 1;
                         }
                     },
                     Err(e) => ledger.lock().expect("ledger").refused(kind, &e),
@@ -81,10 +85,22 @@ struct Local {
 /// all the publishers it admits (see the module docs).
 fn open_local(t: &Transport, plan: &Plan) -> Result<Local, TransportError> {
     let local = Local {
-        sensor: plan.receives(Kind::Sensor).then(|| t.sensor_sender()).transpose()?,
-        command: plan.receives(Kind::Command).then(|| t.command_sender()).transpose()?,
-        setpoint: plan.receives(Kind::Setpoint).then(|| t.setpoint_sender()).transpose()?,
-        stats: plan.receives(Kind::Stats).then(|| t.stats_sender()).transpose()?,
+        sensor: plan
+            .receives(Kind::Sensor)
+            .then(|| t.sensor_sender())
+            .transpose()?,
+        command: plan
+            .receives(Kind::Command)
+            .then(|| t.command_sender())
+            .transpose()?,
+        setpoint: plan
+            .receives(Kind::Setpoint)
+            .then(|| t.setpoint_sender())
+            .transpose()?,
+        stats: plan
+            .receives(Kind::Stats)
+            .then(|| t.stats_sender())
+            .transpose()?,
     };
     // Wake sleeping subscribers so they attach before the first sample (lazy attach).
     if let Some(s) = &local.sensor {
@@ -159,7 +175,8 @@ pub fn publish_local(
             Some(o) => {
                 let exported_here = o.to_local(inc.env.t_export_ns);
                 let hop = inc.t_arrival_ns as i128 - exported_here;
-                r.network_hop.record_signed(hop.clamp(i64::MIN as i128, i64::MAX as i128) as i64);
+                r.network_hop
+                    .record_signed(hop.clamp(i64::MIN as i128, i64::MAX as i128) as i64);
             }
             None => r.before_offset += 1,
         }

@@ -74,7 +74,10 @@ mod tests {
     fn keys_share_the_stacks_service_prefix() {
         let k = Keys::new("rig1");
         assert_eq!(k.samples(Kind::Sensor, None), "hil/rig1/sensor");
-        assert_eq!(k.samples(Kind::Stats, Some(Role::Plant)), "hil/rig1/stats/plant");
+        assert_eq!(
+            k.samples(Kind::Stats, Some(Role::Plant)),
+            "hil/rig1/stats/plant"
+        );
         assert_eq!(k.samples(Kind::Stats, None), "hil/rig1/stats/*");
         assert_eq!(k.clock("sim-pc"), "hil/rig1/clock/sim-pc");
         assert_eq!(k.ready(Role::Monitor), "hil/rig1/ready/monitor");

@@ -174,9 +174,9 @@ impl Ledger {
         match e {
             DecodeError::Oversized { .. } => r.oversized += 1,
             DecodeError::WrongKind { .. } => r.wrong_kind += 1,
-            DecodeError::Malformed { .. } | DecodeError::Version { .. } | DecodeError::BadOrigin(_) => {
-                r.malformed += 1
-            }
+            DecodeError::Malformed { .. }
+            | DecodeError::Version { .. }
+            | DecodeError::BadOrigin(_) => r.malformed += 1,
         }
     }
 
@@ -330,7 +330,13 @@ mod tests {
     fn refused_payloads_are_counted_by_cause() {
         let mut l = Ledger::default();
         l.refused(Kind::Command, &DecodeError::Oversized { len: 9000 });
-        l.refused(Kind::Command, &DecodeError::Malformed { len: 3, why: "x".into() });
+        l.refused(
+            Kind::Command,
+            &DecodeError::Malformed {
+                len: 3,
+                why: "x".into(),
+            },
+        );
         l.refused(Kind::Command, &DecodeError::Version { got: 9 });
         l.refused(
             Kind::Command,
@@ -340,6 +346,9 @@ mod tests {
             },
         );
         let r = &l.report("h", vec![]).received["command"];
-        assert_eq!((r.oversized, r.malformed, r.wrong_kind, r.forwarded), (1, 2, 1, 0));
+        assert_eq!(
+            (r.oversized, r.malformed, r.wrong_kind, r.forwarded),
+            (1, 2, 1, 0)
+        );
     }
 }

@@ -112,12 +112,20 @@ pub fn config(o: &BridgeOptions) -> Result<Config, LinkError> {
     set(&mut c, "transport/link/tx/lease", "1000".into())?;
     set(&mut c, "transport/link/tx/keep_alive", "4".into())?;
     if let Some(ca) = &o.tls.root_ca {
-        set(&mut c, "transport/link/tls/root_ca_certificate", tls_path("--tls-root-ca", ca)?)?;
+        set(
+            &mut c,
+            "transport/link/tls/root_ca_certificate",
+            tls_path("--tls-root-ca", ca)?,
+        )?;
     }
     if let (Some(cert), Some(key)) = (&o.tls.cert, &o.tls.key) {
         let cert = tls_path("--tls-cert", cert)?;
         let key = tls_path("--tls-key", key)?;
-        set(&mut c, "transport/link/tls/listen_certificate", cert.clone())?;
+        set(
+            &mut c,
+            "transport/link/tls/listen_certificate",
+            cert.clone(),
+        )?;
         set(&mut c, "transport/link/tls/listen_private_key", key.clone())?;
         set(&mut c, "transport/link/tls/connect_certificate", cert)?;
         set(&mut c, "transport/link/tls/connect_private_key", key)?;

@@ -92,7 +92,11 @@ pub fn parse_role(s: &str) -> Result<Role, OptionsError> {
         "monitor" => Ok(Role::Monitor),
         "controller" => Ok(Role::Controller),
         "plant" => Ok(Role::Plant),
-        other => Err(invalid("--here", format!("{other:?}"), "expected monitor, controller or plant")),
+        other => Err(invalid(
+            "--here",
+            format!("{other:?}"),
+            "expected monitor, controller or plant",
+        )),
     }
 }
 
@@ -111,7 +115,13 @@ pub fn check_endpoint(field: &str, e: &str) -> Result<(), OptionsError> {
     }
     e.parse::<zenoh::config::EndPoint>()
         .map(|_| ())
-        .map_err(|err| invalid(field, format!("{e:?}"), format!("not a Zenoh endpoint: {err}")))
+        .map_err(|err| {
+            invalid(
+                field,
+                format!("{e:?}"),
+                format!("not a Zenoh endpoint: {err}"),
+            )
+        })
 }
 
 impl BridgeOptions {
@@ -131,7 +141,8 @@ impl BridgeOptions {
         queue: usize,
     ) -> Result<Self, OptionsError> {
         validate_stack_name(host).map_err(|e| invalid("--host", format!("{host:?}"), e))?;
-        let names = StackNames::on_host(stack, host).map_err(|e| invalid("--stack", format!("{stack:?}"), e))?;
+        let names = StackNames::on_host(stack, host)
+            .map_err(|e| invalid("--stack", format!("{stack:?}"), e))?;
         let mut roles = Vec::new();
         for r in here {
             let role = parse_role(r)?;
@@ -155,7 +166,11 @@ impl BridgeOptions {
         }
         for (field, list) in [("--listen", &listen), ("--connect", &connect)] {
             if list.len() > MAX_ENDPOINTS {
-                return Err(invalid(field, list.len(), format!("at most {MAX_ENDPOINTS} endpoints")));
+                return Err(invalid(
+                    field,
+                    list.len(),
+                    format!("at most {MAX_ENDPOINTS} endpoints"),
+                ));
             }
             for e in list {
                 check_endpoint(field, e)?;
@@ -169,10 +184,18 @@ impl BridgeOptions {
             ));
         }
         if !(peer_timeout_s.is_finite() && peer_timeout_s > 0.0 && peer_timeout_s <= 3600.0) {
-            return Err(invalid("--peer-timeout-s", peer_timeout_s, "must be in (0, 3600] seconds"));
+            return Err(invalid(
+                "--peer-timeout-s",
+                peer_timeout_s,
+                "must be in (0, 3600] seconds",
+            ));
         }
         if !(1..=MAX_QUEUE).contains(&queue) {
-            return Err(invalid("--queue", queue, format!("must be in 1..={MAX_QUEUE} samples")));
+            return Err(invalid(
+                "--queue",
+                queue,
+                format!("must be in 1..={MAX_QUEUE} samples"),
+            ));
         }
         let uses_tls = listen.iter().chain(&connect).any(|e| e.starts_with("tls/"));
         if uses_tls && tls.root_ca.is_none() {
@@ -184,7 +207,11 @@ impl BridgeOptions {
         }
         if tls.cert.is_some() != tls.key.is_some() {
             return Err(invalid(
-                if tls.cert.is_some() { "--tls-key" } else { "--tls-cert" },
+                if tls.cert.is_some() {
+                    "--tls-key"
+                } else {
+                    "--tls-cert"
+                },
                 "(none)",
                 "--tls-cert and --tls-key go together",
             ));
@@ -234,17 +261,34 @@ mod tests {
 
     #[test]
     fn each_bad_option_is_named_with_its_value_and_limit() {
-        let e = opts(&["plant", "pump"], &["tcp/127.0.0.1:7447"], 64).unwrap_err().to_string();
+        let e = opts(&["plant", "pump"], &["tcp/127.0.0.1:7447"], 64)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--here") && e.contains("pump"), "{e}");
-        let e = opts(&["plant", "monitor", "controller"], &["tcp/127.0.0.1:7447"], 64).unwrap_err().to_string();
+        let e = opts(
+            &["plant", "monitor", "controller"],
+            &["tcp/127.0.0.1:7447"],
+            64,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("nothing to bridge"), "{e}");
-        let e = opts(&["plant"], &["http/127.0.0.1:80"], 64).unwrap_err().to_string();
-        assert!(e.contains("--listen") && e.contains("http/127.0.0.1:80"), "{e}");
+        let e = opts(&["plant"], &["http/127.0.0.1:80"], 64)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--listen") && e.contains("http/127.0.0.1:80"),
+            "{e}"
+        );
         let e = opts(&["plant"], &[], 64).unwrap_err().to_string();
         assert!(e.contains("at least one endpoint"), "{e}");
-        let e = opts(&["plant"], &["tcp/127.0.0.1:7447"], MAX_QUEUE + 1).unwrap_err().to_string();
+        let e = opts(&["plant"], &["tcp/127.0.0.1:7447"], MAX_QUEUE + 1)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--queue = 65537") && e.contains("65536"), "{e}");
-        let e = opts(&["plant"], &["tls/127.0.0.1:7447"], 64).unwrap_err().to_string();
+        let e = opts(&["plant"], &["tls/127.0.0.1:7447"], 64)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--tls-root-ca"), "{e}");
     }
 }

@@ -51,7 +51,10 @@ impl Placement {
 
     /// The roles on other hosts, in start order.
     pub fn remote(&self) -> Vec<Role> {
-        Role::ALL.into_iter().filter(|r| self.is_remote(*r)).collect()
+        Role::ALL
+            .into_iter()
+            .filter(|r| self.is_remote(*r))
+            .collect()
     }
 
     /// What this host's bridge sends and receives (see the module docs).

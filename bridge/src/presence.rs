@@ -61,7 +61,10 @@ pub fn declare(
     ledger: Arc<Mutex<Ledger>>,
 ) -> zenoh::Result<Presence> {
     let keys = Keys::new(stack);
-    let own = session.liveliness().declare_token(keys.bridge(host)).wait()?;
+    let own = session
+        .liveliness()
+        .declare_token(keys.bridge(host))
+        .wait()?;
     let me = host.to_string();
     let bridges = session
         .liveliness()
@@ -71,7 +74,10 @@ pub fn declare(
             let peer = Keys::last(s.key_expr().as_str());
             if peer != me {
                 let up = s.kind() == SampleKind::Put;
-                ledger.lock().expect("ledger").peer_presence(peer, up, now_ns());
+                ledger
+                    .lock()
+                    .expect("ledger")
+                    .peer_presence(peer, up, now_ns());
             }
         })
         .wait()?;
@@ -114,12 +120,16 @@ pub fn mirror(
             let id = ServiceId::Ready(role.as_str().into());
             let ready = missing_services(names, std::slice::from_ref(&id))?.is_empty();
             match (ready, tokens.contains_key(&role)) {
-                (true, false) => match session.liveliness().declare_token(keys.ready(role)).wait() {
-                    Ok(tok) => {
-                        tokens.insert(role, tok);
+                (true, false) => {
+                    match session.liveliness().declare_token(keys.ready(role)).wait() {
+                        Ok(tok) => {
+                            tokens.insert(role, tok);
+                        }
+                        Err(e) => {
+                            eprintln!("hil-bridge: cannot announce {} ready: {e}", role.as_str())
+                        }
                     }
-                    Err(e) => eprintln!("hil-bridge: cannot announce {} ready: {e}", role.as_str()),
-                },
+                }
                 (false, true) => {
                     tokens.remove(&role);
                 }

@@ -81,11 +81,20 @@ fn zerr(what: &str) -> impl FnOnce(zenoh::Error) -> BridgeError + '_ {
 /// seen up, with a clock estimate. `None` when all are there, else who is missing.
 fn missing_peers(o: &BridgeOptions, ledger: &Mutex<Ledger>) -> Option<String> {
     let l = ledger.lock().expect("ledger");
-    let ok = |h: &str| l.peers.get(h).is_some_and(|p| p.up && p.clock.estimate().is_some());
+    let ok = |h: &str| {
+        l.peers
+            .get(h)
+            .is_some_and(|p| p.up && p.clock.estimate().is_some())
+    };
     if o.expect.is_empty() {
         (!l.peers.keys().any(|h| ok(h))).then(|| "(any)".to_string())
     } else {
-        let missing: Vec<&str> = o.expect.iter().map(String::as_str).filter(|h| !ok(h)).collect();
+        let missing: Vec<&str> = o
+            .expect
+            .iter()
+            .map(String::as_str)
+            .filter(|h| !ok(h))
+            .collect();
         (!missing.is_empty()).then(|| missing.join(", "))
     }
 }
@@ -103,9 +112,16 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
     let session = link::open(o)?;
     let ledger = Arc::new(Mutex::new(Ledger::default()));
     let stop = Arc::new(AtomicBool::new(false));
-    let _clock = clock_exchange::answer(&session, &stack, &o.host).map_err(zerr("the clock queryable"))?;
-    let presence = presence::declare(&session, &stack, &o.host, &placement.remote(), ledger.clone())
-        .map_err(zerr("the liveliness tokens"))?;
+    let _clock =
+        clock_exchange::answer(&session, &stack, &o.host).map_err(zerr("the clock queryable"))?;
+    let presence = presence::declare(
+        &session,
+        &stack,
+        &o.host,
+        &placement.remote(),
+        ledger.clone(),
+    )
+    .map_err(zerr("the liveliness tokens"))?;
 
     // Zenoh → local.
     let (in_tx, in_rx) = sync_channel(o.queue);
@@ -122,14 +138,23 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
     match opened_rx.recv() {
         Ok(Ok(())) => {}
         Ok(Err(e)) => return Err(local_err(e)),
-        Err(_) => return Err(BridgeError::Thread("the receiving thread ended at start".into())),
+        Err(_) => {
+            return Err(BridgeError::Thread(
+                "the receiving thread ended at start".into(),
+            ));
+        }
     }
 
     // Local → Zenoh.
     let (out_tx, out_rx) = sync_channel(o.queue);
     let taker: JoinHandle<Result<(), TransportError>> = {
-        let (names, host, plan, ledger, stop) =
-            (o.names.clone(), o.host.clone(), plan.clone(), ledger.clone(), stop.clone());
+        let (names, host, plan, ledger, stop) = (
+            o.names.clone(),
+            o.host.clone(),
+            plan.clone(),
+            ledger.clone(),
+            stop.clone(),
+        );
         std::thread::Builder::new()
             .name("bridge-out".into())
             .spawn(move || export::take_local(&names, &host, &plan, out_tx, ledger, stop))
@@ -143,7 +168,8 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
             .map_err(|e| BridgeError::Thread(format!("cannot start a thread: {e}")))?
     };
     let asker = {
-        let (session, stack, ledger, stop) = (session.clone(), stack.clone(), ledger.clone(), stop.clone());
+        let (session, stack, ledger, stop) =
+            (session.clone(), stack.clone(), ledger.clone(), stop.clone());
         std::thread::Builder::new()
             .name("bridge-clock".into())
             .spawn(move || clock_exchange::keep_asking(&session, &stack, ledger, stop))
@@ -186,7 +212,9 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
     });
 
     // Stop: the local side drains once more, Zenoh gets its linger, then the receivers end.
-    let taken = taker.join().map_err(|_| BridgeError::Thread("the sending thread panicked".into()))?;
+    let taken = taker
+        .join()
+        .map_err(|_| BridgeError::Thread("the sending thread panicked".into()))?;
     let _ = putter.join();
     std::thread::sleep(LINGER);
     drop(subs);
@@ -195,10 +223,10 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
     let _ = asker.join();
     mirror.map_err(local_err)?;
     taken.map_err(local_err)?;
-    let report = ledger
-        .lock()
-        .expect("ledger")
-        .report(&o.host, o.here.iter().map(|r| r.as_str().to_string()).collect());
+    let report = ledger.lock().expect("ledger").report(
+        &o.host,
+        o.here.iter().map(|r| r.as_str().to_string()).collect(),
+    );
     if let Some(dir) = &o.out {
         let path = dir.join("bridge.json");
         let json = serde_json::to_string_pretty(&report).expect("the report serializes");
@@ -216,7 +244,10 @@ fn say_plan(o: &BridgeOptions, plan: &crate::plan::Plan, ledger: &Mutex<Ledger>)
         if ks.is_empty() {
             "nothing".to_string()
         } else {
-            ks.iter().map(|k| kind_key(*k)).collect::<Vec<_>>().join(", ")
+            ks.iter()
+                .map(|k| kind_key(*k))
+                .collect::<Vec<_>>()
+                .join(", ")
         }
     };
     let l = ledger.lock().expect("ledger");
@@ -224,7 +255,11 @@ fn say_plan(o: &BridgeOptions, plan: &crate::plan::Plan, ledger: &Mutex<Ledger>)
         .peers
         .iter()
         .map(|(h, p)| match p.clock.estimate() {
-            Some(c) => format!("{h} (clock offset {:+.3} ms ± {:.3} ms)", c.offset_ns as f64 * 1e-6, c.uncertainty_ns as f64 * 1e-6),
+            Some(c) => format!(
+                "{h} (clock offset {:+.3} ms ± {:.3} ms)",
+                c.offset_ns as f64 * 1e-6,
+                c.uncertainty_ns as f64 * 1e-6
+            ),
             None => h.clone(),
         })
         .collect();
@@ -233,7 +268,11 @@ fn say_plan(o: &BridgeOptions, plan: &crate::plan::Plan, ledger: &Mutex<Ledger>)
         "hil-bridge: {} on {} ({}): sends {}; receives {}; peers {}",
         o.names.stack(),
         o.host,
-        if here.is_empty() { "no process".to_string() } else { here.join(", ") },
+        if here.is_empty() {
+            "no process".to_string()
+        } else {
+            here.join(", ")
+        },
         names(&plan.send),
         names(&plan.receive),
         peers.join(", ")

@@ -32,12 +32,33 @@ fn pki(dir: &Path, name: &str, hosts: &[&str]) {
     }
 }
 
-fn tls_args(case: &Case, host: &str, here: &str, ca: &str, ep_flag: &str, ep: &str, timeout: &str) -> Vec<String> {
+fn tls_args(
+    case: &Case,
+    host: &str,
+    here: &str,
+    ca: &str,
+    ep_flag: &str,
+    ep: &str,
+    timeout: &str,
+) -> Vec<String> {
     let d = |f: &str| case.dir.join(f).display().to_string();
     [
-        "--stack", &case.stack, "--host", host, "--here", here, ep_flag, ep,
-        "--tls-root-ca", &d(&format!("{ca}-ca.pem")), "--tls-cert", &d(&format!("{host}.pem")),
-        "--tls-key", &d(&format!("{host}-key.pem")), "--peer-timeout-s", timeout,
+        "--stack",
+        &case.stack,
+        "--host",
+        host,
+        "--here",
+        here,
+        ep_flag,
+        ep,
+        "--tls-root-ca",
+        &d(&format!("{ca}-ca.pem")),
+        "--tls-cert",
+        &d(&format!("{host}.pem")),
+        "--tls-key",
+        &d(&format!("{host}-key.pem")),
+        "--peer-timeout-s",
+        timeout,
     ]
     .iter()
     .map(|s| s.to_string())
@@ -51,10 +72,30 @@ fn two_bridges_link_over_mutual_tls_and_a_stranger_is_refused() {
     pki(&case.dir, "other", &["intruder"]);
     let port = free_port();
     let listen = format!("tls/localhost:{port}");
-    let mut sim_args = tls_args(&case, "simpc", "plant,monitor", "rig", "--listen", &listen, "20");
+    let mut sim_args = tls_args(
+        &case,
+        "simpc",
+        "plant,monitor",
+        "rig",
+        "--listen",
+        &listen,
+        "20",
+    );
     sim_args.extend(["--out".to_string(), case.dir.display().to_string()]);
     let mut sim = bridge(&case.dir, "simpc", &sim_args);
-    let mut tgt = bridge(&case.dir, "target", &tls_args(&case, "target", "controller", "rig", "--connect", &listen, "20"));
+    let mut tgt = bridge(
+        &case.dir,
+        "target",
+        &tls_args(
+            &case,
+            "target",
+            "controller",
+            "rig",
+            "--connect",
+            &listen,
+            "20",
+        ),
+    );
     let (sim_n, tgt_n) = (case.names("simpc"), case.names("target"));
     wait_ready(&sim_n, &mut sim, &case.dir, "simpc");
     wait_ready(&tgt_n, &mut tgt, &case.dir, "target");
@@ -67,11 +108,21 @@ fn two_bridges_link_over_mutual_tls_and_a_stranger_is_refused() {
     let mut got = Vec::new();
     let t0 = Instant::now();
     while got.is_empty() && t0.elapsed() < Duration::from_secs(10) {
-        tx.send(SensorSample { k: 3, y: 1.25, ..Default::default() }).unwrap();
+        tx.send(SensorSample {
+            k: 3,
+            y: 1.25,
+            ..Default::default()
+        })
+        .unwrap();
         std::thread::sleep(Duration::from_millis(50));
         rx.drain_into(&mut got).unwrap();
     }
-    assert!(!got.is_empty(), "nothing crossed over TLS:\n{}\n{}", log(&case.dir, "simpc"), log(&case.dir, "target"));
+    assert!(
+        !got.is_empty(),
+        "nothing crossed over TLS:\n{}\n{}",
+        log(&case.dir, "simpc"),
+        log(&case.dir, "target")
+    );
     assert_eq!((got[0].k, got[0].y), (3, 1.25));
 
     // A bridge whose certificate another CA signed, trusting only that CA, never becomes a
@@ -79,17 +130,29 @@ fn two_bridges_link_over_mutual_tls_and_a_stranger_is_refused() {
     let stranger = bridge(
         &case.dir,
         "intruder",
-        &tls_args(&case, "intruder", "controller", "other", "--connect", &listen, "3"),
+        &tls_args(
+            &case,
+            "intruder",
+            "controller",
+            "other",
+            "--connect",
+            &listen,
+            "3",
+        ),
     );
     let out = stranger.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     let said = log(&case.dir, "intruder");
-    assert!(said.contains("did not appear") && said.contains(&listen), "{said}");
+    assert!(
+        said.contains("did not appear") && said.contains(&listen),
+        "{said}"
+    );
     drop((tx, plant, rx, ctl));
     assert!(stop(&mut tgt).success());
     assert!(stop(&mut sim).success());
     let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(case.dir.join("bridge.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(case.dir.join("bridge.json")).unwrap())
+            .unwrap();
     let peers: Vec<&String> = r["peers"].as_object().unwrap().keys().collect();
     assert_eq!(peers, ["target"], "{r:#}");
 }

@@ -7,9 +7,9 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::{Case, FakePeer, bridge, free_port, stop, wait_ready};
+use hil_bridge::bridge_to_bridge::Kind;
 use hil_bridge::bridge_to_bridge::{Body, Envelope, encode};
 use hil_bridge::keys::Keys;
-use hil_bridge::bridge_to_bridge::Kind;
 use hil_common::samples::{ActuatorCommand, SensorSample};
 use hil_common::transport::Transport;
 use zenoh::Wait;
@@ -20,8 +20,18 @@ fn bad_payloads_are_dropped_and_counted_and_good_ones_cross_unchanged() {
     let port = free_port();
     let ep = format!("tcp/127.0.0.1:{port}");
     let args: Vec<String> = [
-        "--stack", &case.stack, "--host", "target", "--here", "controller", "--listen", &ep,
-        "--expect", "simpc", "--out", case.dir.to_str().unwrap(),
+        "--stack",
+        &case.stack,
+        "--host",
+        "target",
+        "--here",
+        "controller",
+        "--listen",
+        &ep,
+        "--expect",
+        "simpc",
+        "--out",
+        case.dir.to_str().unwrap(),
     ]
     .iter()
     .map(|s| s.to_string())
@@ -36,20 +46,34 @@ fn bad_payloads_are_dropped_and_counted_and_good_ones_cross_unchanged() {
     let sensor = node.sensor_observer().unwrap();
     let key = Keys::new(&case.stack).samples(Kind::Sensor, None);
     let publisher = peer.session.declare_publisher(key).wait().unwrap();
-    let good = SensorSample { seq: 41, k: 41, t_sched_ns: 5, t_pub_ns: 7, y: 0.93, ..Default::default() };
+    let good = SensorSample {
+        seq: 41,
+        k: 41,
+        t_sched_ns: 5,
+        t_pub_ns: 7,
+        y: 0.93,
+        ..Default::default()
+    };
     let mut v2 = Envelope::new("simpc", 9, Body::Sensor(good));
     v2.version = 2;
     let bad: Vec<Vec<u8>> = vec![
         b"not an envelope".to_vec(),
         vec![0u8; 4096],
-        encode(&Envelope::new("simpc", 9, Body::Command(ActuatorCommand::default()))),
+        encode(&Envelope::new(
+            "simpc",
+            9,
+            Body::Command(ActuatorCommand::default()),
+        )),
         encode(&v2),
         encode(&Envelope::new("sim/pc", 9, Body::Sensor(good))),
     ];
     for p in bad {
         publisher.put(p).wait().unwrap();
     }
-    publisher.put(encode(&Envelope::new("simpc", 9, Body::Sensor(good)))).wait().unwrap();
+    publisher
+        .put(encode(&Envelope::new("simpc", 9, Body::Sensor(good))))
+        .wait()
+        .unwrap();
 
     let mut got = Vec::new();
     let t0 = Instant::now();
@@ -62,9 +86,14 @@ fn bad_payloads_are_dropped_and_counted_and_good_ones_cross_unchanged() {
     assert_eq!(got, vec![good], "exactly the good sample, unchanged");
     drop((sensor, node));
 
-    assert!(stop(&mut b).success(), "{}", common::log(&case.dir, "target"));
+    assert!(
+        stop(&mut b).success(),
+        "{}",
+        common::log(&case.dir, "target")
+    );
     let r: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(case.dir.join("bridge.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(case.dir.join("bridge.json")).unwrap())
+            .unwrap();
     let s = &r["received"]["sensor"];
     assert_eq!(s["forwarded"], 1, "{s}");
     assert_eq!(s["oversized"], 1, "{s}");

@@ -444,9 +444,15 @@ mod tests {
         assert_eq!(n.arg(), "rig1@sim-pc");
         let c = n.iceoryx_config();
         assert_eq!(c.global.prefix.as_bytes(), b"hil_rig1@sim-pc_");
-        assert_eq!(c.global.root_path().as_bytes(), b"/tmp/hil-iox/rig1@sim-pc/");
+        assert_eq!(
+            c.global.root_path().as_bytes(),
+            b"/tmp/hil-iox/rig1@sim-pc/"
+        );
         // Not inside the single-host stack's prefix (its cleanup never touches the part).
-        assert!(!n.iox_prefix().starts_with(&StackNames::new("rig1").unwrap().iox_prefix()));
+        assert!(
+            !n.iox_prefix()
+                .starts_with(&StackNames::new("rig1").unwrap().iox_prefix())
+        );
         assert_eq!(StackNames::new("rig1").unwrap().arg(), "rig1");
         let e = StackNames::new("rig1@").unwrap_err();
         assert!(matches!(e, StackNameError::Empty(_)), "{e}");

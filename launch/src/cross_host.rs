@@ -39,9 +39,7 @@ fn series_of(bridge: &Value, host: &str) -> Series {
         .as_array()
         .map(|a| {
             a.iter()
-                .filter_map(|e| {
-                    Some((e[0].as_u64()?, e[1].as_i64()?, e[2].as_u64()?))
-                })
+                .filter_map(|e| Some((e[0].as_u64()?, e[1].as_i64()?, e[2].as_u64()?)))
                 .collect()
         })
         .unwrap_or_default()
@@ -102,7 +100,9 @@ fn corrected_sensor_to_command(
                 pub_at.insert(s.k, s.t_pub_ns);
             }
             Sample::Command(c) => {
-                let Some(&t_pub) = pub_at.get(&c.k) else { continue };
+                let Some(&t_pub) = pub_at.get(&c.k) else {
+                    continue;
+                };
                 match (to_local(&sp, t_pub), to_local(&sc, c.t_send_ns)) {
                     (Some((p, up)), Some((s, us))) => {
                         worst_u = worst_u.max(up + us);
@@ -115,7 +115,11 @@ fn corrected_sensor_to_command(
             _ => {}
         }
     }
-    Ok(Some((hist.summary(Unit::Us), worst_u as f64 * 1e-3, skipped)))
+    Ok(Some((
+        hist.summary(Unit::Us),
+        worst_u as f64 * 1e-3,
+        skipped,
+    )))
 }
 
 /// Merge `dir/bridge.json` into `dir/report.json` and `dir/report.md` (see the module
@@ -126,7 +130,8 @@ pub fn merge(dir: &Path, hosts: &StampHosts) -> anyhow::Result<bool> {
         return Ok(false);
     }
     let read = |p: &Path| -> anyhow::Result<Value> {
-        let t = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+        let t =
+            std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
         serde_json::from_str(&t).with_context(|| format!("{} is not JSON", p.display()))
     };
     let bridge = read(&bridge_p)?;
@@ -144,9 +149,18 @@ pub fn merge(dir: &Path, hosts: &StampHosts) -> anyhow::Result<bool> {
             if let Some(raw) = lat.get("sensor_to_command_us").cloned() {
                 lat.insert("sensor_to_command_raw_us".into(), raw);
             }
-            lat.insert("sensor_to_command_us".into(), serde_json::to_value(summary)?);
-            lat.insert("sensor_to_command_clock_uncertainty_us".into(), (*u_us).into());
-            lat.insert("sensor_to_command_uncorrected_rows".into(), (*skipped).into());
+            lat.insert(
+                "sensor_to_command_us".into(),
+                serde_json::to_value(summary)?,
+            );
+            lat.insert(
+                "sensor_to_command_clock_uncertainty_us".into(),
+                (*u_us).into(),
+            );
+            lat.insert(
+                "sensor_to_command_uncorrected_rows".into(),
+                (*skipped).into(),
+            );
         }
     }
     report["network"] = bridge.clone();
@@ -253,7 +267,10 @@ mod tests {
         )
         .unwrap();
         let md = markdown(&b);
-        assert!(md.contains("| command | 5 | 1 | 2 | 0 | 0 | 80 / 300 / 900 | 10 / 40 |"), "{md}");
+        assert!(
+            md.contains("| command | 5 | 1 | 2 | 0 | 0 | 80 / 300 / 900 | 10 / 40 |"),
+            "{md}"
+        );
         assert!(md.contains("| sensor | 6 | 0 | 0 |"), "{md}");
         assert!(md.contains("| target | +1.500 | 40.0 | 9 | 1 |"), "{md}");
     }

@@ -13,7 +13,8 @@ mod preflight;
 mod supervise;
 
 use cmd::{
-    bench, bridge, design, export, identify, ls, paper, probe, replay, run, setpoint, simulate, soak, top,
+    bench, bridge, design, export, identify, ls, paper, probe, replay, run, setpoint, simulate,
+    soak, top,
 };
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.

@@ -32,14 +32,21 @@ impl Rig {
             sc.display()
         );
         for h in &hosts {
-            text.push_str(&format!("[hosts.{h}]\nlisten = [\"tcp/127.0.0.1:{}\"]\n", free_port()));
+            text.push_str(&format!(
+                "[hosts.{h}]\nlisten = [\"tcp/127.0.0.1:{}\"]\n",
+                free_port()
+            ));
         }
         for (p, h) in placement {
             text.push_str(&format!("[[process]]\nname = \"{p}\"\nhost = \"{h}\"\n"));
         }
         let launch = case.dir.join("rig.toml");
         std::fs::write(&launch, text).unwrap();
-        Self { case, launch, hosts }
+        Self {
+            case,
+            launch,
+            hosts,
+        }
     }
 
     fn out(&self, host: &str) -> PathBuf {
@@ -76,7 +83,10 @@ impl Rig {
                 }
                 if t0.elapsed() > limit {
                     let _ = c.kill();
-                    panic!("host {host} still running after {limit:?}:\n{}", self.output_of(&host));
+                    panic!(
+                        "host {host} still running after {limit:?}:\n{}",
+                        self.output_of(&host)
+                    );
                 }
                 std::thread::sleep(Duration::from_millis(50));
             };
@@ -96,8 +106,10 @@ impl Drop for Rig {
 }
 
 fn json(p: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())))
-        .unwrap()
+    serde_json::from_str(
+        &std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display())),
+    )
+    .unwrap()
 }
 
 fn u(v: &serde_json::Value) -> u64 {
@@ -111,12 +123,24 @@ fn hil(args: &[&str]) -> Output {
 #[test]
 fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sample() {
     let n = 200;
-    let rig = Rig::new("two", [("monitor", "simpc"), ("controller", "target"), ("plant", "simpc")], n, 30.0);
+    let rig = Rig::new(
+        "two",
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        n,
+        30.0,
+    );
     // The controller's host first, as an operator would; its run waits for the other.
     let target = rig.start("target", &["--time-scale", "10"]);
     std::thread::sleep(Duration::from_millis(300));
     let simpc = rig.start("simpc", &["--time-scale", "10"]);
-    rig.wait_all(vec![("target".into(), target), ("simpc".into(), simpc)], Duration::from_secs(90));
+    rig.wait_all(
+        vec![("target".into(), target), ("simpc".into(), simpc)],
+        Duration::from_secs(90),
+    );
 
     let r = json(&rig.out("simpc").join("report.json"));
     assert_eq!(u(&r["lost_samples"]), 0, "{r:#}");
@@ -129,7 +153,10 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
     // stated uncertainty of it.
     let off = peer["clock_offset_ns"].as_i64().unwrap();
     let unc = u(&peer["clock_uncertainty_ns"]);
-    assert!(off.unsigned_abs() <= unc, "offset {off} ns, uncertainty {unc} ns");
+    assert!(
+        off.unsigned_abs() <= unc,
+        "offset {off} ns, uncertainty {unc} ns"
+    );
     assert_eq!(u(&r["network"]["received"]["command"]["malformed"]), 0);
     // The controller's host received every sensor sample (the END_OF_RUN one included).
     let b = json(&rig.out("target").join("bridge.json"));
@@ -139,10 +166,17 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
     // The loop tracked its reference as on one host: the same indices as the offline
     // simulation unless the host's misses held the actuator (counted, then looser).
     let sim = rig.case.dir.join("sim");
-    let o = hil(&["simulate", rig.case.dir.join("scenario.toml").to_str().unwrap(), "--out", sim.to_str().unwrap()]);
+    let o = hil(&[
+        "simulate",
+        rig.case.dir.join("scenario.toml").to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let live_ise = r["indices"]["ise"].as_f64().unwrap_or(f64::NAN);
-    let sim_ise = json(&sim.join("indices.json"))["indices"]["ise"].as_f64().unwrap_or(f64::NAN);
+    let sim_ise = json(&sim.join("indices.json"))["indices"]["ise"]
+        .as_f64()
+        .unwrap_or(f64::NAN);
     let misses = u(&r["deadline_misses"]);
     let tol = if misses == 0 { 1e-6 } else { 0.25 };
     assert!(
@@ -155,7 +189,16 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
 
 #[test]
 fn lockstep_across_three_hosts_equals_the_offline_simulation_as_text() {
-    let rig = Rig::new("lock3", [("monitor", "laptop"), ("controller", "target"), ("plant", "simpc")], 120, 30.0);
+    let rig = Rig::new(
+        "lock3",
+        [
+            ("monitor", "laptop"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        120,
+        30.0,
+    );
     let mut kids = Vec::new();
     for h in ["target", "laptop", "simpc"] {
         kids.push((h.to_string(), rig.start(h, &["--lockstep"])));
@@ -163,27 +206,54 @@ fn lockstep_across_three_hosts_equals_the_offline_simulation_as_text() {
     }
     rig.wait_all(kids, Duration::from_secs(90));
     let sim = rig.case.dir.join("sim");
-    let o = hil(&["simulate", rig.case.dir.join("scenario.toml").to_str().unwrap(), "--out", sim.to_str().unwrap()]);
+    let o = hil(&[
+        "simulate",
+        rig.case.dir.join("scenario.toml").to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
     assert!(o.status.success());
     let live = std::fs::read_to_string(rig.out("laptop").join("trajectory.csv")).unwrap();
     let offline = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
-    assert!(live == offline, "trajectory.csv differs from hil simulate's");
+    assert!(
+        live == offline,
+        "trajectory.csv differs from hil simulate's"
+    );
     let r = json(&rig.out("laptop").join("report.json"));
     assert_eq!(u(&r["lost_samples"]), 0);
     // The monitor alone on its host received all three kinds, and both peers' clocks.
     for k in ["sensor", "command", "stats"] {
-        assert!(u(&r["network"]["received"][k]["forwarded"]) > 0, "{k}: {:#}", r["network"]);
+        assert!(
+            u(&r["network"]["received"][k]["forwarded"]) > 0,
+            "{k}: {:#}",
+            r["network"]
+        );
     }
     for h in ["simpc", "target"] {
         assert!(u(&r["network"]["peers"][h]["clock_exchanges"]) > 0, "{h}");
     }
     // Plant and controller on two hosts: the sensor-to-command figure is the corrected one.
-    assert!(r["latency"]["sensor_to_command_clock_uncertainty_us"].as_f64().is_some(), "{:#}", r["latency"]);
+    assert!(
+        r["latency"]["sensor_to_command_clock_uncertainty_us"]
+            .as_f64()
+            .is_some(),
+        "{:#}",
+        r["latency"]
+    );
 }
 
 #[test]
 fn a_peer_that_never_appears_is_named_with_its_locator_after_the_timeout() {
-    let rig = Rig::new("nopeer", [("monitor", "simpc"), ("controller", "target"), ("plant", "simpc")], 50, 2.0);
+    let rig = Rig::new(
+        "nopeer",
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        50,
+        2.0,
+    );
     let t0 = Instant::now();
     let out = Command::new(bin("hil"))
         .arg("run")
@@ -192,13 +262,17 @@ fn a_peer_that_never_appears_is_named_with_its_locator_after_the_timeout() {
         .arg(rig.out("target"))
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
+    let err =
+        String::from_utf8_lossy(&out.stderr).to_string() + &String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{err}");
     assert!(t0.elapsed() < Duration::from_secs(30), "{:?}", t0.elapsed());
     let text = std::fs::read_to_string(&rig.launch).unwrap();
     let simpc_ep = text.lines().find(|l| l.contains("tcp/127.0.0.1")).unwrap();
     let ep = simpc_ep.split('"').nth(1).unwrap();
-    assert!(err.contains("simpc") && err.contains(ep) && err.contains("did not appear"), "{err}");
+    assert!(
+        err.contains("simpc") && err.contains(ep) && err.contains("did not appear"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -208,7 +282,16 @@ fn a_second_bridge_for_the_same_commands_is_refused() {
     let names = StackNames::on_host(case.stack(), host).unwrap();
     let bridge = |port: u16| {
         Command::new(bin("hil-bridge"))
-            .args(["--stack", case.stack(), "--host", host, "--here", "plant,monitor", "--peer-timeout-s", "20"])
+            .args([
+                "--stack",
+                case.stack(),
+                "--host",
+                host,
+                "--here",
+                "plant,monitor",
+                "--peer-timeout-s",
+                "20",
+            ])
             .args(["--listen", &format!("tcp/127.0.0.1:{port}")])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
@@ -219,8 +302,14 @@ fn a_second_bridge_for_the_same_commands_is_refused() {
     let mut first = bridge(free_port());
     // The first holds the local command publisher once its services exist.
     let t0 = Instant::now();
-    while hil_common::transport::service_names(&names).map(|s| !s.iter().any(|n| n.ends_with("/command"))).unwrap_or(true) {
-        assert!(t0.elapsed() < Duration::from_secs(20), "the first bridge never opened its services");
+    while hil_common::transport::service_names(&names)
+        .map(|s| !s.iter().any(|n| n.ends_with("/command")))
+        .unwrap_or(true)
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "the first bridge never opened its services"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let second = bridge(free_port()).wait_with_output().unwrap();
@@ -229,5 +318,8 @@ fn a_second_bridge_for_the_same_commands_is_refused() {
     hil_common::transport::remove_domain(&names);
     let err = String::from_utf8_lossy(&second.stderr);
     assert_eq!(second.status.code(), Some(1), "{err}");
-    assert!(err.contains("command") && err.contains("publisher"), "{err}");
+    assert!(
+        err.contains("command") && err.contains("publisher"),
+        "{err}"
+    );
 }

@@ -78,11 +78,21 @@ pub fn log(dir: &Path, name: &str) -> String {
 pub fn wait_ready(names: &StackNames, child: &mut Child, dir: &Path, name: &str) {
     let t0 = Instant::now();
     let mark = [hil_common::services::ServiceId::Ready("bridge".into())];
-    while !hil_common::transport::missing_services(names, &mark).unwrap().is_empty() {
+    while !hil_common::transport::missing_services(names, &mark)
+        .unwrap()
+        .is_empty()
+    {
         if let Some(st) = child.try_wait().unwrap() {
-            panic!("bridge {name} ended ({st}) before it was ready:\n{}", log(dir, name));
+            panic!(
+                "bridge {name} ended ({st}) before it was ready:\n{}",
+                log(dir, name)
+            );
         }
-        assert!(t0.elapsed() < Duration::from_secs(30), "bridge {name} never ready:\n{}", log(dir, name));
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "bridge {name} never ready:\n{}",
+            log(dir, name)
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }
@@ -118,13 +128,20 @@ impl FakePeer {
     pub fn connect(stack: &str, host: &str, endpoint: &str) -> Self {
         let mut c = zenoh::Config::default();
         c.insert_json5("mode", "\"peer\"").unwrap();
-        c.insert_json5("scouting/multicast/enabled", "false").unwrap();
-        c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]")).unwrap();
+        c.insert_json5("scouting/multicast/enabled", "false")
+            .unwrap();
+        c.insert_json5("connect/endpoints", &format!("[\"{endpoint}\"]"))
+            .unwrap();
         c.insert_json5("connect/timeout_ms", "0").unwrap();
-        c.insert_json5("connect/retry/period_init_ms", "100").unwrap();
+        c.insert_json5("connect/retry/period_init_ms", "100")
+            .unwrap();
         let session = zenoh::open(c).wait().unwrap();
         let keys = Keys::new(stack);
-        let token = session.liveliness().declare_token(keys.bridge(host)).wait().unwrap();
+        let token = session
+            .liveliness()
+            .declare_token(keys.bridge(host))
+            .wait()
+            .unwrap();
         let clock = session
             .declare_queryable(keys.clock(host))
             .callback(|q| {

@@ -117,7 +117,11 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
 }
 
 /// The host of `role` if it is not `here` (`None`: the same host, or a stack of one host).
-fn launch_host_of(launch: &LaunchFile, role: hil_common::launchfile::Role, here: &Option<String>) -> Option<String> {
+fn launch_host_of(
+    launch: &LaunchFile,
+    role: hil_common::launchfile::Role,
+    here: &Option<String>,
+) -> Option<String> {
     let h = launch.process(role).host.clone();
     if h == *here { None } else { h }
 }
@@ -201,8 +205,16 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         println!(
             "hil run: host {} runs {}; {} on {}",
             p.host,
-            p.here.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", "),
-            p.remote.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", "),
+            p.here
+                .iter()
+                .map(|r| r.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            p.remote
+                .iter()
+                .map(|r| r.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
             p.peers.join(", ")
         );
     }

@@ -44,11 +44,22 @@ impl HostPart {
             (Some(h), false) => h,
         };
         let Some(pos) = names.iter().position(|n| *n == host) else {
-            bail!("--host {host}: not in the launch file's [hosts] ({})", names.join(", "));
+            bail!(
+                "--host {host}: not in the launch file's [hosts] ({})",
+                names.join(", ")
+            );
         };
         let here = launch.roles_on(Some(host));
-        let remote: Vec<Role> = Role::ALL.into_iter().filter(|r| !here.contains(r)).collect();
-        let carrying = |h: &str| launch.processes.iter().any(|p| p.host.as_deref() == Some(h));
+        let remote: Vec<Role> = Role::ALL
+            .into_iter()
+            .filter(|r| !here.contains(r))
+            .collect();
+        let carrying = |h: &str| {
+            launch
+                .processes
+                .iter()
+                .any(|p| p.host.as_deref() == Some(h))
+        };
         let peers = names
             .iter()
             .filter(|n| **n != host && carrying(n))
@@ -75,14 +86,20 @@ impl HostPart {
 
     /// The arguments of this host's `hil-bridge`, writing `bridge.json` into `dir`.
     pub fn bridge_args(&self, launch: &LaunchFile, dir: &Path) -> Vec<String> {
-        let spec = launch.host(&self.host).expect("HostPart::of checked the host");
+        let spec = launch
+            .host(&self.host)
+            .expect("HostPart::of checked the host");
         let mut a = vec![
             "--stack".to_string(),
             launch.stack.clone(),
             "--host".into(),
             self.host.clone(),
             "--here".into(),
-            self.here.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(","),
+            self.here
+                .iter()
+                .map(|r| r.as_str())
+                .collect::<Vec<_>>()
+                .join(","),
             "--peer-timeout-s".into(),
             launch.peer_timeout_s.to_string(),
             "--out".into(),

@@ -88,16 +88,22 @@ impl HostSpec {
 pub fn check_endpoint(origin: &str, field: &str, e: &str) -> Result<(), ConfigError> {
     let bad = |why: &str| ConfigError::invalid(origin, field, format!("{e:?}"), why);
     let Some((proto, addr)) = e.split_once('/') else {
-        return Err(bad("expected tcp/HOST:PORT, tls/HOST:PORT or udp/HOST:PORT"));
+        return Err(bad(
+            "expected tcp/HOST:PORT, tls/HOST:PORT or udp/HOST:PORT",
+        ));
     };
     if !matches!(proto, "tcp" | "tls" | "udp") {
-        return Err(bad("expected tcp/HOST:PORT, tls/HOST:PORT or udp/HOST:PORT"));
+        return Err(bad(
+            "expected tcp/HOST:PORT, tls/HOST:PORT or udp/HOST:PORT",
+        ));
     }
     let addr = addr.split(['?', '#']).next().unwrap_or(addr);
     let port = addr.rsplit_once(':').map(|(h, p)| (h, p.parse::<u16>()));
     match port {
         Some((h, Ok(p))) if !h.is_empty() && p > 0 => Ok(()),
-        _ => Err(bad("expected HOST:PORT after the protocol, with a port in 1..=65535")),
+        _ => Err(bad(
+            "expected HOST:PORT after the protocol, with a port in 1..=65535",
+        )),
     }
 }
 
@@ -113,7 +119,12 @@ pub(super) fn hosts(
     let mut out = Vec::new();
     for (name, h) in table {
         validate_stack_name(name).map_err(|e| {
-            ConfigError::invalid(origin, &format!("hosts.{name}"), name.clone(), &e.to_string())
+            ConfigError::invalid(
+                origin,
+                &format!("hosts.{name}"),
+                name.clone(),
+                &e.to_string(),
+            )
         })?;
         let field = format!("hosts.{name}.listen");
         if h.listen.is_empty() {
@@ -150,7 +161,9 @@ pub(super) fn hosts(
                 "cert and key go together",
             ));
         }
-        if h.listen.iter().any(|e| e.starts_with("tls/")) && tls.as_ref().is_none_or(|t| t.cert.is_none()) {
+        if h.listen.iter().any(|e| e.starts_with("tls/"))
+            && tls.as_ref().is_none_or(|t| t.cert.is_none())
+        {
             return Err(ConfigError::invalid(
                 origin,
                 &format!("hosts.{name}.tls"),
@@ -192,7 +205,9 @@ pub(super) fn check_placement(
                 origin,
                 "process",
                 format!("(no {role})"),
-                &format!("with a [hosts] table every process is placed: add [[process]] name = \"{role}\" with its host"),
+                &format!(
+                    "with a [hosts] table every process is placed: add [[process]] name = \"{role}\" with its host"
+                ),
             ));
         }
     }
@@ -204,7 +219,10 @@ pub(super) fn check_placement(
                 origin,
                 &format!("process[{i}].host"),
                 "(missing)".into(),
-                &format!("with a [hosts] table every process names its host, one of {}", names.join(", ")),
+                &format!(
+                    "with a [hosts] table every process names its host, one of {}",
+                    names.join(", ")
+                ),
             ));
         };
         if !names.contains(&h.as_str()) {

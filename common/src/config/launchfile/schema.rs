@@ -82,8 +82,13 @@ impl LaunchToml {
             time: Some(TimeToml::from(launch.time)),
             ready_timeout_s: Some(launch.ready_timeout_s),
             peer_timeout_s: (!launch.hosts.is_empty()).then_some(launch.peer_timeout_s),
-            hosts: (!launch.hosts.is_empty())
-                .then(|| launch.hosts.iter().map(|h| (h.name.clone(), h.to_toml())).collect()),
+            hosts: (!launch.hosts.is_empty()).then(|| {
+                launch
+                    .hosts
+                    .iter()
+                    .map(|h| (h.name.clone(), h.to_toml()))
+                    .collect()
+            }),
             process: launch
                 .processes
                 .iter()

@@ -299,20 +299,54 @@ fn a_stack_split_across_hosts_places_each_process() {
     let again = parse(&l.to_toml("fig4.toml")).unwrap();
     assert_eq!(again.hosts, l.hosts);
     assert_eq!(again.roles_on(Some("target")), vec![Role::Controller]);
-    assert!(looks_like_launch_file("stack = \"a\"\n[hosts.x]\nlisten = []\n"));
+    assert!(looks_like_launch_file(
+        "stack = \"a\"\n[hosts.x]\nlisten = []\n"
+    ));
 }
 
 #[test]
 fn a_bad_placement_names_the_field_and_the_hosts() {
     let cases = [
-        (TWO_HOSTS.replace("host = \"target\"", "host = \"laptop\""), "process[2].host", "laptop"),
-        (TWO_HOSTS.replace("host = \"target\"", ""), "process[2].host", "sim-pc, target"),
-        (TWO_HOSTS.replace("host = \"target\"", "host = \"sim-pc\""), "hosts", "nothing to bridge"),
-        (TWO_HOSTS.replace("tcp/198.18.0.1:7447", "tcp/198.18.0.1"), "hosts.sim-pc.listen[0]", "HOST:PORT"),
-        (TWO_HOSTS.replace("tcp/198.18.0.1:7447", "http/198.18.0.1:80"), "hosts.sim-pc.listen[0]", "tcp/HOST:PORT"),
-        (TWO_HOSTS.replace("listen = [\"tcp/198.18.0.1:7447\"]", "listen = []"), "hosts.sim-pc.listen", "at least one"),
-        (TWO_HOSTS.replace(", cert = \"target.pem\", key = \"target.key\"", ""), "hosts.target.tls", "needs tls"),
-        (TWO_HOSTS.replace("peer_timeout_s = 12", "peer_timeout_s = 0"), "peer_timeout_s", "(0, 3600]"),
+        (
+            TWO_HOSTS.replace("host = \"target\"", "host = \"laptop\""),
+            "process[2].host",
+            "laptop",
+        ),
+        (
+            TWO_HOSTS.replace("host = \"target\"", ""),
+            "process[2].host",
+            "sim-pc, target",
+        ),
+        (
+            TWO_HOSTS.replace("host = \"target\"", "host = \"sim-pc\""),
+            "hosts",
+            "nothing to bridge",
+        ),
+        (
+            TWO_HOSTS.replace("tcp/198.18.0.1:7447", "tcp/198.18.0.1"),
+            "hosts.sim-pc.listen[0]",
+            "HOST:PORT",
+        ),
+        (
+            TWO_HOSTS.replace("tcp/198.18.0.1:7447", "http/198.18.0.1:80"),
+            "hosts.sim-pc.listen[0]",
+            "tcp/HOST:PORT",
+        ),
+        (
+            TWO_HOSTS.replace("listen = [\"tcp/198.18.0.1:7447\"]", "listen = []"),
+            "hosts.sim-pc.listen",
+            "at least one",
+        ),
+        (
+            TWO_HOSTS.replace(", cert = \"target.pem\", key = \"target.key\"", ""),
+            "hosts.target.tls",
+            "needs tls",
+        ),
+        (
+            TWO_HOSTS.replace("peer_timeout_s = 12", "peer_timeout_s = 0"),
+            "peer_timeout_s",
+            "(0, 3600]",
+        ),
         (
             TWO_HOSTS.replace("[[process]]\nname = \"monitor\"\nhost = \"sim-pc\"\n", ""),
             "process",
@@ -323,8 +357,13 @@ fn a_bad_placement_names_the_field_and_the_hosts() {
         let e = parse(&text).unwrap_err().to_string();
         assert!(e.contains(field) && e.contains(says), "{field}: {e}");
     }
-    let e = parse("stack = \"a\"\nscenario = \"f.toml\"\n[[process]]\nname = \"plant\"\nhost = \"x\"\n")
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("process[0].host") && e.contains("[hosts]"), "{e}");
+    let e = parse(
+        "stack = \"a\"\nscenario = \"f.toml\"\n[[process]]\nname = \"plant\"\nhost = \"x\"\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("process[0].host") && e.contains("[hosts]"),
+        "{e}"
+    );
 }
