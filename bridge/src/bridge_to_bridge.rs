@@ -249,8 +249,10 @@ mod tests {
     fn non_finite_values_travel_unchanged_for_the_receivers_guards() {
         // The bridge carries; the controller's and plant's guards judge (a NaN is refused
         // and counted there, as on one host).
-        let mut s = SensorSample::default();
-        s.y = f64::NAN;
+        let s = SensorSample {
+            y: f64::NAN,
+            ..Default::default()
+        };
         let e = decode(
             &encode(&Envelope::new("h", 0, Body::Sensor(s))),
             Kind::Sensor,

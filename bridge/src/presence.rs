@@ -138,8 +138,8 @@ pub fn mirror(
         }
         while let Ok(Change::Ready(role, up)) = presence.changes.try_recv() {
             if up {
-                if !marks.contains_key(&role) {
-                    marks.insert(role, t.announce_ready_of(role.as_str())?);
+                if let std::collections::hash_map::Entry::Vacant(e) = marks.entry(role) {
+                    e.insert(t.announce_ready_of(role.as_str())?);
                 }
             } else {
                 marks.remove(&role);

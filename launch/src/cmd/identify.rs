@@ -184,7 +184,6 @@ fn live_experiments(
             floor: None,
             host: None,
             monitor_restart: None,
-            host: None,
             label: name.to_string(),
         })?;
         if code != ExitCode::SUCCESS {

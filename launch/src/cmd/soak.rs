@@ -333,7 +333,6 @@ pub fn main(args: Args) -> Result<ExitCode> {
         floor: args.floor,
         host: None,
         monitor_restart: args.chaos.map(|_| crate::chaos::MONITOR_RESTART),
-        host: None,
         label: String::new(),
     });
     stop.store(true, Ordering::Relaxed);
