@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The loop's round trip across hosts, side by side in one run (BENCHMARKS.md, "Across hosts"):
+# The loop's round trip across hosts, side by side in one run:
 #   shm        one host, shared memory only (hil run)
 #   loopback   plant + monitor and controller as two hosts on loopback, linked by two bridges
 #   veth       the same across two network namespaces joined by a veth pair (198.18.0.0/15)

@@ -1,5 +1,5 @@
 //! Bare Zenoh ping-pong of one bridged sample's payload: the baseline the bridge's overhead
-//! is measured against (BENCHMARKS.md, "Across hosts").
+//! is measured against (`bench/multihost.sh`).
 //!
 //! ```text
 //! zenoh_ping_pong pong --listen tcp/127.0.0.1:7450
