@@ -22,7 +22,7 @@ pub const MAX_FUZZ_NY: usize = 400;
 fn poly(b: &mut Bytes, monic: bool) -> Vec<f64> {
     let len = 1 + usize::from(b.u8()) % (MAX_MODEL_ORDER + 3);
     let mut p: Vec<f64> = (0..len).map(|_| b.number()).collect();
-    if monic && b.u8() % 8 != 0 {
+    if monic && !b.u8().is_multiple_of(8) {
         p[0] = 1.0;
     }
     p
@@ -52,7 +52,7 @@ pub fn design(data: &[u8]) {
         b: poly(&mut b, false),
         c: poly(&mut b, true),
         d,
-        incremental: b.u8() % 4 != 0,
+        incremental: !b.u8().is_multiple_of(4),
     };
     let limit = if law == LawKind::Gpc {
         MAX_GPC_NY
@@ -70,7 +70,7 @@ pub fn design(data: &[u8]) {
         nu
     };
     let lambda = b.number();
-    let pid = |b: &mut Bytes| (b.u8() % 2 == 0).then(|| b.number());
+    let pid = |b: &mut Bytes| b.u8().is_multiple_of(2).then(|| b.number());
     let cspec = ControllerSpec {
         nu,
         kp: pid(&mut b),
