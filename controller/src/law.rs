@@ -22,6 +22,9 @@ pub struct ControlOutput {
     pub y_r: f64,
     /// The limits clamped the law's output.
     pub saturated: bool,
+    /// The sample could not be used: the law's arithmetic overflowed on it (an input that
+    /// is finite but absurd), so u(k−1) was held and the law's memory restarted.
+    pub held: bool,
 }
 
 /// The reference the law reads: the scenario's schedule (known future, for GPC's preview
@@ -145,12 +148,25 @@ impl Controller {
         let reference = &self.reference;
         let it = self.rst.step(k, y, |j| reference.at(j));
         let y_r = self.reference.at(k as i64);
+        if it.held {
+            return ControlOutput {
+                u: self
+                    .excitation
+                    .as_ref()
+                    .map_or(it.u, |x| self.rst.within_limits(x.last_u)),
+                du: 0.0,
+                y_r,
+                saturated: false,
+                held: true,
+            };
+        }
         match &mut self.excitation {
             None => ControlOutput {
                 u: it.u,
                 du: it.du,
                 y_r,
                 saturated: it.saturated,
+                held: false,
             },
             Some(x) => {
                 let e = x.prbs.next_value();
@@ -168,6 +184,7 @@ impl Controller {
                     du,
                     y_r,
                     saturated: it.saturated,
+                    held: false,
                 }
             }
         }
@@ -176,12 +193,16 @@ impl Controller {
     /// Hold the last output at tick k (bad-quality input): u(k) = u(k−1).
     pub fn hold(&mut self, k: u64) -> ControlOutput {
         let it = self.rst.hold();
-        let u = self.excitation.as_ref().map_or(it.u, |x| x.last_u);
+        let u = self
+            .excitation
+            .as_ref()
+            .map_or(it.u, |x| self.rst.within_limits(x.last_u));
         ControlOutput {
             u,
             du: 0.0,
             y_r: self.reference.at(k as i64),
             saturated: false,
+            held: false,
         }
     }
 
@@ -220,6 +241,14 @@ impl Controller {
     /// applied (whatever the watchdog did meanwhile), and u(k−1) = u_applied(k); the next
     /// `step(k, y(k))` computes what an uninterrupted law would have.
     pub fn resume(&mut self, history: &[(f64, f64)]) {
+        // Only the newest pairs that are all finite (a sample can carry anything): without
+        // a finite u(k−1) the law starts cold, as a controller that was never restarted.
+        let finite = history
+            .iter()
+            .rev()
+            .take_while(|(y, u)| y.is_finite() && u.is_finite())
+            .count();
+        let history = &history[history.len() - finite..];
         let Some(&(_, u_last)) = history.last() else {
             return;
         };

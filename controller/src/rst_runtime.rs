@@ -28,6 +28,10 @@ pub struct Iteration {
     pub du: f64,
     /// The limits changed the law's output.
     pub saturated: bool,
+    /// The law's arithmetic left the finite numbers (an input finite but absurd, such as
+    /// y = 1e300 with quality GOOD, or a memory that overflowed): u(k−1) is held and the
+    /// memory restarts as at a cold start ([`RstRuntime::step`]).
+    pub held: bool,
 }
 
 /// The RST law's coefficients and memory.
@@ -113,11 +117,37 @@ impl RstRuntime {
         } else {
             self.limit(acc, acc - self.u_prev)
         };
+        if !(u.is_finite() && du.is_finite()) {
+            // Never a NaN or an infinity out of the law (`f64::clamp` keeps a NaN): hold
+            // u(k−1), which is finite, and forget the memory that overflowed; the next
+            // sample starts the law again from y(k+1), bumplessly around u(k−1).
+            self.restart_memory();
+            return Iteration {
+                u: self.within_limits(self.u_prev),
+                du: 0.0,
+                saturated: false,
+                held: true,
+            };
+        }
         let w = if self.incremental { du } else { u };
         shift_in(&mut self.w_hist, w);
         shift_in(&mut self.y_hist, y);
         self.u_prev = u;
-        Iteration { u, du, saturated }
+        Iteration {
+            u,
+            du,
+            saturated,
+            held: false,
+        }
+    }
+
+    /// Forget the past: the next [`step`](Self::step) fills the y memory with its y, as at
+    /// the first step, and the past increments are zero (positional: u(k−1)).
+    fn restart_memory(&mut self) {
+        let w = if self.incremental { 0.0 } else { self.u_prev };
+        self.w_hist.iter_mut().for_each(|v| *v = w);
+        self.y0 = None;
+        self.started = false;
     }
 
     /// Apply the rate limit, then the range limit, to the law's (u, Δu).
@@ -198,12 +228,20 @@ impl RstRuntime {
     /// (positional), so that the law's integrator follows the actuator and does not wind up
     /// on commands that were never applied.
     pub fn correct_last_u(&mut self, u: f64) {
-        if let Some(w) = self.w_hist.first_mut() {
-            *w = if self.incremental {
-                u - (self.u_prev - *w)
+        let w = self.w_hist.first().map(|&w| {
+            if self.incremental {
+                u - (self.u_prev - w)
             } else {
                 u
-            };
+            }
+        });
+        // A value that is not finite, or a correction that overflows, is not taken: the
+        // memory stays finite.
+        if !(u.is_finite() && w.is_none_or(f64::is_finite)) {
+            return;
+        }
+        if let (Some(slot), Some(w)) = (self.w_hist.first_mut(), w) {
+            *slot = w;
         }
         self.u_prev = u;
     }
@@ -221,10 +259,19 @@ impl RstRuntime {
             shift_in(&mut self.y_hist, last);
         }
         Iteration {
-            u: self.u_prev,
+            u: self.within_limits(self.u_prev),
             du: 0.0,
             saturated: false,
+            held: false,
         }
+    }
+
+    /// `u` clamped to the range limits: a held output repeats u(k−1), which is what the
+    /// plant reported applying ([`Self::correct_last_u`]) and may lie outside them (a
+    /// watchdog's safe value, a faulty sample); what the law sends never does.
+    pub fn within_limits(&self, u: f64) -> f64 {
+        let u = self.limits.u_max.map_or(u, |hi| u.min(hi));
+        self.limits.u_min.map_or(u, |lo| u.max(lo))
     }
 }
 

@@ -39,6 +39,8 @@ fn controller() -> Controller {
 struct Bus {
     batches: Vec<Vec<SensorSample>>,
     setpoints: Vec<Vec<Setpoint>>,
+    /// The setpoints the loop drained, in order.
+    given: Vec<Setpoint>,
     commands: Vec<ActuatorCommand>,
 }
 
@@ -63,7 +65,9 @@ impl SensorSource for Fake {
     fn drain_setpoints(&mut self, out: &mut Vec<Setpoint>) -> Result<(), TransportError> {
         let mut b = self.0.borrow_mut();
         if !b.setpoints.is_empty() {
-            out.extend(b.setpoints.remove(0));
+            let batch = b.setpoints.remove(0);
+            b.given.extend_from_slice(&batch);
+            out.extend(batch);
         }
         Ok(())
     }
@@ -89,7 +93,7 @@ fn sensor(b: &mut Bytes) -> SensorSample {
         cmd_arrival_ns: b.u64(),
         y: b.number(),
         u_applied: b.number(),
-        quality: u32::from(b.u8() % 8 == 0) * b.u32(),
+        quality: u32::from(b.u8().is_multiple_of(8)) * b.u32(),
         flags: b.u32() & !hil_common::samples::sensor_flags::END_OF_RUN,
     }
 }
@@ -103,15 +107,25 @@ fn setpoint(b: &mut Bytes) -> Setpoint {
     }
 }
 
+/// What one run feeds: the sensor samples of each wake-up, the setpoints that came with
+/// them, and the commands offered to the plant's watchdog (None: none in time), one per
+/// tick.
+#[derive(Debug, Clone, Default)]
+pub struct Feed {
+    /// Sensor samples, one batch per wake-up of the controller.
+    pub batches: Vec<Vec<SensorSample>>,
+    /// Setpoints drained at the same wake-up as the batch of the same index.
+    pub setpoints: Vec<Vec<Setpoint>>,
+    /// Commands offered to the watchdog, one per tick.
+    pub offered: Vec<Option<f64>>,
+}
+
 /// Operations from the bytes (one byte each): a sensor sample, a setpoint, the end of a
-/// wake-up's batch, or a command for the watchdog. Then every command the controller
-/// published is finite and within its limits (a held sample is flagged `HELD`), and every
-/// value the watchdog applies is finite and within the actuator's range.
+/// wake-up's batch, or a command for the watchdog; then [`check`].
 pub fn received(data: &[u8]) {
     let mut b = Bytes::new(data);
-    let mut bus = Bus::default();
+    let mut feed = Feed::default();
     let (mut batch, mut sps) = (Vec::new(), Vec::new());
-    let mut offered: Vec<Option<f64>> = Vec::new();
     let mut n = 0;
     while !b.is_empty() && n < MAX_SAMPLES {
         n += 1;
@@ -119,14 +133,37 @@ pub fn received(data: &[u8]) {
             0 => batch.push(sensor(&mut b)),
             1 => sps.push(setpoint(&mut b)),
             2 => {
-                bus.batches.push(std::mem::take(&mut batch));
-                bus.setpoints.push(std::mem::take(&mut sps));
+                feed.batches.push(std::mem::take(&mut batch));
+                feed.setpoints.push(std::mem::take(&mut sps));
             }
-            _ => offered.push((b.u8() % 4 != 0).then(|| b.number())),
+            _ => feed.offered.push((!b.u8().is_multiple_of(4)).then(|| b.number())),
         }
     }
-    bus.batches.push(batch);
-    bus.setpoints.push(sps);
+    feed.batches.push(batch);
+    feed.setpoints.push(sps);
+    check(feed);
+}
+
+/// Feed the controller loop, the monitor's recorder and the plant's watchdog, and check:
+/// every command the controller published is finite and within its limits; a sample that
+/// is not GOOD or not finite is never fed to the law (its command is flagged `HELD`);
+/// every input refused is counted (`rejected_inputs` = held samples + refused setpoints);
+/// the monitor takes every sample and command without a panic; every value the watchdog
+/// applies is finite and within the actuator's range, and every non-finite command offered
+/// is counted as rejected.
+pub fn check(feed: Feed) {
+    let Feed {
+        batches,
+        setpoints,
+        offered,
+    } = feed;
+    let mut bus = Bus {
+        batches,
+        setpoints,
+        ..Bus::default()
+    };
+    // As many setpoint batches as sample batches: the loop drains one of each per wake-up.
+    bus.setpoints.resize(bus.batches.len(), Vec::new());
     let sent: Vec<SensorSample> = bus.batches.iter().flatten().copied().collect();
 
     let clock = ManualClock::new(0);
@@ -146,8 +183,10 @@ pub fn received(data: &[u8]) {
     let counters = lp.counters();
     drop(lp);
     let commands = std::mem::take(&mut fake.0.borrow_mut().commands);
+    let given = std::mem::take(&mut fake.0.borrow_mut().given);
     assert!(commands.len() <= sent.len(), "more commands than samples");
     assert_eq!(counters.iterations, commands.len() as u64);
+    let mut held = 0;
     for c in &commands {
         assert!(
             c.u.is_finite() && (U_MIN..=U_MAX).contains(&c.u),
@@ -156,6 +195,7 @@ pub fn received(data: &[u8]) {
             c.k
         );
         assert!(c.du.is_finite(), "command du = {} for tick {}", c.du, c.k);
+        held += u64::from(c.flags & command_flags::HELD != 0);
         if let Some(s) = sent.iter().find(|s| s.k == c.k)
             && sent.iter().filter(|s| s.k == c.k).count() == 1
             && !(s.quality == quality::GOOD && s.y.is_finite())
@@ -168,9 +208,48 @@ pub fn received(data: &[u8]) {
             );
         }
     }
+    let law = controller();
+    let refused = given
+        .iter()
+        .filter(|sp| !law.accepts_setpoint(sp.value))
+        .count() as u64;
+    assert_eq!(
+        counters.rejected_inputs,
+        held + refused,
+        "refused inputs not counted: {held} held samples, {refused} refused setpoints"
+    );
+
+    // The monitor records whatever came, and summarizes it.
+    let mut rec = monitor_recorder();
+    for s in &sent {
+        rec.on_sensor(s);
+    }
+    for c in &commands {
+        rec.on_command(c);
+    }
+    for sp in &given {
+        rec.on_setpoint(sp);
+    }
+    let _ = (
+        rec.indices(),
+        rec.services(),
+        rec.lost_ranges(),
+        rec.quality(),
+    );
+    let _ = (
+        rec.loop_counts(),
+        rec.wake_gaps(),
+        rec.latencies().clone(),
+        rec.lost_samples(),
+    );
+    let _ = rec.take_rows();
 
     let mut dog = Watchdog::new(Default::default(), U_MIN, U_MAX, 0.0);
     let mut last = 0.0;
+    let non_finite = offered
+        .iter()
+        .filter(|u| u.is_some_and(|u| !u.is_finite()))
+        .count() as u64;
     for (k, u) in offered.into_iter().enumerate() {
         let d = dog.decide(k as u64, u, last);
         assert!(
@@ -180,4 +259,14 @@ pub fn received(data: &[u8]) {
         );
         last = d.u;
     }
+    assert_eq!(dog.counters().rejected, non_finite);
+}
+
+/// The monitor's recorder for the scenario under test.
+fn monitor_recorder() -> hil_monitor::Recorder {
+    let sc = Scenario::from_toml_str(SCENARIO, "received").expect("valid");
+    hil_monitor::Recorder::new(
+        hil_monitor::RecorderConfig::new(sc.ts, hil_controller::phi_params(&sc))
+            .with_period_ns(Some(1_000_000)),
+    )
 }

@@ -25,7 +25,8 @@ pub struct Counters {
     pub k: u64,
     /// Samples answered.
     pub iterations: u64,
-    /// Inputs not fed to the law (bad quality, non-finite y or setpoint).
+    /// Inputs not fed to the law (bad quality, non-finite y or setpoint), and samples on
+    /// which the law overflowed and held (`ControlOutput::held`).
     pub rejected_inputs: u64,
     /// Sensor samples missing in sequence-number gaps.
     pub lost_inputs: u64,
@@ -161,7 +162,7 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
         }
         let mut start = self.inbox.len() - 1;
         while start > 0
-            && self.inbox[start - 1].k + 1 == self.inbox[start].k
+            && self.inbox[start - 1].k.checked_add(1) == Some(self.inbox[start].k)
             && self.inbox[start - 1].quality == quality::GOOD
         {
             start -= 1;
@@ -219,6 +220,11 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
             self.counters.rejected_inputs += 1;
             (self.controller.hold(s.k), 0, command_flags::HELD)
         };
+        if out.held {
+            // Finite, GOOD and still unusable: the law overflowed on it and held.
+            self.counters.rejected_inputs += 1;
+            flags = command_flags::HELD;
+        }
         if out.saturated {
             flags |= command_flags::SATURATED;
         }
