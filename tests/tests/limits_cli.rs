@@ -136,3 +136,61 @@ fn the_largest_allowed_horizons_are_designed() {
         assert!(took < Duration::from_secs(30), "{args:?} took {took:?}");
     }
 }
+
+#[test]
+fn waits_a_user_types_are_bounded_before_they_become_deadlines() {
+    // Each was accepted and then panicked in Duration::from_secs_f64 (or overflowed the
+    // deadline it was added to): refused at once now, with the limit.
+    let dir = std::env::temp_dir().join(format!("hil-limits-wait-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sc = workspace().join("scenarios/demo.toml");
+    refused(
+        &[
+            "soak",
+            sc.to_str().unwrap(),
+            "--duration",
+            "1s",
+            "--every",
+            "1e300",
+            "--stack",
+            "limits-every",
+            "--out",
+            dir.join("soak").to_str().unwrap(),
+        ],
+        &["field `--every` = 1", "in (0, 3600]"],
+    );
+    refused(
+        &[
+            "setpoint",
+            "1.0",
+            "--timeout-s",
+            "1e300",
+            "--stack",
+            "limits-sp",
+        ],
+        &["--timeout-s 1", "in (0, 3600]"],
+    );
+    let launch = dir.join("launch.toml");
+    std::fs::write(
+        &launch,
+        format!(
+            "stack = \"limits-ready\"\nscenario = \"{}\"\nready_timeout_s = 1e300\n",
+            sc.display()
+        ),
+    )
+    .unwrap();
+    refused(
+        &[
+            "run",
+            launch.to_str().unwrap(),
+            "--out",
+            dir.join("run").to_str().unwrap(),
+        ],
+        &["field `ready_timeout_s`", "(MAX_LAUNCH_WAIT_S)"],
+    );
+    assert!(
+        !dir.join("run").exists(),
+        "nothing written for a refused launch"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -86,6 +86,14 @@ fn constants() -> BTreeMap<String, f64> {
             "hil_common::histogram::DEFAULT_MAX_NS",
             histogram::DEFAULT_MAX_NS as f64,
         ),
+        (
+            "hil_common::launchfile::MAX_LAUNCH_WAIT_S",
+            hil_common::launchfile::MAX_LAUNCH_WAIT_S,
+        ),
+        (
+            "hil_controller::design::MAX_R0_RATIO",
+            hil_controller::design::MAX_R0_RATIO,
+        ),
     ])
     .into_iter()
     .map(|(k, v): (&str, f64)| (k.to_string(), v))
@@ -94,9 +102,11 @@ fn constants() -> BTreeMap<String, f64> {
 
 /// Constants of the `hil` binary's modules: (name, source file); the value is the literal
 /// of `pub const NAME: T = LITERAL;` there.
-const BIN_CONSTANTS: [(&str, &str); 2] = [
+const BIN_CONSTANTS: [(&str, &str); 4] = [
     ("MAX_SEEDS", "launch/src/cmd/paper.rs"),
     ("MAX_SPEED", "launch/src/cmd/replay.rs"),
+    ("MAX_EVERY_S", "launch/src/cmd/soak.rs"),
+    ("MAX_TIMEOUT_S", "launch/src/cmd/setpoint.rs"),
 ];
 
 /// The Constant column's name of a [`BIN_CONSTANTS`] entry: `file: NAME`.

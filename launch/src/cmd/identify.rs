@@ -119,28 +119,34 @@ pub fn load_records(path: &Path) -> Result<Records> {
                 _ => {}
             }
         }
-        // Keep the longest run of consecutive ticks that have both halves.
-        let mut best: (u64, u64) = (0, 0);
+        // Keep the longest run of consecutive ticks that have both halves (inclusive
+        // bounds: a recorded k may be any u64, u64::MAX included).
+        let mut best: Option<(u64, u64)> = None;
         let mut start = None;
-        let mut prev = None;
+        let mut prev: Option<u64> = None;
         for &k in y.keys() {
             let ok = u.contains_key(&k);
             match (ok, start, prev) {
-                (true, Some(_), Some(p)) if p + 1 == k => {}
+                (true, Some(_), Some(p)) if p.checked_add(1) == Some(k) => {}
                 (true, _, _) => start = Some(k),
                 (false, _, _) => start = None,
             }
             if let (true, Some(s)) = (ok, start)
-                && k + 1 - s > best.1 - best.0
+                && best.is_none_or(|(b0, b1)| k - s > b1 - b0)
             {
-                best = (s, k + 1);
+                best = Some((s, k));
             }
             prev = Some(k);
         }
-        let ks = best.0..best.1;
+        let Some((first, last)) = best else {
+            return Ok(Records {
+                u: Vec::new(),
+                y: Vec::new(),
+            });
+        };
         return Ok(Records {
-            u: ks.clone().map(|k| u[&k]).collect(),
-            y: ks.map(|k| y[&k]).collect(),
+            u: u.range(first..=last).map(|(_, &v)| v).collect(),
+            y: y.range(first..=last).map(|(_, &v)| v).collect(),
         });
     }
     bail!("{name}: expected a scenario (.toml), a trajectory.csv or a samples.bin")

@@ -22,6 +22,9 @@ use hil_common::samples::{Setpoint, setpoint_hold};
 use hil_common::services::{ServiceId, StackNames};
 use hil_common::transport::{Transport, missing_services};
 
+/// Longest `--timeout-s`, seconds (an hour; it becomes a deadline in ns).
+pub const MAX_TIMEOUT_S: f64 = 3600.0;
+
 /// Arguments of `hil setpoint`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -48,9 +51,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     if !args.value.is_finite() {
         bail!("setpoint {}: must be a finite number", args.value);
     }
-    if !(args.timeout_s.is_finite() && args.timeout_s > 0.0) {
+    if !(args.timeout_s.is_finite() && args.timeout_s > 0.0 && args.timeout_s <= MAX_TIMEOUT_S) {
         bail!(
-            "--timeout-s {}: must be a positive number of seconds",
+            "--timeout-s {}: must be a number of seconds in (0, {MAX_TIMEOUT_S}]",
             args.timeout_s
         );
     }

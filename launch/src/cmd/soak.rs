@@ -35,6 +35,10 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// Longest `--every`, seconds (an hour; it becomes a Duration and a deadline). The sampler
+/// looks every 20 ms at most, so a shorter `--every` takes at most 50 samples per second.
+pub const MAX_EVERY_S: f64 = 3600.0;
+
 /// Arguments of `hil soak`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -213,9 +217,9 @@ pub fn summarize(samples: &[ResourceSample], warmup_s: f64) -> Vec<ProcessResour
 /// Entry point of `hil soak`.
 pub fn main(args: Args) -> Result<ExitCode> {
     check_time_scale("--time-scale", args.time_scale)?;
-    if !(args.every.is_finite() && args.every > 0.0) {
+    if !(args.every.is_finite() && args.every > 0.0 && args.every <= MAX_EVERY_S) {
         bail!(
-            "command line: field `--every` = {}: must be a number of seconds > 0",
+            "command line: field `--every` = {}: must be a number of seconds in (0, {MAX_EVERY_S}]",
             args.every
         );
     }

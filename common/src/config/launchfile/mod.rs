@@ -68,6 +68,11 @@ use schema::LaunchToml;
 /// Default time a process may take to become ready, seconds.
 pub const DEFAULT_READY_TIMEOUT_S: f64 = 10.0;
 
+/// Longest wait a launch file may set, seconds (`ready_timeout_s`, `peer_timeout_s`,
+/// `restart_backoff_s`): an hour. The supervisor turns them into deadlines (the backoff
+/// doubled up to 2^16 times), which a larger number would overflow.
+pub const MAX_LAUNCH_WAIT_S: f64 = 3600.0;
+
 /// How the stack keeps time (one type for the whole workspace).
 pub use crate::time_mode::TimeMode;
 

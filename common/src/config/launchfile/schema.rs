@@ -11,7 +11,8 @@ use serde::{Deserialize, Serialize};
 
 use super::hosts::{self, DEFAULT_PEER_TIMEOUT_S, HostToml};
 use super::{
-    Binary, DEFAULT_READY_TIMEOUT_S, LaunchFile, ProcessSpec, RestartPolicy, Role, TimeMode,
+    Binary, DEFAULT_READY_TIMEOUT_S, LaunchFile, MAX_LAUNCH_WAIT_S, ProcessSpec, RestartPolicy,
+    Role, TimeMode,
 };
 use crate::config::error::ConfigError;
 use crate::rt::RtTable;
@@ -167,32 +168,33 @@ fn time_mode(time: Option<&TimeToml>, origin: &str) -> Result<TimeMode, ConfigEr
     }
 }
 
-/// `ready_timeout_s`: a positive number of seconds, [`DEFAULT_READY_TIMEOUT_S`] when absent.
+/// `ready_timeout_s`: seconds in (0, [`MAX_LAUNCH_WAIT_S`]], [`DEFAULT_READY_TIMEOUT_S`] when
+/// absent.
 fn ready_timeout_s(given: Option<f64>, origin: &str) -> Result<f64, ConfigError> {
     let s = given.unwrap_or(DEFAULT_READY_TIMEOUT_S);
-    if s.is_finite() && s > 0.0 {
+    if s.is_finite() && s > 0.0 && s <= MAX_LAUNCH_WAIT_S {
         Ok(s)
     } else {
         Err(ConfigError::invalid(
             origin,
             "ready_timeout_s",
             s.to_string(),
-            "must be a positive number of seconds",
+            &format!("must be a number of seconds in (0, {MAX_LAUNCH_WAIT_S}] (MAX_LAUNCH_WAIT_S)"),
         ))
     }
 }
 
-/// `peer_timeout_s`: seconds in (0, 3600], [`DEFAULT_PEER_TIMEOUT_S`] when absent.
+/// `peer_timeout_s`: seconds in (0, [`MAX_LAUNCH_WAIT_S`]], [`DEFAULT_PEER_TIMEOUT_S`] when absent.
 fn peer_timeout_s(given: Option<f64>, origin: &str) -> Result<f64, ConfigError> {
     let s = given.unwrap_or(DEFAULT_PEER_TIMEOUT_S);
-    if s.is_finite() && s > 0.0 && s <= 3600.0 {
+    if s.is_finite() && s > 0.0 && s <= MAX_LAUNCH_WAIT_S {
         Ok(s)
     } else {
         Err(ConfigError::invalid(
             origin,
             "peer_timeout_s",
             s.to_string(),
-            "must be a number of seconds in (0, 3600]",
+            &format!("must be a number of seconds in (0, {MAX_LAUNCH_WAIT_S}] (MAX_LAUNCH_WAIT_S)"),
         ))
     }
 }
@@ -367,11 +369,13 @@ impl ProcessToml {
             restart.max_restarts = n;
         }
         if let Some(b) = self.restart_backoff_s {
-            if !(b.is_finite() && b >= 0.0) {
+            if !(b.is_finite() && (0.0..=MAX_LAUNCH_WAIT_S).contains(&b)) {
                 return Err(at.invalid(
                     "restart_backoff_s",
                     b.to_string(),
-                    "must be a number of seconds >= 0",
+                    &format!(
+                        "must be a number of seconds in [0, {MAX_LAUNCH_WAIT_S}] (MAX_LAUNCH_WAIT_S)"
+                    ),
                 ));
             }
             restart.backoff_s = b;

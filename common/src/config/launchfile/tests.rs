@@ -264,6 +264,36 @@ fn a_standard_argument_in_args_is_refused_naming_it() {
     );
 }
 
+#[test]
+fn waits_beyond_an_hour_are_refused_naming_the_limit() {
+    // ready_timeout_s = 1e300 was accepted and made `hil run` panic in
+    // Duration::from_secs_f64; a backoff is doubled up to 2^16 times.
+    for (text, field) in [
+        ("ready_timeout_s = 1e300\n", "`ready_timeout_s` = 1000000"),
+        ("ready_timeout_s = 3601\n", "`ready_timeout_s` = 3601"),
+        (
+            "[[process]]\nname = \"controller\"\nrestart_backoff_s = 1e300\n",
+            "`process[0].restart_backoff_s` = 1000000",
+        ),
+        (
+            "[[process]]\nname = \"monitor\"\nrestart = \"on-failure\"\nrestart_backoff_s = 3601\n",
+            "`process[0].restart_backoff_s` = 3601",
+        ),
+    ] {
+        let text = format!("stack = \"a\"\nscenario = \"x.toml\"\n{text}");
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(
+            e.contains(field) && e.contains("3600] (MAX_LAUNCH_WAIT_S)"),
+            "{text}: {e}"
+        );
+    }
+    let ok = parse(
+        "stack = \"a\"\nscenario = \"x.toml\"\nready_timeout_s = 3600\n[[process]]\nname = \"controller\"\nrestart_backoff_s = 3600\n",
+    )
+    .unwrap();
+    assert_eq!(ok.ready_timeout_s, MAX_LAUNCH_WAIT_S);
+}
+
 const TWO_HOSTS: &str = r#"
 stack = "rig"
 scenario = "fig4.toml"
