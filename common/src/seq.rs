@@ -74,28 +74,29 @@ impl SeqTracker {
         Self::default()
     }
 
-    /// Account for the sample numbered `seq`.
+    /// Account for the sample numbered `seq`. Any `seq` is accepted (a sample can carry
+    /// anything): the counters saturate at `u64::MAX` instead of overflowing.
     pub fn observe(&mut self, seq: u64) -> SeqEvent {
-        self.counts.received += 1;
+        self.counts.received = self.counts.received.saturating_add(1);
         let ev = match self.last {
             None => {
-                self.counts.missed_at_start += seq;
+                self.counts.missed_at_start = self.counts.missed_at_start.saturating_add(seq);
                 SeqEvent::First { missed: seq }
             }
             Some(last) if seq == last.wrapping_add(1) => SeqEvent::Next,
             Some(last) if seq > last => {
                 let lost = seq - last - 1;
-                self.counts.lost += lost;
+                self.counts.lost = self.counts.lost.saturating_add(lost);
                 if self.lost.ranges.len() < MAX_LOST_RANGES {
                     self.lost.ranges.push([last + 1, seq - 1]);
                 } else {
-                    self.lost.more += 1;
+                    self.lost.more = self.lost.more.saturating_add(1);
                 }
                 SeqEvent::Gap { lost }
             }
             Some(_) => {
-                self.counts.restarts += 1;
-                self.counts.missed_at_start += seq;
+                self.counts.restarts = self.counts.restarts.saturating_add(1);
+                self.counts.missed_at_start = self.counts.missed_at_start.saturating_add(seq);
                 SeqEvent::Restart { missed: seq }
             }
         };
@@ -161,6 +162,21 @@ mod tests {
         assert_eq!(t.observe(8), SeqEvent::Next);
         assert_eq!(t.counts().lost, 0);
         assert_eq!(t.counts().missed_at_start, 7);
+    }
+
+    #[test]
+    fn any_sequence_numbers_saturate_the_counters_never_overflow() {
+        // Found by the `received` fuzz target: a publisher's seqs are whatever it writes.
+        let mut t = SeqTracker::new();
+        t.observe(u64::MAX - 1);
+        assert_eq!(t.observe(3), SeqEvent::Restart { missed: 3 });
+        t.observe(u64::MAX);
+        t.observe(0);
+        t.observe(u64::MAX);
+        let c = t.counts();
+        assert_eq!(c.missed_at_start, u64::MAX);
+        assert_eq!(c.lost, u64::MAX);
+        assert_eq!(c.received, 5);
     }
 
     #[test]
