@@ -22,6 +22,7 @@
 //! - [`mcap_export`]: `samples.bin` as an MCAP file (JSON messages with JSON Schemas), and
 //!   the writer the monitor also uses live;
 //! - [`mcap_import`]: an MCAP file of that layout read back into records (`null` floats NaN);
+//! - [`record_file`]: a record on disk, `samples.bin` or MCAP, read from its start;
 //! - [`error`]: the error type of the crate, [`MonitorError`].
 
 pub mod cli;
@@ -34,6 +35,7 @@ pub mod output;
 pub mod plot;
 pub mod pump;
 pub mod record;
+pub mod record_file;
 pub mod recorder;
 pub mod replay;
 pub mod report;

@@ -94,9 +94,10 @@ fn constants() -> BTreeMap<String, f64> {
 
 /// Constants of the `hil` binary's modules: (name, source file); the value is the literal
 /// of `pub const NAME: T = LITERAL;` there.
-const BIN_CONSTANTS: [(&str, &str); 2] = [
+const BIN_CONSTANTS: [(&str, &str); 3] = [
     ("MAX_SEEDS", "launch/src/cmd/paper.rs"),
-    ("MAX_SPEED", "launch/src/cmd/replay.rs"),
+    ("MAX_SPEED", "launch/src/cmd/replay/mod.rs"),
+    ("MAX_WAIT_S", "launch/src/cmd/replay/mod.rs"),
 ];
 
 /// The Constant column's name of a [`BIN_CONSTANTS`] entry: `file: NAME`.

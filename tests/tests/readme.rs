@@ -72,7 +72,7 @@ fn commands(block: &[String]) -> Vec<String> {
 }
 
 /// The first line of every sh block, in order: one test below each.
-const SH_BLOCKS: [&str; 14] = [
+const SH_BLOCKS: [&str; 15] = [
     "cargo build --release --bins && target/release/hil run scenarios/demo.toml --time-scale 100 --out runs/demo",
     "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor",
     "hil paper --out runs/paper",
@@ -80,6 +80,7 @@ const SH_BLOCKS: [&str; 14] = [
     "hil run scenarios/fig4.toml --time-scale 100 --stack demo --out runs/setpoint &",
     "hil export runs/demo --mcap runs/demo/samples.mcap",
     "hil-monitor --scenario runs/demo/scenario.toml --stack again --out runs/again --time-scale 100 &",
+    "hil replay runs/demo --controller-under-test runs/demo/scenario.toml --stack cut --out runs/cut",
     "target/release/hil-monitor    --scenario scenarios/fig4.toml --stack demo --out runs/manual --time-scale 300",
     "hil ls",
     "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 --log u.log --state dev.json &",
@@ -406,14 +407,14 @@ fn a_live_setpoint_holds_until_the_next_step_and_with_hold_for_good() {
 #[test]
 fn each_process_by_hand_runs_a_stack() {
     let mut b = BlockRun::new("manual");
-    b.run_block(7);
+    b.run_block(8);
     assert!(b.case.dir.join("runs/manual/report.json").is_file());
 }
 
 #[test]
 fn a_modbus_device_walkthrough_runs_on_the_shipped_files() {
     let mut b = BlockRun::new("hw");
-    b.run_block(9);
+    b.run_block(10);
     let out = b.case.dir.join("runs/hw");
     let r = json(&out.join("report.json"));
     // Every tick accounted for: published, or skipped after a host stall (`skip`, the
@@ -456,7 +457,7 @@ fn a_modbus_device_walkthrough_runs_on_the_shipped_files() {
 #[test]
 fn a_soak_runs_shortened() {
     let mut b = BlockRun::new("soak");
-    b.run_block(10);
+    b.run_block(11);
     let d = b.case.dir.join("runs/soak-2h");
     for f in ["soak.md", "soak.json", "soak.svg", "report.json"] {
         assert!(d.join(f).is_file(), "{f}");
@@ -466,14 +467,14 @@ fn a_soak_runs_shortened() {
 #[test]
 fn identification_offline_live_and_from_records_feeds_the_design() {
     let mut b = BlockRun::new("ident");
-    b.run_block(12);
+    b.run_block(13);
     assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
 }
 
 #[test]
 fn identification_through_a_launch_file_runs_on_the_device() {
     let mut b = BlockRun::new("identhw");
-    b.run_block(13);
+    b.run_block(14);
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
     // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
@@ -533,12 +534,26 @@ fn a_replayed_run_is_recorded_again() {
 }
 
 #[test]
+fn a_controller_under_test_answers_the_recorded_demo_identically() {
+    let mut b = BlockRun::new("cut");
+    with_a_recorded_demo(&mut b);
+    b.run_block(7);
+    let j = json(&b.case.dir.join("runs/cut/comparison.json"));
+    assert_eq!(
+        j["commands"]["compared"], j["replayed"]["sensor_samples"],
+        "{j}"
+    );
+    assert_eq!(j["commands"]["beyond_tolerance"], 0, "{j}");
+    assert_eq!(j["commands"]["max_abs_u_diff"], 0.0, "{j}");
+}
+
+#[test]
 fn the_watchers_list_and_snapshot_a_running_stack() {
     // The block's commands against a stack of the test's own, started in the background;
     // `hil top` without `--once` is interactive (tests/tests/watch.rs drives it in tmux).
     let mut b = BlockRun::new("watch");
     b.run_line("hil run scenarios/fig4.toml --time-scale 100 --stack demo --out runs/watched &");
-    let block = blocks("sh").into_iter().nth(8).expect("the block");
+    let block = blocks("sh").into_iter().nth(9).expect("the block");
     for line in commands(&block) {
         if line.starts_with("hil top") && !line.contains("--once") {
             continue;
@@ -554,7 +569,7 @@ fn the_watchers_list_and_snapshot_a_running_stack() {
 #[test]
 fn a_chaos_soak_runs_shortened() {
     let mut b = BlockRun::new("chaos");
-    b.run_block(11);
+    b.run_block(12);
     let d = b.case.dir.join("runs/chaos");
     assert!(json(&d.join("soak.json"))["chaos"].is_object());
     // The Modbus line: the soak ran the device itself.

@@ -1,7 +1,8 @@
 //! A run's record after the run: `hil export RUN --mcap FILE` read back by an independent
 //! MCAP reader (the Python `mcap` package, installed by the test), a cut record refused
 //! with its offset or salvaged on request, and `hil replay` into a fresh monitor that
-//! writes the original trajectory again, byte for byte.
+//! writes the original trajectory again, byte for byte; a controller regression-tested
+//! against a recorded run, open loop (`hil replay --controller-under-test`).
 
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -382,4 +383,145 @@ print(json.dumps(out))
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a readable MCAP file"));
+}
+
+/// `hil replay RECORD --controller-under-test SCENARIO --out OUT` on a stack of its own;
+/// returns the output and `OUT/comparison.json`.
+fn under_test(
+    record: &std::path::Path,
+    scenario: &std::path::Path,
+    out: &std::path::Path,
+    stack: &StackDir,
+    extra: &[&str],
+) -> (std::process::Output, serde_json::Value) {
+    let o = Command::new(bin("hil"))
+        .arg("replay")
+        .arg(record)
+        .arg("--controller-under-test")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .arg("--stack")
+        .arg(stack.stack())
+        .args(extra)
+        .output()
+        .unwrap();
+    let json = std::fs::read_to_string(out.join("comparison.json"))
+        .map(|t| serde_json::from_str(&t).unwrap())
+        .unwrap_or(serde_json::Value::Null);
+    (o, json)
+}
+
+#[test]
+fn a_controller_is_regression_tested_open_loop_against_a_recorded_run() {
+    let orig = StackDir::new("x", "cut_rec");
+    let (sc, run) = record_with(
+        &orig,
+        300,
+        &["--lockstep"],
+        "\n[monitor]\nrecord = [\"bin\", \"mcap\"]\n",
+    );
+    // The same controller, from samples.bin and from the live MCAP: every command again,
+    // bit for bit.
+    for (i, record) in [run.clone(), run.join("samples.mcap")].iter().enumerate() {
+        let stack = StackDir::new("x", &format!("cut_same{i}"));
+        let out = stack.dir.join("same");
+        let (o, j) = under_test(record, &sc, &out, &stack, &[]);
+        let stdout = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{stdout}{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let c = &j["commands"];
+        assert_eq!(c["compared"], 300, "{j}");
+        assert_eq!(c["identical"], 300, "{j}");
+        assert_eq!(c["beyond_tolerance"], 0, "{j}");
+        assert_eq!(c["max_abs_u_diff"], 0.0, "{j}");
+        assert_eq!(c["rms_u_diff"], 0.0, "{j}");
+        assert_eq!(c["first_k_beyond_tolerance"], serde_json::Value::Null);
+        assert_eq!(j["replayed"]["sensor_samples"], 300);
+        assert_eq!(j["controller_ended"], "exit 0", "it ended on END_OF_RUN");
+        assert!(stdout.contains("none beyond the tolerance 0"), "{stdout}");
+        let csv = std::fs::read_to_string(out.join("commands.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 301);
+        assert!(csv.lines().skip(1).all(|l| l.ends_with(",0.0")), "{csv}");
+        // The recorded u is the record's, the new one the controller's: both columns equal.
+        let first: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(first[4], first[5]);
+    }
+    // Another λ: it differs, from the first tick its change shows in.
+    let retuned = orig.dir.join("lambda5.toml");
+    let text = std::fs::read_to_string(&sc).unwrap();
+    assert!(text.contains("lambda = 10.0"));
+    std::fs::write(&retuned, text.replace("lambda = 10.0", "lambda = 5.0")).unwrap();
+    let stack = StackDir::new("x", "cut_l5");
+    let out = stack.dir.join("l5");
+    let (o, j) = under_test(&run, &retuned, &out, &stack, &[]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "differences: exit 1\n{stdout}");
+    let c = &j["commands"];
+    assert_eq!(c["compared"], 300, "{j}");
+    assert!(c["beyond_tolerance"].as_u64().unwrap() > 0, "{j}");
+    assert!(c["max_abs_u_diff"].as_f64().unwrap() > 0.0, "{j}");
+    assert!(c["rms_u_diff"].as_f64().unwrap() > 0.0, "{j}");
+    let first = c["first_k_beyond_tolerance"].as_u64().unwrap();
+    assert!(
+        stdout.contains(&format!("the first at k = {first}")),
+        "{stdout}"
+    );
+    assert_eq!(j["law"], "uhpc (Ny = 18, λ = 5)");
+    // Within a tolerance larger than any difference: exit 0, the differences still shown.
+    let stack = StackDir::new("x", "cut_tol");
+    let out = stack.dir.join("tol");
+    let (o, j) = under_test(&run, &retuned, &out, &stack, &["--tolerance", "1e9"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(j["commands"]["beyond_tolerance"], 0);
+    assert!(j["commands"]["max_abs_u_diff"].as_f64().unwrap() > 0.0);
+    // Bad input: exit 2, the flag, its value and its limit named; nothing started.
+    let stack = StackDir::new("x", "cut_bad");
+    let bad = stack.dir.join("bad");
+    for (extra, want) in [
+        (
+            vec!["--tolerance", "-1"],
+            "--tolerance -1: must be a number ≥ 0 (units of u)",
+        ),
+        (
+            vec!["--answer-timeout", "0"],
+            "--answer-timeout 0: must be a number of seconds in (0, 3600]",
+        ),
+        (
+            vec!["--speed", "-2"],
+            "--speed -2: must be a number in (0, 10000]",
+        ),
+    ] {
+        let (o, _) = under_test(&run, &sc, &bad, &stack, &extra);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want), "{extra:?}: {err}");
+    }
+    let unstable = stack.dir.join("neg.toml");
+    std::fs::write(&unstable, text.replace("lambda = 10.0", "lambda = -1.0")).unwrap();
+    let (o, _) = under_test(&run, &unstable, &bad, &stack, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("field `controller.lambda` = -1: must be a finite number >= 0"),
+        "{err}"
+    );
+    let (o, _) = under_test(&stack.dir.join("nope"), &sc, &bad, &stack, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("nope does not exist (a record is a run directory")
+    );
+    assert!(!bad.exists(), "nothing written for bad input");
+    // --out belongs to --controller-under-test.
+    let o = Command::new(bin("hil"))
+        .args(["replay", run.to_str().unwrap(), "--out"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--controller-under-test"));
 }
