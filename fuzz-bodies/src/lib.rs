@@ -16,6 +16,7 @@
 //! | `modbus_map` | [`hil_common::modbus_map::ModbusSpec::from_toml_str`], the actuator guard |
 //! | `trajectory` | [`hil_common::trajectory::read_csv`] and its round trip |
 //! | `samples_bin` | [`hil_monitor::RecordReader`] and its round trip |
+//! | `mcap` | [`hil_monitor::mcap_import::records`] and its round trip through `McapSink` |
 //! | `codec` | [`hil_plant::modbus::codec`]: decode of any registers, encode within limits |
 //! | `received` | the controller loop and the plant's watchdog fed any sensor, setpoint and command samples |
 //! | `design` | [`hil_controller::design::design`] and the analysis on any model and tuning |
@@ -61,6 +62,10 @@ pub const TARGETS: &[Target] = &[
     Target {
         name: "samples_bin",
         body: records::samples_bin,
+    },
+    Target {
+        name: "mcap",
+        body: records::mcap,
     },
     Target {
         name: "codec",

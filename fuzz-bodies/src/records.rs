@@ -1,5 +1,6 @@
-//! The run records a user can hand back to the tools: `trajectory.csv` (`hil identify`)
-//! and `samples.bin` (`hil replay`, the chaos soak's recovery times).
+//! The run records a user can hand back to the tools: `trajectory.csv` (`hil identify`),
+//! `samples.bin` (`hil replay`, the chaos soak's recovery times) and MCAP files (`hil
+//! replay FILE.mcap`).
 
 use hil_common::trajectory::{TrajectoryRow, read_csv, write_csv};
 use hil_monitor::{Record, RecordReader, RecordWriter};
@@ -40,6 +41,40 @@ pub fn samples_bin(data: &[u8]) {
         .unwrap_or_else(|e| panic!("the written records are refused: {e}"));
     assert_eq!(again.len(), records.len(), "records lost in the round trip");
     assert_eq!(write(&again), first, "the round trip changed a record");
+}
+
+/// An MCAP file: read every message up to the first error (never a panic); the records
+/// read, written as MCAP again and read back are the same messages (as JSON: a NaN is
+/// `null`) with the same receive times.
+pub fn mcap(data: &[u8]) {
+    use hil_monitor::mcap_export::{McapSink, message_of};
+    use hil_monitor::mcap_import::records;
+    let Ok(it) = records(data) else {
+        return;
+    };
+    let read: Vec<Record> = it.map_while(Result::ok).collect();
+    let mut buf = std::io::Cursor::new(Vec::new());
+    let mut sink = McapSink::new(&mut buf).expect("writing to memory");
+    for r in &read {
+        sink.write(r)
+            .unwrap_or_else(|e| panic!("a record read back cannot be written: {e}"));
+    }
+    sink.finish(std::path::Path::new("/nonexistent"), Default::default())
+        .expect("writing to memory");
+    let bytes = buf.into_inner();
+    let again: Vec<Record> = records(&bytes)
+        .expect("the writer writes the magic")
+        .collect::<Result<_, _>>()
+        .unwrap_or_else(|e| panic!("the written MCAP is refused: {e}"));
+    assert_eq!(again.len(), read.len(), "messages lost in the round trip");
+    for (a, b) in read.iter().zip(&again) {
+        assert_eq!(a.t_recv_ns, b.t_recv_ns, "receive time changed");
+        assert_eq!(
+            message_of(&a.sample).expect("JSON"),
+            message_of(&b.sample).expect("JSON"),
+            "the round trip changed a message"
+        );
+    }
 }
 
 fn write(records: &[Record]) -> Vec<u8> {

@@ -45,9 +45,18 @@ pub enum ImportError {
     /// The file does not start with the MCAP magic.
     #[error("not a readable MCAP file: it does not start with the MCAP magic bytes")]
     NotMcap,
-    /// The file breaks (the MCAP reader's words).
+    /// The file's start cannot be read (the MCAP reader's words).
     #[error("not a readable MCAP file: {0}")]
-    Mcap(#[from] mcap::McapError),
+    Mcap(mcap::McapError),
+    /// The file breaks after `index` whole messages: cut short, or corrupt (the MCAP
+    /// reader's words; it does not say at which byte).
+    #[error("the MCAP file breaks at message {index} (the {index} before it are whole): {why}")]
+    Broken {
+        /// Index of the message that could not be read (0 first).
+        index: u64,
+        /// What the MCAP reader said.
+        why: mcap::McapError,
+    },
     /// A message on a topic this layout does not have.
     #[error("message {index}: topic `{topic}` is not one of {TOPICS:?}")]
     Topic {
@@ -136,10 +145,10 @@ pub fn records(
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(ImportError::NotMcap);
     }
-    let stream = mcap::MessageStream::new(bytes)?;
+    let stream = mcap::MessageStream::new(bytes).map_err(ImportError::Mcap)?;
     Ok(stream.enumerate().map(|(i, m)| {
         let index = i as u64;
-        let m = m?;
+        let m = m.map_err(|why| ImportError::Broken { index, why })?;
         let topic = m.channel.topic.as_str();
         if !TOPICS.contains(&topic) {
             return Err(ImportError::Topic {
@@ -293,13 +302,18 @@ mod tests {
         };
         assert!(s.safe_u.is_nan(), "∞ comes back as NaN");
         assert!(matches!(records(b"not mcap"), Err(ImportError::NotMcap)));
-        // Cut short: the messages before the cut, then an error.
+        // Cut short (here in the attachments after the one chunk): the messages before the
+        // cut, then an error that counts them.
         let cut = &bytes[..bytes.len() / 2];
         let got: Vec<_> = records(cut).unwrap().collect();
+        let whole = got.len() - 1;
+        assert!(whole <= recs.len() && got[..whole].iter().all(Result::is_ok));
+        let e = got[whole].as_ref().unwrap_err().to_string();
         assert!(
-            got.iter().any(Result::is_err) || got.len() < recs.len(),
-            "{}",
-            got.len()
+            e.starts_with(&format!(
+                "the MCAP file breaks at message {whole} (the {whole} before it are whole): "
+            )),
+            "{e}"
         );
         let e = sample_of("/sensor", br#"{"k": null}"#).unwrap_err();
         assert!(e.contains("field `k` is null but not a float"), "{e}");

@@ -509,6 +509,14 @@ fn a_controller_is_regression_tested_open_loop_against_a_recorded_run() {
         err.contains("field `controller.lambda` = -1: must be a finite number >= 0"),
         "{err}"
     );
+    // A live MCAP cut in half: refused, the whole messages before the break counted.
+    let mcap = std::fs::read(run.join("samples.mcap")).unwrap();
+    let cut = stack.dir.join("cut.mcap");
+    std::fs::write(&cut, &mcap[..mcap.len() / 2]).unwrap();
+    let (o, _) = under_test(&cut, &sc, &bad, &stack, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("the MCAP file breaks at message "), "{err}");
     let (o, _) = under_test(&stack.dir.join("nope"), &sc, &bad, &stack, &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
