@@ -102,9 +102,10 @@ fn constants() -> BTreeMap<String, f64> {
 
 /// Constants of the `hil` binary's modules: (name, source file); the value is the literal
 /// of `pub const NAME: T = LITERAL;` there.
-const BIN_CONSTANTS: [(&str, &str); 4] = [
+const BIN_CONSTANTS: [(&str, &str); 5] = [
     ("MAX_SEEDS", "launch/src/cmd/paper.rs"),
-    ("MAX_SPEED", "launch/src/cmd/replay.rs"),
+    ("MAX_SPEED", "launch/src/cmd/replay/mod.rs"),
+    ("MAX_WAIT_S", "launch/src/cmd/replay/mod.rs"),
     ("MAX_EVERY_S", "launch/src/cmd/soak.rs"),
     ("MAX_TIMEOUT_S", "launch/src/cmd/setpoint.rs"),
 ];
