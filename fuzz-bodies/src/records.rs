@@ -6,7 +6,8 @@ use hil_common::trajectory::{TrajectoryRow, read_csv, write_csv};
 use hil_monitor::{Record, RecordReader, RecordWriter};
 
 /// `trajectory.csv`: parse; an accepted file written back and read again gives the same
-/// rows, bit for bit.
+/// rows, bit for bit, but for the sign and payload of a NaN: CSV spells every NaN `NaN`
+/// (`-NaN` is read as a NaN and written back as `NaN`), so a NaN must come back as a NaN.
 pub fn trajectory(data: &[u8]) {
     let Ok(text) = std::str::from_utf8(data) else {
         return;
@@ -20,10 +21,15 @@ pub fn trajectory(data: &[u8]) {
         .unwrap_or_else(|e| panic!("the written trajectory is refused: {e}"));
     let bits = |r: &[TrajectoryRow]| -> Vec<[u64; 5]> {
         r.iter()
-            .map(|r| [r.t, r.y_r, r.y, r.u, r.du].map(f64::to_bits))
+            .map(|r| [r.t, r.y_r, r.y, r.u, r.du].map(canonical_bits))
             .collect()
     };
     assert_eq!(bits(&rows), bits(&again), "the round trip changed rows");
+}
+
+/// The bits of `v`, with every NaN as the one NaN that `f64::NAN` is.
+fn canonical_bits(v: f64) -> u64 {
+    if v.is_nan() { f64::NAN } else { v }.to_bits()
 }
 
 /// `samples.bin`: read every record up to the first error (never a panic, never an

@@ -1,8 +1,11 @@
 //! The fuzz campaigns of `fuzz/` in the suite: every target for 60 s (`HIL_FUZZ_SECONDS`
 //! overrides it) with `cargo +nightly fuzz run <target> -- -max_total_time=60`, from the
-//! seeds and the corpus kept under `fuzz/corpus/` by earlier runs. Skipped, with a
-//! message, where the nightly toolchain or cargo-fuzz is missing (CI has neither); the
-//! kept crash inputs run on stable in `fuzz-bodies/tests/regressions.rs` everywhere.
+//! seeds and the corpus kept under `fuzz/corpus/` by earlier runs. Ignored by the suite
+//! (ten campaigns and a nightly build with sanitizers do not fit its 20 minutes, and a
+//! campaign that finds a new input is not a result a commit gives twice): run it with
+//! `-- --ignored`. Skipped, with a message, where the nightly toolchain or cargo-fuzz is
+//! missing. The kept crash inputs run on stable in `fuzz-bodies/tests/regressions.rs`
+//! everywhere.
 
 use std::process::{Command, Stdio};
 
@@ -53,6 +56,7 @@ fn missing_tool() -> Option<&'static str> {
 }
 
 #[test]
+#[ignore = "fuzz campaigns take 10+ minutes; run with `cargo test --release -p hil-tests --test fuzz -- --ignored`"]
 fn every_fuzz_target_runs_a_campaign_without_a_crash() {
     if let Some(why) = missing_tool() {
         eprintln!("skipped: the fuzz campaigns need nightly and cargo-fuzz: {why}");
