@@ -72,7 +72,7 @@ fn commands(block: &[String]) -> Vec<String> {
 }
 
 /// The first line of every sh block, in order: one test below each.
-const SH_BLOCKS: [&str; 15] = [
+const SH_BLOCKS: [&str; 16] = [
     "cargo build --release --bins && target/release/hil run scenarios/demo.toml --time-scale 100 --out runs/demo",
     "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor && cargo install --locked --path bridge",
     "hil paper --out runs/paper",
@@ -502,7 +502,7 @@ fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
     let _domains: Domains; // declared first: dropped after the block's processes
     let mut b = BlockRun::new("hosts");
     _domains = Domains(b.case.stack().to_string());
-    b.run_block(10);
+    b.run_block(11);
     let runs = b.case.dir.join("runs");
     let r = json(&runs.join("sim-pc/report.json"));
     assert_eq!(r["lost_samples"].as_u64(), Some(0), "{r:#}");
@@ -524,7 +524,7 @@ fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
 #[test]
 fn a_soak_runs_shortened() {
     let mut b = BlockRun::new("soak");
-    b.run_block(11);
+    b.run_block(12);
     let d = b.case.dir.join("runs/soak-2h");
     for f in ["soak.md", "soak.json", "soak.svg", "report.json"] {
         assert!(d.join(f).is_file(), "{f}");
@@ -534,14 +534,14 @@ fn a_soak_runs_shortened() {
 #[test]
 fn identification_offline_live_and_from_records_feeds_the_design() {
     let mut b = BlockRun::new("ident");
-    b.run_block(13);
+    b.run_block(14);
     assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
 }
 
 #[test]
 fn identification_through_a_launch_file_runs_on_the_device() {
     let mut b = BlockRun::new("identhw");
-    b.run_block(14);
+    b.run_block(15);
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
     // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
@@ -636,7 +636,7 @@ fn the_watchers_list_and_snapshot_a_running_stack() {
 #[test]
 fn a_chaos_soak_runs_shortened() {
     let mut b = BlockRun::new("chaos");
-    b.run_block(12);
+    b.run_block(13);
     let d = b.case.dir.join("runs/chaos");
     assert!(json(&d.join("soak.json"))["chaos"].is_object());
     // The Modbus line: the soak ran the device itself.
