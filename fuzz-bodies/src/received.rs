@@ -136,7 +136,9 @@ pub fn received(data: &[u8]) {
                 feed.batches.push(std::mem::take(&mut batch));
                 feed.setpoints.push(std::mem::take(&mut sps));
             }
-            _ => feed.offered.push((!b.u8().is_multiple_of(4)).then(|| b.number())),
+            _ => feed
+                .offered
+                .push((!b.u8().is_multiple_of(4)).then(|| b.number())),
         }
     }
     feed.batches.push(batch);
