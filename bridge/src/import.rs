@@ -8,6 +8,8 @@
 //! local service with its own sequence number and time stamps (`Sender::forward`), then
 //! notifies (`sensor_event`, `command_event`), exactly as the remote publisher did; the
 //! monitor's loss accounting and the controller's bumpless restart work as on one host.
+//! A sample that was already published here (sent again by a restarted bridge, see
+//! [`crate::repeats`]) is dropped and counted (`repeated`).
 //! A local service that already has its publisher (a second bridge importing commands for
 //! the same stack, a local plant next to an imported sensor) refuses the bridge at start,
 //! with the error of a second local publisher.
@@ -26,6 +28,7 @@ use crate::bridge_to_bridge::{Body, Envelope, Kind, decode};
 use crate::keys::Keys;
 use crate::ledger::Ledger;
 use crate::plan::Plan;
+use crate::repeats::{Repeats, identity};
 
 /// One sample that arrived.
 #[derive(Debug)]
@@ -138,6 +141,7 @@ pub fn publish_local(
             return;
         }
     };
+    let mut repeats: std::collections::HashMap<Kind, Repeats> = Default::default();
     loop {
         let inc = match rx.recv_timeout(Duration::from_millis(200)) {
             Ok(i) => i,
@@ -151,6 +155,14 @@ pub fn publish_local(
             Err(RecvTimeoutError::Disconnected) => return,
         };
         let kind = inc.env.body.kind();
+        if !repeats
+            .entry(kind)
+            .or_default()
+            .first_time(identity(&inc.env.body))
+        {
+            ledger.lock().expect("ledger").received(kind).repeated += 1;
+            continue;
+        }
         let sent = match inc.env.body {
             Body::Sensor(s) => local.sensor.as_mut().map(|p| p.forward(s)),
             Body::Command(c) => local.command.as_mut().map(|p| p.forward(c)),

@@ -46,6 +46,9 @@ pub struct Received {
     pub wrong_kind: u64,
     /// The local publish failed.
     pub publish_errors: u64,
+    /// Dropped: a sample already published here, sent again by a restarted bridge
+    /// ([`crate::repeats`]).
+    pub repeated: u64,
     /// Network hop, ns (see the module docs).
     pub network_hop: LatencyHistogram,
     /// The origin host's shared-memory hop, ns.
@@ -63,6 +66,7 @@ impl Default for Received {
             malformed: 0,
             wrong_kind: 0,
             publish_errors: 0,
+            repeated: 0,
             network_hop: LatencyHistogram::new(HIST_MAX_NS),
             origin_shm_hop: LatencyHistogram::new(HIST_MAX_NS),
             before_offset: 0,
@@ -216,6 +220,7 @@ impl Ledger {
                             malformed: r.malformed,
                             wrong_kind: r.wrong_kind,
                             publish_errors: r.publish_errors,
+                            repeated: r.repeated,
                             before_offset: r.before_offset,
                             network_hop_us: r.network_hop.summary(Unit::Us),
                             network_hop_below_zero: r.network_hop.below_zero(),
@@ -312,6 +317,8 @@ pub struct ReceivedReport {
     pub wrong_kind: u64,
     /// The local publish failed.
     pub publish_errors: u64,
+    /// Dropped: already published here, sent again by a restarted bridge.
+    pub repeated: u64,
     /// Arrived before the first clock exchange (not in the network hop).
     pub before_offset: u64,
     /// Network hop, µs.

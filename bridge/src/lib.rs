@@ -54,4 +54,5 @@ pub mod link;
 pub mod options;
 pub mod plan;
 pub mod presence;
+pub mod repeats;
 pub mod run;

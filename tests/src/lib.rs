@@ -140,6 +140,12 @@ pub fn ensure_python_package(module: &str, spec: &str) {
 /// A live (not zombie) process whose executable name ends with `name` and whose arguments
 /// hold `--stack STACK`: the process of that role in a test's stack.
 pub fn find_pid(name: &str, stack: &str) -> Option<i32> {
+    find_pid_with(name, &[("--stack", stack)])
+}
+
+/// A live (not zombie) process whose executable name ends with `name` and whose arguments
+/// hold every `(flag, value)` of `args` (e.g. the bridge of one host of a stack).
+pub fn find_pid_with(name: &str, args: &[(&str, &str)]) -> Option<i32> {
     for e in std::fs::read_dir("/proc").ok()?.flatten() {
         let Ok(pid) = e.file_name().to_string_lossy().parse::<i32>() else {
             continue;
@@ -156,12 +162,12 @@ pub fn find_pid(name: &str, stack: &str) -> Option<i32> {
                     .is_some_and(|r| r.trim_start().starts_with('Z'))
             })
             .unwrap_or(true);
-        if exe_ok
-            && !zombie
-            && parts
+        let has = |flag: &str, value: &str| {
+            parts
                 .windows(2)
-                .any(|w| w[0] == b"--stack" && w[1] == stack.as_bytes())
-        {
+                .any(|w| w[0] == flag.as_bytes() && w[1] == value.as_bytes())
+        };
+        if exe_ok && !zombie && args.iter().all(|(f, v)| has(f, v)) {
             return Some(pid);
         }
     }

@@ -6,9 +6,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+#[path = "support/reentry.rs"]
+mod reentry;
+
 use hil_common::services::StackNames;
 use hil_tests::device::free_port;
-use hil_tests::{StackDir, bin};
+use hil_tests::{StackDir, bin, find_pid_with};
 
 /// A two- or three-host rig of one test: the launch file, the run directories, and the
 /// cleanup of every host's domain.
@@ -207,6 +210,115 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
     );
     let md = std::fs::read_to_string(rig.out("simpc").join("report.md")).unwrap();
     assert!(md.contains("## Across hosts"), "{md}");
+}
+
+/// A two-host rig at ×100 (3000 ticks, 9 s) with the plant's watchdog at 3 periods and safe
+/// value 0.2, in which `victim` (the executable of the stack, with the arguments `args` that
+/// single it out) is killed with SIGKILL 2 s after it started. Returns the rig once both
+/// hosts' runs ended with exit 0.
+fn kill_mid_run(test: &str, victim: &str, args: &[(&str, &str)]) -> Rig {
+    let rig = Rig::with(
+        test,
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        3000,
+        30.0,
+        "[plant.watchdog]\nperiods = 3\nsafe_value = 0.2\n",
+        &mut |_| format!("tcp/127.0.0.1:{}", free_port()),
+    );
+    let target = rig.start("target", &["--time-scale", "100"]);
+    std::thread::sleep(Duration::from_millis(300));
+    let simpc = rig.start("simpc", &["--time-scale", "100"]);
+    let mut args = args.to_vec();
+    args.push(("--stack", rig.case.stack()));
+    let t0 = Instant::now();
+    let pid = loop {
+        if let Some(p) = find_pid_with(victim, &args) {
+            break p;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "no {victim} started:\n{}\n{}",
+            rig.output_of("target"),
+            rig.output_of("simpc")
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    // Two seconds after its start, the loop is running (the run lasts 9 s at ×100).
+    std::thread::sleep(Duration::from_secs(2));
+    let report = rig.out("simpc").join("report.json");
+    assert!(!report.exists(), "the run ended before the kill");
+    // SAFETY: kill(2) on the pid just found; at worst it has already exited.
+    unsafe { libc::kill(pid, libc::SIGKILL) };
+    rig.wait_all(
+        vec![("target".into(), target), ("simpc".into(), simpc)],
+        Duration::from_secs(120),
+    );
+    rig
+}
+
+#[test]
+fn a_remote_controller_killed_with_sigkill_is_restarted_by_its_host_and_re_enters_bumplessly() {
+    let rig = kill_mid_run("kill9", "hil-controller", &[]);
+    let out = rig.output_of("target");
+    assert!(out.contains("restarting it (1 of 3)"), "{out}");
+    let r = json(&rig.out("simpc").join("report.json"));
+    assert_eq!(
+        r["services"]["command"]["restarts"].as_u64(),
+        Some(1),
+        "the command publisher restarted once, seen across the bridge: {}",
+        r["services"]
+    );
+    let plant = &r["processes"]["plant"]["totals"];
+    assert!(u(&plant["watchdog_trips"]) >= 1, "watchdog: {plant}");
+    assert!(u(&plant["safe_periods"]) >= 1, "{plant}");
+    assert_eq!(u(&r["network"]["received"]["command"]["malformed"]), 0);
+    reentry::check(&rig.out("simpc"), &rig.case.dir.join("scenario.toml"), 0.2);
+}
+
+#[test]
+fn a_bridge_killed_with_sigkill_is_restarted_and_the_loop_recovers() {
+    // The plant's host's bridge: the plant loses its commands while it is gone.
+    let rig = kill_mid_run("bridge9", "hil-bridge", &[("--host", "simpc")]);
+    let out = rig.output_of("simpc");
+    assert!(
+        out.contains("the bridge (pid") && out.contains("restarting it (1 of 3)"),
+        "{out}"
+    );
+    assert!(out.contains("hil run: bridge restarted (pid"), "{out}");
+    let r = json(&rig.out("simpc").join("report.json"));
+    // Without commands the watchdog held the safe value; with them back the plant left it.
+    let plant = &r["processes"]["plant"]["totals"];
+    assert!(u(&plant["watchdog_trips"]) >= 1, "watchdog: {plant}");
+    assert!(u(&plant["safe_periods"]) >= 1, "{plant}");
+    // The restarted bridge wrote its report; the peer saw the outage and its end.
+    assert!(rig.out("simpc").join("bridge.json").is_file());
+    let b = json(&rig.out("target").join("bridge.json"));
+    let outages = b["peers"]["simpc"]["outages"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    assert!(!outages.is_empty(), "the peer's outage: {b:#}");
+    assert_eq!(u(&b["received"]["sensor"]["malformed"]), 0);
+    // The loop recovered: the last sample tracks y_r = 5, outside the safe state.
+    let recs = hil_monitor::record::read_file(&rig.out("simpc").join("samples.bin")).unwrap();
+    let last = recs
+        .iter()
+        .filter_map(|r| match r.sample {
+            hil_monitor::record::Sample::Sensor(s) => Some(s),
+            _ => None,
+        })
+        .next_back()
+        .expect("sensor samples");
+    assert_eq!(
+        last.flags & hil_common::samples::sensor_flags::SAFE_STATE,
+        0,
+        "still in the safe state at the end"
+    );
+    assert!((last.y - 5.0).abs() < 0.05, "y at the end = {}", last.y);
 }
 
 #[test]

@@ -1,9 +1,9 @@
 //! Faults survived: a killed or stopped controller, a killed monitor, a second controller,
 //! stale resources after kill -9, and a short soak.
 
-use hil_common::Scenario;
-use hil_controller::Controller;
-use hil_monitor::record::{Sample, read_file};
+#[path = "support/reentry.rs"]
+mod reentry;
+
 use hil_tests::{StackDir, bin, find_pid, workspace};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -142,63 +142,7 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
     assert!(plant["safe_periods"].as_u64().unwrap() >= 1, "{plant}");
 
     // The re-entry: the first command of the new controller answers tick k_re.
-    let recs = read_file(&case.out().join("samples.bin")).unwrap();
-    let mut sensors = std::collections::BTreeMap::new();
-    let mut cmds: Vec<hil_common::samples::ActuatorCommand> = Vec::new();
-    for rec in &recs {
-        match rec.sample {
-            Sample::Sensor(s) => {
-                sensors.insert(s.k, s);
-            }
-            Sample::Command(c) => cmds.push(c),
-            _ => {}
-        }
-    }
-    let safe: Vec<_> = sensors
-        .values()
-        .filter(|s| s.flags & hil_common::samples::sensor_flags::SAFE_STATE != 0)
-        .collect();
-    assert!(!safe.is_empty(), "samples flagged SAFE_STATE");
-    assert!(
-        safe.iter().all(|s| s.u_applied == 0.2),
-        "the safe value was applied"
-    );
-    let restart = cmds
-        .windows(2)
-        .position(|w| w[1].seq < w[0].seq)
-        .expect("a restarted publisher")
-        + 1;
-    let first = cmds[restart];
-    let k_re = first.k;
-    let sc = Scenario::from_file(&sc_path).unwrap();
-    let mut fresh = Controller::from_scenario(&sc).unwrap();
-    let n = fresh.memory_len() as u64;
-    let history: Vec<(f64, f64)> = (k_re + 1 - n..=k_re)
-        .map(|k| (sensors[&k].y, sensors[&k].u_applied))
-        .collect();
-    // Bound 1: the process did exactly the bumpless re-entry: its command equals that of a
-    // law resumed from the plant's history, to round-off.
-    fresh.resume(&history);
-    let want = fresh.step(k_re, sensors[&k_re].y);
-    assert!(
-        (first.u - want.u).abs() < 1e-9,
-        "u(k_re) = {} vs resumed law {}",
-        first.u,
-        want.u
-    );
-    // Bound 2: the jump at re-entry is no larger than the largest increment the same law
-    // makes in normal operation of the same scenario (offline): no kick of its own.
-    let applied = sensors[&k_re].u_applied;
-    let jump = (first.u - applied).abs();
-    let normal = hil_launch::offline_sim::simulate(&sc).unwrap();
-    let max_du = normal.rows.iter().map(|r| r.du.abs()).fold(0.0, f64::max);
-    assert!(
-        jump <= max_du,
-        "re-entry jump {jump} vs the law's largest increment {max_du}"
-    );
-    // And the loop recovers: the last samples track y_r = 5.
-    let last = sensors.values().next_back().unwrap();
-    assert!((last.y - 5.0).abs() < 0.01, "y at the end = {}", last.y);
+    reentry::check(&case.out(), &sc_path, 0.2);
 }
 
 #[test]

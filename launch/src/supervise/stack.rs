@@ -8,7 +8,10 @@
 //! default: 3 times with a doubling backoff; a monitor when its launch says so, started
 //! again with `--resume` so that it continues the run's `samples.bin`); a failed monitor
 //! that is not restarted leaves the loop running unobserved; any other failure stops the
-//! run: the others get SIGTERM. SIGINT or
+//! run: the others get SIGTERM. A host's bridge (a stack across hosts) that ends mid-run
+//! is started again ([`BRIDGE_MAX_RESTARTS`] times, [`BRIDGE_RESTART_BACKOFF_S`] doubling);
+//! the host's processes run on meanwhile (the plant's watchdog covers the missing
+//! commands). SIGINT or
 //! SIGTERM to `hil run` is forwarded to every child. Whatever is still running
 //! [`STOP_GRACE`] after a stop request is killed, and the summary says so.
 
@@ -33,6 +36,10 @@ pub const POLL: Duration = Duration::from_millis(5);
 pub const RUN_POLL: Duration = Duration::from_millis(50);
 /// After the plant finished: time the controller and monitor have to exit on their own.
 pub const FINISH_GRACE: Duration = Duration::from_secs(30);
+/// A host's bridge that ends mid-run is started again this many times (then the run fails).
+pub const BRIDGE_MAX_RESTARTS: u32 = 3;
+/// The wait before a bridge's first restart, s; it doubles with each restart.
+pub const BRIDGE_RESTART_BACKOFF_S: f64 = 0.25;
 /// After a stop request (signal, failure): time every process has to exit before SIGKILL.
 pub const STOP_GRACE: Duration = Duration::from_secs(3);
 
@@ -404,18 +411,46 @@ impl StackRun<'_> {
         let mut restarts = vec![0u32; n];
         let mut restart_at: Vec<Option<Instant>> = vec![None; n];
         let mut monitor_lost = false;
+        let mut bridge_restarts = 0u32;
+        let mut bridge_restart_at: Option<Instant> = None;
         loop {
             if self.shutdown.is_raised() {
                 return Ok(Ending::Interrupted(self.shutdown.signal()));
             }
-            if let Some(b) = bridge.as_deref_mut()
-                && b.poll()?.is_some()
-            {
-                return Ok(Ending::Failed(format!(
-                    "the bridge ended with {}; see {}",
-                    b.describe(),
-                    b.log.display()
-                )));
+            if let Some(b) = bridge.as_deref_mut() {
+                if bridge_restart_at.is_none() && b.poll()?.is_some() {
+                    if first_exit.is_some() || bridge_restarts >= BRIDGE_MAX_RESTARTS {
+                        return Ok(Ending::Failed(format!(
+                            "the bridge ended with {}{}; see {}",
+                            b.describe(),
+                            if bridge_restarts > 0 {
+                                format!(" after {bridge_restarts} restarts")
+                            } else {
+                                String::new()
+                            },
+                            b.log.display()
+                        )));
+                    }
+                    let wait = BRIDGE_RESTART_BACKOFF_S * f64::from(1u32 << bridge_restarts);
+                    eprintln!(
+                        "hil run: the bridge (pid {}) ended with {}; restarting it ({} of {BRIDGE_MAX_RESTARTS}) in {wait:.2} s",
+                        b.pid(),
+                        b.describe(),
+                        bridge_restarts + 1
+                    );
+                    bridge_restart_at = Some(Instant::now() + Duration::from_secs_f64(wait));
+                }
+                if bridge_restart_at.is_some_and(|t| Instant::now() >= t)
+                    && let Some(part) = &self.part
+                {
+                    *b = b.respawn(
+                        &self.hil_dir.join("hil-bridge"),
+                        &part.bridge_args(self.launch, &self.dir),
+                    )?;
+                    bridge_restarts += 1;
+                    bridge_restart_at = None;
+                    println!("hil run: bridge restarted (pid {})", b.pid());
+                }
             }
             // A process on another host that stays gone (its host's run ended or failed,
             // or the link is down) for FINISH_GRACE ends the run here too.
