@@ -213,10 +213,14 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
 }
 
 /// A two-host rig at ×100 (3000 ticks, 9 s) with the plant's watchdog at 3 periods and safe
-/// value 0.2, in which `victim` (the executable of the stack, with the arguments `args` that
-/// single it out) is killed with SIGKILL 2 s after it started. Returns the rig once both
-/// hosts' runs ended with exit 0.
-fn kill_mid_run(test: &str, victim: &str, args: &[(&str, &str)]) -> Rig {
+/// value 0.2, in which `victim` (the executable, with the arguments that `args` gives for the
+/// stack's name and single it out) is killed with SIGKILL 2 s after it started. Returns the
+/// rig once both hosts' runs ended with exit 0.
+fn kill_mid_run(
+    test: &str,
+    victim: &str,
+    args: &dyn Fn(&str) -> Vec<(&'static str, String)>,
+) -> Rig {
     let rig = Rig::with(
         test,
         [
@@ -232,8 +236,8 @@ fn kill_mid_run(test: &str, victim: &str, args: &[(&str, &str)]) -> Rig {
     let target = rig.start("target", &["--time-scale", "100"]);
     std::thread::sleep(Duration::from_millis(300));
     let simpc = rig.start("simpc", &["--time-scale", "100"]);
-    let mut args = args.to_vec();
-    args.push(("--stack", rig.case.stack()));
+    let args = args(rig.case.stack());
+    let args: Vec<(&str, &str)> = args.iter().map(|(f, v)| (*f, v.as_str())).collect();
     let t0 = Instant::now();
     let pid = loop {
         if let Some(p) = find_pid_with(victim, &args) {
@@ -262,7 +266,10 @@ fn kill_mid_run(test: &str, victim: &str, args: &[(&str, &str)]) -> Rig {
 
 #[test]
 fn a_remote_controller_killed_with_sigkill_is_restarted_by_its_host_and_re_enters_bumplessly() {
-    let rig = kill_mid_run("kill9", "hil-controller", &[]);
+    // The processes of a host part run in the domain `<stack>@<host>`.
+    let rig = kill_mid_run("kill9", "hil-controller", &|stack| {
+        vec![("--stack", format!("{stack}@target"))]
+    });
     let out = rig.output_of("target");
     assert!(out.contains("restarting it (1 of 3)"), "{out}");
     let r = json(&rig.out("simpc").join("report.json"));
@@ -282,7 +289,9 @@ fn a_remote_controller_killed_with_sigkill_is_restarted_by_its_host_and_re_enter
 #[test]
 fn a_bridge_killed_with_sigkill_is_restarted_and_the_loop_recovers() {
     // The plant's host's bridge: the plant loses its commands while it is gone.
-    let rig = kill_mid_run("bridge9", "hil-bridge", &[("--host", "simpc")]);
+    let rig = kill_mid_run("bridge9", "hil-bridge", &|stack| {
+        vec![("--stack", stack.to_string()), ("--host", "simpc".into())]
+    });
     let out = rig.output_of("simpc");
     assert!(
         out.contains("the bridge (pid") && out.contains("restarting it (1 of 3)"),
