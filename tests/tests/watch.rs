@@ -501,11 +501,15 @@ fn on_tmux(
 ) -> (String, Option<String>) {
     let status = dir.join("tmux.status");
     let _ = std::fs::remove_file(&status);
-    let session = format!(
-        "hil{}{}",
-        std::process::id(),
-        dir.file_name().unwrap().len()
-    );
+    // One session per test (its directory's name is unique), as the tests run in parallel:
+    // tmux refuses a second session of the same name. tmux does not take `.` or `:`.
+    let session: String = dir
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .chars()
+        .map(|c| if c == '.' || c == ':' { '_' } else { c })
+        .collect();
     let line = format!("{cmd}; echo $? > {}", status.display());
     let ok = Command::new(tmux)
         .args([
