@@ -198,6 +198,7 @@ pub fn inject(
     stop: &Arc<AtomicBool>,
 ) -> Vec<Fault> {
     let period = target.period;
+    let mut plant_seen = false;
     for f in &mut faults {
         let at = t0 + Duration::from_secs_f64(f.at_s);
         while Instant::now() < at {
@@ -206,6 +207,16 @@ pub fn inject(
                 break;
             }
             std::thread::sleep(Duration::from_millis(5));
+        }
+        // A fault can come late (a slow one before it, a loaded host): once the plant has
+        // ended, the run is over, and a monitor killed while it writes the report would
+        // cost the run its report rather than test its recovery.
+        if f.skipped.is_none() {
+            match (target.find)("hil-plant") {
+                Some(_) => plant_seen = true,
+                None if plant_seen => f.skipped = Some("the run ended first".into()),
+                None => {}
+            }
         }
         if f.skipped.is_some() {
             continue;
