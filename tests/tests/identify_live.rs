@@ -15,8 +15,11 @@ fn identification_on_the_live_stack_validates_and_feeds_the_design() {
                 .to_str()
                 .unwrap(),
             "--live",
+            // ×100 (3 ms): at ×300 (1 ms) a loaded 2-core host's stale commands once took
+            // the CSTR out of its range right after the step to 5, where the noisy law's u
+            // swings over ±3 (the offline run of the same scenario stays in range).
             "--time-scale",
-            "300",
+            "100",
             "--stack",
             case.stack(),
             "--out",

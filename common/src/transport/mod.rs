@@ -48,6 +48,7 @@ use crate::services::{Qos, ServiceId, StackNames};
 mod admin;
 mod domain;
 mod error;
+mod linger;
 mod ports;
 mod signals;
 mod waiting;
@@ -58,6 +59,7 @@ pub use admin::{
 };
 pub use domain::{DomainCleanup, remove_domain, remove_domain_if_idle};
 pub use error::{SourceError, TransportError};
+pub use linger::{MIN_PUBLISHER_LIFE, linger_left, linger_since};
 pub use ports::{EventListener, Receiver, Sender, Sequenced};
 pub use signals::ShutdownFlag;
 pub use waiting::{Armed, Waiter, Wake};

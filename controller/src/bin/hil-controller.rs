@@ -80,8 +80,11 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         MonotonicClock,
         Box::new(move || stop.is_raised()),
     );
+    let started = std::time::Instant::now();
     let outcome = lp.run();
     let c = lp.counters();
+    // A run that ended in its first ticks must not take its commands with it.
+    hil_common::transport::linger_since(started);
     // Release every port before the node (a clean drop leaves no dead node behind).
     drop(lp.into_parts());
     drop(ready);

@@ -28,11 +28,6 @@ use hil_plant::process::{
     Outcome, PlantLoop, PlantLoopConfig, ProcessBackend, Timing, TimingFlags, check_modbus_timing,
 };
 
-/// How long a plant that diverged keeps its publishers before it exits, so that a monitor
-/// that has not yet taken a sample (and so is not yet attached, see `run_with`) still gets
-/// them: many wake-ups of a loaded host (whose longest stall measured ~10 ms).
-const DIVERGED_LINGER: std::time::Duration = std::time::Duration::from_millis(250);
-
 /// Command-line arguments.
 #[derive(Debug, Parser)]
 #[command(
@@ -170,15 +165,11 @@ fn run_with<P: ProcessBackend>(
         Box::new(move || stop.is_raised()),
         cfg,
     );
+    let started = std::time::Instant::now();
     let outcome = lp.run();
     let summary = lp.summary();
-    if matches!(outcome, Ok(Outcome::Diverged(_))) && !shutdown.is_raised() {
-        // A run that diverges in its first ticks (lockstep: within a millisecond) can end
-        // before the monitor woke up once; iceoryx2 attaches a subscriber to a publisher
-        // lazily, on its next receive, and the samples queued before that attach are lost
-        // when the publisher goes first. Keep the publishers a moment longer.
-        std::thread::sleep(DIVERGED_LINGER);
-    }
+    // A run that ended in its first ticks must not take its samples with it.
+    hil_common::transport::linger_since(started);
     // Release every port before the node (a clean drop leaves no dead node behind).
     let (plant, source, sink) = lp.into_parts();
     drop(source);
