@@ -33,7 +33,11 @@
 //! Messages are decoded lazily, one chunk in memory at a time, in the file's order (the order
 //! they were written: the monitor's order of reception).
 
+use std::collections::HashMap;
+
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
+use mcap::records::Record as McapRecord;
+use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::de::DeserializeOwned;
 
 use crate::mcap_export::TOPICS;
@@ -136,6 +140,92 @@ pub fn sample_of(topic: &str, data: &[u8]) -> Result<Sample, String> {
     Ok(s)
 }
 
+/// The longest record inside an MCAP file this reader takes, bytes: far beyond any record
+/// of a run (a message is a few hundred bytes of JSON, a schema or the run's scenario a few
+/// KiB), far below what a corrupt length field can claim. The `mcap` crate's own
+/// `MessageStream` sets no limit and reserves whatever a record inside a chunk claims: a
+/// byte changed in a compressed chunk made it reserve 2.5 EB and abort the process (found
+/// by the `mcap` fuzz target, input kept in `fuzz/regressions/mcap/`).
+pub const MAX_MCAP_RECORD_LEN: usize = 16 << 20;
+
+/// The messages of an MCAP file's bytes, each with its channel's topic, read with the `mcap`
+/// crate's sans-I/O reader under [`MAX_MCAP_RECORD_LEN`] and with chunk CRCs checked.
+struct Messages<'a> {
+    buf: &'a [u8],
+    reader: LinearReader,
+    topics: HashMap<u16, String>,
+    /// After the end or an error: the reader repeats its error at the end of a cut file.
+    done: bool,
+}
+
+impl<'a> Messages<'a> {
+    fn new(buf: &'a [u8]) -> Self {
+        Self {
+            buf,
+            reader: LinearReader::new_with_options(
+                LinearReaderOptions::default()
+                    .with_validate_chunk_crcs(true)
+                    .with_record_length_limit(MAX_MCAP_RECORD_LEN),
+            ),
+            topics: HashMap::new(),
+            done: false,
+        }
+    }
+}
+
+/// One message: its topic, log time (ns) and payload.
+type Message = (String, u64, Vec<u8>);
+
+impl Iterator for Messages<'_> {
+    type Item = Result<Message, mcap::McapError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
+        let next = self.read();
+        if !matches!(next, Some(Ok(_))) {
+            self.done = true;
+        }
+        next
+    }
+}
+
+impl Messages<'_> {
+    fn read(&mut self) -> Option<Result<Message, mcap::McapError>> {
+        while let Some(event) = self.reader.next_event() {
+            match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let len = need.min(self.buf.len());
+                    self.reader.insert(len).copy_from_slice(&self.buf[..len]);
+                    self.reader.notify_read(len);
+                    self.buf = &self.buf[len..];
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => {
+                    match mcap::parse_record(opcode, data) {
+                        Ok(McapRecord::Channel(c)) => {
+                            self.topics.insert(c.id, c.topic);
+                        }
+                        Ok(McapRecord::Message { header, data }) => {
+                            let Some(topic) = self.topics.get(&header.channel_id) else {
+                                return Some(Err(mcap::McapError::UnknownChannel(
+                                    header.sequence,
+                                    header.channel_id,
+                                )));
+                            };
+                            return Some(Ok((topic.clone(), header.log_time, data.into_owned())));
+                        }
+                        Ok(_) => {}
+                        Err(e) => return Some(Err(e)),
+                    }
+                }
+                Err(e) => return Some(Err(e)),
+            }
+        }
+        None
+    }
+}
+
 /// The records of an MCAP file's bytes, in file order; the magic is checked here, each
 /// message when the iterator reaches it (a file cut short yields the messages before the
 /// cut, then the error).
@@ -145,24 +235,19 @@ pub fn records(
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(ImportError::NotMcap);
     }
-    let stream = mcap::MessageStream::new(bytes).map_err(ImportError::Mcap)?;
-    Ok(stream.enumerate().map(|(i, m)| {
+    Ok(Messages::new(bytes).enumerate().map(|(i, m)| {
         let index = i as u64;
-        let m = m.map_err(|why| ImportError::Broken { index, why })?;
-        let topic = m.channel.topic.as_str();
-        if !TOPICS.contains(&topic) {
-            return Err(ImportError::Topic {
-                index,
-                topic: topic.to_string(),
-            });
+        let (topic, log_time, data) = m.map_err(|why| ImportError::Broken { index, why })?;
+        if !TOPICS.contains(&topic.as_str()) {
+            return Err(ImportError::Topic { index, topic });
         }
-        let sample = sample_of(topic, &m.data).map_err(|why| ImportError::Message {
+        let sample = sample_of(&topic, &data).map_err(|why| ImportError::Message {
             index,
-            topic: topic.to_string(),
+            topic: topic.clone(),
             why,
         })?;
         Ok(Record {
-            t_recv_ns: m.log_time,
+            t_recv_ns: log_time,
             sample,
         })
     }))
