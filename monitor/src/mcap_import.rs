@@ -36,7 +36,6 @@
 use std::collections::HashMap;
 
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
-use mcap::records::Record as McapRecord;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::de::DeserializeOwned;
 
@@ -201,29 +200,86 @@ impl Messages<'_> {
                     self.reader.notify_read(len);
                     self.buf = &self.buf[len..];
                 }
-                Ok(LinearReadEvent::Record { data, opcode }) => {
-                    match mcap::parse_record(opcode, data) {
-                        Ok(McapRecord::Channel(c)) => {
-                            self.topics.insert(c.id, c.topic);
+                Ok(LinearReadEvent::Record { data, opcode }) => match opcode {
+                    mcap::records::op::CHANNEL => match channel(data) {
+                        Ok((id, topic)) => {
+                            self.topics.insert(id, topic);
                         }
-                        Ok(McapRecord::Message { header, data }) => {
-                            let Some(topic) = self.topics.get(&header.channel_id) else {
-                                return Some(Err(mcap::McapError::UnknownChannel(
-                                    header.sequence,
-                                    header.channel_id,
-                                )));
-                            };
-                            return Some(Ok((topic.clone(), header.log_time, data.into_owned())));
-                        }
-                        Ok(_) => {}
                         Err(e) => return Some(Err(e)),
+                    },
+                    mcap::records::op::MESSAGE => {
+                        let Some((channel_id, sequence, log_time, payload)) = message(data) else {
+                            return Some(Err(invalid(format!(
+                                "a message record of {} bytes (a message has 22 at least)",
+                                data.len()
+                            ))));
+                        };
+                        let Some(topic) = self.topics.get(&channel_id) else {
+                            return Some(Err(mcap::McapError::UnknownChannel(
+                                sequence, channel_id,
+                            )));
+                        };
+                        return Some(Ok((topic.clone(), log_time, payload.to_vec())));
                     }
-                }
+                    // Header, schemas, statistics, indexes, metadata, attachments: not needed,
+                    // so not parsed (the crate's parser reserves whatever a string's length
+                    // prefix claims: 4 GiB for a header record of 6 KiB, found by the fuzz
+                    // target).
+                    _ => {}
+                },
                 Err(e) => return Some(Err(e)),
             }
         }
         None
     }
+}
+
+fn invalid(why: String) -> mcap::McapError {
+    mcap::McapError::Io(std::io::Error::new(std::io::ErrorKind::InvalidData, why))
+}
+
+/// A channel record's id and topic (MCAP spec: id u16, schema id u16, topic as a u32 length
+/// and UTF-8 bytes, then fields not needed here), each length checked against the record.
+fn channel(body: &[u8]) -> Result<(u16, String), mcap::McapError> {
+    let short = || {
+        invalid(format!(
+            "a channel record of {} bytes is too short",
+            body.len()
+        ))
+    };
+    let id = u16::from_le_bytes(
+        body.get(0..2)
+            .ok_or_else(short)?
+            .try_into()
+            .expect("2 bytes"),
+    );
+    let len = u32::from_le_bytes(
+        body.get(4..8)
+            .ok_or_else(short)?
+            .try_into()
+            .expect("4 bytes"),
+    );
+    let topic = usize::try_from(len)
+        .ok()
+        .and_then(|n| body.get(8..8usize.checked_add(n)?))
+        .ok_or_else(|| {
+            invalid(format!(
+                "a channel topic of {len} bytes in a record of {} bytes",
+                body.len()
+            ))
+        })?;
+    let topic = std::str::from_utf8(topic)
+        .map_err(|e| invalid(format!("a channel topic that is not UTF-8: {e}")))?;
+    Ok((id, topic.to_string()))
+}
+
+/// A message record's channel id, sequence, log time (ns) and payload (MCAP spec: u16, u32,
+/// u64 log time, u64 publish time, then the payload to the end of the record).
+fn message(body: &[u8]) -> Option<(u16, u32, u64, &[u8])> {
+    let channel_id = u16::from_le_bytes(body.get(0..2)?.try_into().ok()?);
+    let sequence = u32::from_le_bytes(body.get(2..6)?.try_into().ok()?);
+    let log_time = u64::from_le_bytes(body.get(6..14)?.try_into().ok()?);
+    Some((channel_id, sequence, log_time, body.get(22..)?))
 }
 
 /// The records of an MCAP file's bytes, in file order; the magic is checked here, each
