@@ -79,6 +79,10 @@ fn constants() -> BTreeMap<String, f64> {
             f64::from(hil_monitor::record::MAX_RECORD_LEN),
         ),
         (
+            "hil_monitor::mcap_import::MAX_MCAP_RECORD_LEN",
+            hil_monitor::mcap_import::MAX_MCAP_RECORD_LEN as f64,
+        ),
+        (
             "hil_common::seq::MAX_LOST_RANGES",
             seq::MAX_LOST_RANGES as f64,
         ),
