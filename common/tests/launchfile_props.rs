@@ -4,6 +4,9 @@
 //! or a `ConfigError` naming the file; an accepted one is written back (`to_toml`) and read
 //! again unchanged.
 
+#[path = "support/template.rs"]
+mod template;
+
 use std::path::Path;
 
 use hil_common::launchfile::{LaunchFile, MAX_LAUNCH_WAIT_S};
@@ -100,20 +103,11 @@ fn value() -> impl Strategy<Value = String> {
 }
 
 fn slots() -> usize {
-    TEMPLATE.matches('@').count()
+    template::slots(TEMPLATE)
 }
 
 fn fill(values: &[String]) -> String {
-    let mut out = String::new();
-    let mut it = values.iter();
-    for ch in TEMPLATE.chars() {
-        if ch == '@' {
-            out.push_str(it.next().expect("one value per slot"));
-        } else {
-            out.push(ch);
-        }
-    }
-    out
+    template::fill(TEMPLATE, values)
 }
 
 /// The parser's answer: an error naming the file, or a launch file that survives its own
@@ -185,21 +179,10 @@ proptest! {
 
     #[test]
     fn a_mutated_valid_launch_file_never_panics(
-        edits in prop::collection::vec((any::<prop::sample::Index>(), 0u8..3, any::<char>()), 1..8),
+        edits in template::edits(8),
     ) {
         let values: Vec<String> = VALID.iter().map(|s| s.to_string()).collect();
-        let mut chars: Vec<char> = fill(&values).chars().collect();
-        for (at, op, c) in edits {
-            let k = at.index(chars.len() + 1);
-            match op {
-                0 if k < chars.len() => {
-                    chars.remove(k);
-                }
-                1 if k < chars.len() => chars[k] = c,
-                _ => chars.insert(k, c),
-            }
-        }
-        parse(&chars.into_iter().collect::<String>());
+        parse(&template::edited(&fill(&values), &edits));
     }
 }
 

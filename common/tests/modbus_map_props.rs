@@ -2,6 +2,9 @@
 //! arbitrary text or on a valid map with any number, type, word order or table in any
 //! field; what it accepts satisfies the rules its validation states.
 
+#[path = "support/template.rs"]
+mod template;
+
 use hil_common::modbus_map::{MAX_LINK_MS, ModbusSpec, RegisterKind};
 use proptest::prelude::*;
 
@@ -233,20 +236,9 @@ proptest! {
 
     #[test]
     fn a_mutated_valid_map_never_panics(
-        edits in prop::collection::vec((any::<prop::sample::Index>(), 0u8..3, any::<char>()), 1..8),
+        edits in template::edits(8),
     ) {
-        let mut chars: Vec<char> = valid().text().chars().collect();
-        for (at, op, c) in edits {
-            let k = at.index(chars.len() + 1);
-            match op {
-                0 if k < chars.len() => {
-                    chars.remove(k);
-                }
-                1 if k < chars.len() => chars[k] = c,
-                _ => chars.insert(k, c),
-            }
-        }
-        check(&chars.into_iter().collect::<String>());
+        check(&template::edited(&valid().text(), &edits));
     }
 }
 

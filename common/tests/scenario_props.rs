@@ -2,6 +2,11 @@
 //! the text (arbitrary, or a valid scenario mutated, or a valid scenario with any number in
 //! any numeric field), it returns a scenario or a `ConfigError` naming the origin.
 
+#[path = "support/template.rs"]
+mod template;
+
+use template::{fill, slots};
+
 use hil_common::Scenario;
 use proptest::prelude::*;
 
@@ -189,23 +194,6 @@ fn valid_numbers() -> Vec<Vec<String>> {
         .collect()
 }
 
-fn fill(template: &str, numbers: &[String]) -> String {
-    let mut out = String::with_capacity(template.len() + 16 * numbers.len());
-    let mut it = numbers.iter();
-    for ch in template.chars() {
-        if ch == '@' {
-            out.push_str(it.next().expect("one number per slot"));
-        } else {
-            out.push(ch);
-        }
-    }
-    out
-}
-
-fn slots(t: &str) -> usize {
-    t.matches('@').count()
-}
-
 /// The parser's answer: Ok, or an error that names the origin.
 fn parse(text: &str) {
     if let Err(e) = Scenario::from_toml_str(text, "prop.toml") {
@@ -264,23 +252,12 @@ proptest! {
     #[test]
     fn a_mutated_valid_scenario_never_panics(
         i in 0..TEMPLATES.len(),
-        edits in prop::collection::vec((any::<prop::sample::Index>(), 0u8..3, any::<char>()), 1..8),
+        edits in template::edits(8),
     ) {
         // Start from the template with ordinary numbers, then delete, replace or insert
         // characters anywhere.
         let ones = vec!["1".to_string(); slots(TEMPLATES[i])];
-        let mut chars: Vec<char> = fill(TEMPLATES[i], &ones).chars().collect();
-        for (at, op, c) in edits {
-            let k = at.index(chars.len() + 1);
-            match op {
-                0 if k < chars.len() => {
-                    chars.remove(k);
-                }
-                1 if k < chars.len() => chars[k] = c,
-                _ => chars.insert(k, c),
-            }
-        }
-        parse(&chars.into_iter().collect::<String>());
+        parse(&template::edited(&fill(TEMPLATES[i], &ones), &edits));
     }
 }
 

@@ -4,6 +4,11 @@
 //! any field, or mutated), the answer is a model or an error naming the file or the field;
 //! an accepted model has finite coefficients and orders and delay within the limits.
 
+#[path = "../../common/tests/support/template.rs"]
+mod template;
+
+use template::{fill, slots};
+
 use hil_common::scenario::ModelSpec;
 use hil_controller::Carma;
 use hil_controller::limits::{MAX_DELAY, MAX_MODEL_ORDER};
@@ -38,23 +43,6 @@ fn value() -> impl Strategy<Value = String> {
         ])
         .prop_map(String::from),
     ]
-}
-
-fn slots(t: &str) -> usize {
-    t.matches('@').count()
-}
-
-fn fill(t: &str, values: &[String]) -> String {
-    let mut out = String::new();
-    let mut it = values.iter();
-    for ch in t.chars() {
-        if ch == '@' {
-            out.push_str(it.next().expect("one value per slot"));
-        } else {
-            out.push(ch);
-        }
-    }
-    out
 }
 
 fn parse(text: &str) {
@@ -120,21 +108,10 @@ proptest! {
     #[test]
     fn a_mutated_valid_model_never_panics(
         i in 0..TEMPLATES.len(),
-        edits in prop::collection::vec((any::<prop::sample::Index>(), 0u8..3, any::<char>()), 1..6),
+        edits in template::edits(6),
     ) {
         let values: Vec<String> = VALID[i].iter().map(|s| s.to_string()).collect();
-        let mut chars: Vec<char> = fill(TEMPLATES[i], &values).chars().collect();
-        for (at, op, c) in edits {
-            let k = at.index(chars.len() + 1);
-            match op {
-                0 if k < chars.len() => {
-                    chars.remove(k);
-                }
-                1 if k < chars.len() => chars[k] = c,
-                _ => chars.insert(k, c),
-            }
-        }
-        parse(&chars.into_iter().collect::<String>());
+        parse(&template::edited(&fill(TEMPLATES[i], &values), &edits));
     }
 
     #[test]
