@@ -302,7 +302,7 @@ pub fn export_run(run_dir: &Path, out: &Path, salvage: bool) -> Result<ExportSum
         let rec: Record = match rec {
             Ok(r) => r,
             Err(e) if salvage => {
-                summary.broken_at = offset_of(&e);
+                summary.broken_at = e.offset();
                 summary.broken_why = Some(e.to_string());
                 break;
             }
@@ -321,15 +321,6 @@ pub fn export_run(run_dir: &Path, out: &Path, salvage: bool) -> Result<ExportSum
     }
     summary.attachments = sink.finish(run_dir, extra).map_err(wr)?;
     Ok(summary)
-}
-
-fn offset_of(e: &RecordError) -> Option<u64> {
-    match e {
-        RecordError::Decode { offset, .. }
-        | RecordError::Corrupt { offset, .. }
-        | RecordError::Truncated { offset } => Some(*offset),
-        _ => None,
-    }
 }
 
 #[cfg(test)]

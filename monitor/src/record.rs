@@ -78,6 +78,19 @@ pub enum RecordError {
     },
 }
 
+impl RecordError {
+    /// Where the file breaks: the offset of the record that could not be read, bytes
+    /// (`None` for an error that is not about one record).
+    pub fn offset(&self) -> Option<u64> {
+        match self {
+            RecordError::Decode { offset, .. }
+            | RecordError::Corrupt { offset, .. }
+            | RecordError::Truncated { offset } => Some(*offset),
+            _ => None,
+        }
+    }
+}
+
 fn config() -> bincode::config::Configuration {
     bincode::config::standard()
 }

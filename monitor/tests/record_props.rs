@@ -66,15 +66,6 @@ fn boundaries(records: &[Record]) -> Vec<usize> {
     at
 }
 
-fn offset_of(e: &RecordError) -> Option<u64> {
-    match e {
-        RecordError::Decode { offset, .. }
-        | RecordError::Corrupt { offset, .. }
-        | RecordError::Truncated { offset } => Some(*offset),
-        _ => None,
-    }
-}
-
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(256))]
 
@@ -126,7 +117,7 @@ proptest! {
         prop_assert!(back.len() >= before);
         prop_assert_eq!(write(&back[..before]), write(&records[..before]));
         if let Some(e) = err {
-            let off = offset_of(&e).expect("a record error has its offset");
+            let off = e.offset().expect("a record error has its offset");
             prop_assert!((off as usize) < bytes.len() && off as usize >= MAGIC.len(), "{}", e);
         }
     }
@@ -137,7 +128,7 @@ proptest! {
         bytes.extend_from_slice(&body);
         let (back, err) = read(&bytes);
         if let Some(e) = err {
-            let off = offset_of(&e).expect("a record error has its offset");
+            let off = e.offset().expect("a record error has its offset");
             prop_assert!((off as usize) < bytes.len());
         }
         // What was read writes back to the bytes it came from.
