@@ -274,14 +274,7 @@ fn kill_mid_run(
 /// loaded host (y wobbled by up to ±0.5 around 5 at ×100 with two rigs on 2 cores), so
 /// this is no settling time.
 fn recovered(dir: &Path) {
-    let recs = hil_monitor::record::read_file(&dir.join("samples.bin")).unwrap();
-    let sensors: Vec<_> = recs
-        .iter()
-        .filter_map(|r| match r.sample {
-            hil_monitor::record::Sample::Sensor(s) => Some(s),
-            _ => None,
-        })
-        .collect();
+    let sensors = reentry::sensors(dir);
     let safe = |s: &hil_common::samples::SensorSample| {
         s.flags & hil_common::samples::sensor_flags::SAFE_STATE != 0
     };

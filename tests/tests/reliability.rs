@@ -144,15 +144,8 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
     // The re-entry: the first command of the new controller answers tick k_re.
     reentry::check(&case.out(), &sc_path, 0.2);
     // And the loop recovers: the last samples track y_r = 5.
-    let recs = hil_monitor::record::read_file(&case.out().join("samples.bin")).unwrap();
-    let last = recs
-        .iter()
-        .filter_map(|r| match r.sample {
-            hil_monitor::record::Sample::Sensor(s) => Some(s),
-            _ => None,
-        })
-        .next_back()
-        .expect("sensor samples");
+    let sensors = reentry::sensors(&case.out());
+    let last = sensors.last().expect("sensor samples");
     assert!((last.y - 5.0).abs() < 0.01, "y at the end = {}", last.y);
 }
 

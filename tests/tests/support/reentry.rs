@@ -9,6 +9,18 @@ use hil_common::samples::{ActuatorCommand, SensorSample, sensor_flags};
 use hil_controller::Controller;
 use hil_monitor::record::{Sample, read_file};
 
+/// The sensor samples of the run recorded in `run_dir`, in the order received.
+pub fn sensors(run_dir: &Path) -> Vec<SensorSample> {
+    read_file(&run_dir.join("samples.bin"))
+        .unwrap()
+        .iter()
+        .filter_map(|r| match r.sample {
+            Sample::Sensor(s) => Some(s),
+            _ => None,
+        })
+        .collect()
+}
+
 /// Check the run recorded in `run_dir` (scenario `scenario`, plant watchdog safe value
 /// `safe_value`): samples were flagged SAFE_STATE with the safe value applied during the
 /// outage; the first command of the restarted publisher equals that of a law resumed from
