@@ -49,7 +49,9 @@ pub struct Args {
     /// Seconds to wait for the peer bridges before giving up.
     #[arg(long, default_value_t = DEFAULT_PEER_TIMEOUT_S)]
     pub peer_timeout_s: f64,
-    /// Queue per direction, samples; beyond it a sample is dropped and counted.
+    /// The bridge's subscriber queue on the sensor and command services it sends, samples
+    /// (4096..=65536); while the link is slower than the loop, the oldest sample is dropped
+    /// and counted.
     #[arg(long, default_value_t = DEFAULT_QUEUE)]
     pub queue: usize,
 }

@@ -3,23 +3,32 @@
 //! One thread ([`take_local`]) owns an iceoryx2 node and sleeps on the `sensor_event` and
 //! `command_event` listeners of the services it sends (a WaitSet, woken by the publisher's
 //! notification: no polling period on the loop's path); setpoints and stats, which have no
-//! event, are drained on every wake-up and at least every [`SLOW_POLL`]. Each sample goes,
-//! in an [`Envelope`] stamped with the time it was taken, into a bounded queue; a full
-//! queue (the link slower than the loop) drops the sample and counts it. A second thread
-//! ([`put_remote`]) empties the queue into Zenoh publishers (congestion control `Block`,
-//! priority `RealTime`, express), so that a slow link blocks only that thread.
+//! event, are drained on every wake-up and at least every [`SLOW_POLL`]. The same thread
+//! puts each sample on Zenoh at once, in an [`Envelope`] stamped with the time it was
+//! taken (congestion control `Block`, priority `RealTime`, express): no second thread and
+//! no wake-up of ours between the loop and the network.
+//!
+//! **The bounded queue** is the bridge's own subscriber queue on each local service
+//! (`--queue` samples for sensor and command, iceoryx2's safe overflow: a full queue drops
+//! its oldest sample). The loop's processes never wait for the bridge: a link slower than
+//! the loop blocks only this thread, in Zenoh's put, while the queue fills. Samples the
+//! queue dropped meanwhile show as gaps in their publisher's sequence numbers when the
+//! thread takes the next one, and are counted (`sent.<kind>.dropped_queue_full`; per
+//! publisher for stats; setpoints, a few per run from several short-lived publishers, are
+//! not gap-counted).
 
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use hil_common::clock::now_ns;
 use hil_common::launchfile::Role;
 use hil_common::samples::stats_source;
+use hil_common::seq::{SeqEvent, SeqTracker};
 use hil_common::services::StackNames;
 use hil_common::transport::{Transport, TransportError, Wake};
+use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
 
@@ -32,17 +41,6 @@ use crate::plan::Plan;
 /// and a stop request is seen this late at most.
 pub const SLOW_POLL: Duration = Duration::from_millis(20);
 
-/// One sample on its way out: its key and its bytes.
-#[derive(Debug)]
-pub struct Outgoing {
-    /// The Zenoh key expression.
-    pub key: String,
-    /// Its kind (for the counts).
-    pub kind: Kind,
-    /// The encoded envelope.
-    pub bytes: Vec<u8>,
-}
-
 fn source_role(source: u32) -> Option<Role> {
     match source {
         stats_source::PLANT => Some(Role::Plant),
@@ -51,13 +49,69 @@ fn source_role(source: u32) -> Option<Role> {
     }
 }
 
-/// Take the samples of `plan.send` from local shared memory and queue them on `out` until
-/// `stop` is set; then drain once more and return (dropping `out` ends [`put_remote`]).
+/// Samples the local queue dropped before this one, seen from its sequence number.
+fn dropped_before(tracker: &mut SeqTracker, seq: u64) -> u64 {
+    match tracker.observe(seq) {
+        SeqEvent::Gap { lost } => lost,
+        SeqEvent::First { .. } | SeqEvent::Next | SeqEvent::Restart { .. } => 0,
+    }
+}
+
+/// The Zenoh side of the export: one publisher per key, declared at its first sample.
+struct Remote<'a> {
+    session: &'a Session,
+    host: &'a str,
+    ledger: &'a Mutex<Ledger>,
+    publishers: HashMap<String, Publisher<'static>>,
+}
+
+impl Remote<'_> {
+    /// Put one sample now; `dropped` samples of its kind were lost before it in the queue.
+    fn put(&mut self, kind: Kind, key: String, body: Body, dropped: u64) {
+        let bytes = encode(&Envelope::new(self.host, now_ns(), body));
+        if !self.publishers.contains_key(&key) {
+            match self
+                .session
+                .declare_publisher(key.clone())
+                .congestion_control(CongestionControl::Block)
+                .priority(Priority::RealTime)
+                .express(true)
+                .wait()
+            {
+                Ok(p) => {
+                    self.publishers.insert(key.clone(), p);
+                }
+                Err(e) => {
+                    eprintln!("hil-bridge: cannot publish on {key}: {e}");
+                    let mut l = self.ledger.lock().expect("ledger");
+                    let c = l.sent(kind);
+                    c.put_errors += 1;
+                    c.dropped_queue_full += dropped;
+                    return;
+                }
+            }
+        }
+        let ok = self.publishers[&key].put(bytes).wait().is_ok();
+        let mut l = self.ledger.lock().expect("ledger");
+        let c = l.sent(kind);
+        c.dropped_queue_full += dropped;
+        if ok {
+            c.forwarded += 1;
+        } else {
+            c.put_errors += 1;
+        }
+    }
+}
+
+/// Take the samples of `plan.send` from local shared memory and put them on Zenoh until
+/// `stop` is set; then drain once more and return. `queue`: the subscriber queue of the
+/// sensor and command services, samples (the services must admit it).
 pub fn take_local(
     names: &StackNames,
     host: &str,
     plan: &Plan,
-    out: SyncSender<Outgoing>,
+    queue: usize,
+    session: &Session,
     ledger: Arc<Mutex<Ledger>>,
     stop: Arc<AtomicBool>,
 ) -> Result<(), TransportError> {
@@ -65,11 +119,11 @@ pub fn take_local(
     let t = Transport::open(names, "bridge-out")?;
     let sensor = plan
         .sends(Kind::Sensor)
-        .then(|| t.sensor_receiver())
+        .then(|| t.sensor_receiver_queued(queue))
         .transpose()?;
     let command = plan
         .sends(Kind::Command)
-        .then(|| t.command_receiver())
+        .then(|| t.command_receiver_queued(queue))
         .transpose()?;
     let setpoint = plan
         .sends(Kind::Setpoint)
@@ -86,15 +140,14 @@ pub fn take_local(
         .chain(command.iter().filter_map(|r| r.listener()))
         .collect();
     let armed = waiter.arm(&listeners)?;
-    let queue = |kind: Kind, key: String, body: Body| {
-        let bytes = encode(&Envelope::new(host, now_ns(), body));
-        match out.try_send(Outgoing { key, kind, bytes }) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                ledger.lock().expect("ledger").sent(kind).dropped_queue_full += 1;
-            }
-        }
+    let mut remote = Remote {
+        session,
+        host,
+        ledger: &ledger,
+        publishers: HashMap::new(),
     };
+    let (mut s_seq, mut c_seq) = (SeqTracker::new(), SeqTracker::new());
+    let mut stats_seq: HashMap<Role, SeqTracker> = HashMap::new();
     let (mut s_buf, mut c_buf, mut p_buf, mut st_buf) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     loop {
@@ -103,10 +156,12 @@ pub fn take_local(
             s_buf.clear();
             r.drain_into(&mut s_buf)?;
             for s in &s_buf {
-                queue(
+                let dropped = dropped_before(&mut s_seq, s.seq);
+                remote.put(
                     Kind::Sensor,
                     keys.samples(Kind::Sensor, None),
                     Body::Sensor(*s),
+                    dropped,
                 );
             }
         }
@@ -114,10 +169,12 @@ pub fn take_local(
             c_buf.clear();
             r.drain_into(&mut c_buf)?;
             for c in &c_buf {
-                queue(
+                let dropped = dropped_before(&mut c_seq, c.seq);
+                remote.put(
                     Kind::Command,
                     keys.samples(Kind::Command, None),
                     Body::Command(*c),
+                    dropped,
                 );
             }
         }
@@ -125,10 +182,11 @@ pub fn take_local(
             p_buf.clear();
             r.drain_into(&mut p_buf)?;
             for p in &p_buf {
-                queue(
+                remote.put(
                     Kind::Setpoint,
                     keys.samples(Kind::Setpoint, None),
                     Body::Setpoint(*p),
+                    0,
                 );
             }
         }
@@ -139,10 +197,12 @@ pub fn take_local(
             for s in &st_buf {
                 if let Some(role) = source_role(s.source).filter(|r| plan.stats_sources.contains(r))
                 {
-                    queue(
+                    let dropped = dropped_before(stats_seq.entry(role).or_default(), s.seq);
+                    remote.put(
                         Kind::Stats,
                         keys.samples(Kind::Stats, Some(role)),
                         Body::Stats(*s),
+                        dropped,
                     );
                 }
             }
@@ -156,34 +216,20 @@ pub fn take_local(
     }
 }
 
-/// Put every queued sample on Zenoh until the queue's sender is dropped.
-pub fn put_remote(session: &Session, queue: Receiver<Outgoing>, ledger: Arc<Mutex<Ledger>>) {
-    let mut publishers = HashMap::new();
-    while let Ok(o) = queue.recv() {
-        if !publishers.contains_key(&o.key) {
-            match session
-                .declare_publisher(o.key.clone())
-                .congestion_control(CongestionControl::Block)
-                .priority(Priority::RealTime)
-                .express(true)
-                .wait()
-            {
-                Ok(p) => {
-                    publishers.insert(o.key.clone(), p);
-                }
-                Err(e) => {
-                    eprintln!("hil-bridge: cannot publish on {}: {e}", o.key);
-                    ledger.lock().expect("ledger").sent(o.kind).put_errors += 1;
-                    continue;
-                }
-            }
-        }
-        let ok = publishers[&o.key].put(o.bytes).wait().is_ok();
-        let mut l = ledger.lock().expect("ledger");
-        if ok {
-            l.sent(o.kind).forwarded += 1;
-        } else {
-            l.sent(o.kind).put_errors += 1;
-        }
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_in_a_publishers_sequence_are_the_samples_the_queue_dropped() {
+        let mut t = SeqTracker::new();
+        // The history a new subscriber gets starts anywhere: nothing dropped.
+        assert_eq!(dropped_before(&mut t, 40), 0);
+        assert_eq!(dropped_before(&mut t, 41), 0);
+        // The queue overflowed while Zenoh blocked: 42..=46 were overwritten.
+        assert_eq!(dropped_before(&mut t, 47), 5);
+        // A restarted publisher starts again at 0: nothing dropped.
+        assert_eq!(dropped_before(&mut t, 0), 0);
+        assert_eq!(dropped_before(&mut t, 2), 1);
     }
 }

@@ -1,7 +1,7 @@
 //! What a bridge counts and measures, and `bridge.json`, the report it writes at the end.
 //!
 //! Per sample kind and direction: samples forwarded, and every sample not forwarded by
-//! cause (queue full, malformed, oversized, of the wrong kind, a local publish that
+//! cause (queue full on the way out; malformed, oversized, of the wrong kind, a local publish that
 //! failed). For what it receives, two HDR histograms: the **network hop** (the origin
 //! bridge's `t_export_ns`, converted to the local clock with the current offset estimate,
 //! to the time the sample arrived here) and the origin host's **shared-memory hop**
@@ -25,7 +25,8 @@ const HIST_MAX_NS: u64 = 60_000_000_000;
 pub struct SentCounts {
     /// Samples handed to Zenoh.
     pub forwarded: u64,
-    /// Dropped because the queue to Zenoh was full (the link slower than the loop).
+    /// Dropped by the bridge's full subscriber queue while Zenoh blocked (the link slower
+    /// than the loop), counted from the publisher's sequence gaps ([`crate::export`]).
     pub dropped_queue_full: u64,
     /// Zenoh refused the put.
     pub put_errors: u64,
@@ -36,8 +37,6 @@ pub struct SentCounts {
 pub struct Received {
     /// Published locally.
     pub forwarded: u64,
-    /// Dropped because the queue to the local publisher was full.
-    pub dropped_queue_full: u64,
     /// Payloads longer than the limit.
     pub oversized: u64,
     /// Payloads that are not one envelope, or of another version or origin.
@@ -61,7 +60,6 @@ impl Default for Received {
     fn default() -> Self {
         Self {
             forwarded: 0,
-            dropped_queue_full: 0,
             oversized: 0,
             malformed: 0,
             wrong_kind: 0,
@@ -215,7 +213,6 @@ impl Ledger {
                         *k,
                         ReceivedReport {
                             forwarded: r.forwarded,
-                            dropped_queue_full: r.dropped_queue_full,
                             oversized: r.oversized,
                             malformed: r.malformed,
                             wrong_kind: r.wrong_kind,
@@ -307,8 +304,6 @@ impl CpuUse {
 pub struct ReceivedReport {
     /// Published locally.
     pub forwarded: u64,
-    /// Dropped: the local queue was full.
-    pub dropped_queue_full: u64,
     /// Dropped: longer than the limit.
     pub oversized: u64,
     /// Dropped: not an envelope (or another version or origin).

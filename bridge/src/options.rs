@@ -9,7 +9,9 @@ use thiserror::Error;
 /// Default time to wait for the peer bridges, seconds.
 pub const DEFAULT_PEER_TIMEOUT_S: f64 = 10.0;
 
-/// Default queue between the local services and Zenoh, samples per direction.
+/// Default (and smallest) queue of the bridge's subscriber on the sensor and command
+/// services it sends, samples: the services' own subscriber queue
+/// (`hil_common::services::Qos::SENSOR`, `Qos::COMMAND`).
 pub const DEFAULT_QUEUE: usize = 4096;
 
 /// Largest queue, samples (64 B to 208 B each).
@@ -59,7 +61,8 @@ pub struct BridgeOptions {
     pub out: Option<PathBuf>,
     /// How long to wait for the peers before giving up, s.
     pub peer_timeout_s: f64,
-    /// Queue per direction, samples.
+    /// The bridge's subscriber queue on the sensor and command services it sends, samples
+    /// (see [`crate::export`]).
     pub queue: usize,
 }
 
@@ -100,16 +103,16 @@ pub fn parse_role(s: &str) -> Result<Role, OptionsError> {
     }
 }
 
-/// A Zenoh endpoint of a transport this bridge has: `tcp/…`, `tls/…` or `udp/…`.
+/// A Zenoh endpoint of a transport this bridge has: `tcp/…` or `tls/…`.
 pub fn check_endpoint(field: &str, e: &str) -> Result<(), OptionsError> {
     let proto = e.split_once('/').map(|(p, _)| p);
     match proto {
-        Some("tcp" | "tls" | "udp") => {}
+        Some("tcp" | "tls") => {}
         _ => {
             return Err(invalid(
                 field,
                 format!("{e:?}"),
-                "expected tcp/HOST:PORT, tls/HOST:PORT or udp/HOST:PORT",
+                "expected tcp/HOST:PORT or tls/HOST:PORT",
             ));
         }
     }
@@ -190,11 +193,13 @@ impl BridgeOptions {
                 "must be in (0, 3600] seconds",
             ));
         }
-        if !(1..=MAX_QUEUE).contains(&queue) {
+        if !(DEFAULT_QUEUE..=MAX_QUEUE).contains(&queue) {
             return Err(invalid(
                 "--queue",
                 queue,
-                format!("must be in 1..={MAX_QUEUE} samples"),
+                format!(
+                    "must be in {DEFAULT_QUEUE}..={MAX_QUEUE} samples (at least the services' own subscriber queue)"
+                ),
             ));
         }
         let uses_tls = listen.iter().chain(&connect).any(|e| e.starts_with("tls/"));
@@ -254,39 +259,53 @@ mod tests {
 
     #[test]
     fn a_good_task_is_taken_as_given() {
-        let o = opts(&["plant"], &["tcp/127.0.0.1:7447"], 64).unwrap();
+        let o = opts(&["plant"], &["tcp/127.0.0.1:7447"], DEFAULT_QUEUE).unwrap();
         assert_eq!(o.names.arg(), "rig1@sim-pc");
         assert_eq!(o.here, vec![Role::Plant]);
     }
 
     #[test]
     fn each_bad_option_is_named_with_its_value_and_limit() {
-        let e = opts(&["plant", "pump"], &["tcp/127.0.0.1:7447"], 64)
+        let e = opts(&["plant", "pump"], &["tcp/127.0.0.1:7447"], DEFAULT_QUEUE)
             .unwrap_err()
             .to_string();
         assert!(e.contains("--here") && e.contains("pump"), "{e}");
         let e = opts(
             &["plant", "monitor", "controller"],
             &["tcp/127.0.0.1:7447"],
-            64,
+            DEFAULT_QUEUE,
         )
         .unwrap_err()
         .to_string();
         assert!(e.contains("nothing to bridge"), "{e}");
-        let e = opts(&["plant"], &["http/127.0.0.1:80"], 64)
+        let e = opts(&["plant"], &["http/127.0.0.1:80"], DEFAULT_QUEUE)
             .unwrap_err()
             .to_string();
         assert!(
             e.contains("--listen") && e.contains("http/127.0.0.1:80"),
             "{e}"
         );
-        let e = opts(&["plant"], &[], 64).unwrap_err().to_string();
+        // Zenoh's UDP link is not built (docs/multihost.md).
+        let e = opts(&["plant"], &["udp/127.0.0.1:7447"], DEFAULT_QUEUE)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("expected tcp/HOST:PORT or tls/HOST:PORT"), "{e}");
+        let e = opts(&["plant"], &[], DEFAULT_QUEUE)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("at least one endpoint"), "{e}");
         let e = opts(&["plant"], &["tcp/127.0.0.1:7447"], MAX_QUEUE + 1)
             .unwrap_err()
             .to_string();
         assert!(e.contains("--queue = 65537") && e.contains("65536"), "{e}");
-        let e = opts(&["plant"], &["tls/127.0.0.1:7447"], 64)
+        let e = opts(&["plant"], &["tcp/127.0.0.1:7447"], 64)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--queue = 64") && e.contains("4096..=65536"),
+            "{e}"
+        );
+        let e = opts(&["plant"], &["tls/127.0.0.1:7447"], DEFAULT_QUEUE)
             .unwrap_err()
             .to_string();
         assert!(e.contains("--tls-root-ca"), "{e}");

@@ -3,7 +3,6 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::sync_channel;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -20,6 +19,10 @@ use crate::{clock_exchange, export, import, link, presence};
 
 /// After the local side stopped: time Zenoh gets to send what was queued last.
 pub const LINGER: Duration = Duration::from_millis(300);
+
+/// How often the imported sensor service looks for late subscribers (to hand them the
+/// history without waiting for the next sample).
+const REFRESH: Duration = Duration::from_millis(200);
 
 /// Why a bridge stopped before its run ended.
 #[derive(Debug, Error)]
@@ -123,48 +126,25 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
     )
     .map_err(zerr("the liveliness tokens"))?;
 
-    // Zenoh → local.
-    let (in_tx, in_rx) = sync_channel(o.queue);
-    let subs = import::subscribe(&session, &stack, &plan, in_tx.clone(), ledger.clone())
+    // Zenoh → local: published from Zenoh's callbacks.
+    let importer = import::Importer::open(&o.names, &plan).map_err(local_err)?;
+    let subs = import::subscribe(&session, &stack, &plan, &importer, ledger.clone())
         .map_err(zerr("the subscribers"))?;
-    let (opened_tx, opened_rx) = sync_channel(1);
-    let importer = {
-        let (names, plan, ledger) = (o.names.clone(), plan.clone(), ledger.clone());
-        std::thread::Builder::new()
-            .name("bridge-in".into())
-            .spawn(move || import::publish_local(&names, &plan, in_rx, ledger, opened_tx))
-            .map_err(|e| BridgeError::Thread(format!("cannot start a thread: {e}")))?
-    };
-    match opened_rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => return Err(local_err(e)),
-        Err(_) => {
-            return Err(BridgeError::Thread(
-                "the receiving thread ended at start".into(),
-            ));
-        }
-    }
 
-    // Local → Zenoh.
-    let (out_tx, out_rx) = sync_channel(o.queue);
+    // Local → Zenoh: one thread sleeps on the local services and puts.
     let taker: JoinHandle<Result<(), TransportError>> = {
-        let (names, host, plan, ledger, stop) = (
+        let (names, host, plan, queue, session, ledger, stop) = (
             o.names.clone(),
             o.host.clone(),
             plan.clone(),
+            o.queue,
+            session.clone(),
             ledger.clone(),
             stop.clone(),
         );
         std::thread::Builder::new()
             .name("bridge-out".into())
-            .spawn(move || export::take_local(&names, &host, &plan, out_tx, ledger, stop))
-            .map_err(|e| BridgeError::Thread(format!("cannot start a thread: {e}")))?
-    };
-    let putter = {
-        let (session, ledger) = (session.clone(), ledger.clone());
-        std::thread::Builder::new()
-            .name("bridge-put".into())
-            .spawn(move || export::put_remote(&session, out_rx, ledger))
+            .spawn(move || export::take_local(&names, &host, &plan, queue, &session, ledger, stop))
             .map_err(|e| BridgeError::Thread(format!("cannot start a thread: {e}")))?
     };
     let asker = {
@@ -200,8 +180,14 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
     // Readiness both ways, on this thread, until the stop.
     let mirror = std::thread::scope(|scope| {
         let watcher = scope.spawn(|| {
-            while !shutdown.is_raised() && !taker.is_finished() && !importer.is_finished() {
+            let mut since_refresh = Duration::ZERO;
+            while !shutdown.is_raised() && !taker.is_finished() {
                 std::thread::sleep(Duration::from_millis(20));
+                since_refresh += Duration::from_millis(20);
+                if since_refresh >= REFRESH {
+                    importer.refresh();
+                    since_refresh = Duration::ZERO;
+                }
             }
             stop.store(true, Ordering::Relaxed);
         });
@@ -215,11 +201,9 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
     let taken = taker
         .join()
         .map_err(|_| BridgeError::Thread("the sending thread panicked".into()))?;
-    let _ = putter.join();
     std::thread::sleep(LINGER);
     drop(subs);
-    drop(in_tx);
-    let _ = importer.join();
+    drop(importer);
     let _ = asker.join();
     mirror.map_err(local_err)?;
     taken.map_err(local_err)?;

@@ -192,7 +192,7 @@ fn count(v: &Value) -> u64 {
 /// The "Across hosts" section of `report.md`.
 pub fn markdown(bridge: &Value) -> String {
     let mut s = format!(
-        "\n## Across hosts (the bridge of {})\n\n| received | forwarded | dropped: queue full | malformed | oversized | wrong kind | network hop p50 / p99 / max (µs) | origin shared memory p50 / p99 (µs) |\n|---|---:|---:|---:|---:|---:|---|---|\n",
+        "\n## Across hosts (the bridge of {})\n\n| received | forwarded | malformed | oversized | wrong kind | repeated | network hop p50 / p99 / max (µs) | origin shared memory p50 / p99 (µs) |\n|---|---:|---:|---:|---:|---:|---|---|\n",
         bridge["host"].as_str().unwrap_or("?")
     );
     if let Some(rx) = bridge["received"].as_object() {
@@ -202,10 +202,10 @@ pub fn markdown(bridge: &Value) -> String {
             s.push_str(&format!(
                 "| {k} | {} | {} | {} | {} | {} | {:.0} / {:.0} / {:.0} | {:.0} / {:.0} |\n",
                 count(&r["forwarded"]),
-                count(&r["dropped_queue_full"]),
                 count(&r["malformed"]),
                 count(&r["oversized"]),
                 count(&r["wrong_kind"]),
+                count(&r["repeated"]),
                 num(&h["p50"]),
                 num(&h["p99"]),
                 num(&h["max"]),
@@ -260,7 +260,7 @@ mod tests {
     #[test]
     fn the_markdown_names_every_kind_and_peer() {
         let b: Value = serde_json::from_str(
-            r#"{"host":"sim-pc","received":{"command":{"forwarded":5,"dropped_queue_full":1,"malformed":2,"oversized":0,"wrong_kind":0,
+            r#"{"host":"sim-pc","received":{"command":{"forwarded":5,"malformed":2,"oversized":0,"wrong_kind":0,"repeated":1,
             "network_hop_us":{"p50":80,"p99":300,"max":900},"origin_shm_hop_us":{"p50":10,"p99":40}}},
             "sent":{"sensor":{"forwarded":6,"dropped_queue_full":0,"put_errors":0}},
             "peers":{"target":{"clock_offset_ns":1500000,"clock_uncertainty_ns":40000,"clock_exchanges":9,"outages":[{}]}}}"#,
@@ -268,7 +268,7 @@ mod tests {
         .unwrap();
         let md = markdown(&b);
         assert!(
-            md.contains("| command | 5 | 1 | 2 | 0 | 0 | 80 / 300 / 900 | 10 / 40 |"),
+            md.contains("| command | 5 | 2 | 0 | 0 | 1 | 80 / 300 / 900 | 10 / 40 |"),
             "{md}"
         );
         assert!(md.contains("| sensor | 6 | 0 | 0 |"), "{md}");

@@ -186,7 +186,9 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
     // The controller's host received every sensor sample (the END_OF_RUN one included).
     let b = json(&rig.out("target").join("bridge.json"));
     assert!(u(&b["received"]["sensor"]["forwarded"]) >= n, "{b:#}");
-    assert_eq!(u(&b["received"]["sensor"]["dropped_queue_full"]), 0);
+    assert_eq!(u(&b["received"]["sensor"]["publish_errors"]), 0, "{b:#}");
+    assert_eq!(u(&b["received"]["sensor"]["repeated"]), 0, "{b:#}");
+    assert_eq!(u(&b["sent"]["command"]["dropped_queue_full"]), 0, "{b:#}");
     assert!(u(&b["sent"]["command"]["forwarded"]) >= n - 1, "{b:#}");
     // The loop tracked its reference as on one host: the same indices as the offline
     // simulation unless the host's misses held the actuator (counted, then looser).

@@ -26,6 +26,15 @@
 //!
 //! # Files
 //!
+//! # Threads
+//!
+//! A [`Transport`] and its ports are `!Send` (iceoryx2's `ipc` variant): each lives on the
+//! thread that opened it. A process that must publish from a thread it does not own (the
+//! bridge publishes from Zenoh's callbacks) opens [`Transport::open_threadsafe`] instead:
+//! iceoryx2's `ipc_threadsafe` variant, the same shared memory and services (the two
+//! variants differ only in how a port guards its own state, a mutex instead of nothing),
+//! whose [`Sender`]s are `Send`. Only senders are offered there.
+//!
 //! - this file: [`Transport`], the node of one process, and the services it opens;
 //! - `ports.rs`: [`Sender`], [`Receiver`], [`EventListener`] and [`Sequenced`];
 //! - `waiting.rs`: [`Waiter`], [`Armed`] and [`Wake`];
@@ -39,6 +48,7 @@
 use std::fmt::Debug;
 
 use iceoryx2::prelude::*;
+use iceoryx2::service::Service as IceoryxService;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
@@ -74,16 +84,21 @@ fn service_name(full: &str) -> Result<ServiceName> {
     })
 }
 
-/// The iceoryx2 node of one process of one stack.
+/// iceoryx2's thread-safe IPC variant (see "Threads" in the module docs): a
+/// `Transport<ThreadSafe>` opens [`Sender`]s that can be moved to and shared between threads.
+pub type ThreadSafe = iceoryx2::service::ipc_threadsafe::Service;
+
+/// The iceoryx2 node of one process of one stack (`S`: the iceoryx2 variant, `ipc` unless
+/// opened with [`Transport::open_threadsafe`]).
 ///
 /// Dropping it (after its ports) releases every resource of the process.
-pub struct Transport {
+pub struct Transport<S: IceoryxService = ipc::Service> {
     names: StackNames,
     role: String,
-    node: Node<ipc::Service>,
+    node: Node<S>,
 }
 
-impl Debug for Transport {
+impl<S: IceoryxService> Debug for Transport<S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Transport")
             .field("stack", &self.names.stack())
@@ -97,6 +112,20 @@ impl Transport {
     ///
     /// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, defaulting to `Warn`.
     pub fn open(names: &StackNames, role: &str) -> Result<Self> {
+        Self::open_variant(names, role)
+    }
+}
+
+impl Transport<ThreadSafe> {
+    /// Create the node `role` on the stack's own domain, with the thread-safe variant: its
+    /// [`Sender`]s are `Send` (see "Threads" in the module docs).
+    pub fn open_threadsafe(names: &StackNames, role: &str) -> Result<Self> {
+        Self::open_variant(names, role)
+    }
+}
+
+impl<S: IceoryxService> Transport<S> {
+    fn open_variant(names: &StackNames, role: &str) -> Result<Self> {
         set_log_level_from_env_or(LogLevel::Warn);
         let node_err = |source: SourceError| TransportError::Node {
             stack: names.stack().into(),
@@ -108,7 +137,7 @@ impl Transport {
             .name(&node_name)
             .config(&names.iceoryx_config())
             .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
+            .create::<S>()
             .map_err(|e| node_err(e.into()))?;
         Ok(Self {
             names: names.clone(),
@@ -128,7 +157,7 @@ impl Transport {
         &self,
         id: &ServiceId,
         queue: Option<usize>,
-    ) -> Result<(String, PubSubFactory<ipc::Service, T, ()>, Qos)> {
+    ) -> Result<(String, PubSubFactory<S, T, ()>, Qos)> {
         let full = self.names.service(id);
         let mut qos = id.qos().expect("a publish-subscribe service has a QoS");
         if let Some(n) = queue {
@@ -151,7 +180,7 @@ impl Transport {
         Ok((full, svc, qos))
     }
 
-    fn event(&self, id: &ServiceId) -> Result<(String, EventFactory<ipc::Service>)> {
+    fn event(&self, id: &ServiceId) -> Result<(String, EventFactory<S>)> {
         let full = self.names.service(id);
         let ev = self
             .node
@@ -167,9 +196,24 @@ impl Transport {
     }
 
     /// Sensor samples out (plant): publisher of `sensor`, notifier of `sensor_event`.
-    pub fn sensor_sender(&self) -> Result<Sender<SensorSample>> {
+    pub fn sensor_sender(&self) -> Result<Sender<SensorSample, S>> {
         self.sender(ServiceId::Sensor, Some(ServiceId::SensorEvent))
     }
+    /// Commands out (controller): the only publisher of `command`, notifier of `command_event`.
+    pub fn command_sender(&self) -> Result<Sender<ActuatorCommand, S>> {
+        self.sender(ServiceId::Command, Some(ServiceId::CommandEvent))
+    }
+    /// Setpoints out (`hil setpoint`), no event: the controller polls each iteration.
+    pub fn setpoint_sender(&self) -> Result<Sender<Setpoint, S>> {
+        self.sender(ServiceId::Setpoint, None)
+    }
+    /// Stats out (plant, controller), no event: the monitor drains them when it wakes.
+    pub fn stats_sender(&self) -> Result<Sender<Stats, S>> {
+        self.sender(ServiceId::Stats, None)
+    }
+}
+
+impl Transport {
     /// Sensor samples in (controller, monitor), with a listener on `sensor_event`.
     pub fn sensor_receiver(&self) -> Result<Receiver<SensorSample>> {
         self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent), None)
@@ -185,10 +229,6 @@ impl Transport {
     /// sample and no wake-up.
     pub fn sensor_observer(&self) -> Result<Receiver<SensorSample>> {
         self.receiver(ServiceId::Sensor, None, None)
-    }
-    /// Commands out (controller): the only publisher of `command`, notifier of `command_event`.
-    pub fn command_sender(&self) -> Result<Sender<ActuatorCommand>> {
-        self.sender(ServiceId::Command, Some(ServiceId::CommandEvent))
     }
     /// Commands in (plant, monitor), with a listener on `command_event`.
     pub fn command_receiver(&self) -> Result<Receiver<ActuatorCommand>> {
@@ -208,17 +248,9 @@ impl Transport {
     pub fn command_observer(&self) -> Result<Receiver<ActuatorCommand>> {
         self.receiver(ServiceId::Command, None, None)
     }
-    /// Setpoints out (`hil setpoint`), no event: the controller polls each iteration.
-    pub fn setpoint_sender(&self) -> Result<Sender<Setpoint>> {
-        self.sender(ServiceId::Setpoint, None)
-    }
     /// Setpoints in (controller; the monitor may record them).
     pub fn setpoint_receiver(&self) -> Result<Receiver<Setpoint>> {
         self.receiver(ServiceId::Setpoint, None, None)
-    }
-    /// Stats out (plant, controller), no event: the monitor drains them when it wakes.
-    pub fn stats_sender(&self) -> Result<Sender<Stats>> {
-        self.sender(ServiceId::Stats, None)
     }
     /// Stats in (monitor).
     pub fn stats_receiver(&self) -> Result<Receiver<Stats>> {

@@ -14,6 +14,8 @@ use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 
+use iceoryx2::service::Service as IceoryxService;
+
 use super::{Result, SourceError, Transport, TransportError};
 use crate::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
 use crate::services::ServiceId;
@@ -36,12 +38,12 @@ macro_rules! sequenced {
 }
 sequenced!(SensorSample, ActuatorCommand, Setpoint, Stats);
 
-impl Transport {
+impl<S: IceoryxService> Transport<S> {
     pub(super) fn sender<T: Sequenced>(
         &self,
         id: ServiceId,
         event: Option<ServiceId>,
-    ) -> Result<Sender<T>> {
+    ) -> Result<Sender<T, S>> {
         let (service, svc, qos) = self.pubsub::<T>(&id, None)?;
         let publisher = svc.publisher_builder().create().map_err(|e| match e {
             PublisherCreateError::ExceedsMaxSupportedPublishers => TransportError::PublisherLimit {
@@ -76,7 +78,9 @@ impl Transport {
             next_seq: 0,
         })
     }
+}
 
+impl Transport {
     pub(super) fn receiver<T: Sequenced>(
         &self,
         id: ServiceId,
@@ -127,14 +131,17 @@ impl Transport {
 }
 
 /// Publisher (+ notifier) of one service; stamps sequence numbers 0, 1, 2, ...
-pub struct Sender<T: Sequenced> {
+///
+/// `S` is the iceoryx2 variant of the [`Transport`] that opened it: `Sender<T, ThreadSafe>`
+/// (from [`Transport::open_threadsafe`](super::Transport::open_threadsafe)) is `Send`.
+pub struct Sender<T: Sequenced, S: IceoryxService = ipc::Service> {
     service: String,
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Option<Notifier<ipc::Service>>,
+    publisher: Publisher<S, T, ()>,
+    notifier: Option<Notifier<S>>,
     next_seq: u64,
 }
 
-impl<T: Sequenced> Debug for Sender<T> {
+impl<T: Sequenced, S: IceoryxService> Debug for Sender<T, S> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Sender")
             .field("service", &self.service)
@@ -143,7 +150,7 @@ impl<T: Sequenced> Debug for Sender<T> {
     }
 }
 
-impl<T: Sequenced> Sender<T> {
+impl<T: Sequenced, S: IceoryxService> Sender<T, S> {
     /// Full service name.
     pub fn service(&self) -> &str {
         &self.service

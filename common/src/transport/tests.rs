@@ -261,3 +261,44 @@ fn errors_keep_iceoryx2s_error_as_their_source() {
     );
     assert!(e.source().unwrap().is::<NodeListFailure>());
 }
+
+#[test]
+fn a_threadsafe_sender_publishes_from_another_thread_to_an_ipc_receiver() {
+    let n = stack("threadsafe");
+    {
+        let ctl = Transport::open(&n, "controller").unwrap();
+        let rx = ctl.sensor_receiver().unwrap();
+        let waiter = ctl.waiter().unwrap();
+        let bridge = Transport::open_threadsafe(&n, "bridge-in").unwrap();
+        let tx = std::sync::Mutex::new(bridge.sensor_sender().unwrap());
+        // The same services: the command service's one publisher slot is shared by both
+        // variants.
+        let _cmd = bridge.command_sender().unwrap();
+        assert!(matches!(
+            ctl.command_sender(),
+            Err(TransportError::PublisherLimit { max: 1, .. })
+        ));
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let mut tx = tx.lock().unwrap();
+                for k in 0..2 {
+                    tx.forward(SensorSample {
+                        seq: 7 + k,
+                        ..sensor(k, 1.5)
+                    })
+                    .unwrap();
+                }
+            });
+        });
+        let l = rx.listener().unwrap();
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_secs(1)).unwrap(),
+            Wake::Events(1)
+        );
+        let mut got = Vec::new();
+        assert_eq!(rx.drain_into(&mut got).unwrap(), 2);
+        assert_eq!(got.iter().map(|s| s.seq).collect::<Vec<_>>(), vec![7, 8]);
+        assert_eq!(tx.lock().unwrap().next_seq(), 9);
+    }
+    remove_domain(&n);
+}
