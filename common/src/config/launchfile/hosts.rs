@@ -84,18 +84,14 @@ impl HostSpec {
     }
 }
 
-/// A Zenoh endpoint the bridge speaks: `tcp/`, `tls/` or `udp/` + `HOST:PORT`.
+/// A Zenoh endpoint the bridge speaks: `tcp/` or `tls/` + `HOST:PORT`.
 pub fn check_endpoint(origin: &str, field: &str, e: &str) -> Result<(), ConfigError> {
     let bad = |why: &str| ConfigError::invalid(origin, field, format!("{e:?}"), why);
     let Some((proto, addr)) = e.split_once('/') else {
-        return Err(bad(
-            "expected tcp/HOST:PORT, tls/HOST:PORT or udp/HOST:PORT",
-        ));
+        return Err(bad("expected tcp/HOST:PORT or tls/HOST:PORT"));
     };
-    if !matches!(proto, "tcp" | "tls" | "udp") {
-        return Err(bad(
-            "expected tcp/HOST:PORT, tls/HOST:PORT or udp/HOST:PORT",
-        ));
+    if !matches!(proto, "tcp" | "tls") {
+        return Err(bad("expected tcp/HOST:PORT or tls/HOST:PORT"));
     }
     let addr = addr.split(['?', '#']).next().unwrap_or(addr);
     let port = addr.rsplit_once(':').map(|(h, p)| (h, p.parse::<u16>()));
