@@ -13,7 +13,8 @@
 #   a host whose noise changes over minutes weighs on every set-up alike; the summary gives
 #   each round and the median of the rounds. OTHER_BIN_DIR, a directory with another
 #   build's hil, hil-plant, hil-controller, hil-monitor and hil-bridge, adds "bridge,
-#   loopback (other)" in each round: two bridge builds side by side.
+#   loopback (other)" in each round: two bridge builds side by side. BUSY=1 adds "bridge,
+#   loopback (busy)": both bridges with bridge_wake = "busy".
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-target/bench/multihost}
@@ -29,15 +30,20 @@ PING=$BIN/examples/zenoh_ping_pong
 sed "s/^samples = .*/samples = $N/" scenarios/demo.toml > "$OUT/scenario.toml"
 uptime | tee "$OUT/uptime-start"
 
-# Two hosts' launch file: $1 = target endpoint, $2 = sim-pc endpoint.
+# Two hosts' launch file: $1 = target endpoint, $2 = sim-pc endpoint, $3 = bridge_wake
+# (none: the default, and a file that a build older than the key still reads).
 rig() {
+  local wake=""
+  if [ -n "${3:-}" ]; then wake="bridge_wake = \"$3\""; fi
   cat <<EOF
 stack = "bm$$"
 scenario = "$OUT/scenario.toml"
 [hosts.sim-pc]
 listen = ["$2"]
+$wake
 [hosts.target]
 listen = ["$1"]
+$wake
 [[process]]
 name = "plant"
 host = "sim-pc"
@@ -50,9 +56,9 @@ host = "target"
 EOF
 }
 
-# Two hosts on loopback with the binaries of $1, into $R/$2-{target,simpc}.
+# Two hosts on loopback with the binaries of $1, into $R/$2-{target,simpc}; $3: bridge_wake.
 loopback() {
-  rig tcp/127.0.0.1:17461 tcp/127.0.0.1:17462 > "$OUT/lo.toml"
+  rig tcp/127.0.0.1:17461 tcp/127.0.0.1:17462 "${3:-}" > "$OUT/lo.toml"
   "$1/hil" run "$OUT/lo.toml" --host target --time-scale $SCALE --out "$R/$2-target" > "$R/$2-target.log" 2>&1 &
   local t=$!
   "$1/hil" run "$OUT/lo.toml" --host sim-pc --time-scale $SCALE --out "$R/$2-simpc" > "$R/$2-simpc.log" 2>&1
@@ -77,6 +83,7 @@ for r in $(seq 1 "$ROUNDS"); do
   # 2. Two hosts on loopback (and the other build's bridges).
   loopback "$BIN" lo
   if [ -n "$OTHER" ]; then loopback "$OTHER" other; fi
+  if [ -n "${BUSY:-}" ]; then loopback "$BIN" busy busy; fi
   # 3. Bare Zenoh on loopback.
   "$PING" pong --listen tcp/127.0.0.1:17463 & P=$!
   "$PING" ping --connect tcp/127.0.0.1:17463 --samples "$N" --period-ms 10 > "$R/zenoh-lo.json"

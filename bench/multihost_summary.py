@@ -16,7 +16,8 @@ def load(*p):
 
 
 LOOPS = [("shm (one host)", "shm"), ("bridge, loopback", "lo-simpc"),
-         ("bridge, loopback (other)", "other-simpc"), ("bridge, veth", "veth-simpc")]
+         ("bridge, loopback (other)", "other-simpc"), ("bridge, loopback (busy)", "busy-simpc"),
+         ("bridge, veth", "veth-simpc")]
 PINGS = [("bare Zenoh, loopback", "zenoh-lo.json"), ("bare Zenoh, veth", "zenoh-veth.json")]
 print("| round | round trip plant -> controller -> plant | count | p50 us | p99 us | max us | lost | misses |")
 print("|---|---|---:|---:|---:|---:|---:|---:|")
@@ -41,6 +42,7 @@ print("median p50 over the rounds, us: " + ", ".join(f"{k} {v:.0f}" for k, v in 
 shm = med["shm (one host)"]
 for b, z in [("bridge, loopback", "bare Zenoh, loopback"),
              ("bridge, loopback (other)", "bare Zenoh, loopback"),
+             ("bridge, loopback (busy)", "bare Zenoh, loopback"),
              ("bridge, veth", "bare Zenoh, veth")]:
     if b not in med:
         continue
@@ -51,7 +53,8 @@ for b, z in [("bridge, loopback", "bare Zenoh, loopback"),
                  for i in range(rounds)]
     print("  per round: " + ", ".join(f"{x:+.0f} %" for x in per_round))
 for r in range(1, rounds + 1):
-    for d in ["lo-simpc", "lo-target", "other-simpc", "other-target", "veth-simpc", "veth-target"]:
+    for d in ["lo-simpc", "lo-target", "other-simpc", "other-target", "busy-simpc", "busy-target",
+              "veth-simpc", "veth-target"]:
         f = os.path.join(out, f"r{r}", d, "bridge.json")
         if os.path.exists(f):
             c = json.load(open(f))["cpu"]

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::Parser;
+use hil_common::launchfile::BridgeWake;
 
 use crate::options::{BridgeOptions, DEFAULT_PEER_TIMEOUT_S, DEFAULT_QUEUE, OptionsError, Tls};
 
@@ -54,6 +55,11 @@ pub struct Args {
     /// and counted.
     #[arg(long, default_value_t = DEFAULT_QUEUE)]
     pub queue: usize,
+    /// How the bridge waits for the samples this host's processes publish: event (sleep
+    /// until the publisher's notification) or busy (spin on the queues: a core kept busy,
+    /// no wake-up on the way out).
+    #[arg(long, value_enum, default_value_t = BridgeWake::Event)]
+    pub wake: BridgeWake,
 }
 
 impl Args {
@@ -76,5 +82,9 @@ impl Args {
             self.peer_timeout_s,
             self.queue,
         )
+        .map(|o| BridgeOptions {
+            wake: self.wake,
+            ..o
+        })
     }
 }

@@ -3,7 +3,10 @@
 //! One thread ([`take_local`]) owns an iceoryx2 node and sleeps on the `sensor_event` and
 //! `command_event` listeners of the services it sends (a WaitSet, woken by the publisher's
 //! notification: no polling period on the loop's path); setpoints and stats, which have no
-//! event, are drained on every wake-up and at least every [`SLOW_POLL`]. The same thread
+//! event, are drained on every wake-up and at least every [`SLOW_POLL`]. With
+//! [`BridgeWake::Busy`] it does not sleep: it looks at its queues again and again,
+//! yielding the CPU between looks, which saves the wake-up per sample at the price of a
+//! core. The same thread
 //! puts each sample on Zenoh at once, in an [`Envelope`] stamped with the time it was
 //! taken (congestion control `Block`, priority `RealTime`, express): no second thread and
 //! no wake-up of ours between the loop and the network.
@@ -23,7 +26,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use hil_common::clock::now_ns;
-use hil_common::launchfile::Role;
+use hil_common::launchfile::{BridgeWake, Role};
 use hil_common::samples::stats_source;
 use hil_common::seq::{SeqEvent, SeqTracker};
 use hil_common::services::StackNames;
@@ -105,12 +108,15 @@ impl Remote<'_> {
 
 /// Take the samples of `plan.send` from local shared memory and put them on Zenoh until
 /// `stop` is set; then drain once more and return. `queue`: the subscriber queue of the
-/// sensor and command services, samples (the services must admit it).
+/// sensor and command services, samples (the services must admit it). `wake`: sleep on
+/// the events, or spin (see [`BridgeWake`]).
+#[allow(clippy::too_many_arguments)]
 pub fn take_local(
     names: &StackNames,
     host: &str,
     plan: &Plan,
     queue: usize,
+    wake: BridgeWake,
     session: &Session,
     ledger: Arc<Mutex<Ledger>>,
     stop: Arc<AtomicBool>,
@@ -210,8 +216,20 @@ pub fn take_local(
         if last {
             return Ok(());
         }
-        match armed.wait(SLOW_POLL)? {
-            Wake::Events(_) | Wake::Timeout | Wake::Interrupted => {}
+        let taken = s_buf.len() + c_buf.len() + p_buf.len() + st_buf.len();
+        match wake {
+            BridgeWake::Event => match armed.wait(SLOW_POLL)? {
+                Wake::Events(_) | Wake::Timeout | Wake::Interrupted => {}
+            },
+            // Consume the notifications that came with the samples (so that the
+            // publishers' events never pile up), then spin: give the CPU to whoever else
+            // is runnable, and look again.
+            BridgeWake::Busy if taken > 0 => {
+                for l in &listeners {
+                    l.drain()?;
+                }
+            }
+            BridgeWake::Busy => std::thread::yield_now(),
         }
     }
 }

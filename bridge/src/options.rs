@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use hil_common::launchfile::Role;
+use hil_common::launchfile::{BridgeWake, Role};
 use hil_common::services::{StackNames, validate_stack_name};
 use thiserror::Error;
 
@@ -64,6 +64,8 @@ pub struct BridgeOptions {
     /// The bridge's subscriber queue on the sensor and command services it sends, samples
     /// (see [`crate::export`]).
     pub queue: usize,
+    /// How the bridge waits for local samples (`--wake`; [`BridgeWake::Event`] unless set).
+    pub wake: BridgeWake,
 }
 
 /// A bridge option that cannot be used.
@@ -233,6 +235,7 @@ impl BridgeOptions {
             out,
             peer_timeout_s,
             queue,
+            wake: BridgeWake::Event,
         })
     }
 }

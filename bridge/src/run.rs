@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use hil_common::launchfile::Role;
+use hil_common::launchfile::{BridgeWake, Role};
 use hil_common::transport::{ShutdownFlag, Transport, TransportError};
 use thiserror::Error;
 
@@ -133,18 +133,21 @@ pub fn run(o: &BridgeOptions, shutdown: &ShutdownFlag) -> Result<BridgeReport, B
 
     // Local → Zenoh: one thread sleeps on the local services and puts.
     let taker: JoinHandle<Result<(), TransportError>> = {
-        let (names, host, plan, queue, session, ledger, stop) = (
+        let (names, host, plan, queue, wake, session, ledger, stop) = (
             o.names.clone(),
             o.host.clone(),
             plan.clone(),
             o.queue,
+            o.wake,
             session.clone(),
             ledger.clone(),
             stop.clone(),
         );
         std::thread::Builder::new()
             .name("bridge-out".into())
-            .spawn(move || export::take_local(&names, &host, &plan, queue, &session, ledger, stop))
+            .spawn(move || {
+                export::take_local(&names, &host, &plan, queue, wake, &session, ledger, stop)
+            })
             .map_err(|e| BridgeError::Thread(format!("cannot start a thread: {e}")))?
     };
     let asker = {
@@ -267,7 +270,7 @@ fn say_plan(o: &BridgeOptions, plan: &crate::plan::Plan, ledger: &Mutex<Ledger>)
         .collect();
     let here: Vec<&str> = o.here.iter().map(|r: &Role| r.as_str()).collect();
     println!(
-        "hil-bridge: {} on {} ({}): sends {}; receives {}; peers {}",
+        "hil-bridge: {} on {} ({}): sends {} ({}); receives {}; peers {}",
         o.names.stack(),
         o.host,
         if here.is_empty() {
@@ -276,6 +279,10 @@ fn say_plan(o: &BridgeOptions, plan: &crate::plan::Plan, ledger: &Mutex<Ledger>)
             here.join(", ")
         },
         names(&plan.send),
+        match o.wake {
+            BridgeWake::Event => "woken by events",
+            BridgeWake::Busy => "busy: spins on the queues",
+        },
         names(&plan.receive),
         peers.join(", ")
     );

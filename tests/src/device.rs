@@ -17,8 +17,31 @@ pub fn ensure_pymodbus() {
     crate::ensure_python_package("pymodbus", &format!("pymodbus=={PYMODBUS}"));
 }
 
-/// A loopback port nobody listens on right now.
+/// A loopback port nobody listens on right now, below the kernel's ephemeral range.
+///
+/// A port the kernel hands out (bind to port 0) is free only until the next outgoing
+/// connection anywhere on the host takes it as its source port, which can happen before
+/// the test's server binds it (a device that then fails with "address in use", seen once
+/// right after a full suite run). Ports below `net.ipv4.ip_local_port_range` are never
+/// given to outgoing connections, so only another explicit bind can collide, and that is
+/// ruled out by the bind below and made unlikely by the random pick.
 pub fn free_port() -> u16 {
+    let low = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse::<u16>().ok())
+        .unwrap_or(32768);
+    let (from, to) = (10_000u16, low.saturating_sub(1));
+    if to > from {
+        use std::hash::{BuildHasher, RandomState};
+        let random = RandomState::new();
+        for attempt in 0u32..200 {
+            let span = u64::from(to - from) + 1;
+            let port = from + (random.hash_one(attempt) % span) as u16;
+            if TcpListener::bind((Ipv4Addr::LOCALHOST, port)).is_ok() {
+                return port;
+            }
+        }
+    }
     TcpListener::bind((Ipv4Addr::LOCALHOST, 0))
         .and_then(|l| l.local_addr())
         .expect("bind an ephemeral loopback port")

@@ -406,6 +406,48 @@ fn lockstep_across_three_hosts_equals_the_offline_simulation_as_text() {
 }
 
 #[test]
+fn busy_bridges_close_the_loop_as_event_driven_ones_do() {
+    let rig = Rig::new(
+        "busy",
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        120,
+        30.0,
+    );
+    let text = std::fs::read_to_string(&rig.launch)
+        .unwrap()
+        .replace("\nlisten = [", "\nbridge_wake = \"busy\"\nlisten = [");
+    std::fs::write(&rig.launch, text).unwrap();
+    let mut kids = Vec::new();
+    for h in ["target", "simpc"] {
+        kids.push((h.to_string(), rig.start(h, &["--lockstep"])));
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    rig.wait_all(kids, Duration::from_secs(90));
+    for h in ["target", "simpc"] {
+        let log = std::fs::read_to_string(rig.out(h).join("bridge.log")).unwrap_or_default();
+        assert!(log.contains("(busy: spins on the queues)"), "{h}: {log}");
+    }
+    let sim = rig.case.dir.join("sim");
+    let o = hil(&[
+        "simulate",
+        rig.case.dir.join("scenario.toml").to_str().unwrap(),
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let live = std::fs::read_to_string(rig.out("simpc").join("trajectory.csv")).unwrap();
+    let offline = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
+    assert!(live == offline, "trajectory.csv differs from hil simulate's");
+    let b = json(&rig.out("target").join("bridge.json"));
+    assert_eq!(u(&b["sent"]["command"]["dropped_queue_full"]), 0, "{b:#}");
+    assert!(u(&b["sent"]["command"]["forwarded"]) >= 119, "{b:#}");
+}
+
+#[test]
 fn a_peer_that_never_appears_is_named_with_its_locator_after_the_timeout() {
     let rig = Rig::new(
         "nopeer",

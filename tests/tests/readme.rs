@@ -13,8 +13,9 @@
 //!   go to the test's directory, the device's port 5020 becomes a free one (in the shipped
 //!   `scenarios/hw/` files too, copied, and in a quoted `--chaos-device` command). A line ending in `&` (and the monitor and controller
 //!   of "Each process by hand", three terminals) runs in the background until it is ready;
-//!   each must exit 0 by the end of the block. `cargo` lines are not run here: they build
-//!   and run this very suite, or install into the user's `~/.cargo`.
+//!   each must exit 0 by the end of the block. `cargo` lines (and the test command, which
+//!   starts with its `export RUSTC_WORKSPACE_WRAPPER=`) are not run here: they build and
+//!   run this very suite, or install into the user's `~/.cargo`.
 //! - [`every_sh_block_is_under_test`] fails when a block is added, removed or changed in its
 //!   first line without its test.
 
@@ -298,7 +299,7 @@ impl BlockRun {
     }
 
     fn run_line(&mut self, line: &str) {
-        if line.starts_with("cargo ") {
+        if line.starts_with("cargo ") || line.starts_with("export RUSTC_WORKSPACE_WRAPPER=") {
             return; // builds or runs this suite, or installs into ~/.cargo (see the docs)
         }
         let (line, background) = match line.strip_suffix('&') {

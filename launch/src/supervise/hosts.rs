@@ -109,6 +109,10 @@ impl HostPart {
             a.push("--expect".into());
             a.push(self.peers.join(","));
         }
+        if spec.bridge_wake == hil_common::launchfile::BridgeWake::Busy {
+            a.push("--wake".into());
+            a.push("busy".into());
+        }
         for e in &spec.listen {
             a.push("--listen".into());
             a.push(e.clone());

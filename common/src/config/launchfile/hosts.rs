@@ -10,6 +10,7 @@
 //! listen = ["tls/198.18.0.2:7447"]
 //! tls = { root_ca = "ca.pem", cert = "target.pem", key = "target-key.pem" }   # optional, PEM
 //! zenoh_config = "target.json5"             # optional: a Zenoh configuration to start from
+//! bridge_wake = "busy"                      # optional: "event" (default) or "busy"
 //!
 //! [[process]]
 //! name = "plant"
@@ -49,6 +50,17 @@ pub struct TlsFiles {
     pub key: Option<PathBuf>,
 }
 
+/// How a host's bridge waits for the samples its processes publish.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum BridgeWake {
+    /// Sleep until the publisher's event: no CPU while idle, one wake-up per sample sent.
+    #[default]
+    Event,
+    /// Spin on the local queues (yielding the CPU to whoever else is runnable): a core
+    /// kept busy, no wake-up on the way out (docs/multihost.md, "Busy bridge").
+    Busy,
+}
+
 /// One `[hosts.<name>]` table as written.
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -59,6 +71,8 @@ pub(super) struct HostToml {
     pub(super) tls: Option<TlsFiles>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(super) zenoh_config: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(super) bridge_wake: Option<String>,
 }
 
 /// One host of the stack, checked.
@@ -72,6 +86,8 @@ pub struct HostSpec {
     pub tls: Option<TlsFiles>,
     /// Its Zenoh configuration file.
     pub zenoh_config: Option<PathBuf>,
+    /// How its bridge waits for local samples.
+    pub bridge_wake: BridgeWake,
 }
 
 impl HostSpec {
@@ -80,6 +96,10 @@ impl HostSpec {
             listen: self.listen.clone(),
             tls: self.tls.clone(),
             zenoh_config: self.zenoh_config.clone(),
+            bridge_wake: match self.bridge_wake {
+                BridgeWake::Event => None,
+                BridgeWake::Busy => Some("busy".into()),
+            },
         }
     }
 }
@@ -167,11 +187,24 @@ pub(super) fn hosts(
                 "a host that listens on tls/ needs tls = { root_ca, cert, key }",
             ));
         }
+        let bridge_wake = match h.bridge_wake.as_deref() {
+            None | Some("event") => BridgeWake::Event,
+            Some("busy") => BridgeWake::Busy,
+            Some(other) => {
+                return Err(ConfigError::invalid(
+                    origin,
+                    &format!("hosts.{name}.bridge_wake"),
+                    format!("{other:?}"),
+                    "expected \"event\" (the default) or \"busy\"",
+                ));
+            }
+        };
         out.push(HostSpec {
             name: name.clone(),
             listen: h.listen.clone(),
             tls,
             zenoh_config: h.zenoh_config.as_ref().map(|p| base_dir.join(p)),
+            bridge_wake,
         });
     }
     Ok(out)

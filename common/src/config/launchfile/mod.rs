@@ -62,7 +62,7 @@ use crate::services::{ServiceId, validate_stack_name};
 mod hosts;
 mod schema;
 
-pub use hosts::{DEFAULT_PEER_TIMEOUT_S, HostSpec, TlsFiles, check_endpoint};
+pub use hosts::{BridgeWake, DEFAULT_PEER_TIMEOUT_S, HostSpec, TlsFiles, check_endpoint};
 use schema::LaunchToml;
 
 /// Default time a process may take to become ready, seconds.

@@ -325,9 +325,20 @@ fn a_stack_split_across_hosts_places_each_process() {
     let tls = l.host("target").unwrap().tls.clone().unwrap();
     assert_eq!(tls.root_ca, PathBuf::from("/base/ca.pem"));
     assert_eq!(tls.key, Some(PathBuf::from("/base/target.key")));
+    assert_eq!(l.host("target").unwrap().bridge_wake, BridgeWake::Event);
     // Written back and read again: the same launch.
     let again = parse(&l.to_toml("fig4.toml")).unwrap();
     assert_eq!(again.hosts, l.hosts);
+    // A busy bridge on one host, kept through the round trip.
+    let busy = parse(&TWO_HOSTS.replace(
+        "[hosts.target]\n",
+        "[hosts.target]\nbridge_wake = \"busy\"\n",
+    ))
+    .unwrap();
+    assert_eq!(busy.host("target").unwrap().bridge_wake, BridgeWake::Busy);
+    assert_eq!(busy.host("sim-pc").unwrap().bridge_wake, BridgeWake::Event);
+    let again = parse(&busy.to_toml("fig4.toml")).unwrap();
+    assert_eq!(again.hosts, busy.hosts);
     assert_eq!(again.roles_on(Some("target")), vec![Role::Controller]);
     assert!(looks_like_launch_file(
         "stack = \"a\"\n[hosts.x]\nlisten = []\n"
@@ -371,6 +382,14 @@ fn a_bad_placement_names_the_field_and_the_hosts() {
             TWO_HOSTS.replace(", cert = \"target.pem\", key = \"target.key\"", ""),
             "hosts.target.tls",
             "needs tls",
+        ),
+        (
+            TWO_HOSTS.replace(
+                "[hosts.target]\n",
+                "[hosts.target]\nbridge_wake = \"spin\"\n",
+            ),
+            "hosts.target.bridge_wake",
+            "expected \"event\" (the default) or \"busy\"",
         ),
         (
             TWO_HOSTS.replace("peer_timeout_s = 12", "peer_timeout_s = 0"),
