@@ -98,6 +98,32 @@ impl Rig {
         std::fs::read_to_string(self.case.dir.join(format!("{host}.out"))).unwrap_or_default()
     }
 
+    /// Run `hosts` in lockstep (in that order, 200 ms apart), wait for them, and check
+    /// that the trajectory the monitor on `monitor_host` wrote equals `hil simulate`'s as
+    /// text.
+    fn lockstep_equals_the_simulation(&self, hosts: &[&str], monitor_host: &str) {
+        let mut kids = Vec::new();
+        for h in hosts {
+            kids.push((h.to_string(), self.start(h, &["--lockstep"])));
+            std::thread::sleep(Duration::from_millis(200));
+        }
+        self.wait_all(kids, Duration::from_secs(90));
+        let sim = self.case.dir.join("sim");
+        let o = hil(&[
+            "simulate",
+            self.case.dir.join("scenario.toml").to_str().unwrap(),
+            "--out",
+            sim.to_str().unwrap(),
+        ]);
+        assert!(o.status.success());
+        let live = std::fs::read_to_string(self.out(monitor_host).join("trajectory.csv")).unwrap();
+        let offline = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
+        assert!(
+            live == offline,
+            "trajectory.csv differs from hil simulate's"
+        );
+    }
+
     /// Wait for every host's run, at most `limit`; each must exit 0.
     fn wait_all(&self, children: Vec<(String, Child)>, limit: Duration) {
         let t0 = Instant::now();
@@ -362,26 +388,7 @@ fn lockstep_across_three_hosts_equals_the_offline_simulation_as_text() {
         120,
         30.0,
     );
-    let mut kids = Vec::new();
-    for h in ["target", "laptop", "simpc"] {
-        kids.push((h.to_string(), rig.start(h, &["--lockstep"])));
-        std::thread::sleep(Duration::from_millis(200));
-    }
-    rig.wait_all(kids, Duration::from_secs(90));
-    let sim = rig.case.dir.join("sim");
-    let o = hil(&[
-        "simulate",
-        rig.case.dir.join("scenario.toml").to_str().unwrap(),
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
-    let live = std::fs::read_to_string(rig.out("laptop").join("trajectory.csv")).unwrap();
-    let offline = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
-    assert!(
-        live == offline,
-        "trajectory.csv differs from hil simulate's"
-    );
+    rig.lockstep_equals_the_simulation(&["target", "laptop", "simpc"], "laptop");
     let r = json(&rig.out("laptop").join("report.json"));
     assert_eq!(u(&r["lost_samples"]), 0);
     // The monitor alone on its host received all three kinds, and both peers' clocks.
@@ -421,27 +428,11 @@ fn busy_bridges_close_the_loop_as_event_driven_ones_do() {
         .unwrap()
         .replace("\nlisten = [", "\nbridge_wake = \"busy\"\nlisten = [");
     std::fs::write(&rig.launch, text).unwrap();
-    let mut kids = Vec::new();
-    for h in ["target", "simpc"] {
-        kids.push((h.to_string(), rig.start(h, &["--lockstep"])));
-        std::thread::sleep(Duration::from_millis(200));
-    }
-    rig.wait_all(kids, Duration::from_secs(90));
+    rig.lockstep_equals_the_simulation(&["target", "simpc"], "simpc");
     for h in ["target", "simpc"] {
         let log = std::fs::read_to_string(rig.out(h).join("bridge.log")).unwrap_or_default();
         assert!(log.contains("(busy: spins on the queues)"), "{h}: {log}");
     }
-    let sim = rig.case.dir.join("sim");
-    let o = hil(&[
-        "simulate",
-        rig.case.dir.join("scenario.toml").to_str().unwrap(),
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
-    let live = std::fs::read_to_string(rig.out("simpc").join("trajectory.csv")).unwrap();
-    let offline = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
-    assert!(live == offline, "trajectory.csv differs from hil simulate's");
     let b = json(&rig.out("target").join("bridge.json"));
     assert_eq!(u(&b["sent"]["command"]["dropped_queue_full"]), 0, "{b:#}");
     assert!(u(&b["sent"]["command"]["forwarded"]) >= 119, "{b:#}");
