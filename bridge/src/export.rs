@@ -69,32 +69,35 @@ struct Remote<'a> {
 }
 
 impl Remote<'_> {
-    /// Put one sample now; `dropped` samples of its kind were lost before it in the queue.
-    fn put(&mut self, kind: Kind, key: String, body: Body, dropped: u64) {
-        let bytes = encode(&Envelope::new(self.host, now_ns(), body));
-        if !self.publishers.contains_key(&key) {
-            match self
+    /// The publisher of `key`, declared at its first sample (`None`: Zenoh refused it).
+    fn publisher(&mut self, key: &str) -> Option<&Publisher<'static>> {
+        if !self.publishers.contains_key(key) {
+            let declared = self
                 .session
-                .declare_publisher(key.clone())
+                .declare_publisher(key.to_string())
                 .congestion_control(CongestionControl::Block)
                 .priority(Priority::RealTime)
                 .express(true)
-                .wait()
-            {
+                .wait();
+            match declared {
                 Ok(p) => {
-                    self.publishers.insert(key.clone(), p);
+                    self.publishers.insert(key.to_string(), p);
                 }
                 Err(e) => {
                     eprintln!("hil-bridge: cannot publish on {key}: {e}");
-                    let mut l = self.ledger.lock().expect("ledger");
-                    let c = l.sent(kind);
-                    c.put_errors += 1;
-                    c.dropped_queue_full += dropped;
-                    return;
+                    return None;
                 }
             }
         }
-        let ok = self.publishers[&key].put(bytes).wait().is_ok();
+        self.publishers.get(key)
+    }
+
+    /// Put one sample now; `dropped` samples of its kind were lost before it in the queue.
+    fn put(&mut self, kind: Kind, key: String, body: Body, dropped: u64) {
+        let bytes = encode(&Envelope::new(self.host, now_ns(), body));
+        let ok = self
+            .publisher(&key)
+            .is_some_and(|p| p.put(bytes).wait().is_ok());
         let mut l = self.ledger.lock().expect("ledger");
         let c = l.sent(kind);
         c.dropped_queue_full += dropped;
