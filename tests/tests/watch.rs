@@ -212,9 +212,10 @@ fn ls_and_top_once_follow_a_running_stack() {
 #[test]
 fn several_watchers_attach_to_one_stack_at_once() {
     let mut s = Running::start("many", 30_000, "");
-    // Five `hil top --once --json` and a `hil ls` at the same time, with the loop's own
-    // subscribers: 7 of the 8 slots of `sensor`, `command` and `stats`. With 4 slots per
-    // service, two of the tops were refused.
+    // Four `hil top --once --json` and a `hil ls` at the same time, with the loop's own
+    // subscriber: 6 of the 8 slots of `sensor`, `command` and `stats` (one is left for the
+    // `hil ls` of another test of this file, which attaches to every stack). With 4 slots
+    // per service, two of the tops were refused.
     let spawn = |args: &[&str]| {
         Command::new(bin("hil"))
             .args(args)
@@ -224,7 +225,7 @@ fn several_watchers_attach_to_one_stack_at_once() {
             .expect("hil runs")
     };
     let once = ["top", "--once", "--json", "--stack", s.stack()];
-    let tops: Vec<Child> = (0..5).map(|_| spawn(&once)).collect();
+    let tops: Vec<Child> = (0..4).map(|_| spawn(&once)).collect();
     let ls = spawn(&["ls", "--json"]);
     for (i, t) in tops.into_iter().enumerate() {
         let v = json_of(&t.wait_with_output().unwrap(), &format!("hil top {i}"));
@@ -510,7 +511,9 @@ fn on_tmux(
         .chars()
         .map(|c| if c == '.' || c == ':' { '_' } else { c })
         .collect();
-    let line = format!("{cmd}; echo $? > {}", status.display());
+    // The pane stays up a while after the command, so that what it printed last (an error)
+    // can be read once the status is written.
+    let line = format!("{cmd}; echo $? > {}; sleep 30", status.display());
     let ok = Command::new(tmux)
         .args([
             "new-session",
@@ -551,6 +554,16 @@ fn on_tmux(
     }
     std::thread::sleep(Duration::from_millis(100));
     let code = std::fs::read_to_string(&status).unwrap().trim().to_string();
+    if code != "0" {
+        let o = Command::new(tmux)
+            .args(["capture-pane", "-p", "-S", "-200", "-t", &session])
+            .output()
+            .unwrap();
+        eprintln!(
+            "`{cmd}` exited with {code}; its terminal:\n{}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
     (code, seen)
 }
 
@@ -640,4 +653,64 @@ fn bench_loop_draws_its_round_trips_on_a_terminal() {
     assert_eq!(code, "0", "hil bench loop failed");
     let line = seen.expect("no progress line was drawn");
     assert!(line.contains("round 1/1 · "), "{line}");
+}
+
+#[test]
+fn a_run_waits_for_a_tool_attached_to_its_stack_and_names_it_if_it_stays() {
+    let dir = StackDir::new("w", "attached");
+    let sc = dir.fig4_scenario(300, "");
+    let run = |out: &Path| {
+        Command::new(bin("hil"))
+            .args([
+                "run",
+                sc.to_str().unwrap(),
+                "--time-scale",
+                "100",
+                "--stack",
+            ])
+            .arg(dir.stack())
+            .arg("--out")
+            .arg(out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("hil run starts")
+    };
+    // A tool's node, as `hil top` or `hil ls` holds one while it watches a stack.
+    let tool = hil_common::transport::Transport::open(&dir.names, "top-4242").unwrap();
+    let named = format!("`top-4242` (pid {})", std::process::id());
+
+    // It stays: the run is refused after the grace, naming it, and writes nothing.
+    let stays = dir.dir.join("stays");
+    let o = run(&stays).wait_with_output().unwrap();
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(2), "{out}\n{err}");
+    assert!(
+        out.contains(&format!("hil run: waiting up to 5 s for {named}")),
+        "{out}"
+    );
+    assert!(
+        err.contains(&format!(
+            "has no loop running, but {named} stayed attached to it for 5 s"
+        )),
+        "{err}"
+    );
+    assert!(!stays.exists(), "the refused run wrote {}", stays.display());
+
+    // It lets go while the run waits: the run starts and completes.
+    let goes = dir.dir.join("goes");
+    let mut child = run(&goes);
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut first = String::new();
+    std::io::BufRead::read_line(&mut stdout, &mut first).unwrap();
+    assert!(first.contains("hil run: waiting up to 5 s for"), "{first}");
+    drop(tool);
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).unwrap();
+    let st = child.wait().unwrap();
+    assert!(st.success(), "{first}{rest}");
+    assert!(goes.join("report.json").is_file(), "{rest}");
 }

@@ -77,6 +77,21 @@ pub struct NodeInfo {
     pub pid: i32,
 }
 
+impl NodeInfo {
+    /// Whether the node is one of the loop's own (see [`is_loop_node`]).
+    pub fn is_loop(&self) -> bool {
+        is_loop_node(&self.name)
+    }
+}
+
+/// Whether a node name is one of the loop's own: `plant`, `controller`, `monitor`, or a
+/// bridge's (`bridge`, `bridge-…`). Every other node is a tool attached to the stack for a
+/// while: `hil ls` (`ls-<pid>`), `hil top` (`top-<pid>`), a progress line
+/// (`progress-<pid>`), `hil setpoint` (`setpoint-<pid>`).
+pub fn is_loop_node(name: &str) -> bool {
+    matches!(name, "plant" | "controller" | "monitor" | "bridge") || name.starts_with("bridge-")
+}
+
 /// What [`remove_stale_nodes`] did.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct StaleCleanup {

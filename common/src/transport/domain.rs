@@ -80,3 +80,89 @@ pub fn remove_domain_if_idle(names: &StackNames) -> super::Result<DomainCleanup>
         DomainCleanup::Failed(failed)
     })
 }
+
+/// How long [`wait_until_free`] waits, by default, for tools attached to a stack whose
+/// loop has ended to let go: `hil ls` holds its nodes for at most 1.5 s, `hil top` lets go
+/// within a second of the loop's end, a progress line ends with its run.
+pub const ATTACHED_GRACE: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// Why [`wait_until_free`] refused the stack.
+#[derive(Debug, thiserror::Error)]
+pub enum ClaimError {
+    /// A node of the loop (plant, controller, monitor, a bridge's) is alive.
+    #[error(
+        "stack `{stack}` is already running: node `{node}` (pid {pid}) is alive; stop it or choose another --stack"
+    )]
+    Running {
+        /// Stack name.
+        stack: String,
+        /// The live node's name.
+        node: String,
+        /// Its process.
+        pid: i32,
+    },
+    /// Tools stayed attached to a stack without a loop for the whole grace period.
+    #[error(
+        "stack `{stack}` has no loop running, but {attached} stayed attached to it for {waited_s} s; a run starts from an empty domain: end {} or choose another --stack",
+        if *.count == 1 { "it" } else { "them" }
+    )]
+    Attached {
+        /// Stack name.
+        stack: String,
+        /// The attached nodes, as "`top-812` (pid 812)", comma separated.
+        attached: String,
+        /// How many they are.
+        count: usize,
+        /// How long they were waited for (s).
+        waited_s: u64,
+    },
+    /// The stack's nodes could not be listed.
+    #[error(transparent)]
+    Nodes(#[from] super::TransportError),
+}
+
+/// Wait until no node of the stack is alive, so that a new loop can start from an empty
+/// domain. A live node of the loop ([`super::is_loop_node`]) is refused at once. Tools
+/// attached to the stack (`hil ls`, `hil top`, a progress line, `hil setpoint`) are waited
+/// for up to `grace`: a watcher of the previous run (of `hil identify`'s estimation run,
+/// say) lets go within a second or two of its end. `waiting` is called once, with the
+/// attached nodes, if there is anything to wait for.
+pub fn wait_until_free(
+    names: &StackNames,
+    grace: std::time::Duration,
+    mut waiting: impl FnMut(&str),
+) -> Result<(), ClaimError> {
+    let t0 = std::time::Instant::now();
+    let mut said = false;
+    loop {
+        let alive = super::alive_nodes(names)?;
+        if let Some(n) = alive.iter().find(|n| n.is_loop()) {
+            return Err(ClaimError::Running {
+                stack: names.stack().into(),
+                node: n.name.clone(),
+                pid: n.pid,
+            });
+        }
+        if alive.is_empty() {
+            return Ok(());
+        }
+        let attached = alive
+            .iter()
+            .map(|n| format!("`{}` (pid {})", n.name, n.pid))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if t0.elapsed() >= grace {
+            return Err(ClaimError::Attached {
+                stack: names.stack().into(),
+                attached,
+                count: alive.len(),
+                waited_s: grace.as_secs(),
+            });
+        }
+        if !said {
+            waiting(&attached);
+            said = true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}

@@ -64,10 +64,13 @@ mod signals;
 mod waiting;
 
 pub use admin::{
-    CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, dead_nodes, missing_services,
-    remove_stale_nodes, service_names,
+    CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, dead_nodes, is_loop_node,
+    missing_services, remove_stale_nodes, service_names,
 };
-pub use domain::{DomainCleanup, remove_domain, remove_domain_if_idle};
+pub use domain::{
+    ATTACHED_GRACE, ClaimError, DomainCleanup, remove_domain, remove_domain_if_idle,
+    wait_until_free,
+};
 pub use error::{SourceError, TransportError};
 pub use linger::{MIN_PUBLISHER_LIFE, linger_left, linger_since};
 pub use ports::{EventListener, Receiver, Sender, Sequenced};

@@ -7,7 +7,8 @@
 //!
 //! From iceoryx2 discovery (each stack's domain under `/tmp/hil-iox/`, its nodes and
 //! services) and the stacks' own `stats` service, not from `ps`: per stack its status, time
-//! mode and period, law, processes with PID and state, ticks done/expected and misses so
+//! mode and period, law, the loop's processes with PID and state, the tools attached to it
+//! (`hil top`, `hil ls`, progress lines, `hil setpoint`), ticks done/expected and misses so
 //! far. A stack with no live node but dead nodes or services left is `stale`, listed with
 //! the command that removes them (`hil ls --clean STACK`, which refuses while a node lives).
 
@@ -17,10 +18,10 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use hil_common::clock::now_ns;
 use hil_common::services::StackNames;
-use hil_common::transport::{alive_nodes, remove_domain, remove_stale_nodes};
+use hil_common::transport::{alive_nodes, is_loop_node, remove_domain, remove_stale_nodes};
 use hil_launch::watch::discover::{self, StackEntry, StackStatus};
 use hil_launch::watch::live::{LiveSource, WatchSource};
-use hil_launch::watch::state::{Batch, ProcState, StackView};
+use hil_launch::watch::state::{Batch, NodeSeen, ProcState, StackView};
 use serde::Serialize;
 
 /// How long `hil ls` listens for the stats of a running stack (they come about once a second).
@@ -44,6 +45,16 @@ struct ProcessOut {
     state: ProcState,
 }
 
+impl ProcessOut {
+    fn of(n: &NodeSeen) -> Self {
+        Self {
+            role: n.role.clone(),
+            pid: n.pid,
+            state: n.state,
+        }
+    }
+}
+
 #[derive(Debug, Serialize)]
 struct StackOut {
     stack: String,
@@ -56,7 +67,11 @@ struct StackOut {
     ticks_expected: Option<u64>,
     deadline_misses: Option<u64>,
     watchdog_trips: Option<u64>,
+    /// The loop's processes: plant, controller, monitor, the bridge's nodes.
     processes: Vec<ProcessOut>,
+    /// Tools attached to the stack for a while: `hil ls`, `hil top`, progress lines,
+    /// `hil setpoint` (node `<tool>-<pid>`).
+    attached: Vec<ProcessOut>,
     services: Vec<String>,
     clean: Option<String>,
 }
@@ -87,11 +102,14 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
                 processes: e
                     .nodes
                     .iter()
-                    .map(|n| ProcessOut {
-                        role: n.role.clone(),
-                        pid: n.pid,
-                        state: n.state,
-                    })
+                    .filter(|n| is_loop_node(&n.role))
+                    .map(ProcessOut::of)
+                    .collect(),
+                attached: e
+                    .nodes
+                    .iter()
+                    .filter(|n| !is_loop_node(&n.role))
+                    .map(ProcessOut::of)
                     .collect(),
                 services: e.services.clone(),
                 clean: e.clean.clone(),
@@ -141,6 +159,14 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
                 ProcState::Gone => "gone",
             };
             println!("    {:<14} pid {:<8} {state}", p.role, p.pid);
+        }
+        if !s.attached.is_empty() {
+            let tools: Vec<String> = s
+                .attached
+                .iter()
+                .map(|p| format!("{} (pid {})", p.role, p.pid))
+                .collect();
+            println!("    attached: {}", tools.join(", "));
         }
     }
     Ok(ExitCode::SUCCESS)

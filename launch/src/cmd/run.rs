@@ -16,7 +16,8 @@
 //! Sequence: create the run directory (`runs/<UTC date-time>-<pid>/` or `--out`), copy the
 //! launch file and the scenario into it (`scenario.toml`; `run.toml` is the effective launch
 //! and can be run again), remove the iceoryx2 resources of dead nodes of this stack, refuse
-//! to start if a node of the stack is alive, remove whatever else of the stack's iceoryx2
+//! to start if a node of the loop is alive (waiting a few seconds for tools attached to the
+//! stack, `hil ls` or `hil top`, to let go), remove whatever else of the stack's iceoryx2
 //! domain is left, then start monitor, controller and plant (see `supervise::stack`); at
 //! the end remove the domain again (unless a node of it, e.g. `hil setpoint`, is alive), so
 //! that no file of the stack stays in /dev/shm or under its root path. Exit code: 0 when the scenario completed and every process exited
@@ -34,8 +35,8 @@ use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
 use hil_common::time_mode::{TimeMode, TimeModeArgs};
 use hil_common::transport::{
-    DomainCleanup, ShutdownFlag, alive_nodes, remove_domain, remove_domain_if_idle,
-    remove_stale_nodes,
+    ATTACHED_GRACE, DomainCleanup, ShutdownFlag, remove_domain, remove_domain_if_idle,
+    remove_stale_nodes, wait_until_free,
 };
 
 use crate::supervise;
@@ -164,15 +165,13 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             n.name, n.pid
         );
     }
-    let alive = alive_nodes(&names)?;
-    if let Some(n) = alive.first() {
-        bail!(
-            "stack `{}` is already running: node `{}` (pid {}) is alive; stop it or choose another --stack",
-            names.stack(),
-            n.name,
-            n.pid
+    wait_until_free(&names, ATTACHED_GRACE, |attached| {
+        println!(
+            "hil run: waiting up to {} s for {attached}, attached to stack `{}`, to let go",
+            ATTACHED_GRACE.as_secs(),
+            names.stack()
         );
-    }
+    })?;
     // No node is alive: start from an empty domain, so that no leftover file of the stack's
     // name (iceoryx2's world-writable node counter, say) is attached to.
     if let Some((path, e)) = remove_domain(&names).into_iter().next() {

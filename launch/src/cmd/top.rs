@@ -90,12 +90,13 @@ fn pick(stacks: &[StackMeta], want: Option<&str>) -> anyhow::Result<usize> {
     }
 }
 
-/// The nodes of `names` with their /proc readings, own node left out.
-fn read_processes(names: &StackNames, own: &str) -> Vec<(NodeSeen, Option<procfs::ProcReading>)> {
+/// The loop's nodes of `names` with their /proc readings; the tools attached to the stack
+/// (this `hil top`, other watchers, `hil ls`) are left out.
+fn read_processes(names: &StackNames) -> Vec<(NodeSeen, Option<procfs::ProcReading>)> {
     discover::nodes_of(names)
         .unwrap_or_default()
         .into_iter()
-        .filter(|n| n.role != own)
+        .filter(|n| hil_common::transport::is_loop_node(&n.role))
         .map(|n| {
             let r = (n.state == ProcState::Alive)
                 .then(|| procfs::read(n.pid))
@@ -137,7 +138,7 @@ impl Watched {
         }
         if self.last_proc.is_none_or(|t| t.elapsed() >= PROC_EVERY) {
             self.last_proc = Some(Instant::now());
-            let procs = read_processes(&self.names, role);
+            let procs = read_processes(&self.names);
             let loop_alive = procs.iter().any(|(n, _)| {
                 n.state == ProcState::Alive
                     && matches!(n.role.as_str(), "plant" | "controller" | "monitor")
