@@ -12,6 +12,10 @@
 //! - `grace` after `END_OF_RUN` if its command never comes;
 //! - `grace` after both plant and controller sent their final stats (a run stopped
 //!   without `END_OF_RUN`);
+//! - `loop_grace` after the loop's processes (plant, controller, the bridge on a host of
+//!   several) are gone, once they were seen or when this monitor was restarted mid-run: a monitor
+//!   restarted as the run ended subscribes after their last samples and would otherwise
+//!   wait for an end it can no longer see;
 //! - when the stop flag is set (SIGINT/SIGTERM), after recording what is already queued;
 //! - when the source fails.
 //!
@@ -33,7 +37,18 @@ pub trait SampleSource {
 
     /// Append every sample received so far to `out`, each with its receive time.
     fn drain(&mut self, out: &mut Vec<Record>) -> Result<(), Self::Error>;
+
+    /// Whether the processes that publish the loop's samples are there: `Some(false)` once
+    /// they are all gone, `None` when the source cannot tell (the default, for scripted
+    /// sources). Asked at most once per [`PumpConfig::poll`].
+    fn loop_present(&mut self) -> Option<bool> {
+        None
+    }
 }
+
+/// Default [`PumpConfig::loop_grace`]: `hil run` restarts a process within a second or two
+/// (its back-off doubles from 0.1 s), and ends a run 30 s after its first process finished.
+pub const LOOP_GRACE: Duration = Duration::from_secs(10);
 
 /// Timing of the loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,10 +58,17 @@ pub struct PumpConfig {
     /// How long to wait for the last command after `END_OF_RUN` (or for stragglers after
     /// both peers finished).
     pub grace: Duration,
+    /// How long the loop's processes must stay gone before the monitor ends: longer than a
+    /// restart of plant and controller by `hil run` takes.
+    pub loop_grace: Duration,
+    /// This monitor was restarted mid-run (`--resume`): a loop already gone when it starts
+    /// counts as gone (a fresh monitor starts before the loop and waits for it).
+    pub resumed: bool,
 }
 
 impl PumpConfig {
-    /// Poll 100 ms; grace 3 periods, at least 1 s (`period` is `None` in lockstep).
+    /// Poll 100 ms; grace 3 periods, at least 1 s (`period` is `None` in lockstep); loop
+    /// grace [`LOOP_GRACE`] or the grace if that is longer.
     pub fn for_period(period: Option<Duration>) -> Self {
         let grace = period.map_or(Duration::from_secs(1), |p| {
             (p * 3).max(Duration::from_secs(1))
@@ -54,7 +76,14 @@ impl PumpConfig {
         Self {
             poll: Duration::from_millis(100),
             grace,
+            loop_grace: grace.max(LOOP_GRACE),
+            resumed: false,
         }
+    }
+
+    /// The same, for a monitor restarted mid-run (see [`PumpConfig::resumed`]).
+    pub fn resumed(self, resumed: bool) -> Self {
+        Self { resumed, ..self }
     }
 }
 
@@ -88,6 +117,9 @@ pub fn pump<S: SampleSource>(
     let mut end_seen_at: Option<Instant> = None;
     let mut complete_at: Option<Instant> = None;
     let mut peers_done_at: Option<Instant> = None;
+    let mut loop_seen = cfg.resumed;
+    let mut loop_gone_at: Option<Instant> = None;
+    let mut looked_at: Option<Instant> = None;
     loop {
         let stopping = stop();
         if !stopping && let Err(e) = src.wait(cfg.poll) {
@@ -116,6 +148,22 @@ pub fn pump<S: SampleSource>(
         }
         if rec.peers_finished() && now - *peers_done_at.get_or_insert(now) >= cfg.grace {
             return PumpEnd::ok(EndReason::PeersFinished);
+        }
+        if looked_at.is_none_or(|t| now - t >= cfg.poll) {
+            looked_at = Some(now);
+            match src.loop_present() {
+                Some(true) => {
+                    loop_seen = true;
+                    loop_gone_at = None;
+                }
+                Some(false) if loop_seen => {
+                    loop_gone_at.get_or_insert(now);
+                }
+                _ => {}
+            }
+        }
+        if loop_gone_at.is_some_and(|t| now - t >= cfg.loop_grace) {
+            return PumpEnd::ok(EndReason::LoopGone);
         }
     }
 }
@@ -160,6 +208,8 @@ mod tests {
         t: u64,
         waits: usize,
         fail_after: Option<usize>,
+        /// What `loop_present` answers, look by look; the last answer repeats.
+        present: VecDeque<Option<bool>>,
     }
 
     impl Script {
@@ -169,6 +219,7 @@ mod tests {
                 t: 0,
                 waits: 0,
                 fail_after: None,
+                present: VecDeque::from([None]),
             }
         }
     }
@@ -196,6 +247,13 @@ mod tests {
                 }
             }
             Ok(())
+        }
+        fn loop_present(&mut self) -> Option<bool> {
+            if self.present.len() > 1 {
+                self.present.pop_front().flatten()
+            } else {
+                self.present[0]
+            }
         }
     }
 
@@ -245,6 +303,8 @@ mod tests {
         PumpConfig {
             poll: Duration::from_millis(5),
             grace: Duration::from_millis(30),
+            loop_grace: Duration::from_millis(40),
+            resumed: false,
         }
     }
 
@@ -422,6 +482,53 @@ mod tests {
     }
 
     #[test]
+    fn a_loop_seen_then_gone_ends_the_run_after_the_grace_with_what_was_queued() {
+        // A monitor restarted just before the end: the last samples and the END_OF_RUN were
+        // published before it subscribed, so it never sees the end; the loop's processes
+        // then exit.
+        let d = dir("gone");
+        let mut s = session(&d, 100);
+        let mut src = Script::new(run_batches(5, true)[..4].to_vec());
+        src.present = VecDeque::from([Some(true), Some(true), Some(false)]);
+        let t0 = Instant::now();
+        let end = pump(&mut src, &mut s, &never, &fast());
+        assert_eq!(end.reason, EndReason::LoopGone);
+        assert!(t0.elapsed() >= fast().loop_grace);
+        let r = s.finish(end.reason, end.error);
+        assert_eq!(r.samples, 4, "every queued tick recorded");
+        assert_eq!(r.end_reason.as_str(), "loop-gone");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_resumed_monitor_ends_when_the_loop_is_gone_at_its_start() {
+        let d = dir("gonestart");
+        let mut s = session(&d, 100);
+        let mut src = Script::new(Vec::new());
+        src.present = VecDeque::from([Some(false)]);
+        let end = pump(&mut src, &mut s, &never, &fast().resumed(true));
+        assert_eq!(end.reason, EndReason::LoopGone);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_fresh_monitor_waits_for_a_loop_it_has_not_seen_yet() {
+        // It starts before the loop: a loop not there yet is not a loop gone.
+        let d = dir("notyet");
+        let mut s = session(&d, 100);
+        let mut src = Script::new(Vec::new());
+        src.present = VecDeque::from([Some(false)]);
+        let waits = std::cell::Cell::new(0);
+        let stop = || {
+            waits.set(waits.get() + 1);
+            waits.get() > 40
+        };
+        let end = pump(&mut src, &mut s, &stop, &fast());
+        assert_eq!(end.reason, EndReason::Signal, "40 polls, 6 graces, no end");
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
     fn a_failing_source_ends_the_run_with_its_error() {
         let d = dir("fail");
         let mut s = session(&d, 100);
@@ -477,6 +584,11 @@ mod tests {
         assert_eq!(
             PumpConfig::for_period(Some(Duration::from_secs(2))).grace,
             Duration::from_secs(6)
+        );
+        assert_eq!(PumpConfig::for_period(None).loop_grace, LOOP_GRACE);
+        assert_eq!(
+            PumpConfig::for_period(Some(Duration::from_secs(5))).loop_grace,
+            Duration::from_secs(15)
         );
     }
 }

@@ -81,6 +81,10 @@ pub enum EndReason {
     EndOfRunWithoutCommand,
     /// Plant and controller sent their final stats without an `END_OF_RUN` sample.
     PeersFinished,
+    /// The loop's processes were gone before this monitor saw the end of the run (a
+    /// monitor restarted as the run ended): what they published after it died and before
+    /// it subscribed again is counted lost.
+    LoopGone,
     /// SIGINT or SIGTERM.
     Signal,
     /// The transport failed (see `error`).
@@ -94,6 +98,7 @@ impl EndReason {
             EndReason::EndOfRun => "end-of-run",
             EndReason::EndOfRunWithoutCommand => "end-of-run-without-command",
             EndReason::PeersFinished => "peers-finished",
+            EndReason::LoopGone => "loop-gone",
             EndReason::Signal => "signal",
             EndReason::TransportError => "transport-error",
         }

@@ -14,7 +14,9 @@ use crate::record::{Record, Sample};
 use hil_common::clock::now_ns;
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
 use hil_common::services::StackNames;
-use hil_common::transport::{ReadyMark, Receiver, Sequenced, Transport, TransportError, Waiter};
+use hil_common::transport::{
+    ReadyMark, Receiver, Sequenced, Transport, TransportError, Waiter, alive_nodes,
+};
 use std::time::Duration;
 
 /// Node name of the monitor in its stack.
@@ -35,6 +37,7 @@ pub struct StackSource {
     commands: Vec<ActuatorCommand>,
     setpoints: Vec<Setpoint>,
     stats_buf: Vec<Stats>,
+    names: StackNames,
     _transport: Transport,
 }
 
@@ -63,6 +66,7 @@ impl StackSource {
             commands: Vec::with_capacity(256),
             setpoints: Vec::new(),
             stats_buf: Vec::new(),
+            names: names.clone(),
             _transport: transport,
         })
     }
@@ -107,6 +111,14 @@ impl SampleSource for StackSource {
         take(&self.stats, &mut self.stats_buf, out, Sample::Stats)?;
         Ok(())
     }
+
+    /// A live node of the loop other than this monitor: plant, controller, or a bridge
+    /// (which stands for the processes on the other hosts). `None` if the nodes cannot be
+    /// listed.
+    fn loop_present(&mut self) -> Option<bool> {
+        let nodes = alive_nodes(&self.names).ok()?;
+        Some(nodes.iter().any(|n| n.is_loop() && n.name != ROLE))
+    }
 }
 
 #[cfg(test)]
@@ -114,6 +126,25 @@ mod tests {
     use super::*;
     use hil_common::samples::{sensor_flags, stats_source};
     use hil_common::transport::remove_domain;
+
+    #[test]
+    fn the_loop_is_present_while_a_node_of_it_other_than_the_monitor_lives() {
+        let names = StackNames::new(&format!("m{}_loop", std::process::id())).unwrap();
+        {
+            let mut src = StackSource::open(&names, 4096).unwrap();
+            assert_eq!(src.loop_present(), Some(false), "the monitor alone");
+            let tool = Transport::open(&names, "top-1").unwrap();
+            assert_eq!(src.loop_present(), Some(false), "a watcher is not the loop");
+            for role in ["plant", "controller", "bridge"] {
+                let peer = Transport::open(&names, role).unwrap();
+                assert_eq!(src.loop_present(), Some(true), "{role}");
+                drop(peer);
+                assert_eq!(src.loop_present(), Some(false), "{role} gone");
+            }
+            drop(tool);
+        }
+        remove_domain(&names);
+    }
 
     #[test]
     fn every_service_reaches_the_monitor_in_order() {

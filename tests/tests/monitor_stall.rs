@@ -184,3 +184,76 @@ fn a_tolerance_beyond_the_queue_limit_is_refused_before_anything_starts() {
         Ok(4096)
     );
 }
+
+#[test]
+fn a_monitor_restarted_after_the_loop_ended_ends_by_itself_and_keeps_the_record() {
+    // `hil run` restarts a killed monitor with `--resume`; when that happens just as the
+    // run ends, the new monitor subscribes after the plant's last samples. Here it is
+    // started after the loop is gone, on the record of a monitor killed at tick 200: it
+    // must end (the loop is gone), not wait for ever for an END_OF_RUN it cannot see.
+    let sd = StackDir::new("s", "lategone");
+    let scenario = sd.fig4_scenario(300, "");
+    let out = sd.dir.join("run");
+    let run = Command::new(bin("hil"))
+        .args(["run", scenario.to_str().unwrap(), "--time-scale", "100"])
+        .args(["--stack", sd.stack(), "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{run:?}");
+    let before: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(before["end_reason"], "end-of-run");
+    // What a monitor killed at tick 200 had recorded: the record without its end.
+    let kept: Vec<_> = read_file(&out.join("samples.bin"))
+        .unwrap()
+        .into_iter()
+        .filter(|r| match r.sample {
+            Sample::Sensor(s) => s.k < 200,
+            Sample::Command(c) => c.k < 200,
+            _ => false,
+        })
+        .collect();
+    let mut w = hil_monitor::record::RecordWriter::create(&out.join("samples.bin")).unwrap();
+    for r in &kept {
+        w.write(r).unwrap();
+    }
+    w.flush().unwrap();
+    drop(w);
+
+    let t0 = Instant::now();
+    let mut monitor = Command::new(bin("hil-monitor"))
+        .args(["--scenario", out.join("scenario.toml").to_str().unwrap()])
+        .args(["--stack", sd.stack(), "--out", out.to_str().unwrap()])
+        .args(["--time-scale", "100", "--resume"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = loop {
+        if let Some(st) = monitor.try_wait().unwrap() {
+            break st;
+        }
+        if t0.elapsed() > Duration::from_secs(90) {
+            let _ = monitor.kill();
+            panic!("the resumed monitor still waits 90 s after the loop was gone");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let o = monitor.wait_with_output().unwrap();
+    assert!(
+        status.success(),
+        "{status}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let after: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(after["end_reason"], "loop-gone", "{after}");
+    // The record is the killed monitor's, kept whole: 200 ticks, nothing added.
+    assert_eq!(
+        read_file(&out.join("samples.bin")).unwrap().len(),
+        kept.len()
+    );
+    assert_eq!(kept.len(), 400);
+    assert_eq!(after["samples"], 200, "{after}");
+    assert_eq!(after["expected_samples"], 300, "{after}");
+}

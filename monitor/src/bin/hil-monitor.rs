@@ -1,7 +1,8 @@
 //! `hil-monitor --scenario FILE --stack NAME --out DIR [--time-scale N | --lockstep] [--metrics ADDR] [--resume] [--rt ...]`
 //!
 //! Subscribes to the stack, records until the run ends (END_OF_RUN and its command, a grace
-//! time after END_OF_RUN, both peers' final stats, or SIGINT/SIGTERM), writes the run's
+//! time after END_OF_RUN, both peers' final stats, the loop's processes gone, or
+//! SIGINT/SIGTERM), writes the run's
 //! files and prints a one-line summary. Exit codes (`hil_common::exit_code`): 0 the run was
 //! recorded; 1 the transport failed (the report is still written); 2 bad arguments or
 //! scenario, or a real-time setting could not be obtained with `--rt-required`; 3 out of
@@ -122,7 +123,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
                 &mut source,
                 &mut session,
                 &|| shutdown.is_raised(),
-                &PumpConfig::for_period(period),
+                &PumpConfig::for_period(period).resumed(args.resume),
             );
             drop(source); // release the iceoryx2 node before the (slower) plotting
             drop(metrics); // the recording is over: the endpoint closes

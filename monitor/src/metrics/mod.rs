@@ -395,6 +395,10 @@ impl<S: SampleSource> SampleSource for Metered<S> {
         }
         r
     }
+
+    fn loop_present(&mut self) -> Option<bool> {
+        self.inner.loop_present()
+    }
 }
 
 #[cfg(test)]
