@@ -151,3 +151,82 @@ fn bad_data_is_refused() {
     .unwrap_err();
     assert!(e.to_string().contains("forgetting") && e.to_string().contains("1.5"));
 }
+
+#[test]
+fn els_over_stretches_never_reaches_across_a_hole() {
+    use hil_controller::ident::els::els_stretches;
+    let o = Orders {
+        na: 2,
+        nb: 1,
+        nc: 0,
+        d: 1,
+    };
+    // Noise-free ARX data from two separate runs (different seeds, so different states),
+    // one after the other: a regressor across the junction would mix them.
+    let (mut u, mut y) = carma_data(&A, &B, &[1.0], 0.0, 400, 3);
+    let (u2, y2) = carma_data(&A, &B, &[1.0], 0.0, 400, 4);
+    let (u2, y2): (Vec<f64>, Vec<f64>) = (u2[200..].to_vec(), y2[200..].to_vec());
+    u.extend(&u2);
+    y.extend(&y2);
+    let truth = [A[1], A[2], B[0], B[1]];
+    let est = |m: &hil_controller::ident::Identified| [m.a[1], m.a[2], m.b[0], m.b[1]];
+    let m = els_stretches(&u, &y, &[0..400, 400..600], o, ElsOptions::default()).unwrap();
+    for (e, t) in est(&m).iter().zip(truth) {
+        assert!((e - t).abs() < 1e-6, "{:?} against {truth:?}", est(&m));
+    }
+    // As one record the junction's regressors are wrong, and it shows.
+    let whole = els(&u, &y, o, ElsOptions::default()).unwrap();
+    let off = est(&whole)
+        .iter()
+        .zip(truth)
+        .map(|(e, t)| (e - t).abs())
+        .fold(0.0, f64::max);
+    assert!(off > 1e-4, "{:?}", est(&whole));
+    // On one stretch it is exactly `els`.
+    let all = 0..u.len();
+    let one = els_stretches(&u, &y, std::slice::from_ref(&all), o, ElsOptions::default()).unwrap();
+    assert_eq!(one, whole);
+}
+
+#[test]
+fn els_over_stretches_counts_only_what_the_stretches_make_usable() {
+    use hil_controller::ident::els::els_stretches;
+    let o = Orders {
+        na: 2,
+        nb: 1,
+        nc: 0,
+        d: 1,
+    };
+    let (u, y) = carma_data(&A, &B, &[1.0], 0.1, 400, 5);
+    // lag 2, 4 parameters: 42 samples needed; 20 stretches of 4 give 20 · 2 + 2 = 42.
+    let fours: Vec<_> = (0..20).map(|i| i * 5..i * 5 + 4).collect();
+    assert!(els_stretches(&u, &y, &fours, o, ElsOptions::default()).is_ok());
+    // 20 of 3 give 20 + 2 = 22: too short, though they hold 60 samples.
+    let threes: Vec<_> = (0..20).map(|i| i * 5..i * 5 + 3).collect();
+    assert_eq!(
+        els_stretches(&u, &y, &threes, o, ElsOptions::default()),
+        Err(IdentError::TooShort {
+            n: 22,
+            params: 4,
+            need: 42
+        })
+    );
+    // Out of order, overlapping or beyond the data: refused, naming the stretch.
+    for bad in [
+        vec![10..20, 5..30],
+        vec![0..10, 8..30],
+        vec![0..10, 20..401],
+    ] {
+        let e = els_stretches(&u, &y, &bad, o, ElsOptions::default()).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IdentError::Invalid {
+                    field: "stretches",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+    }
+}

@@ -5,29 +5,62 @@
 use hil_common::Scenario;
 use hil_common::scenario::{ExcitationSpec, ModelSpec};
 use hil_common::trajectory::TrajectoryRow;
-use hil_controller::ident::els::{ElsOptions, els};
+use hil_controller::ident::els::{ElsOptions, els_stretches};
 use hil_controller::ident::validate::{predict_one_step, r_squared, simulate};
 use hil_controller::ident::{IdentError, Identified, Orders};
 use hil_controller::poly::Poly;
 use serde::Serialize;
 
-/// Input/output records of one experiment.
+/// Input/output records of one experiment: one or more stretches of consecutive ticks,
+/// one after the other (a live run's holes, its bad reads and lost samples, split it).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Records {
     /// u(k).
     pub u: Vec<f64>,
     /// y(k).
     pub y: Vec<f64>,
+    /// Where a stretch after the first starts (indices into `u` and `y`, increasing, none
+    /// 0); empty for one unbroken record.
+    pub breaks: Vec<usize>,
 }
 
 impl Records {
+    /// One unbroken record.
+    pub fn unbroken(u: Vec<f64>, y: Vec<f64>) -> Self {
+        Self {
+            u,
+            y,
+            breaks: Vec::new(),
+        }
+    }
+
     /// From trajectory rows (u(k) is the command computed at tick k, applied over the next
     /// period, so y(k) responds to u(k−1): delay d = 1).
     pub fn from_rows(rows: &[TrajectoryRow]) -> Self {
-        Self {
-            u: rows.iter().map(|r| r.u).collect(),
-            y: rows.iter().map(|r| r.y).collect(),
-        }
+        Self::unbroken(
+            rows.iter().map(|r| r.u).collect(),
+            rows.iter().map(|r| r.y).collect(),
+        )
+    }
+
+    /// The stretches, as index ranges.
+    pub fn stretches(&self) -> Vec<std::ops::Range<usize>> {
+        let mut starts = vec![0];
+        starts.extend(&self.breaks);
+        let mut ends = self.breaks.clone();
+        ends.push(self.u.len());
+        starts.into_iter().zip(ends).map(|(a, b)| a..b).collect()
+    }
+
+    /// The longest stretch, as one unbroken record (the first of equal ones).
+    pub fn longest(&self) -> Records {
+        let s = self
+            .stretches()
+            .into_iter()
+            .rev()
+            .max_by_key(|s| s.len())
+            .unwrap_or(0..0);
+        Self::unbroken(self.u[s.clone()].to_vec(), self.y[s].to_vec())
     }
 
     /// Split at sample `n` into (first, rest).
@@ -37,10 +70,17 @@ impl Records {
             Records {
                 u: self.u[..n].to_vec(),
                 y: self.y[..n].to_vec(),
+                breaks: self.breaks.iter().copied().filter(|&b| b < n).collect(),
             },
             Records {
                 u: self.u[n..].to_vec(),
                 y: self.y[n..].to_vec(),
+                breaks: self
+                    .breaks
+                    .iter()
+                    .filter(|&&b| b > n)
+                    .map(|b| b - n)
+                    .collect(),
             },
         )
     }
@@ -97,8 +137,10 @@ pub struct RunHealth {
     pub bad_quality_samples: u64,
     /// Samples lost in transport.
     pub lost_samples: u64,
-    /// Samples the fit kept: the longest run of consecutive good ticks.
+    /// Samples the fit kept: every tick with a good reading and its command.
     pub samples_kept: usize,
+    /// How many stretches of consecutive ticks they make (a hole splits them).
+    pub stretches: usize,
 }
 
 impl RunHealth {
@@ -111,13 +153,14 @@ impl RunHealth {
     /// A sentence for the reader: what went wrong in this run, if anything.
     pub fn describe(&self) -> String {
         format!(
-            "the {} run had {} deadline misses and {} bad-quality samples in {} ticks ({} lost); {} consecutive good samples were kept",
+            "the {} run had {} deadline misses and {} bad-quality samples in {} ticks ({} lost); {} good samples in {} stretches were kept",
             self.run,
             self.deadline_misses,
             self.bad_quality_samples,
             self.expected_samples,
             self.lost_samples,
-            self.samples_kept
+            self.samples_kept,
+            self.stretches
         )
     }
 }
@@ -181,14 +224,16 @@ fn roots(p: &[f64]) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Fit on `est`, validate on `val`.
+/// Fit on every stretch of `est`, validate on the longest stretch of `val` (the one-step
+/// predictor and the free run need an unbroken record).
 pub fn fit(
     est: &Records,
     val: &Records,
     orders: Orders,
     opt: ElsOptions,
 ) -> Result<IdentReport, IdentError> {
-    let m: Identified = els(&est.u, &est.y, orders, opt)?;
+    let m: Identified = els_stretches(&est.u, &est.y, &est.stretches(), orders, opt)?;
+    let val = &val.longest();
     hil_controller::ident::check_data(&val.u, &val.y, orders)?;
     let lag = orders.lag();
     let pred = predict_one_step(&m, &val.u, &val.y);

@@ -9,6 +9,12 @@
 //!
 //! The data are optionally detrended (their means removed) first; the paper's model is
 //! identified on raw data, which is the default.
+//!
+//! Live data have holes (a failed read, a lost sample): [`els_stretches`] runs the same
+//! recursion over several stretches of consecutive ticks, one after the other, with no
+//! regressor reaching across a hole; each stretch spends its first `lag` samples on
+//! filling φ. The paper identifies on one unbroken record; on one stretch the two are the
+//! same computation.
 
 use super::{IdentError, Identified, Orders, check_data};
 use nalgebra::{DMatrix, DVector};
@@ -39,14 +45,54 @@ impl Default for ElsOptions {
     }
 }
 
-/// Run ELS over (u, y).
+/// Run ELS over (u, y), one unbroken record.
 pub fn els(
     u: &[f64],
     y: &[f64],
     orders: Orders,
     opt: ElsOptions,
 ) -> Result<Identified, IdentError> {
-    check_data(u, y, orders)?;
+    let whole = 0..u.len();
+    els_stretches(u, y, std::slice::from_ref(&whole), orders, opt)
+}
+
+/// Run ELS over the stretches `stretches` of (u, y): ranges of indices, each a run of
+/// consecutive ticks, in order and not overlapping. Stretches no longer than the model's
+/// lag add nothing. The data must hold enough: `lag + 10 · params` samples, where each
+/// stretch counts with its length less the lag (on one stretch, [`check_data`]'s rule).
+pub fn els_stretches(
+    u: &[f64],
+    y: &[f64],
+    stretches: &[std::ops::Range<usize>],
+    orders: Orders,
+    opt: ElsOptions,
+) -> Result<Identified, IdentError> {
+    let lag = orders.lag();
+    if let Some((i, s)) = stretches.iter().enumerate().find(|(i, s)| {
+        s.start > s.end || s.end > u.len() || (*i > 0 && s.start < stretches[i - 1].end)
+    }) {
+        return Err(IdentError::Invalid {
+            field: "stretches",
+            value: format!("{i}: {s:?}"),
+            reason: "must be ordered, not overlapping ranges within the data",
+        });
+    }
+    let usable: usize = stretches.iter().map(|s| s.len().saturating_sub(lag)).sum();
+    // The checks of one record (orders, lengths, finite values, input variance) on the
+    // data, and its length rule on what the stretches make usable (data too short as a
+    // whole are too short in stretches too).
+    match check_data(u, y, orders) {
+        Ok(()) | Err(IdentError::TooShort { .. }) => {}
+        Err(e) => return Err(e),
+    }
+    let need = lag + 10 * orders.n_params();
+    if usable + lag < need {
+        return Err(IdentError::TooShort {
+            n: (usable + lag).min(u.len()),
+            params: orders.n_params(),
+            need,
+        });
+    }
     if !(opt.forgetting > 0.0 && opt.forgetting <= 1.0) {
         return Err(IdentError::Invalid {
             field: "forgetting",
@@ -69,7 +115,6 @@ pub fn els(
         });
     }
     let n = orders.n_params();
-    let lag = orders.lag();
     let mut theta = DVector::<f64>::zeros(n);
     let mut p = DMatrix::<f64>::identity(n, n) * opt.p0;
     let mut eps = vec![0.0; y.len()];
@@ -79,7 +124,7 @@ pub fn els(
             // Restart the covariance, keep θ and the residual history of the last pass.
             p = DMatrix::identity(n, n) * opt.p0;
         }
-        for k in lag..y.len() {
+        for k in stretches.iter().flat_map(|s| s.start + lag..s.end) {
             regressor(&mut phi, u, y, &eps, k, orders);
             let pphi = &p * &phi;
             let denom = opt.forgetting + phi.dot(&pphi);
@@ -92,8 +137,12 @@ pub fn els(
             eps[k] = y[k] - phi.dot(&theta);
         }
     }
-    let resid = &eps[lag..];
-    let sigma2 = resid.iter().map(|e| e * e).sum::<f64>() / (resid.len() - n).max(1) as f64;
+    let sse: f64 = stretches
+        .iter()
+        .flat_map(|s| s.start + lag..s.end)
+        .map(|k| eps[k] * eps[k])
+        .sum();
+    let sigma2 = sse / usable.saturating_sub(n).max(1) as f64;
     let var = (0..n).map(|i| sigma2 * p[(i, i)]).collect();
     Ok(Identified::from_theta(
         orders,

@@ -119,35 +119,24 @@ pub fn load_records(path: &Path) -> Result<Records> {
                 _ => {}
             }
         }
-        // Keep the longest run of consecutive ticks that have both halves (inclusive
-        // bounds: a recorded k may be any u64, u64::MAX included).
-        let mut best: Option<(u64, u64)> = None;
-        let mut start = None;
+        // Every tick that has both halves, in stretches of consecutive ticks: a tick
+        // without a good reading or without its command ends one (a recorded k may be any
+        // u64, u64::MAX included).
+        let mut rec = Records::default();
         let mut prev: Option<u64> = None;
-        for &k in y.keys() {
-            let ok = u.contains_key(&k);
-            match (ok, start, prev) {
-                (true, Some(_), Some(p)) if p.checked_add(1) == Some(k) => {}
-                (true, _, _) => start = Some(k),
-                (false, _, _) => start = None,
+        for (&k, &yk) in &y {
+            let Some(&uk) = u.get(&k) else {
+                prev = None;
+                continue;
+            };
+            if !rec.u.is_empty() && prev.and_then(|p| p.checked_add(1)) != Some(k) {
+                rec.breaks.push(rec.u.len());
             }
-            if let (true, Some(s)) = (ok, start)
-                && best.is_none_or(|(b0, b1)| k - s > b1 - b0)
-            {
-                best = Some((s, k));
-            }
+            rec.u.push(uk);
+            rec.y.push(yk);
             prev = Some(k);
         }
-        let Some((first, last)) = best else {
-            return Ok(Records {
-                u: Vec::new(),
-                y: Vec::new(),
-            });
-        };
-        return Ok(Records {
-            u: u.range(first..=last).map(|(_, &v)| v).collect(),
-            y: y.range(first..=last).map(|(_, &v)| v).collect(),
-        });
+        return Ok(rec);
     }
     bail!("{name}: expected a scenario (.toml), a trajectory.csv or a samples.bin")
 }
@@ -199,7 +188,7 @@ fn live_experiments(
             );
         }
         let rec = load_records(&dir.join("samples.bin"))?;
-        health.push(run_health(name, &dir, rec.u.len())?);
+        health.push(run_health(name, &dir, &rec)?);
         out.push(rec);
     }
     let val = out.pop().expect("two runs");
@@ -208,7 +197,7 @@ fn live_experiments(
 }
 
 /// How a live run went, from its report.
-fn run_health(name: &str, dir: &Path, kept: usize) -> Result<RunHealth> {
+fn run_health(name: &str, dir: &Path, kept: &Records) -> Result<RunHealth> {
     let path = dir.join("report.json");
     let r: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(&path)
@@ -222,7 +211,8 @@ fn run_health(name: &str, dir: &Path, kept: usize) -> Result<RunHealth> {
         deadline_misses: n("deadline_misses"),
         bad_quality_samples: n("bad_quality_samples"),
         lost_samples: n("lost_samples"),
-        samples_kept: kept,
+        samples_kept: kept.u.len(),
+        stretches: kept.breaks.len() + 1,
     })
 }
 
@@ -436,18 +426,19 @@ fn markdown(r: &IdentReport, source: &str) -> String {
     if !r.runs.is_empty() {
         let _ = writeln!(
             s,
-            "| live run | ticks | deadline misses | bad-quality samples | lost | samples kept |\n|---|---:|---:|---:|---:|---:|"
+            "| live run | ticks | deadline misses | bad-quality samples | lost | samples kept | stretches |\n|---|---:|---:|---:|---:|---:|---:|"
         );
         for h in &r.runs {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} |",
                 h.run,
                 h.expected_samples,
                 h.deadline_misses,
                 h.bad_quality_samples,
                 h.lost_samples,
-                h.samples_kept
+                h.samples_kept,
+                h.stretches
             );
         }
         s.push('\n');
