@@ -40,7 +40,7 @@ pub trait SampleSource {
 
     /// Whether the processes that publish the loop's samples are there: `Some(false)` once
     /// they are all gone, `None` when the source cannot tell (the default, for scripted
-    /// sources). Asked at most once per [`PumpConfig::poll`].
+    /// sources). Asked at most once per [`PumpConfig::loop_look`].
     fn loop_present(&mut self) -> Option<bool> {
         None
     }
@@ -61,6 +61,8 @@ pub struct PumpConfig {
     /// How long the loop's processes must stay gone before the monitor ends: longer than a
     /// restart of plant and controller by `hil run` takes.
     pub loop_grace: Duration,
+    /// How often to ask the source whether the loop is there (it lists the stack's nodes).
+    pub loop_look: Duration,
     /// This monitor was restarted mid-run (`--resume`): a loop already gone when it starts
     /// counts as gone (a fresh monitor starts before the loop and waits for it).
     pub resumed: bool,
@@ -77,6 +79,7 @@ impl PumpConfig {
             poll: Duration::from_millis(100),
             grace,
             loop_grace: grace.max(LOOP_GRACE),
+            loop_look: Duration::from_secs(1),
             resumed: false,
         }
     }
@@ -149,7 +152,7 @@ pub fn pump<S: SampleSource>(
         if rec.peers_finished() && now - *peers_done_at.get_or_insert(now) >= cfg.grace {
             return PumpEnd::ok(EndReason::PeersFinished);
         }
-        if looked_at.is_none_or(|t| now - t >= cfg.poll) {
+        if looked_at.is_none_or(|t| now - t >= cfg.loop_look) {
             looked_at = Some(now);
             match src.loop_present() {
                 Some(true) => {
@@ -304,6 +307,7 @@ mod tests {
             poll: Duration::from_millis(5),
             grace: Duration::from_millis(30),
             loop_grace: Duration::from_millis(40),
+            loop_look: Duration::from_millis(5),
             resumed: false,
         }
     }

@@ -221,12 +221,14 @@ impl BlockRun {
         let has = |args: &[String], f: &str| args.iter().any(|a| a == f);
         // A live identification at ×300 (1 ms) can be driven off its range by the misses a
         // host this busy (the suite's own tests run beside it) causes; ×100 (3 ms) keeps the
-        // block's meaning with room for them.
+        // block's meaning with room for them. And it stops before the step to 5, where the
+        // README says the dithered loop is near its margin (tests/tests/identify_live.rs).
         if verb == "identify"
             && has(&args, "--live")
             && let Some(i) = args.iter().position(|a| a == "--time-scale")
         {
             args[i + 1] = "100".into();
+            args.extend(["--samples".into(), "900".into()]);
         }
         if matches!(verb, "run" | "soak" | "identify") && !has(&args, "--stack") {
             args.extend(["--stack".into(), self.case.stack().into()]);

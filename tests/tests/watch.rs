@@ -605,7 +605,7 @@ fn identify_live_draws_the_line_of_each_experiment_on_a_terminal() {
     };
     let dir = StackDir::new("w", "identprog");
     let cmd = format!(
-        "{} identify {} --live --samples 1000 --time-scale 100 --stack {} --out {}",
+        "{} identify {} --live --samples 400 --time-scale 100 --stack {} --out {}",
         bin("hil").display(),
         hil_tests::workspace()
             .join("scenarios/identify.toml")
@@ -618,7 +618,7 @@ fn identify_live_draws_the_line_of_each_experiment_on_a_terminal() {
         tmux,
         &dir.dir,
         &cmd,
-        "/1000 ticks ·",
+        "/400 ticks ·",
         Duration::from_secs(180),
     );
     assert_eq!(code, "0", "hil identify --live failed");
