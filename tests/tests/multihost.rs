@@ -108,14 +108,7 @@ impl Rig {
             std::thread::sleep(Duration::from_millis(200));
         }
         self.wait_all(kids, Duration::from_secs(90));
-        let sim = self.case.dir.join("sim");
-        let o = hil(&[
-            "simulate",
-            self.case.dir.join("scenario.toml").to_str().unwrap(),
-            "--out",
-            sim.to_str().unwrap(),
-        ]);
-        assert!(o.status.success());
+        let sim = self.simulate();
         let live = std::fs::read_to_string(self.out(monitor_host).join("trajectory.csv")).unwrap();
         let offline = std::fs::read_to_string(sim.join("trajectory.csv")).unwrap();
         assert!(
@@ -125,6 +118,19 @@ impl Rig {
     }
 
     /// Wait for every host's run, at most `limit`; each must exit 0.
+    /// `hil simulate` of the rig's scenario; returns its output directory.
+    fn simulate(&self) -> PathBuf {
+        let sim = self.case.dir.join("sim");
+        let o = hil(&[
+            "simulate",
+            self.case.dir.join("scenario.toml").to_str().unwrap(),
+            "--out",
+            sim.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        sim
+    }
+
     fn wait_all(&self, children: Vec<(String, Child)>, limit: Duration) {
         let t0 = Instant::now();
         for (host, mut c) in children {
@@ -218,14 +224,7 @@ fn a_stack_split_over_two_hosts_closes_its_loop_over_zenoh_and_accounts_every_sa
     assert!(u(&b["sent"]["command"]["forwarded"]) >= n - 1, "{b:#}");
     // The loop tracked its reference as on one host: the same indices as the offline
     // simulation unless the host's misses held the actuator (counted, then looser).
-    let sim = rig.case.dir.join("sim");
-    let o = hil(&[
-        "simulate",
-        rig.case.dir.join("scenario.toml").to_str().unwrap(),
-        "--out",
-        sim.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sim = rig.simulate();
     let live_ise = r["indices"]["ise"].as_f64().unwrap_or(f64::NAN);
     let sim_ise = json(&sim.join("indices.json"))["ise"]
         .as_f64()

@@ -121,6 +121,23 @@ pub enum ClaimError {
     Nodes(#[from] super::TransportError),
 }
 
+/// Refuse a stack whose loop runs: [`ClaimError::Running`] for its first live node of the
+/// loop ([`super::is_loop_node`]); tools attached to it do not count.
+pub fn refuse_running(names: &StackNames) -> Result<(), ClaimError> {
+    refuse_running_in(names, &super::alive_nodes(names)?)
+}
+
+fn refuse_running_in(names: &StackNames, alive: &[super::NodeInfo]) -> Result<(), ClaimError> {
+    match alive.iter().find(|n| n.is_loop()) {
+        Some(n) => Err(ClaimError::Running {
+            stack: names.stack().into(),
+            node: n.name.clone(),
+            pid: n.pid,
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Wait until no node of the stack is alive, so that a new loop can start from an empty
 /// domain. A live node of the loop ([`super::is_loop_node`]) is refused at once. Tools
 /// attached to the stack (`hil ls`, `hil top`, a progress line, `hil setpoint`) are waited
@@ -136,13 +153,7 @@ pub fn wait_until_free(
     let mut said = false;
     loop {
         let alive = super::alive_nodes(names)?;
-        if let Some(n) = alive.iter().find(|n| n.is_loop()) {
-            return Err(ClaimError::Running {
-                stack: names.stack().into(),
-                node: n.name.clone(),
-                pid: n.pid,
-            });
-        }
+        refuse_running_in(names, &alive)?;
         if alive.is_empty() {
             return Ok(());
         }

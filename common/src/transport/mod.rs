@@ -68,8 +68,8 @@ pub use admin::{
     missing_services, remove_stale_nodes, service_names,
 };
 pub use domain::{
-    ATTACHED_GRACE, ClaimError, DomainCleanup, remove_domain, remove_domain_if_idle,
-    wait_until_free,
+    ATTACHED_GRACE, ClaimError, DomainCleanup, refuse_running, remove_domain,
+    remove_domain_if_idle, wait_until_free,
 };
 pub use error::{SourceError, TransportError};
 pub use linger::{MIN_PUBLISHER_LIFE, linger_left, linger_since};

@@ -88,6 +88,11 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         .zip(stats)
         .map(|(e, st)| {
             let snap = st.map(|mut v| v.snapshot(now_ns()));
+            let (processes, attached) = e
+                .nodes
+                .iter()
+                .map(ProcessOut::of)
+                .partition(|p| is_loop_node(&p.role));
             StackOut {
                 stack: e.meta.stack.clone(),
                 status: e.status,
@@ -99,18 +104,8 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
                 ticks_expected: e.meta.ticks_expected,
                 deadline_misses: snap.as_ref().map(|s| s.counters.deadline_misses),
                 watchdog_trips: snap.as_ref().map(|s| s.counters.watchdog_trips),
-                processes: e
-                    .nodes
-                    .iter()
-                    .filter(|n| is_loop_node(&n.role))
-                    .map(ProcessOut::of)
-                    .collect(),
-                attached: e
-                    .nodes
-                    .iter()
-                    .filter(|n| !is_loop_node(&n.role))
-                    .map(ProcessOut::of)
-                    .collect(),
+                processes,
+                attached,
                 services: e.services.clone(),
                 clean: e.clean.clone(),
             }

@@ -229,19 +229,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
     // A stack name in use is refused before the soak's directory is made (`hil run` checks
     // it again; its processes would be sampled as this soak's).
     let names = hil_common::services::StackNames::new(&args.stack).context("--stack")?;
-    if let Some(n) = hil_common::transport::alive_nodes(&names)?
-        .into_iter()
-        .find(|n| n.is_loop())
-    {
-        bail!(
-            "{}",
-            hil_common::transport::ClaimError::Running {
-                stack: names.stack().into(),
-                node: n.name,
-                pid: n.pid,
-            }
-        );
-    }
+    hil_common::transport::refuse_running(&names)?;
     let modbus = sc.plant.kind == hil_common::scenario::PlantKind::Modbus;
     if let (Some(cmd), false) = (&args.chaos_device, modbus) {
         bail!(
