@@ -15,9 +15,12 @@
 //! installs no handler of its own (its handlers would replace ours at the first wait and
 //! make busy loops unkillable). Each process owns SIGINT and SIGTERM through
 //! [`ShutdownFlag`] (signal-hook flags): the handler only sets an atomic flag; a wait in
-//! progress returns [`Wake::Interrupted`] (epoll is interrupted by the signal), the loop
-//! sees the flag, finishes its tick and drops its ports and node before returning from
-//! `main` (never `process::exit`, which would leave a dead node behind).
+//! progress returns [`Wake::Interrupted`] (epoll is interrupted by the signal) and a
+//! listener's own [`EventListener::timed_wait`] returns 0 notifications, the loop sees the
+//! flag, finishes its tick and drops its ports and node before returning from `main` (never
+//! `process::exit`, which would leave a dead node behind). An interrupted wait is never an
+//! error: on Linux a process stopped (SIGSTOP) and continued (SIGCONT) has its wait fail
+//! with EINTR though no handler ran, and carries on.
 //!
 //! # QoS
 //!

@@ -5,7 +5,7 @@
 use std::fmt::Debug;
 use std::time::Duration;
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::publisher::PublisherCreateError;
@@ -249,25 +249,32 @@ impl EventListener {
     /// notifications; returns how many there were (0: timeout or a signal). No WaitSet: one
     /// listener needs none, and iceoryx2's semaphore-based event (no file descriptor) can
     /// only be waited on this way.
+    ///
+    /// A signal that interrupts the wait is not an error: it returns 0 like a timeout, and
+    /// the caller's loop checks its [`ShutdownFlag`](super::ShutdownFlag). On Linux this
+    /// includes a process stopped by SIGSTOP (a debugger, `kill -STOP`, a job-control stop)
+    /// and continued by SIGCONT, which fails the wait with EINTR although no handler ran
+    /// (signal(7), "Interruption of system calls ... by stop signals").
     pub fn timed_wait(&self, timeout: Duration) -> Result<u64> {
-        self.listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(|e| TransportError::Receive {
-                service: self.service.clone(),
-                step: None,
-                source: e.into(),
-            })
+        self.interrupted_is_none(self.listener.timed_wait(|_| {}, timeout))
     }
 
-    /// Consume pending notifications; returns how many there were.
+    /// Consume pending notifications; returns how many there were (a signal interrupting
+    /// it counts as none, as in [`EventListener::timed_wait`]).
     pub fn drain(&self) -> Result<u64> {
-        self.listener
-            .try_wait(|_| {})
-            .map_err(|e| TransportError::Receive {
+        self.interrupted_is_none(self.listener.try_wait(|_| {}))
+    }
+
+    fn interrupted_is_none(&self, r: std::result::Result<u64, ListenerWaitError>) -> Result<u64> {
+        match r {
+            Ok(n) => Ok(n),
+            Err(ListenerWaitError::InterruptSignal) => Ok(0),
+            Err(e) => Err(TransportError::Receive {
                 service: self.service.clone(),
                 step: None,
                 source: e.into(),
-            })
+            }),
+        }
     }
 }
 

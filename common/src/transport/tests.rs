@@ -302,3 +302,46 @@ fn a_threadsafe_sender_publishes_from_another_thread_to_an_ipc_receiver() {
     }
     remove_domain(&n);
 }
+
+#[test]
+fn a_signal_interrupting_a_listeners_wait_is_a_wake_up_not_an_error() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::Instant;
+    // A handler that does nothing, like the effect of SIGSTOP + SIGCONT on Linux: the
+    // wait fails with EINTR although the process's own flags are not raised.
+    let _ = signal_hook::flag::register(libc::SIGUSR1, Arc::new(AtomicBool::new(false)));
+    let n = stack("eintr");
+    let done = Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::channel();
+    let waiter = {
+        let (n, done) = (n.clone(), Arc::clone(&done));
+        std::thread::spawn(move || {
+            let ctl = Transport::open(&n, "controller").unwrap();
+            let sensor = ctl.sensor_receiver().unwrap();
+            // SAFETY: pthread_self has no preconditions.
+            tx.send(unsafe { libc::pthread_self() }).unwrap();
+            let t0 = Instant::now();
+            let got = sensor
+                .listener()
+                .unwrap()
+                .timed_wait(Duration::from_secs(20));
+            done.store(true, Ordering::SeqCst);
+            (got.map_err(|e| e.to_string()), t0.elapsed())
+        })
+    };
+    let thread = rx.recv().unwrap();
+    // Signal until the wait returns: a signal sent before the wait began is not missed.
+    while !done.load(Ordering::SeqCst) {
+        // SAFETY: the thread is alive until `done` is set, and is joined below.
+        unsafe { libc::pthread_kill(thread, libc::SIGUSR1) };
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let (got, waited) = waiter.join().unwrap();
+    assert_eq!(got, Ok(0), "an interrupted wait counts no notification");
+    assert!(
+        waited < Duration::from_secs(20),
+        "the signal ended the wait early ({waited:?})"
+    );
+    remove_domain(&n);
+}
