@@ -244,9 +244,12 @@ fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
     let port = free_port();
     let mut device = Device::start(&case.dir, port, DEVICE_PERIOD_S);
     let n = 1200;
-    // The bridge's u_max clamps the peak of the 1 → 3 transient (about 1.19); 1.125 is an
-    // f32, so the clamped value reaches the device exactly.
-    let u_max = 1.125;
+    // The bridge's u_max clamps the 1 → 3 transient: u stays above 0.875 for about ten
+    // ticks (peak about 1.19; the steady state at y = 3 is u = 0.26), so some clamped
+    // writes land even when the device misses reads there and the controller holds its
+    // output (CI once saw a transient held three times peak at 1.106, under the former
+    // u_max = 1.125). 0.875 is an f32, so the clamped value reaches the device exactly.
+    let u_max = 0.875;
     case.scenario(
         port,
         n,
@@ -318,8 +321,11 @@ fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
         "the restarted device got few writes"
     );
     let top = assert_actuator_safe(&written, -2.0, u_max);
+    let clamped = count(&m, "counters.clamped_commands");
+    let at_max = written.iter().filter(|&&u| u == u_max).count();
+    eprintln!("outage: {clamped} commands clamped, {at_max} writes of u_max reached the device");
     assert_eq!(top, u_max, "the transient was clamped at u_max");
-    assert!(count(&m, "counters.clamped_commands") >= 1, "{m}");
+    assert!(clamped >= 1, "{m}");
 }
 
 #[test]

@@ -109,6 +109,25 @@ fn text(o: &Output) -> String {
     )
 }
 
+/// The loop of a fig4 run of 3000 ticks recovered from its fault: once y_r = 5 has settled
+/// (t ≥ 600 s, tick 2000 on), most sensor samples track it within 0.01. Not every one, nor the last:
+/// a loaded host's own stalls later in the run trip the watchdog (u = 0 for a few periods)
+/// and cost excursions of ~0.1 that take ~100 ticks to settle, and one may be under way at
+/// the last tick (CI once saw y = 5.064 there).
+fn assert_tracks_once_settled(run: &Path) {
+    let settled: Vec<f64> = reentry::sensors(run)
+        .iter()
+        .filter(|s| s.k >= 2000)
+        .map(|s| s.y)
+        .collect();
+    let tracking = settled.iter().filter(|y| (*y - 5.0).abs() < 0.01).count();
+    assert!(
+        settled.len() >= 500 && tracking * 2 > settled.len(),
+        "recovered: {tracking} of {} samples from t = 600 s within 0.01 of y_r = 5",
+        settled.len()
+    );
+}
+
 #[test]
 fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
     let case = Case::new("kill9");
@@ -143,10 +162,8 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
 
     // The re-entry: the first command of the new controller answers tick k_re.
     reentry::check(&case.out(), &sc_path, 0.2);
-    // And the loop recovers: the last samples track y_r = 5.
-    let sensors = reentry::sensors(&case.out());
-    let last = sensors.last().expect("sensor samples");
-    assert!((last.y - 5.0).abs() < 0.01, "y at the end = {}", last.y);
+    // And the loop recovers.
+    assert_tracks_once_settled(&case.out());
 }
 
 #[test]
@@ -178,21 +195,7 @@ fn a_stopped_controller_costs_deadline_misses_and_the_loop_recovers() {
     );
     assert!(!all.contains("InterruptSignal"), "{all}");
     assert!(r["diverged_at_s"].is_null(), "{}", r["diverged_at_s"]);
-    // The loop recovers: once y_r = 5 has settled (t ≥ 600 s, tick 2000 on), most samples
-    // track it within 0.01. Not every one: a loaded host's own stalls later in the run trip
-    // the watchdog (u = 0 for a few periods) and cost excursions of ~0.1 that take ~100
-    // ticks to settle, and one may be under way at the last tick (CI saw y = 5.064 there).
-    let rows = hil_common::trajectory::read_csv(
-        &std::fs::read_to_string(case.out().join("trajectory.csv")).unwrap(),
-    )
-    .unwrap();
-    let settled: Vec<f64> = rows.iter().filter(|r| r.t >= 600.0).map(|r| r.y).collect();
-    let tracking = settled.iter().filter(|y| (*y - 5.0).abs() < 0.01).count();
-    assert!(
-        settled.len() >= 500 && tracking * 2 > settled.len(),
-        "recovered: {tracking} of {} samples from t = 600 s within 0.01 of y_r = 5",
-        settled.len()
-    );
+    assert_tracks_once_settled(&case.out());
 }
 
 #[test]
