@@ -80,6 +80,25 @@ impl StackDir {
     pub fn stack(&self) -> &str {
         self.names.stack()
     }
+
+    /// Wait until the stack's loop runs: `hil run` starts the plant last, once the monitor
+    /// and the controller are ready, and the plant marks itself ready once its ports are
+    /// open, just before its clock starts. A fault timed from a process merely existing can land while the stack still
+    /// starts up (opening a service took 2.5 s once on a loaded host). Panics after 30 s.
+    pub fn wait_loop_running(&self) {
+        let ready = [hil_common::services::ServiceId::Ready("plant".into())];
+        let t0 = std::time::Instant::now();
+        while !hil_common::transport::missing_services(&self.names, &ready)
+            .is_ok_and(|m| m.is_empty())
+        {
+            assert!(
+                t0.elapsed() < std::time::Duration::from_secs(30),
+                "the plant of stack `{}` was not ready within 30 s",
+                self.stack()
+            );
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+    }
 }
 
 impl Drop for StackDir {

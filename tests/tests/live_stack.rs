@@ -237,7 +237,7 @@ fn scaled_run_at_1ms_loses_no_sample_in_20000_ticks() {
 }
 
 #[test]
-fn sigint_stops_every_process_within_a_second_and_still_reports() {
+fn sigint_stops_every_process_without_killing_one_and_still_reports() {
     let case = Case::new("sigint");
     let sc = case.scenario("sigint.toml", 2000, "");
     let out = case.out("run");
@@ -254,7 +254,7 @@ fn sigint_stops_every_process_within_a_second_and_still_reports() {
             out.to_str().unwrap(),
         ])
         .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
+        .stderr(std::fs::File::create(case.dir.join("run.err")).unwrap())
         .spawn()
         .unwrap();
     let ready = [ServiceId::Ready("plant".into())];
@@ -267,9 +267,11 @@ fn sigint_stops_every_process_within_a_second_and_still_reports() {
         assert!(child.try_wait().unwrap().is_none(), "hil run ended early");
         std::thread::sleep(Duration::from_millis(10));
     }
+    // The loop's own nodes (another test's `hil ls` may be attached for a moment).
     let pids: Vec<i32> = alive_nodes(&case.names)
         .unwrap()
         .iter()
+        .filter(|n| n.is_loop())
         .map(|n| n.pid)
         .collect();
     assert_eq!(
@@ -282,26 +284,40 @@ fn sigint_stops_every_process_within_a_second_and_still_reports() {
     // SAFETY: plain kill(2) on our child.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
     let sent = Instant::now();
+    // Each process ends its tick, writes what it owns and drops its node: well within
+    // hil run's grace (3 s, after which it kills) on an idle host, 33 ms here. The bound
+    // is the grace and a margin, and no process may have been killed (below).
     while !pids.iter().all(|p| pid_gone(*p)) {
         assert!(
-            sent.elapsed() < Duration::from_secs(1),
-            "processes {:?} still alive 1 s after SIGINT",
+            sent.elapsed() < Duration::from_secs(5),
+            "processes {:?} still alive 5 s after SIGINT",
             pids.iter().filter(|p| !pid_gone(**p)).collect::<Vec<_>>()
         );
         std::thread::sleep(Duration::from_millis(5));
     }
+    eprintln!("every process gone {:?} after SIGINT", sent.elapsed());
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
             break s;
         }
         assert!(
-            sent.elapsed() < Duration::from_secs(5),
+            sent.elapsed() < Duration::from_secs(10),
             "hil run did not exit"
         );
         std::thread::sleep(Duration::from_millis(5));
     };
-    assert_eq!(status.code(), Some(128 + libc::SIGINT), "{status}");
-    assert!(alive_nodes(&case.names).unwrap().is_empty());
+    let err = std::fs::read_to_string(case.dir.join("run.err")).unwrap();
+    assert_eq!(status.code(), Some(128 + libc::SIGINT), "{status}: {err}");
+    assert!(
+        !err.contains("killing it"),
+        "a process had to be killed: {err}"
+    );
+    assert!(
+        alive_nodes(&case.names)
+            .unwrap()
+            .iter()
+            .all(|n| !n.is_loop())
+    );
     let r = report(&out);
     let samples = u(&r, "samples");
     assert!(samples > 10 && samples < 2000, "samples = {samples}");

@@ -621,8 +621,11 @@ fn a_controller_under_test_answers_the_recorded_demo_identically() {
 fn the_watchers_list_and_snapshot_a_running_stack() {
     // The block's commands against a stack of the test's own, started in the background;
     // `hil top` without `--once` is interactive (tests/tests/watch.rs drives it in tmux).
+    // At ×30 the run lasts 20 s, longer than the block however loaded the host (each
+    // `hil ls` may wait 1.5 s for the stacks of other tests; at ×100 the 6 s run could end
+    // before `hil top --once` looked); it is interrupted once the block is done.
     let mut b = BlockRun::new("watch");
-    b.run_line("hil run scenarios/fig4.toml --time-scale 100 --stack demo --out runs/watched &");
+    b.run_line("hil run scenarios/fig4.toml --time-scale 30 --stack demo --out runs/watched &");
     let block = blocks("sh").into_iter().nth(9).expect("the block");
     for line in commands(&block) {
         if line.starts_with("hil top") && !line.contains("--once") {
@@ -631,8 +634,13 @@ fn the_watchers_list_and_snapshot_a_running_stack() {
         b.run_line(&line);
     }
     for (what, mut child) in b.background.drain(..) {
+        // SAFETY: kill(2) on our own child, not yet waited for.
+        unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
         let st = child.wait().unwrap();
-        assert!(st.success(), "`{what}` (in the background) failed: {st}");
+        assert!(
+            st.success() || st.code() == Some(128 + libc::SIGINT),
+            "`{what}` (in the background) failed: {st}"
+        );
     }
 }
 

@@ -172,7 +172,10 @@ fn hil_run(case: &StackDir, extra: &[&str], privilege: Privilege) -> (Output, Pa
         .output()
         .expect("hil runs");
     assert!(
-        alive_nodes(&case.names).unwrap().is_empty(),
+        alive_nodes(&case.names)
+            .unwrap()
+            .iter()
+            .all(|n| !n.is_loop()),
         "a process of the stack is still alive"
     );
     (output, out)

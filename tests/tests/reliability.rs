@@ -133,6 +133,7 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
     let case = Case::new("kill9");
     let sc_path = case.scenario(3000, "[plant.watchdog]\nperiods = 3\nsafe_value = 0.2\n");
     let run = case.spawn_run(&sc_path, "100");
+    case.wait_loop_running();
     let pid = case.pid_of("hil-controller");
     std::thread::sleep(Duration::from_millis(1000));
     signal(pid, libc::SIGKILL);
@@ -170,6 +171,7 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
 fn a_stopped_controller_costs_deadline_misses_and_the_loop_recovers() {
     let case = Case::new("sigstop");
     let run = case.spawn_run(&case.scenario(3000, ""), "100");
+    case.wait_loop_running();
     let pid = case.pid_of("hil-controller");
     std::thread::sleep(Duration::from_millis(1500));
     signal(pid, libc::SIGSTOP);
@@ -202,6 +204,7 @@ fn a_stopped_controller_costs_deadline_misses_and_the_loop_recovers() {
 fn a_killed_monitor_leaves_the_loop_running() {
     let case = Case::new("monitor");
     let run = case.spawn_run(&case.scenario(2000, ""), "100");
+    case.wait_loop_running();
     let pid = case.pid_of("hil-monitor");
     let plant = case.pid_of("hil-plant");
     std::thread::sleep(Duration::from_millis(1000));
@@ -250,12 +253,12 @@ fn after_kill_9_of_everything_the_next_start_needs_no_cleanup() {
     let case = Case::new("stale");
     let sc = case.scenario(100_000, "");
     let run = case.spawn_run(&sc, "100");
-    for name in ["hil-monitor", "hil-controller", "hil-plant"] {
-        case.pid_of(name);
-    }
+    // Every pid first: once the plant is killed, `hil run` ends the other two itself, and
+    // a pid looked up after that would never be found.
+    let pids = ["hil-plant", "hil-controller", "hil-monitor"].map(|name| case.pid_of(name));
     std::thread::sleep(Duration::from_millis(300));
-    for name in ["hil-plant", "hil-controller", "hil-monitor"] {
-        signal(case.pid_of(name), libc::SIGKILL);
+    for pid in pids {
+        signal(pid, libc::SIGKILL);
     }
     signal(run.id() as i32, libc::SIGKILL);
     let _ = finish(run, Duration::from_secs(10));

@@ -7,8 +7,11 @@
 //!
 //! FILE is a scenario with a `[plant.modbus]` table or a map file of its own (the same keys
 //! at the top level). The URL's host and port replace the map's. Nothing is written: `u` and
-//! the heartbeat are read back from their holding registers. Exit 0 when every read
-//! succeeded, 1 otherwise.
+//! the heartbeat are read back from their holding registers. A batch that failed on the link
+//! (no answer within the map's `timeout_ms`, connection refused or broken) is tried again,
+//! up to `--attempts` times, after the map's backoff; each failed attempt is named on
+//! stderr, stdout shows the last. Exit 0 when every read of an attempt succeeded, 1
+//! otherwise.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -19,7 +22,7 @@ use hil_common::Scenario;
 use hil_common::modbus_map::{DataType, ModbusSpec, SignalSpec, WordOrder};
 use hil_plant::modbus::backoff::Backoff;
 use hil_plant::modbus::codec::{decode, raw_from_words};
-use hil_plant::modbus::link::{Link, Op};
+use hil_plant::modbus::link::{Link, LinkError, Op, OpError};
 
 /// Standard Modbus TCP port.
 const MODBUS_PORT: u16 = 502;
@@ -32,6 +35,36 @@ pub struct Args {
     /// Register map: a scenario with a [plant.modbus] table, or a map file (TOML).
     #[arg(long)]
     pub map: PathBuf,
+    /// How many times to try the reads when the link fails them (a timeout, a refused or
+    /// broken connection); a device exception is not retried.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub attempts: u32,
+}
+
+/// What one batch of reads returned.
+type Results = Vec<Result<Vec<u16>, OpError>>;
+
+/// Run `ops` once the link's backoff allows an attempt (a link taken down by the previous
+/// attempt refuses a batch until then); returns the results and how long that batch took.
+fn run_when_ready(link: &mut Link, ops: &[Op]) -> (Results, Duration) {
+    loop {
+        let t0 = Instant::now();
+        let results = link.run(ops);
+        match results.first() {
+            Some(Err(OpError::Link(LinkError::Backoff { retry_in_ms, .. }))) => {
+                std::thread::sleep(Duration::from_secs_f64(retry_in_ms / 1e3 + 1e-3));
+            }
+            _ => return (results, t0.elapsed()),
+        }
+    }
+}
+
+/// The link error of a batch worth another attempt, if any.
+fn link_failure(results: &Results) -> Option<&LinkError> {
+    results.iter().find_map(|r| match r {
+        Err(OpError::Link(e)) => Some(e),
+        _ => None,
+    })
 }
 
 /// `modbus://HOST[:PORT]` → (host, port).
@@ -133,9 +166,21 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         spec.unit_id,
         spec.timeout_ms
     );
-    let t0 = Instant::now();
-    let results = link.run(&ops);
-    let elapsed_us = t0.elapsed().as_secs_f64() * 1e6;
+    let mut attempt = 1;
+    let (results, elapsed_us) = loop {
+        let (results, took) = run_when_ready(&mut link, &ops);
+        let elapsed_us = took.as_secs_f64() * 1e6;
+        match link_failure(&results) {
+            Some(e) if attempt < args.attempts => {
+                eprintln!(
+                    "hil probe: attempt {attempt} of {}: {e}; trying again",
+                    args.attempts
+                );
+                attempt += 1;
+            }
+            _ => break (results, elapsed_us),
+        }
+    };
     let mut failed = 0;
     for ((name, s), result) in signals.iter().zip(results) {
         let head = format!("{name:<10} {}", describe(s));
@@ -171,6 +216,13 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         spec.u_min, spec.u_max
     );
     println!("round trip {elapsed_us:.0} µs for {} reads", ops.len());
+    if attempt > 1 {
+        eprintln!(
+            "hil probe: {} on attempt {attempt} of {}",
+            if failed == 0 { "answered" } else { "failed" },
+            args.attempts
+        );
+    }
     Ok(if failed == 0 {
         ExitCode::SUCCESS
     } else {

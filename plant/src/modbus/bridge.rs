@@ -360,18 +360,17 @@ mod tests {
         let t0 = Instant::now();
         let m = b.tick(0, 0.5).unwrap();
         let first = t0.elapsed();
+        // At least the timeout; the upper bounds only catch a wait gone wrong (a loaded
+        // host may preempt the test): that the second tick made no attempt is shown by
+        // the link's counters below.
         assert!(
-            first >= Duration::from_millis(20) && first < Duration::from_millis(200),
+            first >= Duration::from_millis(20) && first < Duration::from_secs(5),
             "{first:?}"
         );
         assert_eq!((m.quality, m.y, m.k), (quality::BAD_READ, 0.25, 0));
         let t1 = Instant::now();
         let m = b.tick(1, 0.5).unwrap();
-        assert!(
-            t1.elapsed() < Duration::from_millis(10),
-            "{:?}",
-            t1.elapsed()
-        );
+        assert!(t1.elapsed() < Duration::from_secs(1), "{:?}", t1.elapsed());
         assert_eq!(m.quality, quality::BAD_READ);
         let r = b.report();
         assert_eq!((r.counters.failed_reads, r.counters.good_reads), (2, 0));
