@@ -214,8 +214,11 @@ fn scaled_run_at_1ms_loses_no_sample_in_20000_ticks() {
     let r = report(&out);
     assert_eq!(u(&r, "samples"), n);
     assert_eq!(u(&r, "lost_samples"), 0);
+    // Each host stall of 10-20 ms costs 10-20 misses at 1 ms; beside the rest of the suite
+    // the README's 1 ms soak saw 3.2 %. The bound only catches a loop that does not keep
+    // up at all; the counts' accounting is checked exactly (below and in the report tests).
     let misses = u(&r, "deadline_misses");
-    assert!(misses < n / 10, "{misses} deadline misses in {n} ticks");
+    assert!(misses < n / 4, "{misses} deadline misses in {n} ticks");
     for h in ["sensor_to_command_us", "control_law_ns", "tick_lateness_us"] {
         let base = format!("latency.{h}");
         let count = u(&r, &format!("{base}.count"));

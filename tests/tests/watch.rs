@@ -6,7 +6,6 @@
 //! to outlast a loaded host's slow start of the watchers, stops it with SIGINT once it has
 //! seen what it needs, and asserts counts and accounting only, never latencies.
 
-use std::net::{Ipv4Addr, TcpListener};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
@@ -414,10 +413,9 @@ fn scrape(py: &Path, url: &str) -> Result<Value, String> {
 #[test]
 fn metrics_are_scraped_during_the_run_and_the_endpoint_closes_after() {
     ensure_prometheus_client();
-    let port = TcpListener::bind((Ipv4Addr::LOCALHOST, 0))
-        .and_then(|l| l.local_addr())
-        .unwrap()
-        .port();
+    // Below the ephemeral range: a port bind(0) handed out could be taken by any outgoing
+    // connection before the monitor binds it.
+    let port = hil_tests::device::free_port();
     let url = format!("http://127.0.0.1:{port}/metrics");
     let mut s = Running::start(
         "metrics",

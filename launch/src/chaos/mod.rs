@@ -27,8 +27,8 @@ use std::time::{Duration, Instant};
 
 use hil_common::clock::now_ns;
 use hil_common::samples::Setpoint;
-use hil_common::services::StackNames;
-use hil_common::transport::Transport;
+use hil_common::services::{ServiceId, StackNames};
+use hil_common::transport::{Transport, missing_services};
 use hil_monitor::record::{RecordReader, Sample};
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
@@ -94,7 +94,7 @@ impl FaultKind {
 pub struct Fault {
     /// What it does.
     pub kind: FaultKind,
-    /// Planned offset from the start of the soak, s.
+    /// Planned offset from the start of the loop (the plant ready), s.
     pub at_s: f64,
     /// Start and end of the injection, CLOCK_MONOTONIC ns (0: not injected).
     pub start_ns: u64,
@@ -189,16 +189,25 @@ fn signal(pid: i32, sig: i32) {
     unsafe { libc::kill(pid, sig) };
 }
 
-/// Inject `faults` into `target`, timed from `t0`; stops early when `stop` is set.
-/// Returns the faults with their times.
-pub fn inject(
-    mut faults: Vec<Fault>,
-    target: &mut Target,
-    t0: Instant,
-    stop: &Arc<AtomicBool>,
-) -> Vec<Fault> {
+/// Inject `faults` into `target`, timed from the moment its loop runs (the plant's
+/// readiness mark); stops early when `stop` is set. Returns the faults with their times.
+pub fn inject(mut faults: Vec<Fault>, target: &mut Target, stop: &Arc<AtomicBool>) -> Vec<Fault> {
     let period = target.period;
     let mut plant_seen = false;
+    // The plan's clock starts with the loop: a start-up slowed by a loaded host would
+    // otherwise eat into the first slot, and a monitor killed before it was ready fails
+    // the run instead of testing its restart.
+    let ready = [ServiceId::Ready("plant".into())];
+    while !missing_services(target.names, &ready).is_ok_and(|m| m.is_empty()) {
+        if stop.load(Ordering::Relaxed) {
+            for f in &mut faults {
+                f.skipped = Some("the run ended before its loop started".into());
+            }
+            return faults;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let t0 = Instant::now();
     for f in &mut faults {
         let at = t0 + Duration::from_secs_f64(f.at_s);
         while Instant::now() < at {
@@ -434,5 +443,98 @@ mod tests {
         for kind in ["restart-device", "drop-link", "stall-link"] {
             assert!(m.iter().any(|f| f.label().starts_with(kind)), "{kind}");
         }
+    }
+
+    fn kill_at(at_s: f64) -> Fault {
+        Fault {
+            kind: FaultKind::KillController,
+            at_s,
+            start_ns: 0,
+            end_ns: 0,
+            pid: None,
+            skipped: None,
+            tick: None,
+            recovery_s: None,
+        }
+    }
+
+    /// The stack's domain, removed also when the test fails.
+    struct Domain(StackNames);
+    impl Drop for Domain {
+        fn drop(&mut self) {
+            hil_common::transport::remove_domain(&self.0);
+        }
+    }
+
+    #[test]
+    fn faults_are_timed_from_the_loop_not_from_the_soak() {
+        use std::sync::Mutex;
+        let names = StackNames::new(&format!("chaos{}_clock", std::process::id())).unwrap();
+        let _domain = Domain(names.clone());
+        let stop = Arc::new(AtomicBool::new(false));
+        // The plant marks itself ready 300 ms after the injector starts waiting.
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let (marked_tx, marked_rx) = std::sync::mpsc::channel::<Instant>();
+        let plant = {
+            let names = names.clone();
+            std::thread::spawn(move || {
+                std::thread::sleep(Duration::from_millis(300));
+                let t = Transport::open(&names, "plant").unwrap();
+                let mark = t.announce_ready().unwrap();
+                marked_tx.send(Instant::now()).unwrap();
+                let _ = rx.recv();
+                drop((mark, t));
+            })
+        };
+        let looked: Mutex<Vec<(String, Instant)>> = Mutex::new(Vec::new());
+        let find = |name: &str| {
+            looked
+                .lock()
+                .unwrap()
+                .push((name.to_string(), Instant::now()));
+            None
+        };
+        let mut target = Target {
+            names: &names,
+            period: Duration::from_millis(3),
+            find: &find,
+            modbus: None,
+        };
+        let started = Instant::now();
+        let faults = inject(vec![kill_at(0.05)], &mut target, &stop);
+        let marked = marked_rx.recv().unwrap();
+        tx.send(()).unwrap();
+        plant.join().unwrap();
+        // Nothing was looked for before the loop ran, and the fault came 50 ms after it.
+        let looked = looked.into_inner().unwrap();
+        assert!(!looked.is_empty());
+        assert!(
+            looked
+                .iter()
+                .all(|(_, t)| *t >= marked + Duration::from_millis(50))
+        );
+        assert!(marked >= started + Duration::from_millis(300));
+        assert_eq!(
+            faults[0].skipped.as_deref(),
+            Some("no hil-controller running")
+        );
+    }
+
+    #[test]
+    fn a_run_that_ends_before_its_loop_runs_skips_every_fault() {
+        let names = StackNames::new(&format!("chaos{}_never", std::process::id())).unwrap();
+        let _domain = Domain(names.clone());
+        let stop = Arc::new(AtomicBool::new(true));
+        let find = |name: &str| -> Option<i32> { panic!("looked for {name}") };
+        let mut target = Target {
+            names: &names,
+            period: Duration::from_millis(3),
+            find: &find,
+            modbus: None,
+        };
+        let faults = inject(vec![kill_at(0.0), kill_at(1.0)], &mut target, &stop);
+        assert!(faults.iter().all(|f| f.skipped.as_deref()
+            == Some("the run ended before its loop started")
+            && f.pid.is_none()));
     }
 }

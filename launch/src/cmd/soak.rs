@@ -294,7 +294,6 @@ pub fn main(args: Args) -> Result<ExitCode> {
         let names = hil_common::services::StackNames::new(&args.stack);
         let (stack, stop) = (args.stack.clone(), stop.clone());
         let period = Duration::from_secs_f64(sc.ts / args.time_scale);
-        let t0 = Instant::now();
         let mut modbus = modbus_chaos.take();
         let th = std::thread::spawn(move || match names {
             Ok(names) => {
@@ -310,7 +309,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
                     find: &find,
                     modbus: modbus.as_mut(),
                 };
-                let faults = crate::chaos::inject(faults, &mut target, t0, &stop);
+                let faults = crate::chaos::inject(faults, &mut target, &stop);
                 // The device and the relay live until the run is over (joined after it).
                 (faults, modbus)
             }
