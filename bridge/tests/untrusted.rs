@@ -67,6 +67,29 @@ fn bad_payloads_are_dropped_and_counted_and_good_ones_cross_unchanged() {
         encode(&v2),
         encode(&Envelope::new("sim/pc", 9, Body::Sensor(good))),
     ];
+    // A valid probe until one comes through: the bridge's subscription has reached this
+    // peer (a put before that is dropped at the source, and would be missing from the
+    // counts below without any fault of the bridge's).
+    let probe = SensorSample {
+        seq: 40,
+        k: 40,
+        y: 0.5,
+        ..good
+    };
+    let mut got = Vec::new();
+    let t0 = Instant::now();
+    while got.is_empty() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "no probe came through the bridge"
+        );
+        publisher
+            .put(encode(&Envelope::new("simpc", 9, Body::Sensor(probe))))
+            .wait()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        sensor.drain_into(&mut got).unwrap();
+    }
     for p in bad {
         publisher.put(p).wait().unwrap();
     }
@@ -74,16 +97,19 @@ fn bad_payloads_are_dropped_and_counted_and_good_ones_cross_unchanged() {
         .put(encode(&Envelope::new("simpc", 9, Body::Sensor(good))))
         .wait()
         .unwrap();
-
-    let mut got = Vec::new();
     let t0 = Instant::now();
-    while got.is_empty() && t0.elapsed() < Duration::from_secs(10) {
+    while got.last() != Some(&good) && t0.elapsed() < Duration::from_secs(10) {
         sensor.drain_into(&mut got).unwrap();
         std::thread::sleep(Duration::from_millis(10));
     }
     std::thread::sleep(Duration::from_millis(200));
     sensor.drain_into(&mut got).unwrap();
-    assert_eq!(got, vec![good], "exactly the good sample, unchanged");
+    let probes = got.iter().filter(|s| **s == probe).count();
+    assert_eq!(
+        &got[probes..],
+        &[good],
+        "after the probes, exactly the good sample, unchanged"
+    );
     drop((sensor, node));
 
     assert!(
@@ -95,7 +121,7 @@ fn bad_payloads_are_dropped_and_counted_and_good_ones_cross_unchanged() {
         serde_json::from_str(&std::fs::read_to_string(case.dir.join("bridge.json")).unwrap())
             .unwrap();
     let s = &r["received"]["sensor"];
-    assert_eq!(s["forwarded"], 1, "{s}");
+    assert_eq!(s["forwarded"], probes as u64 + 1, "{s}");
     assert_eq!(s["oversized"], 1, "{s}");
     assert_eq!(s["wrong_kind"], 1, "{s}");
     assert_eq!(s["malformed"], 3, "garbage, version 2, bad origin: {s}");

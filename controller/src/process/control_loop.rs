@@ -153,11 +153,27 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
     /// the law's memory from the sensor history in the inbox (the consecutive good tail,
     /// ending with the newest sample) and answer only the newest sample; the older ticks are
     /// past their deadline. Returns the index of the first sample to answer.
+    ///
+    /// Unless no controller has answered yet: when the inbox holds every tick from 0 and
+    /// each after tick 0 says its command was missed, this is the run's first controller,
+    /// only late to its first sample (a loaded host can let the plant's first ticks pass
+    /// before it is scheduled): it answers every tick from 0, late, so that the law runs
+    /// from the start of the run (with the inputs the plant really applied, as ever) and
+    /// every tick has its command.
     fn re_enter(&mut self) -> usize {
         let Some(newest) = self.inbox.last().copied() else {
             return 0;
         };
         if newest.k == 0 {
+            return 0;
+        }
+        if self.never_answered() {
+            let line = format!(
+                "started late: the plant is at tick {}; answering every tick from 0 (no \
+                 command of an earlier controller reached it)",
+                newest.k
+            );
+            self.sink.log(&line);
             return 0;
         }
         let mut start = self.inbox.len() - 1;
@@ -180,6 +196,19 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
         );
         self.sink.log(&line);
         self.inbox.len() - 1
+    }
+
+    /// The inbox holds ticks 0, 1, ... without a hole, and the plant held its output at every
+    /// one after 0 for want of a command ([`sensor_flags::DEADLINE_MISSED`]).
+    fn never_answered(&self) -> bool {
+        self.inbox.first().is_some_and(|s| s.k == 0)
+            && self
+                .inbox
+                .windows(2)
+                .all(|w| w[0].k.checked_add(1) == Some(w[1].k))
+            && self.inbox[1..]
+                .iter()
+                .all(|s| s.flags & sensor_flags::DEADLINE_MISSED != 0)
     }
 
     fn apply_setpoints(&mut self) -> Result<(), TransportError> {

@@ -212,6 +212,52 @@ fn a_restarted_controller_re_enters_bumplessly_from_the_history() {
 }
 
 #[test]
+fn a_first_controller_late_to_its_first_samples_answers_every_tick_from_0() {
+    // The plant published ticks 0..=2 before the controller first looked, holding its
+    // output at 1 and 2 for want of a command: nobody answered them.
+    let ys = [0.0, 0.02, 0.05, 0.09];
+    let mut first: Vec<SensorSample> = ys[..3]
+        .iter()
+        .enumerate()
+        .map(|(k, y)| sample(k as u64, *y))
+        .collect();
+    for s in &mut first[1..] {
+        s.flags |= sensor_flags::DEADLINE_MISSED;
+    }
+    let (_, bus, c) = run(vec![first, vec![sample(3, ys[3])]], vec![]);
+    assert_eq!(c.iterations, 4, "every tick answered");
+    let mut offline = Controller::from_scenario(&scenario()).unwrap();
+    for (k, y) in ys.iter().enumerate() {
+        let want = offline.step(k as u64, *y);
+        assert_eq!(
+            (bus.commands[k].k, bus.commands[k].u),
+            (k as u64, want.u),
+            "the law runs from the start of the run"
+        );
+    }
+    assert!(
+        bus.log[0].contains("started late: the plant is at tick 2"),
+        "{:?}",
+        bus.log
+    );
+    // Once a command reached the plant (tick 2 not flagged), ticks 0..=2 are a restart's
+    // history: only the newest is answered.
+    let mut answered: Vec<SensorSample> = ys[..3]
+        .iter()
+        .enumerate()
+        .map(|(k, y)| sample(k as u64, *y))
+        .collect();
+    answered[1].flags |= sensor_flags::DEADLINE_MISSED;
+    let (_, bus, c) = run(vec![answered], vec![]);
+    assert_eq!(c.iterations, 1);
+    assert!(
+        bus.log[0].contains("re-entering at tick 2"),
+        "{:?}",
+        bus.log
+    );
+}
+
+#[test]
 fn a_setpoint_applies_from_the_next_iteration_and_nan_is_rejected() {
     let batches = vec![vec![sample(0, 0.0)], vec![sample(1, 0.0)]];
     let sp = |v| Setpoint {
