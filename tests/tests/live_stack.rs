@@ -431,11 +431,12 @@ fn a_setpoint_changed_while_running_holds_until_the_next_scheduled_step() {
         "{sp}"
     );
     // It holds until the schedule's next step (3.0 at k = 500, 5.0 at k = 1334), which
-    // then applies as scheduled.
-    let (next, then) = match k {
-        ..500 => (500, 3.0),
-        500..1334 => (1334, 5.0),
-        _ => panic!("the setpoint came after the last step, k = {k}"),
+    // then applies as scheduled; after the last step (a host slow to start `hil setpoint`),
+    // to the end of the run.
+    let next = match k {
+        ..500 => Some((500, 3.0)),
+        500..1334 => Some((1334, 5.0)),
+        _ => None,
     };
     let y_r = |j: u64| {
         rows.iter()
@@ -443,12 +444,14 @@ fn a_setpoint_changed_while_running_holds_until_the_next_scheduled_step() {
             .unwrap_or_else(|| panic!("no row for tick {j}"))
             .y_r
     };
-    assert_eq!(
-        (y_r(k - 1) == 2.0, y_r(k), y_r(next - 1)),
-        (false, 2.0, 2.0)
-    );
-    assert_eq!(y_r(next), then);
-    assert_eq!(rows.last().unwrap().y_r, 5.0);
+    assert_eq!((y_r(k - 1) == 2.0, y_r(k)), (false, 2.0));
+    match next {
+        Some((next, then)) => {
+            assert_eq!((y_r(next - 1), y_r(next)), (2.0, then));
+            assert_eq!(rows.last().unwrap().y_r, 5.0);
+        }
+        None => assert_eq!(rows.last().unwrap().y_r, 2.0),
+    }
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(
         md.contains(&format!("| {k} | ")) && md.contains("until the next scheduled step"),
