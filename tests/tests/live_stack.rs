@@ -398,17 +398,7 @@ fn a_setpoint_changed_while_running_holds_until_the_next_scheduled_step() {
         .spawn()
         .unwrap();
     // Wait until the stack is up, then move the reference to 2.0 (open-loop-unstable branch).
-    let t0 = Instant::now();
-    while missing_services(&case.names, &[ServiceId::Ready("plant".into())])
-        .map(|m| !m.is_empty())
-        .unwrap_or(true)
-    {
-        assert!(
-            t0.elapsed() < Duration::from_secs(10),
-            "the stack never came up"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    case.wait_loop_running();
     std::thread::sleep(Duration::from_millis(500));
     let sp = hil(&["setpoint", "2.0", "--stack", case.stack()]);
     check(&sp, "hil setpoint");

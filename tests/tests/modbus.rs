@@ -136,6 +136,14 @@ fn assert_actuator_safe(written: &[f64], lo: f64, hi: f64) -> f64 {
     written.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// `hil probe modbus://127.0.0.1:PORT --map MAP`, to which a test adds its options.
+fn probe(port: u16, map: &Path) -> Command {
+    let mut c = Command::new(bin("hil"));
+    c.args(["probe", &format!("modbus://127.0.0.1:{port}"), "--map"])
+        .arg(map);
+    c
+}
+
 fn print_round_trip(m: &Value, what: &str) {
     let r = &m["round_trip_us"];
     eprintln!(
@@ -217,11 +225,7 @@ fn the_loop_tracks_the_setpoint_through_the_device_like_through_the_emulator() {
     assert_actuator_safe(&written, -2.0, 8.0);
     // The device still runs: the probe reads the map back, heartbeat included (tick k
     // writes k + 1, so after the run it holds n unless the last writes failed).
-    let probe = Command::new(bin("hil"))
-        .args(["probe", &format!("modbus://127.0.0.1:{port}"), "--map"])
-        .arg(&sc)
-        .output()
-        .unwrap();
+    let probe = probe(port, &sc).output().unwrap();
     check(&probe, "hil probe");
     let text = String::from_utf8_lossy(&probe.stdout);
     let hb: u64 = text
@@ -246,9 +250,10 @@ fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
     let port = free_port();
     let mut device = Device::start(&case.dir, port, DEVICE_PERIOD_S);
     let n = 1200;
-    // The bridge's u_max clamps the 1 → 3 transient: u stays above 0.875 for about ten
-    // ticks (peak about 1.19; the steady state at y = 3 is u = 0.26), so some clamped
-    // writes land even when the device misses reads there and the controller holds its
+    // The bridge's u_max clamps the 1 → 3 transient: u stays above 0.875 for about 16
+    // ticks (16 commands clamped; `--nocapture` prints the count), peak about 1.19, the
+    // steady state at y = 3 is u = 0.26. So some clamped writes land even when the
+    // device misses reads there and the controller holds its
     // output (CI once saw a transient held three times peak at 1.106, under the former
     // u_max = 1.125). 0.875 is an f32, so the clamped value reaches the device exactly.
     let u_max = 0.875;
@@ -385,11 +390,7 @@ fn malformed_maps_and_offline_or_lockstep_runs_are_refused_clearly() {
          heartbeat = { kind = \"holding\", address = 10 }\n",
     )
     .unwrap();
-    let out = Command::new(bin("hil"))
-        .args(["probe", &format!("modbus://127.0.0.1:{port}"), "--map"])
-        .arg(&map)
-        .output()
-        .unwrap();
+    let out = probe(port, &map).output().unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -405,13 +406,8 @@ fn the_probe_tries_again_until_the_device_answers_and_names_each_failed_attempt(
     hil_tests::device::ensure_pymodbus();
     let port = free_port();
     let sc = case.scenario(port, 100, "[{ t = 0.0, value = 1.0 }]", 8.0, "");
-    let url = format!("modbus://127.0.0.1:{port}");
     // Nobody listens: both attempts fail, each named, and the last is shown on stdout.
-    let out = Command::new(bin("hil"))
-        .args(["probe", &url, "--attempts", "2", "--map"])
-        .arg(&sc)
-        .output()
-        .unwrap();
+    let out = probe(port, &sc).args(["--attempts", "2"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     let (stdout, stderr) = (
         String::from_utf8_lossy(&out.stdout),
@@ -429,16 +425,15 @@ fn the_probe_tries_again_until_the_device_answers_and_names_each_failed_attempt(
     );
     // The device comes up while the probe is retrying (its first attempts, 30, 60, 120 ms
     // apart, meet a closed port): it answers, and stdout is the usual table.
-    let probe = Command::new(bin("hil"))
-        .args(["probe", &url, "--attempts", "100", "--map"])
-        .arg(&sc)
+    let probing = probe(port, &sc)
+        .args(["--attempts", "100"])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(300));
     let _device = Device::start(&case.dir, port, DEVICE_PERIOD_S);
-    let out = probe.wait_with_output().unwrap();
+    let out = probing.wait_with_output().unwrap();
     let (stdout, stderr) = (
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr),
@@ -458,11 +453,7 @@ fn the_probe_tries_again_until_the_device_answers_and_names_each_failed_attempt(
         "{stderr}"
     );
     // A count out of range is refused before anything is tried.
-    let out = Command::new(bin("hil"))
-        .args(["probe", &url, "--attempts", "0", "--map"])
-        .arg(&sc)
-        .output()
-        .unwrap();
+    let out = probe(port, &sc).args(["--attempts", "0"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(

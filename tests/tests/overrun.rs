@@ -7,7 +7,7 @@ use hil_tests::{StackDir, bin};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const SAMPLES: u64 = 300;
 /// Time scale 30: a 10 ms period.
@@ -24,19 +24,8 @@ fn scenario(case: &StackDir, overrun: &str) -> PathBuf {
 /// The plant of `stack`, once its loop has begun (its readiness mark exists: the stop must
 /// land inside the loop, not in a start-up slowed down by a loaded host).
 fn plant_pid(case: &StackDir) -> i32 {
-    use hil_common::services::ServiceId;
-    let t0 = Instant::now();
-    let ready = [ServiceId::Ready("plant".into())];
-    loop {
-        if let Some(pid) = hil_tests::find_pid("hil-plant", case.stack())
-            && hil_common::transport::missing_services(&case.names, &ready)
-                .is_ok_and(|m| m.is_empty())
-        {
-            return pid;
-        }
-        assert!(t0.elapsed() < Duration::from_secs(30), "no plant ready");
-        std::thread::sleep(Duration::from_millis(5));
-    }
+    case.wait_loop_running();
+    hil_tests::find_pid("hil-plant", case.stack()).expect("the ready plant's process")
 }
 
 struct Stalled {

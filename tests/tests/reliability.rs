@@ -178,7 +178,8 @@ fn a_stopped_controller_costs_deadline_misses_and_the_loop_recovers() {
     std::thread::sleep(Duration::from_millis(150)); // 50 periods of 3 ms
     signal(pid, libc::SIGCONT);
     let out = finish(run, Duration::from_secs(60));
-    assert!(out.status.success(), "{}", text(&out));
+    let all = text(&out);
+    assert!(out.status.success(), "{all}");
     let r = report(&case.out());
     let misses = r["deadline_misses"].as_u64().unwrap();
     assert!(
@@ -189,7 +190,6 @@ fn a_stopped_controller_costs_deadline_misses_and_the_loop_recovers() {
     // A stop is not a crash: the controller's wait, failed with EINTR by SIGCONT, is a
     // wake-up, and the process carries on where it stopped (it once ended with
     // "cannot receive ... InterruptSignal" and was restarted).
-    let all = text(&out);
     assert_eq!(
         r["processes"]["controller"]["restarts"].as_u64(),
         Some(0),

@@ -145,16 +145,7 @@ pub fn plan(seed: u64, duration: Duration, modbus: bool) -> Vec<Fault> {
         .enumerate()
         .map(|(i, kind)| {
             let jitter = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-            Fault {
-                kind,
-                at_s: lo + slot * (i as f64 + 0.2 + 0.6 * jitter),
-                start_ns: 0,
-                end_ns: 0,
-                pid: None,
-                skipped: None,
-                tick: None,
-                recovery_s: None,
-            }
+            Fault::planned(kind, lo + slot * (i as f64 + 0.2 + 0.6 * jitter))
         })
         .collect()
 }
@@ -331,6 +322,20 @@ fn send_malformed(names: &StackNames) -> Result<(), hil_common::transport::Trans
 const SETPOINT_HOLD: Duration = Duration::from_millis(300);
 
 impl Fault {
+    /// `kind` planned at `at_s` s after the loop starts, not injected yet.
+    pub fn planned(kind: FaultKind, at_s: f64) -> Self {
+        Self {
+            kind,
+            at_s,
+            start_ns: 0,
+            end_ns: 0,
+            pid: None,
+            skipped: None,
+            tick: None,
+            recovery_s: None,
+        }
+    }
+
     /// Fill in `tick` and `recovery_s` of every injected fault from `samples.bin`.
     pub fn measure(faults: &mut [Fault], samples_bin: &Path) {
         let Ok(reader) = RecordReader::open(samples_bin) else {
@@ -446,16 +451,7 @@ mod tests {
     }
 
     fn kill_at(at_s: f64) -> Fault {
-        Fault {
-            kind: FaultKind::KillController,
-            at_s,
-            start_ns: 0,
-            end_ns: 0,
-            pid: None,
-            skipped: None,
-            tick: None,
-            recovery_s: None,
-        }
+        Fault::planned(FaultKind::KillController, at_s)
     }
 
     /// The stack's domain, removed also when the test fails.
