@@ -16,8 +16,8 @@ use hil_common::Scenario;
 use hil_common::trajectory::TrajectoryRow;
 use hil_controller::indices::{IndexAccumulator, PerformanceIndices};
 use hil_controller::{Controller, DesignError, phi_params};
+use hil_plant::PlantError;
 use hil_plant::watchdog::Watchdog;
-use hil_plant::{Emulator, PlantBackend, PlantError};
 use serde::Serialize;
 
 /// Why a scenario cannot be simulated offline.
@@ -42,6 +42,9 @@ pub enum SimError {
     /// The scenario's law cannot be designed.
     #[error(transparent)]
     Design(#[from] DesignError),
+    /// The scenario's FMU cannot be the plant.
+    #[error("{0}")]
+    Fmu(String),
 }
 
 /// Most samples an offline run simulates (`samples`): 10 million rows, 400 MB.
@@ -83,7 +86,8 @@ impl SimResult {
 
 /// Run a validated scenario.
 ///
-/// A Modbus plant (`plant.kind = "modbus"`) is refused ([`SimError::HardwarePlant`]): it is
+/// The plant is the built-in CSTR or the scenario's FMU ([`hil_plant::software`]). A Modbus
+/// plant (`plant.kind = "modbus"`) is refused ([`SimError::HardwarePlant`]): it is
 /// the hardware, there is nothing to simulate offline.
 pub fn simulate(sc: &Scenario) -> Result<SimResult, SimError> {
     if !sc.plant.kind.is_emulated() {
@@ -95,7 +99,8 @@ pub fn simulate(sc: &Scenario) -> Result<SimResult, SimError> {
         });
     }
     let mut controller = Controller::from_scenario(sc)?;
-    let mut plant = Emulator::from_scenario(sc);
+    let mut plant =
+        hil_plant::software::from_scenario(sc, None).map_err(|e| SimError::Fmu(e.to_string()))?;
     let mut acc = IndexAccumulator::new(phi_params(sc));
     let mut rows = Vec::with_capacity(sc.samples as usize);
     let mut u_prev = sc.plant.u0;

@@ -32,6 +32,11 @@ pub fn check(launch: &LaunchFile, origin: &Origin, hil_dir: &Path) -> Result<Sce
     if sc.plant.kind == PlantKind::Modbus {
         modbus_timing(launch, origin, &sc)?;
     }
+    if let Some(spec) = &sc.plant.fmu {
+        // The archive and the mapping, before any process starts (the FMU's code runs in
+        // the plant only).
+        hil_plant::fmu::open(spec).map_err(|e| anyhow!("{}: {e}", launch.scenario.display()))?;
+    }
     binaries(launch, origin, hil_dir)?;
     Ok(sc)
 }

@@ -39,13 +39,13 @@ impl Emulator {
     /// The emulator a scenario describes (the scenario is assumed validated).
     ///
     /// # Panics
-    /// If `plant.kind` is not an emulated kind ([`PlantKind::is_emulated`]): a Modbus plant
-    /// is the hardware itself.
+    /// If `plant.kind` is not the built-in CSTR ([`PlantKind::is_builtin_cstr`]): a Modbus
+    /// plant is the hardware itself, an FMU plant is [`crate::fmu::FmuPlant`].
     pub fn from_scenario(scenario: &Scenario) -> Self {
         let plant = &scenario.plant;
         assert!(
-            plant.kind.is_emulated(),
-            "Emulator::from_scenario: plant.kind = {:?} is not emulated",
+            plant.kind.is_builtin_cstr(),
+            "Emulator::from_scenario: plant.kind = {:?} is not the built-in CSTR",
             plant.kind
         );
         let x0 = CstrState::from_array(plant.x0);
@@ -130,7 +130,9 @@ impl PlantBackend for Emulator {
             match self.kind {
                 PlantKind::Cstr => step_discrete(self.state, u_prev, &p, self.ts),
                 PlantKind::CstrRk4 => step_rk4(self.state, u_prev, &p, self.ts, self.substeps),
-                PlantKind::Modbus => unreachable!("refused by Emulator::from_scenario"),
+                PlantKind::Modbus | PlantKind::Fmu => {
+                    unreachable!("refused by Emulator::from_scenario")
+                }
             }
         };
         if let Some(reason) = self.check(x) {

@@ -10,6 +10,8 @@
 //! - [`backend`]: the [`PlantBackend`] trait, [`Measurement`], [`PlantError`];
 //! - [`emulator`]: the software CSTR;
 //! - [`modbus`]: the hardware bridge to a Modbus TCP device;
+//! - [`fmu`]: an FMI 2.0 / 3.0 co-simulation FMU as the plant;
+//! - [`software`]: the plants that run without hardware, as one backend;
 //! - [`watchdog`]: the actuator's guard (validation, clamp, safe state);
 //! - [`process`]: the plant process's tick loop, its edges and its overrun policies.
 
@@ -17,10 +19,12 @@ pub mod backend;
 pub mod cstr;
 pub mod emulator;
 pub mod events;
+pub mod fmu;
 pub mod jacobian;
 pub mod modbus;
 pub mod noise;
 pub mod process;
+pub mod software;
 pub mod static_curve;
 pub mod watchdog;
 

@@ -191,6 +191,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         supervise::run_dir::copy_in(&dir, &args.file, &name)?;
     }
     let scenario = supervise::run_dir::copy_in(&dir, &launch.scenario, "scenario.toml")?;
+    supervise::run_dir::rebase_scenario_copy(&scenario, &launch.scenario)?;
     std::fs::write(dir.join("run.toml"), launch.to_toml("scenario.toml"))
         .with_context(|| format!("cannot write {}", dir.join("run.toml").display()))?;
 
@@ -297,6 +298,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         plant: launch_host_of(&launch, hil_common::launchfile::Role::Plant, &run_host),
         controller: launch_host_of(&launch, hil_common::launchfile::Role::Controller, &run_host),
     };
+    crate::plant_report::merge(&dir)?;
     if crate::cross_host::merge(&dir, &stamp_hosts)? {
         println!("hil run: the bridge's counts and network hops are in the report (`network`)");
     }

@@ -23,6 +23,19 @@ pub fn create(out: Option<&Path>) -> anyhow::Result<PathBuf> {
         .with_context(|| format!("cannot resolve {}", dir.display()))
 }
 
+/// Make the copy `copy` of the scenario `original` name its FMU (a relative
+/// `plant.fmu.file`) by an absolute path, since the copy lives in the run directory.
+pub fn rebase_scenario_copy(copy: &Path, original: &Path) -> anyhow::Result<()> {
+    let text =
+        std::fs::read_to_string(copy).with_context(|| format!("cannot read {}", copy.display()))?;
+    let base = original.parent().unwrap_or_else(|| Path::new(""));
+    if let Some(rebased) = hil_common::scenario::rebase_text(&text, base) {
+        std::fs::write(copy, rebased)
+            .with_context(|| format!("cannot write {}", copy.display()))?;
+    }
+    Ok(())
+}
+
 /// Copy `src` into `dir` as `name`; returns the copy's path.
 pub fn copy_in(dir: &Path, src: &Path, name: &str) -> anyhow::Result<PathBuf> {
     let dst = dir.join(name);

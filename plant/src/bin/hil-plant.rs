@@ -1,5 +1,6 @@
 //! `hil-plant`: the plant process. Parses its arguments and wires the scenario's backend (the
-//! CSTR emulator, or the Modbus TCP bridge for `[plant] kind = "modbus"`) into the tick loop
+//! CSTR emulator, the Modbus TCP bridge for `[plant] kind = "modbus"`, or a co-simulation FMU
+//! for `kind = "fmu"`) into the tick loop
 //! of `hil_plant::process` over the stack's iceoryx2 services; `docs/timing.md` says what one
 //! tick does.
 //!
@@ -22,6 +23,7 @@ use hil_common::services::StackNames;
 use hil_common::time_mode::{TimeModeArgs, TimeScaleError};
 use hil_common::transport::{ShutdownFlag, Transport};
 use hil_plant::Emulator;
+use hil_plant::fmu::FmuPlant;
 use hil_plant::modbus::ModbusPlant;
 use hil_plant::process::stack::{StackCommands, StackSink};
 use hil_plant::process::{
@@ -102,6 +104,30 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         PlantKind::Cstr | PlantKind::CstrRk4 => {
             run_with(&args, &sc, timing, Emulator::from_scenario(&sc))
+        }
+        PlantKind::Fmu => {
+            let wall_period_ns = match timing {
+                Timing::Clocked(c) => c.period_ns,
+                Timing::Lockstep { .. } => 0,
+            };
+            let plant = FmuPlant::from_scenario(
+                &sc,
+                args.out.as_deref(),
+                wall_period_ns,
+                Box::new(MonotonicClock),
+            )?;
+            let i = plant.info();
+            println!(
+                "hil-plant: fmu {} (FMI {}, {}, {} steps of {} s per period), u -> `{}`, y <- `{}`",
+                i.model_name,
+                i.fmi_version,
+                i.file,
+                i.steps_per_period,
+                i.step_size_s,
+                i.input,
+                i.output
+            );
+            run_with(&args, &sc, timing, plant)
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::fmu::{FmuPlant, REPORT_FILE};
 use crate::modbus::ModbusPlant;
 use crate::{Emulator, PlantBackend};
 
@@ -51,6 +52,35 @@ impl ProcessBackend for ModbusPlant {
             };
             std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
             let path = dir.join("modbus.json");
+            let text = serde_json::to_string_pretty(&report).expect("the report serializes") + "\n";
+            std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
+        }
+        Ok(())
+    }
+}
+
+impl ProcessBackend for FmuPlant {
+    fn finish(&self, out: Option<&Path>) -> Result<(), FinishError> {
+        let report = self.report();
+        let s = &report.plant_step_us;
+        println!(
+            "hil-plant: fmu {} (FMI {}, {}): plant step p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs over {} ticks; {} slower than the period",
+            report.info.model_name,
+            report.info.fmi_version,
+            report.info.sha256.get(..12).unwrap_or(""),
+            s.p50,
+            s.p99,
+            s.max,
+            s.count,
+            report.steps_slower_than_period
+        );
+        if let Some(dir) = out {
+            let write_err = |path: &Path, source| FinishError::Write {
+                path: path.display().to_string(),
+                source,
+            };
+            std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
+            let path = dir.join(REPORT_FILE);
             let text = serde_json::to_string_pretty(&report).expect("the report serializes") + "\n";
             std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
         }

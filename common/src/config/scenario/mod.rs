@@ -20,6 +20,7 @@ use crate::config::error::ConfigError;
 
 mod controller;
 mod events;
+pub mod fmu;
 pub mod limits;
 mod model;
 mod monitor;
@@ -29,6 +30,7 @@ mod validate;
 
 pub use controller::{ControllerSpec, LawKind, Limits};
 pub use events::{Event, ExcitationSpec};
+pub use fmu::{FmuSpec, FmuValue, rebase_text};
 pub use model::ModelSpec;
 pub use monitor::{
     DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec, RecordFormat,
@@ -101,7 +103,17 @@ impl Scenario {
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         let origin = path.display().to_string();
         let text = crate::config::read::read_config(path, &origin)?;
-        Self::from_toml_str(&text, &origin)
+        let mut sc = Self::from_toml_str(&text, &origin)?;
+        sc.resolve_paths(path.parent().unwrap_or_else(|| Path::new("")));
+        Ok(sc)
+    }
+
+    /// Make the files the scenario names (`plant.fmu.file`) relative to `base`, the
+    /// directory of the scenario file, instead of the working directory.
+    pub fn resolve_paths(&mut self, base: &Path) {
+        if let Some(f) = &mut self.plant.fmu {
+            f.resolve(base);
+        }
     }
 
     /// Time of sample k, seconds: k·Ts rounded to the nanosecond (so that 814 · 0.3 prints

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::fmu::FmuSpec;
 use crate::config::modbus_map::ModbusSpec;
 
 /// Which emulator integrates the CSTR, or the hardware bridge.
@@ -16,12 +17,31 @@ pub enum PlantKind {
     CstrRk4,
     /// Real sensors and actuators over Modbus TCP, mapped by the `[plant.modbus]` table.
     Modbus,
+    /// A co-simulation FMU (FMI 2.0 or 3.0), mapped by the `[plant.fmu]` table.
+    Fmu,
 }
 
 impl PlantKind {
-    /// Whether the plant is software (it can run offline, in `hil simulate`).
+    /// Whether the plant is software (it can run offline, in `hil simulate`, and in
+    /// lockstep).
     pub fn is_emulated(self) -> bool {
         !matches!(self, PlantKind::Modbus)
+    }
+
+    /// Whether the plant is the paper's CSTR computed by the stack itself (`params`, `x0`,
+    /// `substeps`, `x1_range` and `x2_range` apply).
+    pub fn is_builtin_cstr(self) -> bool {
+        matches!(self, PlantKind::Cstr | PlantKind::CstrRk4)
+    }
+
+    /// The name used in scenario files and reports.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PlantKind::Cstr => "cstr",
+            PlantKind::CstrRk4 => "cstr-rk4",
+            PlantKind::Modbus => "modbus",
+            PlantKind::Fmu => "fmu",
+        }
     }
 }
 
@@ -81,6 +101,9 @@ pub struct PlantSpec {
     /// The device and its register map (`kind = "modbus"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modbus: Option<ModbusSpec>,
+    /// The FMU and its variable mapping (`kind = "fmu"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fmu: Option<FmuSpec>,
     /// Actuator range [u_min, u_max] the plant enforces on every command, whatever the
     /// controller sends (none: unbounded; a Modbus map adds its own limits).
     #[serde(default)]
@@ -128,6 +151,7 @@ impl Default for PlantSpec {
             x1_range: default_x1_range(),
             x2_range: default_x2_range(),
             modbus: None,
+            fmu: None,
             u_range: None,
             watchdog: WatchdogSpec::default(),
             overrun: None,
@@ -151,12 +175,12 @@ pub enum OverrunPolicy {
 
 impl OverrunPolicy {
     /// The default of a plant kind: `skip` for a hardware bridge (a real device does not
-    /// wait for us), `slip` for the emulator (a scaled run then measures the software, not
+    /// wait for us), `slip` for the emulator and an FMU (a scaled run then measures the software, not
     /// the host's stalls).
     pub fn default_for(kind: PlantKind) -> Self {
         match kind {
             PlantKind::Modbus => Self::Skip,
-            PlantKind::Cstr | PlantKind::CstrRk4 => Self::Slip,
+            PlantKind::Cstr | PlantKind::CstrRk4 | PlantKind::Fmu => Self::Slip,
         }
     }
 

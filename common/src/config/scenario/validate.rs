@@ -42,6 +42,15 @@ impl Scenario {
         }
         for (i, e) in self.events.iter().enumerate() {
             e.validate(origin, i)?;
+            if self.plant.kind == PlantKind::Fmu && matches!(e, Event::ParamChange { .. }) {
+                return invalid(
+                    origin,
+                    &format!("events[{i}].kind"),
+                    "\"param_change\"",
+                    "changes the built-in CSTR's parameters; an FMU plant's parameters are \
+                     set before initialisation in plant.fmu.parameters",
+                );
+            }
         }
         self.monitor.validate(origin)?;
         if let Some(a) = &self.monitor.metrics
@@ -317,7 +326,28 @@ impl PlantSpec {
         self.watchdog.validate(origin, self.u_range)?;
         self.validate_state(origin)?;
         self.validate_ranges(origin)?;
-        self.validate_modbus(origin)
+        self.validate_modbus(origin)?;
+        self.validate_fmu(origin)
+    }
+
+    /// A `[plant.fmu]` table exactly when `kind = "fmu"`, and a valid one.
+    fn validate_fmu(&self, origin: &str) -> Result<(), ConfigError> {
+        match (self.kind, &self.fmu) {
+            (PlantKind::Fmu, Some(f)) => f.validate(origin, "plant.fmu"),
+            (PlantKind::Fmu, None) => invalid(
+                origin,
+                "plant.fmu",
+                "(missing)",
+                "kind = \"fmu\" needs a [plant.fmu] table (file, input, output)",
+            ),
+            (kind, Some(_)) => invalid(
+                origin,
+                "plant.fmu",
+                "(a table)",
+                &format!("is read only with kind = \"fmu\", not {:?}", kind.as_str()),
+            ),
+            (_, None) => Ok(()),
+        }
     }
 
     /// `u_range` (units of u), when given, is finite and ordered and holds `u0`.
@@ -405,7 +435,7 @@ impl PlantSpec {
                 "(a table)",
                 &format!(
                     "is read only with kind = \"modbus\", not {:?}",
-                    toml_name(kind)
+                    kind.as_str()
                 ),
             ),
             (_, None) => Ok(()),
@@ -448,15 +478,6 @@ impl WatchdogSpec {
             }
         }
         Ok(())
-    }
-}
-
-/// The name of a plant kind as written in scenario files.
-fn toml_name(kind: PlantKind) -> &'static str {
-    match kind {
-        PlantKind::Cstr => "cstr",
-        PlantKind::CstrRk4 => "cstr-rk4",
-        PlantKind::Modbus => "modbus",
     }
 }
 

@@ -1,0 +1,243 @@
+//! The `[plant.fmu]` table: a co-simulation FMU (FMI 2.0 or 3.0) as the plant, with the
+//! mapping of the loop's u and y onto its variables.
+//!
+//! ```toml
+//! [plant]
+//! kind = "fmu"
+//! u_range = [-2.0, 8.0]
+//!
+//! [plant.fmu]
+//! file = "models/tank.fmu"          # relative to the scenario file
+//! input = "u"                       # the actuator u (a Real/Float64 input)
+//! output = "y"                      # the measurement y (a Real/Float64 output)
+//! parameters = { K = 2.0, tau = 3.0 }
+//! start = { y0 = 0.5 }
+//! steps_per_period = 1              # DoStep calls per sampling period
+//! record = ["x1"]                   # further outputs, written to fmu_outputs.csv
+//! ```
+//!
+//! What the names mean is checked against the FMU's `modelDescription.xml` when the plant
+//! is built (`hil_plant::fmu`); this table checks what it can without the file.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::error::ConfigError;
+
+/// Most DoStep calls per sampling period (`plant.fmu.steps_per_period`): every tick makes
+/// all of them, so the limit bounds the plant's work per tick.
+pub const MAX_FMU_STEPS_PER_PERIOD: u32 = 1_000;
+
+/// Most further outputs an FMU plant records (`plant.fmu.record`).
+pub const MAX_FMU_RECORD: usize = 16;
+
+/// Most entries of `plant.fmu.parameters` plus `plant.fmu.start`.
+pub const MAX_FMU_SETTINGS: usize = 1_024;
+
+/// A value set on an FMU variable before initialisation: a number, a boolean or a string.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum FmuValue {
+    /// `true` / `false`, for Boolean variables.
+    Bool(bool),
+    /// An integer, for Integer (FMI 3: Int32) variables, or a Real one.
+    Int(i64),
+    /// A floating-point number, for Real (FMI 3: Float64) variables.
+    Real(f64),
+    /// A string, for String variables.
+    Str(String),
+}
+
+impl std::fmt::Display for FmuValue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FmuValue::Bool(b) => write!(f, "{b}"),
+            FmuValue::Int(i) => write!(f, "{i}"),
+            FmuValue::Real(x) => write!(f, "{x}"),
+            FmuValue::Str(s) => write!(f, "{s:?}"),
+        }
+    }
+}
+
+/// `[plant.fmu]`: which FMU, and how the loop's u and y map onto its variables.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FmuSpec {
+    /// The `.fmu` archive; a relative path is taken relative to the scenario file
+    /// ([`crate::Scenario::from_file`] makes it absolute).
+    pub file: PathBuf,
+    /// Name of the FMU's input variable that receives the actuator command u.
+    pub input: String,
+    /// Name of the FMU's output variable read as the measurement y.
+    pub output: String,
+    /// Values of parameters (causality `parameter`), set before initialisation.
+    #[serde(default)]
+    pub parameters: BTreeMap<String, FmuValue>,
+    /// Start values of other variables (inputs, states with an exact or approximate
+    /// initial value), set before initialisation.
+    #[serde(default)]
+    pub start: BTreeMap<String, FmuValue>,
+    /// DoStep calls per sampling period, each of Ts / N seconds (default 1).
+    #[serde(default = "default_steps_per_period")]
+    pub steps_per_period: u32,
+    /// Further outputs (at most [`MAX_FMU_RECORD`]) written with their tick to
+    /// `fmu_outputs.csv` in the run directory.
+    #[serde(default)]
+    pub record: Vec<String>,
+    /// Instantiate with logging on and debug logging for every category (the FMU's
+    /// messages go to `plant.log`); off by default, when FMUs still report errors.
+    #[serde(default)]
+    pub logging: bool,
+}
+
+fn default_steps_per_period() -> u32 {
+    1
+}
+
+/// The text of a scenario file with a relative `plant.fmu.file` made relative to `base`
+/// (the original file's directory), for a copy of the scenario written elsewhere (the run
+/// directory's `scenario.toml`); `None` when there is nothing to change. Only the string's
+/// span is replaced: the rest of the text, comments included, stays as written.
+pub fn rebase_text(text: &str, base: &Path) -> Option<String> {
+    #[derive(Deserialize)]
+    struct File {
+        plant: Option<Plant>,
+    }
+    #[derive(Deserialize)]
+    struct Plant {
+        fmu: Option<Fmu>,
+    }
+    #[derive(Deserialize)]
+    struct Fmu {
+        file: toml::Spanned<String>,
+    }
+    let parsed: File = toml::from_str(text).ok()?;
+    let file = parsed.plant?.fmu?.file;
+    if Path::new(file.get_ref()).is_absolute() {
+        return None;
+    }
+    let absolute = std::path::absolute(base.join(file.get_ref())).ok()?;
+    let quoted = toml::Value::String(absolute.display().to_string()).to_string();
+    let span = file.span();
+    Some(format!(
+        "{}{quoted}{}",
+        &text[..span.start],
+        &text[span.end..]
+    ))
+}
+
+impl FmuSpec {
+    /// Make a relative `file` relative to `base` (the scenario file's directory).
+    pub fn resolve(&mut self, base: &Path) {
+        if self.file.is_relative() {
+            self.file = base.join(&self.file);
+        }
+    }
+
+    /// The checks that need no FMU: names given, sizes within their limits.
+    pub fn validate(&self, origin: &str, at: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, value: String, reason: String| {
+            Err(ConfigError::invalid(
+                origin,
+                &format!("{at}.{field}"),
+                value,
+                &reason,
+            ))
+        };
+        if self.file.as_os_str().is_empty() {
+            return bad("file", "\"\"".into(), "names the .fmu archive".into());
+        }
+        for (field, name) in [("input", &self.input), ("output", &self.output)] {
+            // Each name is a variable of the FMU.
+            if name.trim().is_empty() {
+                return bad(
+                    field,
+                    format!("{name:?}"),
+                    "names a variable of the FMU".into(),
+                );
+            }
+        }
+        if self.steps_per_period == 0 || self.steps_per_period > MAX_FMU_STEPS_PER_PERIOD {
+            return bad(
+                "steps_per_period",
+                self.steps_per_period.to_string(),
+                format!(
+                    "must be 1..={MAX_FMU_STEPS_PER_PERIOD} (MAX_FMU_STEPS_PER_PERIOD: each tick \
+                     makes every DoStep call)"
+                ),
+            );
+        }
+        if self.record.len() > MAX_FMU_RECORD {
+            return bad(
+                "record",
+                format!("{} names", self.record.len()),
+                format!("at most {MAX_FMU_RECORD} (MAX_FMU_RECORD)"),
+            );
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for (i, r) in self.record.iter().enumerate() {
+            if !seen.insert(r) {
+                return bad(
+                    &format!("record[{i}]"),
+                    format!("{r:?}"),
+                    "is named twice".into(),
+                );
+            }
+        }
+        let settings = self.parameters.len() + self.start.len();
+        if settings > MAX_FMU_SETTINGS {
+            return bad(
+                "parameters",
+                format!("{settings} values with start"),
+                format!("at most {MAX_FMU_SETTINGS} (MAX_FMU_SETTINGS)"),
+            );
+        }
+        for (field, map) in [("parameters", &self.parameters), ("start", &self.start)] {
+            for (name, v) in map {
+                if let FmuValue::Real(x) = v
+                    && !x.is_finite()
+                {
+                    return bad(
+                        &format!("{field}.{name}"),
+                        x.to_string(),
+                        "must be finite".into(),
+                    );
+                }
+            }
+        }
+        if let Some(name) = self.parameters.keys().find(|n| self.start.contains_key(*n)) {
+            return bad(
+                &format!("start.{name}"),
+                self.start[name].to_string(),
+                "is also in parameters: give each variable one value".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_relative_fmu_file_is_rebased_and_nothing_else_changes() {
+        let text = "# a comment\n[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = 'models/t.fmu' # here\ninput = \"u\"\n";
+        let out = rebase_text(text, Path::new("/base/dir")).unwrap();
+        assert_eq!(
+            out,
+            "# a comment\n[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = \"/base/dir/models/t.fmu\" # here\ninput = \"u\"\n"
+        );
+        assert_eq!(
+            rebase_text(&out, Path::new("/elsewhere")),
+            None,
+            "absolute stays"
+        );
+        assert_eq!(
+            rebase_text("[plant]\nkind = \"cstr\"\n", Path::new("/b")),
+            None
+        );
+    }
+}

@@ -1,0 +1,10 @@
+//! Compiles the FMI 2.0 logger shim (`csrc/fmi2_logger.c`): the FMI 2.0 logger callback is
+//! variadic, which stable Rust cannot define.
+
+fn main() {
+    println!("cargo:rerun-if-changed=csrc/fmi2_logger.c");
+    cc::Build::new()
+        .file("csrc/fmi2_logger.c")
+        .warnings(true)
+        .compile("hil_fmi2_logger");
+}

@@ -1,0 +1,31 @@
+//! The plants a scenario can run without hardware (`hil simulate`, lockstep): the built-in
+//! CSTR and FMUs, as one [`PlantBackend`].
+
+use std::path::Path;
+
+use hil_common::Scenario;
+use hil_common::clock::MonotonicClock;
+
+use crate::backend::PlantBackend;
+use crate::emulator::Emulator;
+use crate::fmu::{FmuError, FmuPlant};
+
+/// The software plant of a validated scenario whose `plant.kind` is emulated
+/// ([`hil_common::scenario::PlantKind::is_emulated`]); `out` receives an FMU's recorded
+/// outputs.
+///
+/// # Panics
+/// For a hardware plant (`kind = "modbus"`).
+pub fn from_scenario(sc: &Scenario, out: Option<&Path>) -> Result<Box<dyn PlantBackend>, FmuError> {
+    use hil_common::scenario::PlantKind;
+    Ok(match sc.plant.kind {
+        PlantKind::Cstr | PlantKind::CstrRk4 => Box::new(Emulator::from_scenario(sc)),
+        PlantKind::Fmu => Box::new(FmuPlant::from_scenario(
+            sc,
+            out,
+            0,
+            Box::new(MonotonicClock),
+        )?),
+        PlantKind::Modbus => panic!("software::from_scenario: a Modbus plant is hardware"),
+    })
+}
