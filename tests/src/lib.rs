@@ -9,6 +9,8 @@
 use std::path::{Path, PathBuf};
 
 pub mod device;
+pub mod fmu_fixtures;
+pub mod python;
 
 /// `target/<profile>/`, where the workspace's binaries are.
 pub fn bin_dir() -> PathBuf {
