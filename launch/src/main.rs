@@ -14,8 +14,8 @@ mod preflight;
 mod supervise;
 
 use cmd::{
-    bench, bridge, design, export, identify, ls, paper, probe, replay, run, setpoint, simulate,
-    soak, top,
+    bench, bridge, design, export, fmu, identify, ls, paper, probe, replay, run, setpoint,
+    simulate, soak, top,
 };
 
 /// Hardware-in-the-loop control stack: UHPC, GPC, GMV/MV and PID on a CSTR.
@@ -46,6 +46,8 @@ enum Cmd {
     Soak(soak::Args),
     /// Identify a CARMA model (ELS) from an excitation experiment or recorded data.
     Identify(identify::Args),
+    /// Look at an FMU before it runs as a plant: inspect it, check it, pack the CSTR as one.
+    Fmu(fmu::Args),
     /// Read the mapped signals of a Modbus device once (raw registers, engineering values).
     Probe(probe::Args),
     /// Export a run's record (samples.bin) as an MCAP file for Foxglove and other viewers.
@@ -71,6 +73,7 @@ fn main() -> std::process::ExitCode {
         Cmd::Top(a) => top::main(a),
         Cmd::Soak(a) => soak::main(a),
         Cmd::Identify(a) => identify::main(a),
+        Cmd::Fmu(a) => fmu::main(a),
         Cmd::Probe(a) => probe::main(a),
         Cmd::Export(a) => export::main(a),
         Cmd::Replay(a) => replay::main(a),

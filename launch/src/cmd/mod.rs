@@ -10,6 +10,7 @@
 //! - [`soak`]: a long run with every process's memory and descriptors sampled;
 //! - [`identify`]: from an experiment or recorded data to a model file
 //!   (`hil_launch::ident_experiment` runs the experiments and the fit);
+//! - [`fmu`]: inspect, check and pack FMUs;
 //! - [`probe`]: read a Modbus device's mapped signals once;
 //! - [`export`]: a run's record as an MCAP file;
 //! - [`replay`]: a record published again onto a stack;
@@ -20,6 +21,7 @@ pub mod bench;
 pub mod bridge;
 pub mod design;
 pub mod export;
+pub mod fmu;
 pub mod identify;
 pub mod ls;
 pub mod paper;
