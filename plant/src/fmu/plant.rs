@@ -59,6 +59,14 @@ pub enum FmuError {
         /// The failed call.
         source: Box<CallError>,
     },
+    /// A library of `plant.fmu.preload` could not be loaded.
+    #[error("field `plant.fmu.preload` = {path:?}: cannot load: {reason}")]
+    Preload {
+        /// The library.
+        path: String,
+        /// The loader's message.
+        reason: String,
+    },
     /// `fmu_outputs.csv` could not be created.
     #[error("{path}: cannot create: {source}")]
     Outputs {
@@ -151,6 +159,8 @@ pub struct FmuPlant {
     values: Vec<f64>,
     vrs: Vec<u32>,
     outputs: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
+    // Last: unloaded after the FMU's library.
+    _preloaded: Vec<libloading::os::unix::Library>,
 }
 
 impl std::fmt::Debug for FmuPlant {
@@ -180,6 +190,22 @@ impl FmuPlant {
             .expect("a validated kind = \"fmu\" scenario has its [plant.fmu] table");
         let (fmu, binding) = bind::open(spec)?;
         let path = fmu.source.display().to_string();
+        let mut preloaded = Vec::new();
+        for lib in &spec.preload {
+            // SAFETY: loading runs the library's initialisers; the scenario names it for the
+            // FMU, which runs with the plant's rights anyway.
+            let l = unsafe {
+                libloading::os::unix::Library::open(
+                    Some(lib),
+                    libloading::os::unix::RTLD_NOW | libloading::os::unix::RTLD_GLOBAL,
+                )
+            }
+            .map_err(|e| FmuError::Preload {
+                path: lib.display().to_string(),
+                reason: e.to_string(),
+            })?;
+            preloaded.push(l);
+        }
         let mut slave = Slave::instantiate(&fmu, &binding.library, "plant", spec.logging, true)
             .map_err(|source| FmuError::Load {
                 path: path.clone(),
@@ -264,6 +290,7 @@ impl FmuPlant {
             slower_than_period: 0,
             wall_period_ns,
             outputs,
+            _preloaded: preloaded,
         })
     }
 

@@ -90,6 +90,12 @@ pub struct FmuSpec {
     /// messages go to `plant.log`); off by default, when FMUs still report errors.
     #[serde(default)]
     pub logging: bool,
+    /// Shared libraries loaded (globally, `RTLD_GLOBAL`) before the FMU's own, for FMUs
+    /// that use a library without linking it: a `pythonfmu` FMU needs the shared
+    /// `libpython3.X.so.1.0` of the Python it was built with. Relative paths are taken
+    /// relative to the scenario file.
+    #[serde(default)]
+    pub preload: Vec<PathBuf>,
 }
 
 fn default_steps_per_period() -> u32 {
@@ -133,6 +139,11 @@ impl FmuSpec {
     pub fn resolve(&mut self, base: &Path) {
         if self.file.is_relative() {
             self.file = base.join(&self.file);
+        }
+        for p in &mut self.preload {
+            if p.is_relative() && p.components().count() > 1 {
+                *p = base.join(&*p);
+            }
         }
     }
 
