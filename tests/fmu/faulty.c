@@ -21,7 +21,7 @@
  *      is then fmi2True, fmi2GetRealStatus(fmi2LastSuccessfulTime) the step's start)
  *   3  logs "fatal fault", returns fmi2Fatal; every later fmi2DoStep, fmi2Terminate
  *      and fmi2Reset return fmi2Fatal
- *   4  raise(SIGSEGV) inside fmi2DoStep
+ *   4  logs "segfault now", then writes through a NULL pointer (SIGSEGV) inside fmi2DoStep
  *   5  hangs forever (pause() in a loop) inside fmi2DoStep
  *   6  fmi2Instantiate logs why and returns NULL. The mode is a parameter, set only after
  *      instantiation, so this mode takes effect through the compiled-in start value:
@@ -358,7 +358,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h,
             f->failed = 1;
             return fmi2Fatal;
         case 4:
-            raise(SIGSEGV);
+            say(f, fmi2Error, "logStatusError", "segfault now");
+            /* A real invalid access, not raise(SIGSEGV): a Rust host's stack-overflow
+             * handler returns from a raised SIGSEGV (no faulting address) and the process
+             * would go on. */
+            *(volatile int *)0 = 1;
             break;
         case 5:
             for (;;) pause();

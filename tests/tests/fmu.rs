@@ -514,3 +514,33 @@ fn a_pythonfmu_tank_closes_the_loop_and_lockstep_equals_simulate() {
         r["plant"]
     );
 }
+
+#[test]
+fn an_fmu_that_crashes_the_plant_is_reported_with_the_signal_and_the_run_ends_with_its_report() {
+    let case = StackDir::new("f", "crash");
+    let fmu = fx::faulty_fmu(&case.dir);
+    let sc = scenario(
+        &case,
+        "crash.toml",
+        60,
+        &format!(
+            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nparameters = {{ mode = 4, fault_time = 3.0 }}\n",
+            fmu.display().to_string()
+        ),
+    );
+    let run = case.dir.join("run");
+    let o = lockstep(&case, &sc, &run, &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("plant ended with signal 11"), "{}", text(&o));
+    // faulty.c logs "segfault now" right before raising SIGSEGV in DoStep.
+    assert!(
+        err.contains("its last line: hil-plant: fmu [logStatusError] Error: segfault now"),
+        "{}",
+        text(&o)
+    );
+    // The run still has its report, up to the last tick the plant published.
+    let r = json(&run.join("report.json"));
+    assert!(r.is_object());
+    assert_eq!(read(&run.join("trajectory.csv")).lines().count(), 1 + 11);
+}

@@ -138,6 +138,30 @@ impl ChildLog {
     }
 }
 
+/// The line of a process's log that says most about how it ended: the last message of
+/// an FMU (`fmu [category] status: ...`, see `hil_plant::fmu::log`) if it logged one, else
+/// the last line. Read from the file's last 64 KiB.
+pub fn last_words(log: &std::path::Path) -> Option<String> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(log).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(64 << 10))).ok()?;
+    let mut buf = Vec::new();
+    f.read_to_end(&mut buf).ok()?;
+    let text = String::from_utf8_lossy(&buf);
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    lines
+        .iter()
+        .rev()
+        .find(|l| l.contains(": fmu ["))
+        .or(lines.last())
+        .map(|l| l.to_string())
+}
+
 /// Wait for the copier threads to see their pipes close, at most `timeout` (a grandchild
 /// that inherited a pipe could hold it open).
 pub fn join_copiers(copiers: &mut Vec<JoinHandle<()>>, timeout: Duration) {

@@ -99,6 +99,13 @@ fn ready_mark_of(name: &str) -> ServiceId {
     ServiceId::Ready(name.into())
 }
 
+/// " (its last line: ...)" of a failed process's log, or nothing.
+fn last_words_note(log: &std::path::Path) -> String {
+    super::child_log::last_words(log)
+        .map(|l| format!(" (its last line: {l})"))
+        .unwrap_or_default()
+}
+
 enum NotReady {
     Interrupted,
     Failed(String),
@@ -357,10 +364,11 @@ impl StackRun<'_> {
                 .find(|c| !c.succeeded() && c.lost_output().is_none())
             {
                 Some(c) => Ending::Failed(format!(
-                    "{} ended with {}; see {}",
+                    "{} ended with {}; see {}{}",
                     c.name,
                     c.describe(),
-                    c.log.display()
+                    c.log.display(),
+                    last_words_note(&c.log)
                 )),
                 None => match lost {
                     Some((code, why)) => Ending::OutputLost(code, why),
@@ -532,7 +540,7 @@ impl StackRun<'_> {
                             }
                         } else {
                             return Ok(Ending::Failed(format!(
-                                "{} ended with {}{}; see {}",
+                                "{} ended with {}{}; see {}{}",
                                 c.name,
                                 c.describe(),
                                 if restarts[i] > 0 {
@@ -540,7 +548,8 @@ impl StackRun<'_> {
                                 } else {
                                     String::new()
                                 },
-                                c.log.display()
+                                c.log.display(),
+                                last_words_note(&c.log)
                             )));
                         }
                     }

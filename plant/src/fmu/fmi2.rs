@@ -144,7 +144,7 @@ impl Instance {
             set_string: resolve(&lib, library, "fmi2SetString")?,
             do_step: resolve(&lib, library, "fmi2DoStep")?,
         };
-        let sink = Box::new(LogSink::new(instance_name, echo_log));
+        let sink = Box::new(LogSink::new("hil-plant", echo_log));
         let callbacks = Box::new(CallbackFunctions {
             logger: hil_fmi2_logger,
             allocate_memory: allocate,

@@ -134,7 +134,7 @@ impl Instance {
             set_string: resolve(&lib, library, "fmi3SetString")?,
             do_step: resolve(&lib, library, "fmi3DoStep")?,
         };
-        let sink = Box::new(LogSink::new(instance_name, echo_log));
+        let sink = Box::new(LogSink::new("hil-plant", echo_log));
         let name = cstring(instance_name);
         let token = cstring(token);
         let path = cstring(&format!("{}/", resources.display()));
