@@ -9,6 +9,7 @@ mod chaos;
 mod cmd;
 mod cross_host;
 mod floor;
+mod plant_bench;
 mod plant_report;
 mod preflight;
 mod supervise;

@@ -519,12 +519,58 @@ fn a_pythonfmu_tank_closes_the_loop_and_lockstep_equals_simulate() {
 fn an_fmu_that_crashes_the_plant_is_reported_with_the_signal_and_the_run_ends_with_its_report() {
     let case = StackDir::new("f", "crash");
     let fmu = fx::faulty_fmu(&case.dir);
+    // At ×10 the crash comes 0.9 s of wall clock after the start: hil run has seen the
+    // plant ready by then (a lockstep run would crash in its first milliseconds).
     let sc = scenario(
         &case,
         "crash.toml",
         60,
         &format!(
-            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nparameters = {{ mode = 4, fault_time = 3.0 }}\n",
+            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nparameters = {{ mode = 4, fault_time = 9.0 }}\n",
+            fmu.display().to_string()
+        ),
+    );
+    let run = case.dir.join("run");
+    let o = hil(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--time-scale",
+        "10",
+        "--stack",
+        case.stack(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("plant ended") && err.contains("signal 11"),
+        "{}",
+        text(&o)
+    );
+    // faulty.c logs "segfault now" right before its invalid access in DoStep.
+    assert!(
+        err.contains("its last line: hil-plant: fmu [logStatusError] Error: segfault now"),
+        "{}",
+        text(&o)
+    );
+    // The run still has its report, up to the last tick the plant published: tick 30
+    // (t = 9.0 s), whose successor's DoStep crashed.
+    assert!(json(&run.join("report.json")).is_object());
+    let rows = read(&run.join("trajectory.csv"));
+    assert!(rows.lines().last().unwrap().starts_with("9,"), "{rows}");
+}
+
+#[test]
+fn an_fmu_that_hangs_in_do_step_is_ended_after_its_timeout_and_the_run_reports() {
+    let case = StackDir::new("f", "hang");
+    let fmu = fx::faulty_fmu(&case.dir);
+    let sc = scenario(
+        &case,
+        "hang.toml",
+        60,
+        &format!(
+            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nstep_timeout_s = 1.0\nparameters = {{ mode = 5, fault_time = 3.0 }}\n",
             fmu.display().to_string()
         ),
     );
@@ -532,15 +578,26 @@ fn an_fmu_that_crashes_the_plant_is_reported_with_the_signal_and_the_run_ends_wi
     let o = lockstep(&case, &sc, &run, &[]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("plant ended with signal 11"), "{}", text(&o));
-    // faulty.c logs "segfault now" right before raising SIGSEGV in DoStep.
+    assert!(err.contains("plant ended with signal 6"), "{}", text(&o));
     assert!(
-        err.contains("its last line: hil-plant: fmu [logStatusError] Error: segfault now"),
+        err.contains(
+            "the DoStep calls of tick 11 have not returned within 1.0 s (plant.fmu.step_timeout_s)"
+        ),
         "{}",
         text(&o)
     );
-    // The run still has its report, up to the last tick the plant published.
-    let r = json(&run.join("report.json"));
-    assert!(r.is_object());
+    assert!(json(&run.join("report.json")).is_object());
     assert_eq!(read(&run.join("trajectory.csv")).lines().count(), 1 + 11);
+    // hil simulate is guarded alike.
+    let o = Command::new(bin("hil"))
+        .args(["simulate", sc.to_str().unwrap(), "--out"])
+        .arg(case.dir.join("sim"))
+        .output()
+        .unwrap();
+    assert!(!o.status.success(), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("have not returned within 1.0 s"),
+        "{}",
+        text(&o)
+    );
 }

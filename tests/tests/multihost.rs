@@ -412,6 +412,38 @@ fn lockstep_across_three_hosts_equals_the_offline_simulation_as_text() {
 }
 
 #[test]
+fn an_fmu_plant_on_the_plant_host_runs_in_lockstep_as_hil_simulate_does() {
+    // The CSTR FMU, packed before the rig exists (its scenario names the file).
+    let fmus = std::env::temp_dir().join(format!("hil-test-mhfmu{}", std::process::id()));
+    std::fs::create_dir_all(&fmus).unwrap();
+    let fmu = fmus.join("cstr.fmu");
+    let o = hil(&["fmu", "pack-cstr", "--out", fmu.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let extra = format!(
+        "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\n",
+        fmu.display().to_string()
+    );
+    let rig = Rig::with(
+        "fmu2",
+        [
+            ("monitor", "desk"),
+            ("controller", "desk"),
+            ("plant", "simpc"),
+        ],
+        120,
+        30.0,
+        &extra,
+        &mut |_| format!("tcp/127.0.0.1:{}", free_port()),
+    );
+    rig.lockstep_equals_the_simulation(&["desk", "simpc"], "desk");
+    // The FMU ran on the plant's host: its account is there.
+    let f = json(&rig.out("simpc").join("fmu.json"));
+    assert_eq!(f["model_identifier"], "hil_cstr");
+    assert_eq!(u(&f["plant_step_us"]["count"]), 119);
+    let _ = std::fs::remove_dir_all(&fmus);
+}
+
+#[test]
 fn busy_bridges_close_the_loop_as_event_driven_ones_do() {
     let rig = Rig::new(
         "busy",

@@ -18,6 +18,8 @@ enum Cmd {
     /// What watching costs the loop: sensor→command and tick lateness with a `hil top`
     /// attached and the metrics scraped at 1 Hz, against runs without, alternated.
     Watch(hil_launch::watch::overhead::WatchArgs),
+    /// The plant's tick cost: the built-in CSTR against the CSTR packed as an FMU.
+    PlantStep(crate::plant_bench::Args),
     #[command(flatten)]
     Crate(hil_bench::BenchCmd),
 }
@@ -26,6 +28,7 @@ enum Cmd {
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     match args.cmd {
         Cmd::Watch(a) => hil_launch::watch::overhead::main(a),
+        Cmd::PlantStep(a) => crate::plant_bench::main(a),
         Cmd::Crate(c) => hil_bench::main(c),
     }
 }

@@ -184,10 +184,11 @@ impl StackRun<'_> {
                 Ok(false) if child.succeeded() => return Ok(()),
                 Ok(false) => {
                     return Err(NotReady::Failed(format!(
-                        "{} ended ({}) before it was ready; see {}",
+                        "{} ended ({}) before it was ready; see {}{}",
                         child.name,
                         child.describe(),
-                        child.log.display()
+                        child.log.display(),
+                        last_words_note(&child.log)
                     )));
                 }
                 Err(e) => return Err(NotReady::Failed(format!("{e:#}"))),

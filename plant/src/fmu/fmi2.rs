@@ -88,7 +88,7 @@ pub struct Instance {
     api: Api,
     component: Component,
     /// Boxed: its address is the component environment the FMU holds.
-    sink: Box<LogSink>,
+    sink: std::sync::Arc<LogSink>,
     /// The callbacks the FMU keeps a pointer to (FMI 2.0 allows it).
     _callbacks: Box<CallbackFunctions>,
     /// A call returned Fatal: no further call is allowed, FreeInstance included.
@@ -144,7 +144,7 @@ impl Instance {
             set_string: resolve(&lib, library, "fmi2SetString")?,
             do_step: resolve(&lib, library, "fmi2DoStep")?,
         };
-        let sink = Box::new(LogSink::new("hil-plant", echo_log));
+        let sink = std::sync::Arc::new(LogSink::new("hil-plant", echo_log));
         let callbacks = Box::new(CallbackFunctions {
             logger: hil_fmi2_logger,
             allocate_memory: allocate,
@@ -295,6 +295,11 @@ impl Instance {
     /// The FMU's last message.
     pub fn last_log(&self) -> Option<LogLine> {
         self.sink.last()
+    }
+
+    /// Where the FMU's messages go (shared with a watchdog thread).
+    pub fn log_sink(&self) -> std::sync::Arc<LogSink> {
+        self.sink.clone()
     }
 }
 

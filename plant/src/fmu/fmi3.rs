@@ -82,7 +82,7 @@ struct Api {
 pub struct Instance {
     api: Api,
     instance: Instance3,
-    sink: Box<LogSink>,
+    sink: std::sync::Arc<LogSink>,
     /// A call returned Fatal: no further call is allowed, FreeInstance included.
     fatal: std::cell::Cell<bool>,
     /// DoStep asked to terminate the simulation.
@@ -134,7 +134,7 @@ impl Instance {
             set_string: resolve(&lib, library, "fmi3SetString")?,
             do_step: resolve(&lib, library, "fmi3DoStep")?,
         };
-        let sink = Box::new(LogSink::new("hil-plant", echo_log));
+        let sink = std::sync::Arc::new(LogSink::new("hil-plant", echo_log));
         let name = cstring(instance_name);
         let token = cstring(token);
         let path = cstring(&format!("{}/", resources.display()));
@@ -311,6 +311,11 @@ impl Instance {
     /// The FMU's last message.
     pub fn last_log(&self) -> Option<LogLine> {
         self.sink.last()
+    }
+
+    /// Where the FMU's messages go (shared with a watchdog thread).
+    pub fn log_sink(&self) -> std::sync::Arc<LogSink> {
+        self.sink.clone()
     }
 }
 

@@ -22,6 +22,7 @@
 //! - [`bind`]: the scenario's `[plant.fmu]` table checked against the description;
 //! - [`fmi2`], [`fmi3`]: the C functions of each standard, resolved from the FMU's shared
 //!   library, and one instance; [`slave`]: either behind one interface;
+//! - [`hang`]: the guard that ends the plant when DoStep never returns;
 //! - [`log`]: the FMU's log callback (to the plant's standard error, i.e. `plant.log`);
 //! - [`plant`]: [`FmuPlant`], the backend, and its report `fmu.json`.
 //!
@@ -32,6 +33,7 @@ pub mod bind;
 pub mod description;
 pub mod fmi2;
 pub mod fmi3;
+pub mod hang;
 pub mod log;
 pub mod plant;
 pub mod slave;

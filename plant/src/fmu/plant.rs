@@ -25,6 +25,7 @@ use serde::Serialize;
 
 use super::archive::Unpacked;
 use super::bind::{self, BindError, Binding};
+use super::hang::HangGuard;
 use super::slave::{CallError, LoadError, Slave};
 use crate::backend::{Measurement, PlantBackend, PlantError};
 use crate::events::EventSchedule;
@@ -138,8 +139,9 @@ pub struct FmuReport {
 
 /// A co-simulation FMU as the plant.
 pub struct FmuPlant {
-    // Dropped first: the instance is freed and its library unloaded before the unpack
-    // directory is removed.
+    // Dropped first: the guard's thread ends, then the instance is freed and its library
+    // unloaded before the unpack directory is removed.
+    guard: HangGuard,
     slave: Slave,
     fmu: Unpacked,
     binding: Binding,
@@ -269,7 +271,14 @@ impl FmuPlant {
         };
         let mut vrs = vec![binding.output.vr];
         vrs.extend(binding.record.iter().map(|v| v.vr));
+        let timeout = spec
+            .step_timeout_s
+            .unwrap_or_else(|| hil_common::scenario::fmu::default_step_timeout_s(sc.ts));
         Ok(Self {
+            guard: HangGuard::start(
+                std::time::Duration::from_secs_f64(timeout),
+                slave.log_sink(),
+            ),
             values: vec![0.0; vrs.len()],
             vrs,
             slave,
@@ -362,12 +371,15 @@ impl FmuPlant {
         }
         let t0 = (k - 1) as f64 * self.ts;
         let started = self.clock.now_ns();
+        self.guard.enter(k);
         for j in 0..self.steps {
             let t = t0 + f64::from(j) * self.h;
             if let Err(e) = self.slave.do_step(t, self.h) {
+                self.guard.leave();
                 return Err(self.call_failed(k, e));
             }
         }
+        self.guard.leave();
         let cost = self.clock.now_ns().saturating_sub(started);
         self.step_cost.record(cost);
         if self.wall_period_ns > 0 && cost > self.wall_period_ns {

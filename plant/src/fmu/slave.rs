@@ -213,6 +213,14 @@ impl Slave {
         }
     }
 
+    /// Where the FMU's messages go.
+    pub fn log_sink(&self) -> std::sync::Arc<super::log::LogSink> {
+        match self {
+            Slave::V2(s) => s.log_sink(),
+            Slave::V3(s) => s.log_sink(),
+        }
+    }
+
     /// Terminate the simulation (the instance is freed on drop either way).
     pub fn terminate(&mut self) -> Result<(), CallError> {
         match self {
