@@ -243,10 +243,15 @@ pub fn unpack(path: &Path) -> Result<Unpacked, ArchiveError> {
     if !has_description {
         return Err(ArchiveError::NoDescription { path: shown });
     }
-    let dir = tempfile::Builder::new()
-        .prefix("hil-fmu-")
-        .tempdir()
-        .map_err(io)?;
+    // Mode 0700 explicitly: tempfile creates directories with the umask's default (0755).
+    let dir = {
+        use std::os::unix::fs::PermissionsExt;
+        tempfile::Builder::new()
+            .prefix("hil-fmu-")
+            .permissions(std::fs::Permissions::from_mode(0o700))
+            .tempdir()
+            .map_err(io)?
+    };
     // Second pass: unpack, counting what is actually inflated.
     let mut written = 0u64;
     for i in 0..zip.len() {
@@ -320,6 +325,68 @@ pub fn unpack(path: &Path) -> Result<Unpacked, ArchiveError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const MD: &str = r#"<fmiModelDescription fmiVersion="2.0" modelName="m" guid="g">
+  <CoSimulation modelIdentifier="m"/>
+</fmiModelDescription>"#;
+
+    fn archive(dir: &Path, entries: &[(&str, &[u8])]) -> PathBuf {
+        let p = dir.join("t.fmu");
+        let mut z = zip::ZipWriter::new(std::fs::File::create(&p).unwrap());
+        for (name, bytes) in entries {
+            z.start_file(*name, zip::write::SimpleFileOptions::default())
+                .unwrap();
+            std::io::Write::write_all(&mut z, bytes).unwrap();
+        }
+        z.finish().unwrap();
+        p
+    }
+
+    #[test]
+    fn the_unpack_directory_is_private_and_removed_on_drop() {
+        use std::os::unix::fs::PermissionsExt;
+        let scratch = tempfile::tempdir().unwrap();
+        let p = archive(
+            scratch.path(),
+            &[
+                ("modelDescription.xml", MD.as_bytes()),
+                ("binaries/linux64/m.so", b"not really"),
+                ("resources/data.txt", b"x"),
+            ],
+        );
+        let u = unpack(&p).unwrap();
+        let dir = u.dir().to_path_buf();
+        let mode = std::fs::metadata(&dir).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o700, "{}", dir.display());
+        assert_eq!(u.platforms, vec!["linux64".to_string()]);
+        assert!(u.binary("m").is_some() && u.binary("other").is_none());
+        assert_eq!(u.sha256.len(), 64);
+        assert!(u.resources().join("data.txt").is_file());
+        drop(u);
+        assert!(!dir.exists(), "{} left behind", dir.display());
+    }
+
+    #[test]
+    fn an_entry_that_escapes_is_refused_before_anything_is_written() {
+        let scratch = tempfile::tempdir().unwrap();
+        let p = archive(
+            scratch.path(),
+            &[
+                ("modelDescription.xml", MD.as_bytes()),
+                ("../escaped.txt", b"x"),
+            ],
+        );
+        let e = unpack(&p).unwrap_err().to_string();
+        assert!(e.contains("\"../escaped.txt\" has a `..` component"), "{e}");
+        assert!(
+            !scratch
+                .path()
+                .parent()
+                .unwrap()
+                .join("escaped.txt")
+                .exists()
+        );
+    }
 
     #[test]
     fn names_that_escape_are_refused() {
