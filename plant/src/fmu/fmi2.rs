@@ -5,12 +5,12 @@
 //! standard requires of a shared library in `binaries/<platform>/`; every one the plant
 //! calls must be present, or loading fails naming it.
 
-use std::ffi::{CString, c_char, c_double, c_int, c_uint, c_void};
+use std::ffi::{c_char, c_double, c_int, c_uint, c_void};
 use std::path::Path;
 
 use super::description::VarType;
 use super::log::{LogLine, LogSink, hil_fmi2_logger};
-use super::slave::{CallError, Failure, LoadError, Value};
+use super::slave::{CallError, Calls, LoadError, Value, cstring, resolve};
 
 type Component = *mut c_void;
 type Status = c_int;
@@ -88,29 +88,12 @@ pub struct Instance {
     api: Api,
     component: Component,
     /// Boxed: its address is the component environment the FMU holds.
-    sink: std::sync::Arc<LogSink>,
+    /// The FMU's log and the Fatal flag; the sink's address is the instance environment.
+    calls: Calls,
     /// The callbacks the FMU keeps a pointer to (FMI 2.0 allows it).
     _callbacks: Box<CallbackFunctions>,
-    /// A call returned Fatal: no further call is allowed, FreeInstance included.
-    fatal: std::cell::Cell<bool>,
     // Last: unloaded after the instance is freed.
     _library: libloading::Library,
-}
-
-fn resolve<T: Copy>(lib: &libloading::Library, path: &Path, name: &str) -> Result<T, LoadError> {
-    // SAFETY: T is the function type the FMI 2.0 standard gives this symbol.
-    match unsafe { lib.get::<T>(name.as_bytes()) } {
-        Ok(s) => Ok(*s),
-        Err(_) => Err(LoadError::MissingSymbol {
-            path: path.display().to_string(),
-            symbol: name.to_string(),
-            version: "2.0",
-        }),
-    }
-}
-
-fn cstring(s: &str) -> CString {
-    CString::new(s.replace('\0', "")).expect("NULs removed")
 }
 
 impl Instance {
@@ -130,19 +113,24 @@ impl Instance {
             reason: e.to_string(),
         })?;
         let api = Api {
-            instantiate: resolve(&lib, library, "fmi2Instantiate")?,
-            free_instance: resolve(&lib, library, "fmi2FreeInstance")?,
-            set_debug_logging: resolve(&lib, library, "fmi2SetDebugLogging")?,
-            setup_experiment: resolve(&lib, library, "fmi2SetupExperiment")?,
-            enter_initialization_mode: resolve(&lib, library, "fmi2EnterInitializationMode")?,
-            exit_initialization_mode: resolve(&lib, library, "fmi2ExitInitializationMode")?,
-            terminate: resolve(&lib, library, "fmi2Terminate")?,
-            get_real: resolve(&lib, library, "fmi2GetReal")?,
-            set_real: resolve(&lib, library, "fmi2SetReal")?,
-            set_integer: resolve(&lib, library, "fmi2SetInteger")?,
-            set_boolean: resolve(&lib, library, "fmi2SetBoolean")?,
-            set_string: resolve(&lib, library, "fmi2SetString")?,
-            do_step: resolve(&lib, library, "fmi2DoStep")?,
+            instantiate: resolve(&lib, library, "fmi2Instantiate", "2.0")?,
+            free_instance: resolve(&lib, library, "fmi2FreeInstance", "2.0")?,
+            set_debug_logging: resolve(&lib, library, "fmi2SetDebugLogging", "2.0")?,
+            setup_experiment: resolve(&lib, library, "fmi2SetupExperiment", "2.0")?,
+            enter_initialization_mode: resolve(
+                &lib,
+                library,
+                "fmi2EnterInitializationMode",
+                "2.0",
+            )?,
+            exit_initialization_mode: resolve(&lib, library, "fmi2ExitInitializationMode", "2.0")?,
+            terminate: resolve(&lib, library, "fmi2Terminate", "2.0")?,
+            get_real: resolve(&lib, library, "fmi2GetReal", "2.0")?,
+            set_real: resolve(&lib, library, "fmi2SetReal", "2.0")?,
+            set_integer: resolve(&lib, library, "fmi2SetInteger", "2.0")?,
+            set_boolean: resolve(&lib, library, "fmi2SetBoolean", "2.0")?,
+            set_string: resolve(&lib, library, "fmi2SetString", "2.0")?,
+            do_step: resolve(&lib, library, "fmi2DoStep", "2.0")?,
         };
         let sink = std::sync::Arc::new(LogSink::new("hil-plant", echo_log));
         let callbacks = Box::new(CallbackFunctions {
@@ -177,31 +165,16 @@ impl Instance {
         let me = Self {
             api,
             component,
-            sink,
+            calls: Calls::new(sink),
             _callbacks: callbacks,
-            fatal: std::cell::Cell::new(false),
             _library: lib,
         };
         if logging {
             // SAFETY: a live component; zero categories means all of them.
             let s = unsafe { (me.api.set_debug_logging)(me.component, 1, 0, std::ptr::null()) };
-            me.check("fmi2SetDebugLogging", s)?;
+            me.calls.check("fmi2SetDebugLogging", s)?;
         }
         Ok(me)
-    }
-
-    fn check(&self, function: &'static str, status: Status) -> Result<(), CallError> {
-        let Some(failure) = Failure::from_status(status) else {
-            return Ok(());
-        };
-        if failure == Failure::Fatal {
-            self.fatal.set(true);
-        }
-        Err(CallError {
-            function,
-            failure,
-            last_log: self.sink.last(),
-        })
     }
 
     /// Set one variable of type `ty`.
@@ -240,14 +213,14 @@ impl Instance {
                 ("fmi2SetString", s)
             }
         };
-        self.check(status.0, status.1)
+        self.calls.check(status.0, status.1)
     }
 
     /// Set one Real.
     pub fn set_real(&mut self, vr: u32, v: f64) -> Result<(), CallError> {
         // SAFETY: a live component; one value reference and one value.
         let s = unsafe { (self.api.set_real)(self.component, &vr, 1, &v) };
-        self.check("fmi2SetReal", s)
+        self.calls.check("fmi2SetReal", s)
     }
 
     /// Read Reals.
@@ -257,24 +230,24 @@ impl Instance {
         let s = unsafe {
             (self.api.get_real)(self.component, vrs.as_ptr(), vrs.len(), out.as_mut_ptr())
         };
-        self.check("fmi2GetReal", s)
+        self.calls.check("fmi2GetReal", s)
     }
 
     /// SetupExperiment (no tolerance, no stop time) then EnterInitializationMode.
     pub fn enter_initialization(&mut self, start_time: f64) -> Result<(), CallError> {
         // SAFETY: a live component.
         let s = unsafe { (self.api.setup_experiment)(self.component, 0, 0.0, start_time, 0, 0.0) };
-        self.check("fmi2SetupExperiment", s)?;
+        self.calls.check("fmi2SetupExperiment", s)?;
         // SAFETY: a live component.
         let s = unsafe { (self.api.enter_initialization_mode)(self.component) };
-        self.check("fmi2EnterInitializationMode", s)
+        self.calls.check("fmi2EnterInitializationMode", s)
     }
 
     /// ExitInitializationMode.
     pub fn exit_initialization(&mut self) -> Result<(), CallError> {
         // SAFETY: a live component.
         let s = unsafe { (self.api.exit_initialization_mode)(self.component) };
-        self.check("fmi2ExitInitializationMode", s)
+        self.calls.check("fmi2ExitInitializationMode", s)
     }
 
     /// DoStep from `t` over `h`.
@@ -282,30 +255,30 @@ impl Instance {
         // SAFETY: a live component; noSetFMUStatePriorToCurrentPoint = true (we never roll
         // back).
         let s = unsafe { (self.api.do_step)(self.component, t, h, 1) };
-        self.check("fmi2DoStep", s)
+        self.calls.check("fmi2DoStep", s)
     }
 
     /// Terminate.
     pub fn terminate(&mut self) -> Result<(), CallError> {
         // SAFETY: a live component.
         let s = unsafe { (self.api.terminate)(self.component) };
-        self.check("fmi2Terminate", s)
+        self.calls.check("fmi2Terminate", s)
     }
 
     /// The FMU's last message.
     pub fn last_log(&self) -> Option<LogLine> {
-        self.sink.last()
+        self.calls.sink.last()
     }
 
     /// Where the FMU's messages go (shared with a watchdog thread).
     pub fn log_sink(&self) -> std::sync::Arc<LogSink> {
-        self.sink.clone()
+        self.calls.sink.clone()
     }
 }
 
 impl Drop for Instance {
     fn drop(&mut self) {
-        if self.fatal.get() {
+        if self.calls.fatal() {
             // After Fatal the standard allows no call at all: the instance is leaked.
             return;
         }

@@ -7,11 +7,11 @@
 //! takes the start time directly; DoStep reports early returns and termination requests
 //! through out-parameters; values are typed by width (`Float64`, `Int32`, ...).
 
-use std::ffi::{CString, c_char, c_double, c_int, c_void};
+use std::ffi::{c_char, c_double, c_int, c_void};
 use std::path::Path;
 
 use super::log::{LogLine, LogSink, fmi3_log};
-use super::slave::{CallError, Failure, LoadError, Value};
+use super::slave::{CallError, Calls, Failure, LoadError, Value, cstring, resolve};
 
 type Instance3 = *mut c_void;
 type Status = c_int;
@@ -82,27 +82,10 @@ struct Api {
 pub struct Instance {
     api: Api,
     instance: Instance3,
-    sink: std::sync::Arc<LogSink>,
-    /// A call returned Fatal: no further call is allowed, FreeInstance included.
-    fatal: std::cell::Cell<bool>,
+    /// The FMU's log and the Fatal flag; the sink's address is the instance environment.
+    calls: Calls,
     /// DoStep asked to terminate the simulation.
     _library: libloading::Library,
-}
-
-fn resolve<T: Copy>(lib: &libloading::Library, path: &Path, name: &str) -> Result<T, LoadError> {
-    // SAFETY: T is the function type the FMI 3.0 standard gives this symbol.
-    match unsafe { lib.get::<T>(name.as_bytes()) } {
-        Ok(s) => Ok(*s),
-        Err(_) => Err(LoadError::MissingSymbol {
-            path: path.display().to_string(),
-            symbol: name.to_string(),
-            version: "3.0",
-        }),
-    }
-}
-
-fn cstring(s: &str) -> CString {
-    CString::new(s.replace('\0', "")).expect("NULs removed")
 }
 
 impl Instance {
@@ -121,18 +104,23 @@ impl Instance {
             reason: e.to_string(),
         })?;
         let api = Api {
-            instantiate: resolve(&lib, library, "fmi3InstantiateCoSimulation")?,
-            free_instance: resolve(&lib, library, "fmi3FreeInstance")?,
-            set_debug_logging: resolve(&lib, library, "fmi3SetDebugLogging")?,
-            enter_initialization_mode: resolve(&lib, library, "fmi3EnterInitializationMode")?,
-            exit_initialization_mode: resolve(&lib, library, "fmi3ExitInitializationMode")?,
-            terminate: resolve(&lib, library, "fmi3Terminate")?,
-            get_float64: resolve(&lib, library, "fmi3GetFloat64")?,
-            set_float64: resolve(&lib, library, "fmi3SetFloat64")?,
-            set_int32: resolve(&lib, library, "fmi3SetInt32")?,
-            set_boolean: resolve(&lib, library, "fmi3SetBoolean")?,
-            set_string: resolve(&lib, library, "fmi3SetString")?,
-            do_step: resolve(&lib, library, "fmi3DoStep")?,
+            instantiate: resolve(&lib, library, "fmi3InstantiateCoSimulation", "3.0")?,
+            free_instance: resolve(&lib, library, "fmi3FreeInstance", "3.0")?,
+            set_debug_logging: resolve(&lib, library, "fmi3SetDebugLogging", "3.0")?,
+            enter_initialization_mode: resolve(
+                &lib,
+                library,
+                "fmi3EnterInitializationMode",
+                "3.0",
+            )?,
+            exit_initialization_mode: resolve(&lib, library, "fmi3ExitInitializationMode", "3.0")?,
+            terminate: resolve(&lib, library, "fmi3Terminate", "3.0")?,
+            get_float64: resolve(&lib, library, "fmi3GetFloat64", "3.0")?,
+            set_float64: resolve(&lib, library, "fmi3SetFloat64", "3.0")?,
+            set_int32: resolve(&lib, library, "fmi3SetInt32", "3.0")?,
+            set_boolean: resolve(&lib, library, "fmi3SetBoolean", "3.0")?,
+            set_string: resolve(&lib, library, "fmi3SetString", "3.0")?,
+            do_step: resolve(&lib, library, "fmi3DoStep", "3.0")?,
         };
         let sink = std::sync::Arc::new(LogSink::new("hil-plant", echo_log));
         let name = cstring(instance_name);
@@ -165,30 +153,15 @@ impl Instance {
         let me = Self {
             api,
             instance,
-            sink,
-            fatal: std::cell::Cell::new(false),
+            calls: Calls::new(sink),
             _library: lib,
         };
         if logging {
             // SAFETY: a live instance; zero categories means all of them.
             let s = unsafe { (me.api.set_debug_logging)(me.instance, true, 0, std::ptr::null()) };
-            me.check("fmi3SetDebugLogging", s)?;
+            me.calls.check("fmi3SetDebugLogging", s)?;
         }
         Ok(me)
-    }
-
-    fn check(&self, function: &'static str, status: Status) -> Result<(), CallError> {
-        let Some(failure) = Failure::from_status(status) else {
-            return Ok(());
-        };
-        if failure == Failure::Fatal {
-            self.fatal.set(true);
-        }
-        Err(CallError {
-            function,
-            failure,
-            last_log: self.sink.last(),
-        })
     }
 
     /// Set one variable (its FMI 3 type follows the value's).
@@ -220,14 +193,14 @@ impl Instance {
                 ("fmi3SetString", s)
             }
         };
-        self.check(status.0, status.1)
+        self.calls.check(status.0, status.1)
     }
 
     /// Set one Float64.
     pub fn set_float64(&mut self, vr: u32, v: f64) -> Result<(), CallError> {
         // SAFETY: a live instance; one value reference and one value.
         let s = unsafe { (self.api.set_float64)(self.instance, &vr, 1, &v, 1) };
-        self.check("fmi3SetFloat64", s)
+        self.calls.check("fmi3SetFloat64", s)
     }
 
     /// Read Float64s.
@@ -243,7 +216,7 @@ impl Instance {
                 out.len(),
             )
         };
-        self.check("fmi3GetFloat64", s)
+        self.calls.check("fmi3GetFloat64", s)
     }
 
     /// EnterInitializationMode at `start_time` (no tolerance, no stop time).
@@ -252,14 +225,14 @@ impl Instance {
         let s = unsafe {
             (self.api.enter_initialization_mode)(self.instance, false, 0.0, start_time, false, 0.0)
         };
-        self.check("fmi3EnterInitializationMode", s)
+        self.calls.check("fmi3EnterInitializationMode", s)
     }
 
     /// ExitInitializationMode.
     pub fn exit_initialization(&mut self) -> Result<(), CallError> {
         // SAFETY: a live instance.
         let s = unsafe { (self.api.exit_initialization_mode)(self.instance) };
-        self.check("fmi3ExitInitializationMode", s)
+        self.calls.check("fmi3ExitInitializationMode", s)
     }
 
     /// DoStep from `t` over `h`. A step that returned early, or asked to terminate, is a
@@ -279,7 +252,7 @@ impl Instance {
                 &mut last,
             )
         };
-        self.check("fmi3DoStep", s)?;
+        self.calls.check("fmi3DoStep", s)?;
         if terminate || early {
             return Err(CallError {
                 function: "fmi3DoStep",
@@ -305,23 +278,23 @@ impl Instance {
     pub fn terminate(&mut self) -> Result<(), CallError> {
         // SAFETY: a live instance.
         let s = unsafe { (self.api.terminate)(self.instance) };
-        self.check("fmi3Terminate", s)
+        self.calls.check("fmi3Terminate", s)
     }
 
     /// The FMU's last message.
     pub fn last_log(&self) -> Option<LogLine> {
-        self.sink.last()
+        self.calls.sink.last()
     }
 
     /// Where the FMU's messages go (shared with a watchdog thread).
     pub fn log_sink(&self) -> std::sync::Arc<LogSink> {
-        self.sink.clone()
+        self.calls.sink.clone()
     }
 }
 
 impl Drop for Instance {
     fn drop(&mut self) {
-        if self.fatal.get() {
+        if self.calls.fatal() {
             // After Fatal the standard allows no call at all: the instance is leaked.
             return;
         }

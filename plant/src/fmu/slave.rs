@@ -2,11 +2,14 @@
 //! makes, in the order the standards allow (instantiate → set parameters and starts →
 //! enter/exit initialisation → set input, DoStep, get outputs ... → terminate → free).
 
+use std::cell::Cell;
+use std::ffi::CString;
 use std::path::Path;
+use std::sync::Arc;
 
 use super::archive::Unpacked;
 use super::description::{FmiVersion, VarType};
-use super::log::LogLine;
+use super::log::{LogLine, LogSink};
 use super::{fmi2, fmi3};
 
 /// Status of an FMI call that did not return OK or Warning.
@@ -91,6 +94,68 @@ pub enum LoadError {
         /// The FMU's last log message.
         last_log: Option<LogLine>,
     },
+}
+
+/// What an instance of either version keeps for its calls: where the FMU logs, and
+/// whether a call returned Fatal (after which the standards allow no call at all).
+#[derive(Debug)]
+pub struct Calls {
+    /// The FMU's messages (its address is the instance environment).
+    pub sink: Arc<LogSink>,
+    fatal: Cell<bool>,
+}
+
+impl Calls {
+    /// Calls logging to `sink`.
+    pub fn new(sink: Arc<LogSink>) -> Self {
+        Self {
+            sink,
+            fatal: Cell::new(false),
+        }
+    }
+
+    /// `Ok` for OK and Warning, else the failure with the FMU's last message.
+    pub fn check(&self, function: &'static str, status: i32) -> Result<(), CallError> {
+        let Some(failure) = Failure::from_status(status) else {
+            return Ok(());
+        };
+        if failure == Failure::Fatal {
+            self.fatal.set(true);
+        }
+        Err(CallError {
+            function,
+            failure,
+            last_log: self.sink.last(),
+        })
+    }
+
+    /// Whether a call returned Fatal.
+    pub fn fatal(&self) -> bool {
+        self.fatal.get()
+    }
+}
+
+/// The function `name` of FMI `version` from `lib` (at `path`, for the message).
+pub fn resolve<T: Copy>(
+    lib: &libloading::Library,
+    path: &Path,
+    name: &str,
+    version: &'static str,
+) -> Result<T, LoadError> {
+    // SAFETY: T is the function type the standard gives this symbol (the callers' tables).
+    match unsafe { lib.get::<T>(name.as_bytes()) } {
+        Ok(s) => Ok(*s),
+        Err(_) => Err(LoadError::MissingSymbol {
+            path: path.display().to_string(),
+            symbol: name.to_string(),
+            version,
+        }),
+    }
+}
+
+/// A C string of `s` (NUL bytes dropped).
+pub fn cstring(s: &str) -> CString {
+    CString::new(s.replace('\0', "")).expect("NULs removed")
 }
 
 /// A value to set.
