@@ -30,7 +30,9 @@ pub fn scenario(data: &[u8]) {
     let _ = schedule.next_step_after(0);
     let _ = sc.time_of(sc.samples);
     let _ = IndexAccumulator::new(hil_controller::phi_params(&sc));
-    if sc.plant.kind.is_emulated() {
+    // The built-in CSTR only: Emulator::from_scenario refuses an FMU or a CARMA plant (their
+    // files are not read here).
+    if sc.plant.kind.is_builtin_cstr() {
         let mut plant = Emulator::from_scenario(&sc);
         for k in 0..TICKS.min(sc.samples) {
             if plant.tick(k, sc.plant.u0).is_err() {

@@ -42,7 +42,7 @@ pub enum SimError {
     /// The scenario's law cannot be designed.
     #[error(transparent)]
     Design(#[from] DesignError),
-    /// The scenario's FMU cannot be the plant.
+    /// The scenario's software plant cannot be built (an FMU, a CARMA model file).
     #[error("{0}")]
     Fmu(String),
 }
@@ -86,7 +86,8 @@ impl SimResult {
 
 /// Run a validated scenario.
 ///
-/// The plant is the built-in CSTR or the scenario's FMU ([`hil_plant::software`]). A Modbus
+/// The plant is the built-in CSTR, the scenario's FMU or its CARMA model
+/// ([`hil_plant::software`]). A Modbus
 /// plant (`plant.kind = "modbus"`) is refused ([`SimError::HardwarePlant`]): it is
 /// the hardware, there is nothing to simulate offline.
 pub fn simulate(sc: &Scenario) -> Result<SimResult, SimError> {

@@ -1,6 +1,7 @@
 //! The checks of a whole launch before any process starts (`hil run`, and through it
 //! `hil soak` and live `hil identify`): the scenario and its design, the plant kind against
-//! the time mode, a Modbus device's timing against the period, and every process binary.
+//! the time mode, a Modbus device's timing against the period, an FMU's archive and mapping,
+//! a CARMA plant's model file, and every process binary.
 //!
 //! Every refusal names the user's own files (the launch file, the scenario it names), never
 //! the run directory's copies, so that what is refused is what the user has to edit.
@@ -36,6 +37,12 @@ pub fn check(launch: &LaunchFile, origin: &Origin, hil_dir: &Path) -> Result<Sce
         // The archive and the mapping, before any process starts (the FMU's code runs in
         // the plant only).
         hil_plant::fmu::open(spec).map_err(|e| anyhow!("{}: {e}", launch.scenario.display()))?;
+    }
+    if let Some(spec) = &sc.plant.carma {
+        // The model file (missing, malformed, non-monic A, unstable C), before any process
+        // starts.
+        hil_plant::CarmaModel::load(&spec.file)
+            .map_err(|e| anyhow!("{}: {e}", launch.scenario.display()))?;
     }
     binaries(launch, origin, hil_dir)?;
     Ok(sc)

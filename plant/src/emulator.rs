@@ -40,7 +40,8 @@ impl Emulator {
     ///
     /// # Panics
     /// If `plant.kind` is not the built-in CSTR ([`PlantKind::is_builtin_cstr`]): a Modbus
-    /// plant is the hardware itself, an FMU plant is [`crate::fmu::FmuPlant`].
+    /// plant is the hardware itself, an FMU plant is [`crate::fmu::FmuPlant`], a CARMA plant
+    /// [`crate::carma::CarmaPlant`].
     pub fn from_scenario(scenario: &Scenario) -> Self {
         let plant = &scenario.plant;
         assert!(
@@ -130,7 +131,7 @@ impl PlantBackend for Emulator {
             match self.kind {
                 PlantKind::Cstr => step_discrete(self.state, u_prev, &p, self.ts),
                 PlantKind::CstrRk4 => step_rk4(self.state, u_prev, &p, self.ts, self.substeps),
-                PlantKind::Modbus | PlantKind::Fmu => {
+                PlantKind::Modbus | PlantKind::Fmu | PlantKind::Carma => {
                     unreachable!("refused by Emulator::from_scenario")
                 }
             }

@@ -11,11 +11,13 @@
 //! - [`emulator`]: the software CSTR;
 //! - [`modbus`]: the hardware bridge to a Modbus TCP device;
 //! - [`fmu`]: an FMI 2.0 / 3.0 co-simulation FMU as the plant;
+//! - [`carma`]: an identified linear CARMA model (a `model.toml`) as the plant;
 //! - [`software`]: the plants that run without hardware, as one backend;
 //! - [`watchdog`]: the actuator's guard (validation, clamp, safe state);
 //! - [`process`]: the plant process's tick loop, its edges and its overrun policies.
 
 pub mod backend;
+pub mod carma;
 pub mod cstr;
 pub mod emulator;
 pub mod events;
@@ -29,6 +31,7 @@ pub mod static_curve;
 pub mod watchdog;
 
 pub use backend::{Measurement, PlantBackend, PlantError};
+pub use carma::{CarmaModel, CarmaPlant};
 pub use cstr::{CstrState, arrhenius, derivative, reaction_rate, step_discrete, step_rk4};
 pub use emulator::Emulator;
 pub use events::EventSchedule;

@@ -23,6 +23,15 @@ impl OutputNoise {
         }
     }
 
+    /// A generator seeded with `seed` on ChaCha's stream `stream` (`new` is stream 0): two
+    /// streams of one seed are independent sequences (a CARMA plant's e(k) is stream 1,
+    /// beside the output noise of the scenario's events on stream 0).
+    pub fn with_stream(seed: u64, stream: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(stream);
+        Self { rng }
+    }
+
     /// One noise sample of the given variance (units of y²), units of y.
     ///
     /// Draws exactly one standard normal when variance > 0 and returns it times
@@ -52,6 +61,18 @@ mod tests {
         let sc: Vec<u64> = (0..1000).map(|_| c.sample(0.005).to_bits()).collect();
         assert_eq!(sa, sb);
         assert_ne!(sa, sc);
+    }
+
+    #[test]
+    fn streams_of_one_seed_differ_and_stream_0_is_new() {
+        let mut a = OutputNoise::new(42);
+        let mut a0 = OutputNoise::with_stream(42, 0);
+        let mut a1 = OutputNoise::with_stream(42, 1);
+        let s: Vec<f64> = (0..100).map(|_| a.sample(1.0)).collect();
+        let s0: Vec<f64> = (0..100).map(|_| a0.sample(1.0)).collect();
+        let s1: Vec<f64> = (0..100).map(|_| a1.sample(1.0)).collect();
+        assert_eq!(s, s0);
+        assert!(s.iter().zip(&s1).all(|(x, y)| x != y));
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! The plants a scenario can run without hardware (`hil simulate`, lockstep): the built-in
-//! CSTR and FMUs, as one [`PlantBackend`].
+//! CSTR, FMUs and CARMA models, as one [`PlantBackend`].
 
 use std::path::Path;
 
@@ -7,8 +7,20 @@ use hil_common::Scenario;
 use hil_common::clock::MonotonicClock;
 
 use crate::backend::PlantBackend;
+use crate::carma::{CarmaError, CarmaPlant};
 use crate::emulator::Emulator;
 use crate::fmu::{FmuError, FmuPlant};
+
+/// Why a software plant could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SoftwareError {
+    /// The FMU was refused.
+    #[error(transparent)]
+    Fmu(#[from] FmuError),
+    /// The CARMA model file was refused.
+    #[error(transparent)]
+    Carma(#[from] CarmaError),
+}
 
 /// The software plant of a validated scenario whose `plant.kind` is emulated
 /// ([`hil_common::scenario::PlantKind::is_emulated`]); `out` receives an FMU's recorded
@@ -16,7 +28,10 @@ use crate::fmu::{FmuError, FmuPlant};
 ///
 /// # Panics
 /// For a hardware plant (`kind = "modbus"`).
-pub fn from_scenario(sc: &Scenario, out: Option<&Path>) -> Result<Box<dyn PlantBackend>, FmuError> {
+pub fn from_scenario(
+    sc: &Scenario,
+    out: Option<&Path>,
+) -> Result<Box<dyn PlantBackend>, SoftwareError> {
     use hil_common::scenario::PlantKind;
     Ok(match sc.plant.kind {
         PlantKind::Cstr | PlantKind::CstrRk4 => Box::new(Emulator::from_scenario(sc)),
@@ -26,6 +41,7 @@ pub fn from_scenario(sc: &Scenario, out: Option<&Path>) -> Result<Box<dyn PlantB
             0,
             Box::new(MonotonicClock),
         )?),
+        PlantKind::Carma => Box::new(CarmaPlant::from_scenario(sc)?),
         PlantKind::Modbus => panic!("software::from_scenario: a Modbus plant is hardware"),
     })
 }

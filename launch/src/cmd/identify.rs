@@ -334,10 +334,15 @@ pub fn main(a: Args) -> Result<ExitCode> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create", a.out.display()))?;
     let spec = rep.model_spec();
+    // The residual variance beside the model (the design ignores it; a `[plant] kind =
+    // "carma"` plant on this file takes it as the default variance of its e(k)).
     let model_text = format!(
-        "# Identified by `hil identify` from {source}.\n# R² (one-step prediction, validation) = {:.4}\n{}",
+        "# Identified by `hil identify` from {source}.\n# R² (one-step prediction, validation) = {:.4}\n{}\
+         # Residual variance σ̂² of the fit (ignored by the design; the default noise of a carma plant):\n\
+         noise_variance = {}\n",
         rep.r2_prediction,
-        toml::to_string(&spec)?
+        toml::to_string(&spec)?,
+        toml::Value::Float(rep.noise_variance)
     );
     std::fs::write(a.out.join("model.toml"), model_text)?;
     std::fs::write(

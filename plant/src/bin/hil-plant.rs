@@ -1,6 +1,6 @@
 //! `hil-plant`: the plant process. Parses its arguments and wires the scenario's backend (the
-//! CSTR emulator, the Modbus TCP bridge for `[plant] kind = "modbus"`, or a co-simulation FMU
-//! for `kind = "fmu"`) into the tick loop
+//! CSTR emulator, the Modbus TCP bridge for `[plant] kind = "modbus"`, a co-simulation FMU
+//! for `kind = "fmu"`, or an identified CARMA model for `kind = "carma"`) into the tick loop
 //! of `hil_plant::process` over the stack's iceoryx2 services; `docs/timing.md` says what one
 //! tick does.
 //!
@@ -22,13 +22,13 @@ use hil_common::scenario::PlantKind;
 use hil_common::services::StackNames;
 use hil_common::time_mode::{TimeModeArgs, TimeScaleError};
 use hil_common::transport::{ShutdownFlag, Transport};
-use hil_plant::Emulator;
 use hil_plant::fmu::FmuPlant;
 use hil_plant::modbus::ModbusPlant;
 use hil_plant::process::stack::{StackCommands, StackSink};
 use hil_plant::process::{
     Outcome, PlantLoop, PlantLoopConfig, ProcessBackend, Timing, TimingFlags, check_modbus_timing,
 };
+use hil_plant::{CarmaPlant, Emulator};
 
 /// Command-line arguments.
 #[derive(Debug, Parser)]
@@ -104,6 +104,20 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
         }
         PlantKind::Cstr | PlantKind::CstrRk4 => {
             run_with(&args, &sc, timing, Emulator::from_scenario(&sc))
+        }
+        PlantKind::Carma => {
+            let plant = CarmaPlant::from_scenario(&sc)
+                .with_context(|| args.scenario.display().to_string())?;
+            let m = plant.model();
+            let (na, nb, nc) = m.orders();
+            println!(
+                "hil-plant: carma {} (na = {na}, nb = {nb}, nc = {nc}, d = {}), e(k) of variance {} seeded {}",
+                plant.file().display(),
+                m.d,
+                plant.noise_variance(),
+                plant.seed()
+            );
+            run_with(&args, &sc, timing, plant)
         }
         PlantKind::Fmu => {
             let wall_period_ns = match timing {

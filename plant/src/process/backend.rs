@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::carma::CarmaPlant;
 use crate::fmu::{FmuPlant, REPORT_FILE};
 use crate::modbus::ModbusPlant;
 use crate::{Emulator, PlantBackend};
@@ -34,6 +35,8 @@ pub trait ProcessBackend: PlantBackend {
 }
 
 impl ProcessBackend for Emulator {}
+
+impl ProcessBackend for CarmaPlant {}
 
 impl ProcessBackend for ModbusPlant {
     fn log(&mut self) -> Vec<String> {

@@ -102,36 +102,47 @@ fn default_steps_per_period() -> u32 {
     1
 }
 
-/// The text of a scenario file with a relative `plant.fmu.file` made relative to `base`
-/// (the original file's directory), for a copy of the scenario written elsewhere (the run
-/// directory's `scenario.toml`); `None` when there is nothing to change. Only the string's
-/// span is replaced: the rest of the text, comments included, stays as written.
+/// The keys of a scenario that name a file relative to the scenario's directory, as paths
+/// of table names and the key: what [`rebase_text`] rebases.
+pub const REBASED_PATH_KEYS: &[&[&str]] = &[&["plant", "fmu", "file"], &["plant", "carma", "file"]];
+
+/// The text of a scenario file with every relative file of [`REBASED_PATH_KEYS`]
+/// (`plant.fmu.file`, `plant.carma.file`) made relative to `base` (the original file's
+/// directory), for a copy of the scenario written elsewhere (the run directory's
+/// `scenario.toml`); `None` when there is nothing to change. Only the strings' spans are
+/// replaced: the rest of the text, comments included, stays as written.
 pub fn rebase_text(text: &str, base: &Path) -> Option<String> {
-    #[derive(Deserialize)]
-    struct File {
-        plant: Option<Plant>,
+    let root = toml::de::DeTable::parse(text).ok()?;
+    let mut edits = Vec::new();
+    for keys in REBASED_PATH_KEYS {
+        let Some((first, rest)) = keys.split_first() else {
+            continue;
+        };
+        let mut value = root.get_ref().get(*first);
+        for k in rest {
+            value = value.and_then(|v| v.get_ref().get(*k));
+        }
+        let Some(value) = value else { continue };
+        let Some(file) = value.get_ref().as_str() else {
+            continue;
+        };
+        if Path::new(file).is_absolute() {
+            continue;
+        }
+        let absolute = std::path::absolute(base.join(file)).ok()?;
+        let quoted = toml::Value::String(absolute.display().to_string()).to_string();
+        edits.push((value.span(), quoted));
     }
-    #[derive(Deserialize)]
-    struct Plant {
-        fmu: Option<Fmu>,
-    }
-    #[derive(Deserialize)]
-    struct Fmu {
-        file: toml::Spanned<String>,
-    }
-    let parsed: File = toml::from_str(text).ok()?;
-    let file = parsed.plant?.fmu?.file;
-    if Path::new(file.get_ref()).is_absolute() {
+    if edits.is_empty() {
         return None;
     }
-    let absolute = std::path::absolute(base.join(file.get_ref())).ok()?;
-    let quoted = toml::Value::String(absolute.display().to_string()).to_string();
-    let span = file.span();
-    Some(format!(
-        "{}{quoted}{}",
-        &text[..span.start],
-        &text[span.end..]
-    ))
+    // From the end, so that the earlier spans stay where they were.
+    edits.sort_by_key(|(span, _)| std::cmp::Reverse(span.start));
+    let mut out = text.to_string();
+    for (span, quoted) in edits {
+        out.replace_range(span, &quoted);
+    }
+    Some(out)
 }
 
 impl FmuSpec {
@@ -250,5 +261,30 @@ mod tests {
             rebase_text("[plant]\nkind = \"cstr\"\n", Path::new("/b")),
             None
         );
+    }
+
+    #[test]
+    fn every_path_key_is_rebased_a_carma_model_file_too() {
+        let text = "[plant]\nkind = \"carma\"\n[plant.carma]\nfile = \"ident/model.toml\"\nseed = 1\n\
+                    [plant.fmu]\nfile = \"/abs/t.fmu\"\n";
+        let out = rebase_text(text, Path::new("/base")).unwrap();
+        assert_eq!(
+            out,
+            "[plant]\nkind = \"carma\"\n[plant.carma]\nfile = \"/base/ident/model.toml\"\nseed = 1\n\
+             [plant.fmu]\nfile = \"/abs/t.fmu\"\n"
+        );
+        // Both at once (validation refuses such a scenario, the rebase does not care), in
+        // an inline table, and the later span first in the text.
+        let text = "plant = { carma = { file = 'm.toml' }, fmu = { file = \"x/t.fmu\" } }\n";
+        assert_eq!(
+            rebase_text(text, Path::new("/b")).unwrap(),
+            "plant = { carma = { file = \"/b/m.toml\" }, fmu = { file = \"/b/x/t.fmu\" } }\n"
+        );
+        // Not a string, or not TOML: nothing to do.
+        assert_eq!(
+            rebase_text("[plant.carma]\nfile = 3\n", Path::new("/b")),
+            None
+        );
+        assert_eq!(rebase_text("[plant\n", Path::new("/b")), None);
     }
 }

@@ -18,6 +18,7 @@ use std::path::Path;
 
 use crate::config::error::ConfigError;
 
+pub mod carma;
 mod controller;
 mod events;
 pub mod fmu;
@@ -28,10 +29,11 @@ mod plant;
 mod reference;
 mod validate;
 
+pub use carma::CarmaSpec;
 pub use controller::{ControllerSpec, LawKind, Limits};
 pub use events::{Event, ExcitationSpec};
 pub use fmu::{FmuSpec, FmuValue, rebase_text};
-pub use model::ModelSpec;
+pub use model::{ModelFile, ModelSpec};
 pub use monitor::{
     DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec, RecordFormat,
     metrics_addr_problem,
@@ -108,11 +110,14 @@ impl Scenario {
         Ok(sc)
     }
 
-    /// Make the files the scenario names (`plant.fmu.file`) relative to `base`, the
-    /// directory of the scenario file, instead of the working directory.
+    /// Make the files the scenario names (`plant.fmu.file`, `plant.carma.file`) relative
+    /// to `base`, the directory of the scenario file, instead of the working directory.
     pub fn resolve_paths(&mut self, base: &Path) {
         if let Some(f) = &mut self.plant.fmu {
             f.resolve(base);
+        }
+        if let Some(c) = &mut self.plant.carma {
+            c.resolve(base);
         }
     }
 

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::carma::CarmaSpec;
 use super::fmu::FmuSpec;
 use crate::config::modbus_map::ModbusSpec;
 
@@ -19,6 +20,9 @@ pub enum PlantKind {
     Modbus,
     /// A co-simulation FMU (FMI 2.0 or 3.0), mapped by the `[plant.fmu]` table.
     Fmu,
+    /// A linear CARMA model read from a model file (`hil identify`'s `model.toml`), named by
+    /// the `[plant.carma]` table.
+    Carma,
 }
 
 impl PlantKind {
@@ -41,6 +45,7 @@ impl PlantKind {
             PlantKind::CstrRk4 => "cstr-rk4",
             PlantKind::Modbus => "modbus",
             PlantKind::Fmu => "fmu",
+            PlantKind::Carma => "carma",
         }
     }
 }
@@ -95,7 +100,8 @@ pub struct PlantSpec {
     pub x1_range: [f64; 2],
     /// Physical range of x2 (temperature); leaving it is a divergence. For `kind = "modbus"`
     /// it is the plausibility range of the measured y: a reading outside it is flagged
-    /// `OUT_OF_RANGE`.
+    /// `OUT_OF_RANGE`; for `kind = "carma"`, the range of the model's output (offset
+    /// included, load and output noise not): leaving it is a divergence.
     #[serde(default = "default_x2_range")]
     pub x2_range: [f64; 2],
     /// The device and its register map (`kind = "modbus"` only).
@@ -104,6 +110,9 @@ pub struct PlantSpec {
     /// The FMU and its variable mapping (`kind = "fmu"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fmu: Option<FmuSpec>,
+    /// The model file and its noise (`kind = "carma"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub carma: Option<CarmaSpec>,
     /// Actuator range [u_min, u_max] the plant enforces on every command, whatever the
     /// controller sends (none: unbounded; a Modbus map adds its own limits).
     #[serde(default)]
@@ -152,6 +161,7 @@ impl Default for PlantSpec {
             x2_range: default_x2_range(),
             modbus: None,
             fmu: None,
+            carma: None,
             u_range: None,
             watchdog: WatchdogSpec::default(),
             overrun: None,
@@ -175,12 +185,12 @@ pub enum OverrunPolicy {
 
 impl OverrunPolicy {
     /// The default of a plant kind: `skip` for a hardware bridge (a real device does not
-    /// wait for us), `slip` for the emulator and an FMU (a scaled run then measures the software, not
-    /// the host's stalls).
+    /// wait for us), `slip` for the emulator, an FMU and a CARMA model (a scaled run then
+    /// measures the software, not the host's stalls).
     pub fn default_for(kind: PlantKind) -> Self {
         match kind {
             PlantKind::Modbus => Self::Skip,
-            PlantKind::Cstr | PlantKind::CstrRk4 | PlantKind::Fmu => Self::Slip,
+            PlantKind::Cstr | PlantKind::CstrRk4 | PlantKind::Fmu | PlantKind::Carma => Self::Slip,
         }
     }
 

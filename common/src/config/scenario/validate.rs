@@ -51,6 +51,15 @@ impl Scenario {
                      set before initialisation in plant.fmu.parameters",
                 );
             }
+            if self.plant.kind == PlantKind::Carma && matches!(e, Event::ParamChange { .. }) {
+                return invalid(
+                    origin,
+                    &format!("events[{i}].kind"),
+                    "\"param_change\"",
+                    "changes the built-in CSTR's parameters; a CARMA plant is the model of \
+                     plant.carma.file, whose coefficients do not change during a run",
+                );
+            }
         }
         self.monitor.validate(origin)?;
         if let Some(a) = &self.monitor.metrics
@@ -319,7 +328,7 @@ impl CstrParams {
 
 impl PlantSpec {
     /// Check parameters, actuator range, watchdog, initial state, sub-steps, ranges and
-    /// the Modbus table.
+    /// the Modbus, FMU and CARMA tables.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         self.params.validate(origin, "plant.params")?;
         self.validate_u_range(origin)?;
@@ -327,7 +336,31 @@ impl PlantSpec {
         self.validate_state(origin)?;
         self.validate_ranges(origin)?;
         self.validate_modbus(origin)?;
-        self.validate_fmu(origin)
+        self.validate_fmu(origin)?;
+        self.validate_carma(origin)
+    }
+
+    /// A `[plant.carma]` table exactly when `kind = "carma"`, and a valid one.
+    fn validate_carma(&self, origin: &str) -> Result<(), ConfigError> {
+        match (self.kind, &self.carma) {
+            (PlantKind::Carma, Some(c)) => c.validate(origin, "plant.carma"),
+            (PlantKind::Carma, None) => invalid(
+                origin,
+                "plant.carma",
+                "(missing)",
+                "kind = \"carma\" needs a [plant.carma] table (file = the model file)",
+            ),
+            (kind, Some(_)) => invalid(
+                origin,
+                "plant.carma",
+                "(a table)",
+                &format!(
+                    "is read only with kind = \"carma\", not {:?}",
+                    kind.as_str()
+                ),
+            ),
+            (_, None) => Ok(()),
+        }
     }
 
     /// A `[plant.fmu]` table exactly when `kind = "fmu"`, and a valid one.
