@@ -92,10 +92,25 @@ pub struct FmuSpec {
     pub logging: bool,
     /// Shared libraries loaded (globally, `RTLD_GLOBAL`) before the FMU's own, for FMUs
     /// that use a library without linking it: a `pythonfmu` FMU needs the shared
-    /// `libpython3.X.so.1.0` of the Python it was built with. Relative paths are taken
-    /// relative to the scenario file.
+    /// `libpython3.X.so.1.0` of the Python it was built with. Each is an absolute path, or
+    /// a bare file name that the dynamic loader looks up (`LD_LIBRARY_PATH`, the system's
+    /// directories).
     #[serde(default)]
     pub preload: Vec<PathBuf>,
+    /// Longest time one tick's DoStep calls may take before the plant ends itself as hung,
+    /// seconds of wall clock (default [`default_step_timeout_s`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step_timeout_s: Option<f64>,
+}
+
+/// Fewest seconds of the default DoStep timeout.
+pub const MIN_DEFAULT_STEP_TIMEOUT_S: f64 = 5.0;
+
+/// The default of `plant.fmu.step_timeout_s`: 20 sampling periods of plant time (a DoStep
+/// that takes that long has missed 20 deadlines even in real time), and at least
+/// [`MIN_DEFAULT_STEP_TIMEOUT_S`] (a lockstep or scaled run of a fast FMU on a loaded host).
+pub fn default_step_timeout_s(ts: f64) -> f64 {
+    (20.0 * ts).max(MIN_DEFAULT_STEP_TIMEOUT_S)
 }
 
 fn default_steps_per_period() -> u32 {
@@ -150,11 +165,6 @@ impl FmuSpec {
     pub fn resolve(&mut self, base: &Path) {
         if self.file.is_relative() {
             self.file = base.join(&self.file);
-        }
-        for p in &mut self.preload {
-            if p.is_relative() && p.components().count() > 1 {
-                *p = base.join(&*p);
-            }
         }
     }
 
@@ -228,6 +238,24 @@ impl FmuSpec {
                     );
                 }
             }
+        }
+        for (i, p) in self.preload.iter().enumerate() {
+            if p.is_relative() && p.components().count() > 1 {
+                return bad(
+                    &format!("preload[{i}]"),
+                    format!("{:?}", p.display().to_string()),
+                    "must be an absolute path or a bare library name (the loader's search path finds it)".into(),
+                );
+            }
+        }
+        if let Some(t) = self.step_timeout_s
+            && !(t.is_finite() && (0.001..=3600.0).contains(&t))
+        {
+            return bad(
+                "step_timeout_s",
+                t.to_string(),
+                "must be 0.001..=3600 seconds".into(),
+            );
         }
         if let Some(name) = self.parameters.keys().find(|n| self.start.contains_key(*n)) {
             return bad(
