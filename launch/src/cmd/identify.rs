@@ -159,7 +159,7 @@ fn live_experiments(
         let file = match launch {
             Some(l) => {
                 let f = a.out.join(format!("{name}-launch.toml"));
-                std::fs::write(&f, l.to_toml(&scenario.display().to_string()))?;
+                std::fs::write(&f, l.to_toml(&format!("{name}-scenario.toml")))?; // beside it
                 f
             }
             None => scenario,
@@ -244,6 +244,7 @@ pub fn main(a: Args) -> Result<ExitCode> {
             .as_ref()
             .map_or(a.input.clone(), |l| l.scenario.clone());
         let mut sc = Scenario::from_file(&scenario_path)?;
+        sc.resolve_paths(&std::env::current_dir()?); // absolute: OUT's copies name the same files
         if let Some(n) = a.samples {
             sc.samples = n;
         }

@@ -226,6 +226,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
     // Refuse a bad real-time setting before the long run is set up.
     args.rt.settings()?;
     let mut sc = Scenario::from_file(&args.scenario)?;
+    sc.resolve_paths(&std::env::current_dir()?); // absolute: OUT's copies name the same files
     // A stack name in use is refused before the soak's directory is made (`hil run` checks
     // it again; its processes would be sampled as this soak's).
     let names = hil_common::services::StackNames::new(&args.stack).context("--stack")?;
