@@ -10,8 +10,10 @@ use hil_tests::workspace;
 /// gives it, with their values. Those of the `hil` binary's own modules (not in a library)
 /// are read from their source instead: [`BIN_CONSTANTS`].
 fn constants() -> BTreeMap<String, f64> {
+    use hil_common::scenario::fmu;
     use hil_common::{config::read, histogram, modbus_map, scenario, seq, services};
     use hil_controller::{ident::els, limits};
+    use hil_plant::fmu::archive;
     BTreeMap::from([
         ("hil_controller::limits::MAX_NY", limits::MAX_NY as f64),
         (
@@ -65,6 +67,34 @@ fn constants() -> BTreeMap<String, f64> {
         (
             "hil_common::modbus_map::MAX_LINK_MS",
             modbus_map::MAX_LINK_MS,
+        ),
+        (
+            "hil_plant::fmu::archive::MAX_FMU_FILE_BYTES",
+            archive::MAX_FMU_FILE_BYTES as f64,
+        ),
+        (
+            "hil_plant::fmu::archive::MAX_FMU_ENTRIES",
+            archive::MAX_FMU_ENTRIES as f64,
+        ),
+        (
+            "hil_plant::fmu::archive::MAX_FMU_UNPACKED_BYTES",
+            archive::MAX_FMU_UNPACKED_BYTES as f64,
+        ),
+        (
+            "hil_plant::fmu::archive::MAX_MODEL_DESCRIPTION_BYTES",
+            archive::MAX_MODEL_DESCRIPTION_BYTES as f64,
+        ),
+        (
+            "hil_common::scenario::fmu::MAX_FMU_STEPS_PER_PERIOD",
+            f64::from(fmu::MAX_FMU_STEPS_PER_PERIOD),
+        ),
+        (
+            "hil_common::scenario::fmu::MAX_FMU_RECORD",
+            fmu::MAX_FMU_RECORD as f64,
+        ),
+        (
+            "hil_common::scenario::fmu::MAX_FMU_SETTINGS",
+            fmu::MAX_FMU_SETTINGS as f64,
         ),
         (
             "hil_common::config::read::MAX_CONFIG_FILE_BYTES",

@@ -11,7 +11,11 @@
 //!   apart: a run without a time flag gets `--lockstep`, `--duration` becomes 3 s, every
 //!   stack name becomes the test's own, `--out`/`--log`/`--state` paths and `runs/…` inputs
 //!   go to the test's directory, the device's port 5020 becomes a free one (in the shipped
-//!   `scenarios/hw/` files too, copied, and in a quoted `--chaos-device` command). A line ending in `&` (and the monitor and controller
+//!   `scenarios/hw/` files too, copied, and in a quoted `--chaos-device` command), and
+//!   `scenarios/fmu/…` is a copy of the shipped directory's scenarios in the test's
+//!   directory, where the FMU the block packs goes too. A line in parentheses is a shell
+//!   line (`(cat A; echo B; cat C) > D`), run by `sh -c` with the same paths rewritten. A
+//!   line ending in `&` (and the monitor and controller
 //!   of "Each process by hand", three terminals) runs in the background until it is ready;
 //!   each must exit 0 by the end of the block. `cargo` lines (and the test command, which
 //!   starts with its `export RUSTC_WORKSPACE_WRAPPER=`) are not run here: they build and
@@ -73,7 +77,7 @@ fn commands(block: &[String]) -> Vec<String> {
 }
 
 /// The first line of every sh block, in order: one test below each.
-const SH_BLOCKS: [&str; 16] = [
+const SH_BLOCKS: [&str; 18] = [
     "cargo build --release --bins && target/release/hil run scenarios/demo.toml --time-scale 100 --out runs/demo",
     "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor && cargo install --locked --path bridge",
     "hil paper --out runs/paper",
@@ -85,6 +89,8 @@ const SH_BLOCKS: [&str; 16] = [
     "target/release/hil-monitor    --scenario scenarios/fig4.toml --stack demo --out runs/manual --time-scale 300",
     "hil ls",
     "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 --log u.log --state dev.json &",
+    "hil fmu pack-cstr --out scenarios/fmu/cstr.fmu",
+    "hil identify scenarios/fmu/identify.toml --live --time-scale 100 --na 1 --nb 0 --nc 1 --out runs/fmu-ident",
     "hil run scenarios/launch/two-hosts.toml --host target --time-scale 100 --out runs/target &",
     "hil soak scenarios/demo.toml --duration 2h --time-scale 300 --out runs/soak-2h",
     "hil soak scenarios/demo.toml --duration 30m --time-scale 300 --chaos 7 --out runs/chaos",
@@ -154,6 +160,60 @@ impl BlockRun {
             .to_string()
     }
 
+    /// `scenarios/fmu/<file>`: in the test's own copy of the directory, made on first use
+    /// with the shipped scenarios (not the FMU: the block packs it there).
+    fn fmu_file(&self, token: &str) -> String {
+        let dir = self.case.dir.join("scenarios/fmu");
+        if !dir.is_dir() {
+            std::fs::create_dir_all(&dir).unwrap();
+            for e in std::fs::read_dir(workspace().join("scenarios/fmu")).unwrap() {
+                let p = e.unwrap().path();
+                if p.extension().is_some_and(|x| x == "toml") {
+                    std::fs::copy(&p, dir.join(p.file_name().unwrap())).unwrap();
+                }
+            }
+        }
+        dir.join(Path::new(token).file_name().unwrap())
+            .display()
+            .to_string()
+    }
+
+    /// A path of a block's line as this test uses it: `runs/…` and `scenarios/fmu/…` in the
+    /// test's directory, anything else as written.
+    fn path(&self, token: &str) -> String {
+        if token.starts_with("runs/") {
+            self.tmp(token)
+        } else if token.starts_with("scenarios/fmu/") {
+            self.fmu_file(token)
+        } else {
+            token.to_string()
+        }
+    }
+
+    /// A shell line of the block (`(cat A; echo B; cat C) > D`): its paths rewritten as
+    /// [`Self::path`] does, then run by `sh -c` from the repository root.
+    fn run_shell(&self, line: &str) {
+        let words: Vec<String> = line
+            .split(' ')
+            .map(|w| {
+                let core = w.trim_start_matches('(').trim_end_matches([')', ';']);
+                w.replacen(core, &self.path(core), 1)
+            })
+            .collect();
+        let script = words.join(" ");
+        let out = Command::new("sh")
+            .args(["-c", &script])
+            .current_dir(workspace())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "README: `{line}`, run as `{script}`, failed ({}):\n{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+
     /// A launch file across hosts: a copy in the test's directory whose hosts listen on
     /// free loopback ports (made once per block) and whose scenario path is absolute.
     fn hosts_file(&self, token: &str) -> String {
@@ -192,6 +252,9 @@ impl BlockRun {
                 None
             };
             match (w, value) {
+                ("--out", Some(v)) if v.starts_with("scenarios/fmu/") => {
+                    args.extend(["--out".into(), self.fmu_file(v)]);
+                }
                 ("--out", Some(v)) => args.extend(["--out".into(), self.tmp(v)]),
                 ("--stack", Some(_)) => args.extend(["--stack".into(), self.case.stack().into()]),
                 ("--duration", Some(_)) => args.extend(["--duration".into(), "3s".into()]),
@@ -210,6 +273,7 @@ impl BlockRun {
                 }
                 (w, _) if w.starts_with("runs/") => args.push(self.tmp(w)),
                 (w, _) if w.starts_with("scenarios/hw/") => args.push(self.hw_file(w)),
+                (w, _) if w.starts_with("scenarios/fmu/") => args.push(self.fmu_file(w)),
                 (w, _) if w == "scenarios/launch/two-hosts.toml" => args.push(self.hosts_file(w)),
                 (w, _) if w.contains(":5020") => {
                     let port = self.port.expect("a block that probes starts the device");
@@ -310,6 +374,9 @@ impl BlockRun {
         };
         if line.starts_with("python3 tools/cstr_device.py") {
             return self.start_device(line);
+        }
+        if line.starts_with('(') {
+            return self.run_shell(line);
         }
         if line.contains("--chaos-device") && self.port.is_none() {
             hil_tests::device::ensure_pymodbus();
@@ -489,6 +556,115 @@ fn a_modbus_device_walkthrough_runs_on_the_shipped_files() {
     snapbox::assert_data_eq!(String::from_utf8(o.stdout).unwrap(), expected);
 }
 
+/// Run the `console,ignore` example of the README whose command starts with `$ START` the
+/// way the block's lines are run, and compare its output with the README's (`[..]`, `...`
+/// for what varies); the test directory's prefix of the paths it prints is cut off.
+fn console_example_prints_what_the_readme_shows(b: &BlockRun, start: &str) {
+    let example = blocks("console,ignore")
+        .into_iter()
+        .find(|e| e[0].starts_with(&format!("$ {start}")))
+        .unwrap_or_else(|| panic!("the README has no `$ {start}` example"));
+    let line = example[0].trim_start_matches("$ ");
+    let (program, args) = b.rewrite(line);
+    let o = Command::new(program)
+        .args(&args)
+        .current_dir(workspace())
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "`{line}`: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let prefix = format!("{}/", b.case.dir.display());
+    let got = String::from_utf8(o.stdout).unwrap().replace(&prefix, "");
+    let expected = example[1..].join("\n").trim_end().to_string() + "\n";
+    snapbox::assert_data_eq!(got, expected);
+}
+
+#[test]
+fn an_fmu_is_packed_inspected_checked_and_run() {
+    let mut b = BlockRun::new("fmu");
+    b.run_block(11);
+    for start in ["hil fmu inspect", "hil fmu check"] {
+        console_example_prints_what_the_readme_shows(&b, start);
+    }
+    let run = b.case.dir.join("runs/fmu");
+    let r = json(&run.join("report.json"));
+    assert_eq!(r["plant"]["kind"], "fmu", "{r}");
+    assert_eq!(r["plant"]["model_identifier"], "hil_cstr");
+    assert_eq!(r["samples"], r["expected_samples"], "{r}");
+    let md = std::fs::read_to_string(run.join("report.md")).unwrap();
+    assert!(md.contains("## Plant: FMU"), "{md}");
+    // cstr.toml records x1: a header and one row per tick.
+    let csv = std::fs::read_to_string(run.join("fmu_outputs.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count() as u64,
+        1 + r["samples"].as_u64().unwrap()
+    );
+}
+
+#[test]
+fn a_law_designed_from_a_model_identified_on_an_fmu_tracks_and_soaks() {
+    let mut b = BlockRun::new("fmuflow");
+    // The FMU, packed by the previous block's first line.
+    let pack = commands(&blocks("sh")[11]).remove(0);
+    b.run_line(&pack);
+    b.run_block(12);
+    let ident = b.case.dir.join("runs/fmu-ident");
+    let rep = json(&ident.join("identify.json"));
+    // The live identification test's bound (tests/tests/identify_live.rs); 0.99 measured.
+    assert!(rep["r2_prediction"].as_f64().unwrap() >= 0.95, "{rep}");
+    for run in rep["runs"].as_array().expect("two live runs") {
+        assert_eq!(run["expected_samples"], 900, "{run}");
+        assert_eq!(run["lost_samples"], 0, "{run}");
+    }
+    // The design from it is stable.
+    let design = commands(&blocks("sh")[12])
+        .into_iter()
+        .find(|l| l.starts_with("hil design"))
+        .expect("the design line");
+    let (program, mut args) = b.rewrite(&design);
+    args.push("--json".into());
+    let o = Command::new(program).args(&args).output().unwrap();
+    let d: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(d["stable"], true, "{d}");
+    // The tracking run's law was designed from the identified model ...
+    let track = b.case.dir.join("runs/fmu-track");
+    let sc = hil_common::Scenario::from_file(&track.join("scenario.toml")).unwrap();
+    let coefficients = |key: &str| -> Vec<f64> {
+        let v = rep[key]
+            .as_array()
+            .unwrap_or_else(|| panic!("{key}: {rep}"));
+        v.iter().map(|c| c.as_f64().unwrap()).collect()
+    };
+    assert_eq!(sc.model.a, coefficients("a"));
+    assert_eq!(sc.model.b, coefficients("b"));
+    assert_eq!(sc.model.c, coefficients("c"));
+    assert_eq!(Some(sc.model.d as u64), rep["d"].as_u64());
+    // ... and it tracks: the last 30 s within 1 % of the reference, 3.
+    let r = json(&track.join("report.json"));
+    assert_eq!(r["plant"]["kind"], "fmu", "{r}");
+    let rows = hil_common::trajectory::read_csv(
+        &std::fs::read_to_string(track.join("trajectory.csv")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(rows.len(), 600);
+    for row in &rows[500..] {
+        assert_eq!(row.y_r, 3.0);
+        assert!((row.y - 3.0).abs() < 0.03, "y = {} at t = {}", row.y, row.t);
+    }
+    // The soak (3 s here): every sample accounted for, none lost, on the FMU.
+    let soak = b.case.dir.join("runs/fmu-soak");
+    let s = json(&soak.join("soak.json"));
+    let timing = &s["timing"];
+    assert_eq!(timing["samples"], s["samples"], "{s}");
+    assert_eq!(timing["expected_samples"], s["samples"], "{s}");
+    assert_eq!(timing["lost_samples"], 0, "{s}");
+    assert!(timing["divergence"].is_null(), "{s}");
+    assert_eq!(json(&soak.join("report.json"))["plant"]["kind"], "fmu");
+}
+
 #[test]
 fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
     /// Each host's iceoryx2 domain, removed also when the test fails.
@@ -505,7 +681,7 @@ fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
     let _domains: Domains; // declared first: dropped after the block's processes
     let mut b = BlockRun::new("hosts");
     _domains = Domains(b.case.stack().to_string());
-    b.run_block(11);
+    b.run_block(13);
     let runs = b.case.dir.join("runs");
     let r = json(&runs.join("sim-pc/report.json"));
     assert_eq!(r["lost_samples"].as_u64(), Some(0), "{r:#}");
@@ -527,7 +703,7 @@ fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
 #[test]
 fn a_soak_runs_shortened() {
     let mut b = BlockRun::new("soak");
-    b.run_block(12);
+    b.run_block(14);
     let d = b.case.dir.join("runs/soak-2h");
     for f in ["soak.md", "soak.json", "soak.svg", "report.json"] {
         assert!(d.join(f).is_file(), "{f}");
@@ -537,14 +713,14 @@ fn a_soak_runs_shortened() {
 #[test]
 fn identification_offline_live_and_from_records_feeds_the_design() {
     let mut b = BlockRun::new("ident");
-    b.run_block(14);
+    b.run_block(16);
     assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
 }
 
 #[test]
 fn identification_through_a_launch_file_runs_on_the_device() {
     let mut b = BlockRun::new("identhw");
-    b.run_block(15);
+    b.run_block(17);
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
     // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
@@ -647,7 +823,7 @@ fn the_watchers_list_and_snapshot_a_running_stack() {
 #[test]
 fn a_chaos_soak_runs_shortened() {
     let mut b = BlockRun::new("chaos");
-    b.run_block(13);
+    b.run_block(15);
     let d = b.case.dir.join("runs/chaos");
     assert!(json(&d.join("soak.json"))["chaos"].is_object());
     // The Modbus line: the soak ran the device itself.
