@@ -559,6 +559,24 @@ fn an_fmu_that_crashes_the_plant_is_reported_with_the_signal_and_the_run_ends_wi
     assert!(json(&run.join("report.json")).is_object());
     let rows = read(&run.join("trajectory.csv"));
     assert!(rows.lines().last().unwrap().starts_with("9,"), "{rows}");
+    // The crashed plant's unpack directory (hil-fmu-<pid>-*) is removed when hil run
+    // ends (by this run, or by a parallel test's run that ended first).
+    let out = String::from_utf8_lossy(&o.stdout);
+    let pid = out
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("hil run:   plant (pid "))
+        .and_then(|r| r.split(')').next())
+        .expect("hil run names the plant's pid");
+    let left: Vec<_> = std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .flatten()
+        .filter(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(&format!("hil-fmu-{pid}-"))
+        })
+        .collect();
+    assert!(left.is_empty(), "{left:?} left behind\n{}", text(&o));
 }
 
 #[test]

@@ -290,6 +290,12 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     for line in &summary.processes {
         println!("hil run:   {line}");
     }
+    for d in hil_plant::fmu::archive::remove_stale_unpack_dirs() {
+        println!(
+            "hil run: removed {}, the FMU unpacked by a plant that did not end by itself",
+            d.display()
+        );
+    }
     let report = dir.join("report.json");
     if let (Some(f), true) = (&floor, report.is_file()) {
         crate::floor::record(&dir, f)?;

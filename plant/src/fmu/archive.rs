@@ -23,6 +23,37 @@ pub const MAX_FMU_UNPACKED_BYTES: u64 = 1 << 30;
 /// Largest `modelDescription.xml`, bytes (16 MiB).
 pub const MAX_MODEL_DESCRIPTION_BYTES: u64 = 16 << 20;
 
+/// Start of an unpack directory's name under the temporary directory, followed by the pid of
+/// the process that unpacked it: `hil-fmu-<pid>-XXXXXX`.
+pub const UNPACK_PREFIX: &str = "hil-fmu-";
+
+/// Remove the unpack directories whose process is gone: a plant that died by a signal (a
+/// crash inside the FMU, the hang guard's abort, SIGKILL) ran no destructor. Returns what
+/// was removed. `hil run` calls it when a run ends.
+pub fn remove_stale_unpack_dirs() -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    let Ok(rd) = std::fs::read_dir(std::env::temp_dir()) else {
+        return removed;
+    };
+    for e in rd.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name
+            .strip_prefix(UNPACK_PREFIX)
+            .and_then(|r| r.split_once('-'))
+            .and_then(|(pid, _)| pid.parse::<i32>().ok())
+        else {
+            continue;
+        };
+        // SAFETY: kill with signal 0 only checks whether the process exists.
+        let gone = unsafe { libc::kill(pid, 0) } != 0
+            && std::io::Error::last_os_error().raw_os_error() == Some(libc::ESRCH);
+        if gone && std::fs::remove_dir_all(e.path()).is_ok() {
+            removed.push(e.path());
+        }
+    }
+    removed
+}
+
 /// Why an `.fmu` archive was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ArchiveError {
@@ -247,7 +278,7 @@ pub fn unpack(path: &Path) -> Result<Unpacked, ArchiveError> {
     let dir = {
         use std::os::unix::fs::PermissionsExt;
         tempfile::Builder::new()
-            .prefix("hil-fmu-")
+            .prefix(&format!("{UNPACK_PREFIX}{}-", std::process::id()))
             .permissions(std::fs::Permissions::from_mode(0o700))
             .tempdir()
             .map_err(io)?
