@@ -5,7 +5,9 @@
 //! hangs; without this guard a lockstep run (and `hil simulate`) would wait forever. The
 //! guard prints one line that names the tick, the timeout and the FMU's last message (the
 //! line `hil run` quotes as the plant's last words), then aborts the process (SIGABRT):
-//! the monitor sees the loop gone and writes the report of the ticks before.
+//! the monitor sees the loop gone and writes the report of the ticks before. Only time the
+//! guard's thread saw passing counts (at most two polls per look), so a plant stopped by
+//! SIGSTOP or starved by a stalling host in the middle of a DoStep is not taken for hung.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -42,7 +44,8 @@ impl HangGuard {
         let thread = std::thread::Builder::new()
             .name("fmu-hang-guard".into())
             .spawn(move || {
-                let mut seen: Option<(u64, Instant)> = None;
+                // (the tick seen stepping, how long it has been seen so, when last looked)
+                let mut seen: Option<(u64, Duration, Instant)> = None;
                 while !s.stop.load(Ordering::Relaxed) {
                     std::thread::park_timeout(poll);
                     let g = s.stepping.load(Ordering::Relaxed);
@@ -50,22 +53,28 @@ impl HangGuard {
                         seen = None;
                         continue;
                     }
-                    match seen {
-                        Some((sg, since)) if sg == g => {
-                            if since.elapsed() > timeout {
-                                let last = log
-                                    .last()
-                                    .map(|l| format!("; the FMU's last message: {l}"))
-                                    .unwrap_or_else(|| "; the FMU logged nothing".into());
-                                eprintln!(
-                                    "hil-plant: fmu [hil] Fatal: the DoStep calls of tick {} have not returned within {:.1} s (plant.fmu.step_timeout_s): ending the plant{last}",
-                                    g - 1,
-                                    timeout.as_secs_f64()
-                                );
-                                std::process::abort();
-                            }
+                    let now = Instant::now();
+                    let stuck = match seen {
+                        // Only time the guard itself saw passing counts, at most two polls
+                        // a look: a process stopped (SIGSTOP, a debugger) or starved by a
+                        // stalling host is not an FMU that hangs.
+                        Some((sg, stuck, last)) if sg == g => {
+                            stuck + now.duration_since(last).min(2 * poll)
                         }
-                        _ => seen = Some((g, Instant::now())),
+                        _ => Duration::ZERO,
+                    };
+                    seen = Some((g, stuck, now));
+                    if stuck > timeout {
+                        let last = log
+                            .last()
+                            .map(|l| format!("; the FMU's last message: {l}"))
+                            .unwrap_or_else(|| "; the FMU logged nothing".into());
+                        eprintln!(
+                            "hil-plant: fmu [hil] Fatal: the DoStep calls of tick {} have not returned within {:.1} s (plant.fmu.step_timeout_s): ending the plant{last}",
+                            g - 1,
+                            timeout.as_secs_f64()
+                        );
+                        std::process::abort();
                     }
                 }
             })
