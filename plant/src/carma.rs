@@ -34,7 +34,6 @@ use std::path::{Path, PathBuf};
 
 use hil_common::Scenario;
 use hil_common::error::ConfigError;
-use hil_common::samples::quality;
 use hil_common::scenario::{ModelFile, ModelSpec};
 
 use crate::backend::{Measurement, PlantBackend, PlantError};
@@ -338,17 +337,9 @@ impl PlantBackend for CarmaPlant {
             ));
         }
         self.next_k = k + 1;
-        let disturbance = self.schedule.load_at(k);
-        let noise = self.noise.sample(self.schedule.noise_variance_at(k));
-        Ok(Measurement {
-            k,
-            y: y_model + disturbance + noise,
-            u_applied: u_prev,
-            x: [f64::NAN, y_model],
-            disturbance,
-            noise,
-            quality: quality::GOOD,
-        })
+        Ok(self
+            .schedule
+            .measure(&mut self.noise, k, y_model, u_prev, [f64::NAN, y_model]))
     }
 
     fn period_s(&self) -> f64 {

@@ -1,7 +1,6 @@
 //! The CSTR emulator: eq (37) (or the continuous model under RK4) driven tick by tick,
 //! with the scenario's load, noise and parameter-change events.
 
-use hil_common::samples::quality;
 use hil_common::scenario::{PlantKind, Scenario};
 
 use crate::backend::{Measurement, PlantBackend, PlantError};
@@ -141,17 +140,9 @@ impl PlantBackend for Emulator {
         }
         self.state = x;
         self.next_k = k + 1;
-        let disturbance = self.schedule.load_at(k);
-        let noise = self.noise.sample(self.schedule.noise_variance_at(k));
-        Ok(Measurement {
-            k,
-            y: x.x2 + disturbance + noise,
-            u_applied: u_prev,
-            x: x.to_array(),
-            disturbance,
-            noise,
-            quality: quality::GOOD,
-        })
+        Ok(self
+            .schedule
+            .measure(&mut self.noise, k, x.x2, u_prev, x.to_array()))
     }
 
     fn period_s(&self) -> f64 {

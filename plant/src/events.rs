@@ -96,6 +96,33 @@ fn latest<T: Copy>(entries: &[(u64, T)], k: u64) -> Option<T> {
     best.map(|(_, v)| v)
 }
 
+impl EventSchedule {
+    /// The measurement of tick `k` of a software plant whose model output is `y_model`:
+    /// y(k) = y_model + load(k) + noise(k), the noise drawn from `noise` once, only while
+    /// the variance in force is > 0 (the emulator's eq (37) output, and any other model's).
+    /// `x` is the model's state as reported (NaN where the model has none to show).
+    pub fn measure(
+        &self,
+        noise: &mut crate::noise::OutputNoise,
+        k: u64,
+        y_model: f64,
+        u_prev: f64,
+        x: [f64; 2],
+    ) -> crate::backend::Measurement {
+        let disturbance = self.load_at(k);
+        let noise = noise.sample(self.noise_variance_at(k));
+        crate::backend::Measurement {
+            k,
+            y: y_model + disturbance + noise,
+            u_applied: u_prev,
+            x,
+            disturbance,
+            noise,
+            quality: hil_common::samples::quality::GOOD,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -20,7 +20,6 @@ use std::path::{Path, PathBuf};
 use hil_common::Scenario;
 use hil_common::clock::Clock;
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
-use hil_common::samples::quality;
 use serde::Serialize;
 
 use super::archive::Unpacked;
@@ -433,17 +432,9 @@ impl PlantBackend for FmuPlant {
             let _ = writeln!(w);
         }
         self.next_k = k + 1;
-        let disturbance = self.schedule.load_at(k);
-        let noise = self.noise.sample(self.schedule.noise_variance_at(k));
-        Ok(Measurement {
-            k,
-            y: raw + disturbance + noise,
-            u_applied: u_prev,
-            x: [f64::NAN, raw],
-            disturbance,
-            noise,
-            quality: quality::GOOD,
-        })
+        Ok(self
+            .schedule
+            .measure(&mut self.noise, k, raw, u_prev, [f64::NAN, raw]))
     }
 
     fn period_s(&self) -> f64 {
