@@ -5,6 +5,9 @@
 //!
 //! Without `--scenario` the mapping is the FMU's only Real input and first Real output,
 //! and the period is the default experiment's step size (else the paper's 0.3 s).
+//!
+//! Exit code 0 when the plant step's p99 fits the period at the time scale, 1 when it does
+//! not or the FMU failed a step, 2 when the FMU or the arguments are refused.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
