@@ -68,4 +68,11 @@ pub trait PlantBackend {
     }
     /// Sampling period, seconds.
     fn period_s(&self) -> f64;
+    /// Wall-clock time the model's own computation took in the last `tick`, ns (an FMU's
+    /// DoStep calls); 0 where it is not measured. The plant loop tells this work apart from
+    /// a host stall: a model slower than the period is the plant's lateness, with its cause,
+    /// not time the overrun policy slips away.
+    fn last_work_ns(&self) -> u64 {
+        0
+    }
 }

@@ -619,3 +619,49 @@ fn an_fmu_that_hangs_in_do_step_is_ended_after_its_timeout_and_the_run_reports()
         text(&o)
     );
 }
+
+#[test]
+fn a_do_step_slower_than_the_period_is_the_plants_lateness_with_its_cause() {
+    let case = StackDir::new("f", "slow");
+    let fmu = fx::faulty_fmu(&case.dir);
+    // From t = 3 s every DoStep sleeps 2 h × 0.1 = 60 ms of wall clock, twice the 30 ms
+    // period of ×10: the plant falls behind by its own work.
+    let sc = scenario(
+        &case,
+        "slow.toml",
+        60,
+        &format!(
+            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nparameters = {{ mode = 7, fault_time = 3.0, slow_factor = 0.1 }}\n",
+            fmu.display().to_string()
+        ),
+    );
+    let run = case.dir.join("run");
+    let o = hil(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--time-scale",
+        "10",
+        "--stack",
+        case.stack(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    ok(&o, "a run on a slow FMU");
+    let f = json(&run.join("fmu.json"));
+    // Ticks 11..=59 step slowly: 49 of them, each at least 60 ms against 30 ms.
+    assert_eq!(f["steps_slower_than_period"], 49, "{f}");
+    let r = json(&run.join("report.json"));
+    assert!(
+        r["deadline_misses_by_cause"]["plant_late"]
+            .as_u64()
+            .unwrap()
+            > 0,
+        "{}",
+        r["deadline_misses_by_cause"]
+    );
+    let log = read(&run.join("plant.log"));
+    assert!(
+        log.contains("the plant's model took") && log.contains("not a host stall"),
+        "{log}"
+    );
+}

@@ -156,6 +156,7 @@ pub struct FmuPlant {
     clock: Box<dyn Clock + Send>,
     step_cost: LatencyHistogram,
     slower_than_period: u64,
+    last_step_ns: u64,
     wall_period_ns: u64,
     values: Vec<f64>,
     vrs: Vec<u32>,
@@ -296,6 +297,7 @@ impl FmuPlant {
             // Up to a minute per tick.
             step_cost: LatencyHistogram::new(60_000_000_000),
             slower_than_period: 0,
+            last_step_ns: 0,
             wall_period_ns,
             outputs,
             _preloaded: preloaded,
@@ -380,6 +382,7 @@ impl FmuPlant {
         }
         self.guard.leave();
         let cost = self.clock.now_ns().saturating_sub(started);
+        self.last_step_ns = cost;
         self.step_cost.record(cost);
         if self.wall_period_ns > 0 && cost > self.wall_period_ns {
             self.slower_than_period += 1;
@@ -439,6 +442,10 @@ impl PlantBackend for FmuPlant {
 
     fn period_s(&self) -> f64 {
         self.ts
+    }
+
+    fn last_work_ns(&self) -> u64 {
+        self.last_step_ns
     }
 }
 

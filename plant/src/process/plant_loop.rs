@@ -388,8 +388,27 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
     /// Tick `k` was published at `pub_ns`, its work measured from `from_ns` (see
     /// [`Self::wait_for_tick`]): a publication the threshold or more late is a stall too
     /// (the plant was held up after its wake-up).
+    /// The tick's work took `pub_ns − from_ns`: what the model's own computation took
+    /// ([`crate::PlantBackend::last_work_ns`]) is the plant's work, logged with its cause
+    /// when it passes the stall threshold; only the rest can be a host stall.
     fn note_work_stall(&mut self, k: u64, from_ns: u64, pub_ns: u64) {
-        self.note_stall(k, pub_ns.saturating_sub(from_ns), "published");
+        let model_ns = self.backend.last_work_ns();
+        if let Timing::Clocked(c) = self.cfg.timing
+            && model_ns >= c.stall_threshold_ns()
+            && self.stall_log.ready(self.clock.now_ns())
+        {
+            let line = format!(
+                "tick {k}: the plant's model took {} µs of a {} µs period (its own computation, not a host stall: the ticks it delays are the plant's lateness)",
+                model_ns / 1_000,
+                c.period_ns / 1_000
+            );
+            self.sink.log(&line);
+        }
+        self.note_stall(
+            k,
+            pub_ns.saturating_sub(from_ns).saturating_sub(model_ns),
+            "published",
+        );
     }
 
     fn note_stall(&mut self, k: u64, over_ns: u64, what: &str) -> bool {
