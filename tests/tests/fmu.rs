@@ -3,7 +3,10 @@
 //! `tests/fmu/faulty.c` compiled here, plus the broken archives of
 //! `hil_tests::fmu_fixtures`.
 //!
-//! Isolation: each test has its own stack name and scratch directory ([`StackDir`]).
+//! Isolation: each test has its own stack name and scratch directory ([`StackDir`]). No
+//! test's name may be a prefix of another's: a stack's cleanup removes the `/dev/shm` files
+//! that start with its iceoryx2 prefix `hil_<stack>_`, which also match a stack named
+//! `<stack>_more` (seen: `cstr_fmu` removed a running `cstr_fmu_rk4`'s event service).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -66,11 +69,32 @@ fn scenario(case: &StackDir, name: &str, samples: u64, plant: &str) -> PathBuf {
     p
 }
 
-fn cstr_fmu_plant(fmu: &Path, extra: &str) -> String {
+/// `[plant]` tables of an FMU plant on `fmu` with u → `u`, y ← `y`, and `extra` lines in
+/// `[plant.fmu]`.
+fn fmu_plant(fmu: &Path, extra: &str) -> String {
     format!(
-        "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nrecord = [\"x1\"]\n{extra}",
+        "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\n{extra}",
         fmu.display().to_string()
     )
+}
+
+/// The CSTR FMU's plant, recording x1.
+fn cstr_fmu_plant(fmu: &Path, extra: &str) -> String {
+    fmu_plant(fmu, &format!("record = [\"x1\"]\n{extra}"))
+}
+
+/// `hil run` of `sc` at `--time-scale scale` on the case's stack into `run`.
+fn scaled(case: &StackDir, sc: &Path, run: &Path, scale: &str) -> Output {
+    hil(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--time-scale",
+        scale,
+        "--stack",
+        case.stack(),
+        "--out",
+        run.to_str().unwrap(),
+    ])
 }
 
 fn simulate(sc: &Path, out: &Path) -> Output {
@@ -107,7 +131,7 @@ fn json(p: &Path) -> Value {
 
 #[test]
 fn the_cstr_fmu_of_either_fmi_version_equals_the_built_in_emulator_in_lockstep() {
-    let case = StackDir::new("f", "cstr_fmu");
+    let case = StackDir::new("f", "cstr_both");
     let builtin = scenario(&case, "builtin.toml", 600, "");
     let b = case.dir.join("builtin");
     ok(&simulate(&builtin, &b), "simulate the built-in CSTR");
@@ -188,16 +212,7 @@ fn a_scaled_run_on_an_fmu_completes_with_its_plant_step_histogram() {
     let fmu = cstr_fmu(&case.dir, 3);
     let sc = scenario(&case, "fmu.toml", 400, &cstr_fmu_plant(&fmu, ""));
     let run = case.dir.join("run");
-    let o = hil(&[
-        "run",
-        sc.to_str().unwrap(),
-        "--time-scale",
-        "100",
-        "--stack",
-        case.stack(),
-        "--out",
-        run.to_str().unwrap(),
-    ]);
+    let o = scaled(&case, &sc, &run, "100");
     ok(&o, "scaled run");
     let r = json(&run.join("report.json"));
     assert_eq!(r["plant"]["plant_step_us"]["count"], 399);
@@ -283,15 +298,7 @@ fn bad_fmus_are_refused_with_the_reason_and_exit_2_before_anything_starts() {
         let d = case.dir.join(name);
         std::fs::create_dir_all(&d).unwrap();
         let bad = make(&good, &d);
-        let sc = scenario(
-            &case,
-            &format!("{name}.toml"),
-            20,
-            &format!(
-                "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\n",
-                bad.display().to_string()
-            ),
-        );
+        let sc = scenario(&case, &format!("{name}.toml"), 20, &fmu_plant(&bad, ""));
         let o = simulate(&sc, &case.dir.join(format!("{name}-sim")));
         assert_eq!(o.status.code(), Some(2), "{name}: {}", text(&o));
         assert!(
@@ -309,15 +316,7 @@ fn bad_fmus_are_refused_with_the_reason_and_exit_2_before_anything_starts() {
     // hil run refuses before it starts a process (the archive is checked in preflight,
     // except a missing symbol, which only loading finds: the plant then exits 2).
     let bad = fx::zip_slip(&good, &case.dir);
-    let sc = scenario(
-        &case,
-        "run.toml",
-        20,
-        &format!(
-            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\n",
-            bad.display().to_string()
-        ),
-    );
+    let sc = scenario(&case, "run.toml", 20, &fmu_plant(&bad, ""));
     let o = lockstep(&case, &sc, &case.dir.join("run"), &[]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
@@ -327,15 +326,7 @@ fn bad_fmus_are_refused_with_the_reason_and_exit_2_before_anything_starts() {
     );
     // An FMU that returns NULL from fmi2Instantiate: named, with its last message.
     let null = fx::faulty_fmu_with_mode(&case.dir, 6);
-    let sc = scenario(
-        &case,
-        "null.toml",
-        20,
-        &format!(
-            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\n",
-            null.display().to_string()
-        ),
-    );
+    let sc = scenario(&case, "null.toml", 20, &fmu_plant(&null, ""));
     let o = simulate(&sc, &case.dir.join("null-sim"));
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(
@@ -416,9 +407,9 @@ fn a_do_step_error_ends_the_run_as_a_divergence_naming_the_tick_and_the_fmus_mes
             &case,
             &format!("e{mode}.toml"),
             60,
-            &format!(
-                "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nparameters = {{ mode = {mode}, fault_time = 3.0 }}\n",
-                fmu.display().to_string()
+            &fmu_plant(
+                &fmu,
+                &format!("parameters = {{ mode = {mode}, fault_time = 3.0 }}\n"),
             ),
         );
         let run = case.dir.join(format!("run{mode}"));
@@ -525,22 +516,10 @@ fn an_fmu_that_crashes_the_plant_is_reported_with_the_signal_and_the_run_ends_wi
         &case,
         "crash.toml",
         60,
-        &format!(
-            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nparameters = {{ mode = 4, fault_time = 9.0 }}\n",
-            fmu.display().to_string()
-        ),
+        &fmu_plant(&fmu, "parameters = { mode = 4, fault_time = 9.0 }\n"),
     );
     let run = case.dir.join("run");
-    let o = hil(&[
-        "run",
-        sc.to_str().unwrap(),
-        "--time-scale",
-        "10",
-        "--stack",
-        case.stack(),
-        "--out",
-        run.to_str().unwrap(),
-    ]);
+    let o = scaled(&case, &sc, &run, "10");
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -587,9 +566,9 @@ fn an_fmu_that_hangs_in_do_step_is_ended_after_its_timeout_and_the_run_reports()
         &case,
         "hang.toml",
         60,
-        &format!(
-            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nstep_timeout_s = 1.0\nparameters = {{ mode = 5, fault_time = 3.0 }}\n",
-            fmu.display().to_string()
+        &fmu_plant(
+            &fmu,
+            "step_timeout_s = 1.0\nparameters = { mode = 5, fault_time = 3.0 }\n",
         ),
     );
     let run = case.dir.join("run");
@@ -630,22 +609,13 @@ fn a_do_step_slower_than_the_period_is_the_plants_lateness_with_its_cause() {
         &case,
         "slow.toml",
         60,
-        &format!(
-            "[plant]\nkind = \"fmu\"\n[plant.fmu]\nfile = {:?}\ninput = \"u\"\noutput = \"y\"\nparameters = {{ mode = 7, fault_time = 3.0, slow_factor = 0.1 }}\n",
-            fmu.display().to_string()
+        &fmu_plant(
+            &fmu,
+            "parameters = { mode = 7, fault_time = 3.0, slow_factor = 0.1 }\n",
         ),
     );
     let run = case.dir.join("run");
-    let o = hil(&[
-        "run",
-        sc.to_str().unwrap(),
-        "--time-scale",
-        "10",
-        "--stack",
-        case.stack(),
-        "--out",
-        run.to_str().unwrap(),
-    ]);
+    let o = scaled(&case, &sc, &run, "10");
     ok(&o, "a run on a slow FMU");
     let f = json(&run.join("fmu.json"));
     // Ticks 11..=59 step slowly: 49 of them, each at least 60 ms against 30 ms.
