@@ -246,9 +246,7 @@ fn shm_of(names: &StackNames) -> (u64, u64, usize) {
     let (mut size, mut alloc, mut n) = (0, 0, 0);
     if let Ok(dir) = std::fs::read_dir("/dev/shm") {
         for e in dir.flatten() {
-            if e.file_name()
-                .to_string_lossy()
-                .starts_with(&names.iox_prefix())
+            if names.owns_shm_file(&e.file_name().to_string_lossy())
                 && let Ok(m) = e.metadata()
             {
                 size += m.len();

@@ -121,7 +121,26 @@ fn binaries(launch: &LaunchFile, origin: &Origin, hil_dir: &Path) -> Result<()> 
         if path.is_file() {
             continue;
         }
+        if let hil_common::launchfile::Binary::Command { argv, dir } = &p.binary {
+            let prog = argv.first().map(String::as_str).unwrap_or_default();
+            let where_ = if prog.contains('/') {
+                format!(
+                    "{} does not exist (a path is taken relative to the launch file's directory, {})",
+                    path.display(),
+                    dir.display()
+                )
+            } else {
+                "is not on PATH".to_string()
+            };
+            bail!(
+                "{}: process `{}`: command `{}`: program `{prog}` {where_}",
+                origin.file.display(),
+                p.role.as_str(),
+                argv.join(" ")
+            );
+        }
         let whence = match &p.binary {
+            hil_common::launchfile::Binary::Command { .. } => String::new(),
             hil_common::launchfile::Binary::BesideHil(_) => format!(
                 "a bare name is looked up next to the running hil, in {}; run target/release/hil of a `cargo build --release --bins`, or install all four: cargo install --path launch, controller, plant and monitor",
                 hil_dir.display()

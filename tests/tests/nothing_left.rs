@@ -10,11 +10,10 @@ use std::time::{Duration, Instant};
 
 /// The stack's files in /dev/shm and its root path, if it exists.
 fn leftovers(sd: &StackDir) -> Vec<PathBuf> {
-    let prefix = sd.names.iox_prefix();
     let mut v: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
         .unwrap()
         .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+        .filter(|e| sd.names.owns_shm_file(&e.file_name().to_string_lossy()))
         .map(|e| e.path())
         .collect();
     let root = PathBuf::from(sd.names.iox_root_path());

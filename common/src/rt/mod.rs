@@ -6,6 +6,8 @@
 //! - [`apply`](mod@apply): [`apply()`] on the calling thread (sched_setscheduler,
 //!   sched_setaffinity, mlockall and pre-faulting, PR_SET_TIMERSLACK) and [`RtObtained`],
 //!   what the process really runs with;
+//! - [`pre_exec`]: [`PreExec`], the same settings applied by a parent to a program that is
+//!   not one of hil's, between fork and exec;
 //! - [`args`]: [`RtArgs`], the `--rt`, `--cpus`, `--lock-memory`, `--timer-slack-ns` and
 //!   `--rt-required` flags of every process binary.
 //!
@@ -23,6 +25,7 @@
 
 pub mod apply;
 pub mod args;
+pub mod pre_exec;
 pub mod settings;
 
 pub use apply::{
@@ -30,6 +33,7 @@ pub use apply::{
     prefault_stack,
 };
 pub use args::{RtArgs, RtFlag, obtained, parse_rt_flag, stats_base};
+pub use pre_exec::{LOCK_MEMORY_ENV, PreExec};
 pub use settings::{
     CpuCheck, PRIORITY_MAX, PRIORITY_MIN, RtError, RtLayer, RtPolicy, RtSettings, RtSource,
     RtTable, TIMER_SLACK_MAX_NS, resolve_layers,

@@ -23,6 +23,34 @@ impl StackNames {
         );
         c
     }
+
+    /// Whether `/dev/shm/<file_name>` belongs to this stack's domain. It starts with
+    /// [`StackNames::iox_prefix`], and what follows is not another stack's: iceoryx2 names
+    /// its files `<prefix><40 hex digits>_…`, so the prefix `hil_rig_` also starts every file
+    /// of stack `rig_2` (`hil_rig_2_<hex>_…`), which is told apart by the 40 hex digits that
+    /// follow a `_` after a part that could end a stack name. A file under the prefix in any
+    /// other form (a leftover planted by hand) counts as this stack's.
+    pub fn owns_shm_file(&self, file_name: &str) -> bool {
+        file_name
+            .strip_prefix(&self.iox_prefix())
+            .is_some_and(|rest| !starts_with_other_domain(rest))
+    }
+}
+
+/// `rest` (what follows a stack's prefix) is `<more of a longer stack name>_<40 hex>[_.]…`.
+/// The stack's own files continue with the 40 hex digits at once, then decimal port ids
+/// (at most 39 digits) or words: never a second run of 40 hex digits.
+fn starts_with_other_domain(rest: &str) -> bool {
+    let b = rest.as_bytes();
+    let name_char = |c: u8| c.is_ascii_alphanumeric() || c == b'_' || c == b'-' || c == b'@';
+    (1..b.len()).any(|i| {
+        b[i - 1] == b'_'
+            && i >= 2
+            && b[..i - 1].iter().all(|&c| name_char(c))
+            && b.len() > i + 40
+            && b[i..i + 40].iter().all(u8::is_ascii_hexdigit)
+            && matches!(b[i + 40], b'_' | b'.')
+    })
 }
 
 /// Remove a stack's whole iceoryx2 domain: every `/dev/shm/<prefix>*` file and its root
@@ -33,9 +61,7 @@ pub fn remove_domain(names: &StackNames) -> Vec<(std::path::PathBuf, std::io::Er
     let mut failed = Vec::new();
     if let Ok(dir) = std::fs::read_dir("/dev/shm") {
         for e in dir.flatten() {
-            if e.file_name()
-                .to_string_lossy()
-                .starts_with(&names.iox_prefix())
+            if names.owns_shm_file(&e.file_name().to_string_lossy())
                 && let Err(err) = std::fs::remove_file(e.path())
                 && err.kind() != std::io::ErrorKind::NotFound
             {
@@ -175,5 +201,40 @@ pub fn wait_until_free(
             said = true;
         }
         std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const H: &str = "0354a209029e7d094a819e2d4030ea331e6caaf0";
+
+    #[test]
+    fn a_stack_owns_its_files_and_not_those_of_a_stack_its_prefix_starts() {
+        let rig = StackNames::new("rig").unwrap();
+        for own in [
+            format!("hil_rig_{H}_1029966559949385380626417331358.dynamic"),
+            format!(
+                "hil_rig_{H}_316913097372173946157621324959_237684934913389282700971486367.connection"
+            ),
+            format!("hil_rig_{H}_node.0_10_0.global_mgmt"),
+            "hil_rig_planted.global_mgmt".to_string(),
+        ] {
+            assert!(rig.owns_shm_file(&own), "{own}");
+        }
+        for other in [
+            format!("hil_rig_2_{H}_1029966559949385380626417331358.dynamic"),
+            format!("hil_rig_more-x_{H}_node.0_10_0.global_mgmt"),
+            format!("hil_rig_{H}_{H}_node.0_10_0.global_mgmt"),
+            format!("hil_rig_2@sim-pc_{H}_158456772343630557262980852895.event_mgmt"),
+            format!("hil_rig@sim-pc_{H}_node.0_10_0.global_mgmt"),
+            format!("hil_rigs_{H}.data"),
+            "iox2_unrelated".to_string(),
+        ] {
+            assert!(!rig.owns_shm_file(&other), "{other}");
+        }
+        let long = StackNames::new(&format!("rig_{H}")).unwrap();
+        assert!(long.owns_shm_file(&format!("hil_rig_{H}_{H}_node.0_10_0.global_mgmt")));
     }
 }

@@ -14,6 +14,18 @@ use super::child_log::{ChildLog, join_copiers};
 /// How long the last lines of an exited process may take to reach its log.
 const COPY_GRACE: Duration = Duration::from_secs(1);
 
+/// How a program that is not one of hil's is started (`command = [...]` in a launch
+/// file): in its own directory, with its real-time settings applied before `exec`.
+#[derive(Debug, Clone)]
+pub struct Foreign {
+    /// Where it runs (the launch file's directory).
+    pub dir: PathBuf,
+    /// Its real-time settings, applied between fork and exec.
+    pub rt: hil_common::rt::PreExec,
+    /// The command as written (`python3 pid.py`), for messages.
+    pub shown: String,
+}
+
 /// A started process and how it ended (once it did).
 #[derive(Debug)]
 pub struct ChildProc {
@@ -26,6 +38,7 @@ pub struct ChildProc {
     child: Child,
     status: Option<ExitStatus>,
     killed: bool,
+    foreign: Option<Foreign>,
 }
 
 impl ChildProc {
@@ -36,13 +49,53 @@ impl ChildProc {
     /// The child gets SIGTERM if `hil run` itself dies (PR_SET_PDEATHSIG), so no process
     /// outlives a killed launcher.
     pub fn spawn(name: &str, program: &Path, args: &[String], log: &Path) -> anyhow::Result<Self> {
-        Self::spawn_into(name, program, args, ChildLog::create(name, log))
+        Self::spawn_into(name, program, args, ChildLog::create(name, log), None)
+    }
+
+    /// Start a program that is not one of hil's, as [`Self::spawn`] does, in `foreign.dir`
+    /// and with `foreign.rt` applied to it before `exec` (see [`Foreign`]).
+    pub fn spawn_foreign(
+        name: &str,
+        program: &Path,
+        args: &[String],
+        log: &Path,
+        foreign: Foreign,
+    ) -> anyhow::Result<Self> {
+        Self::spawn_into(
+            name,
+            program,
+            args,
+            ChildLog::create(name, log),
+            Some(foreign),
+        )
     }
 
     /// Start it again after a failure, appending to the same log (and tail).
     pub fn respawn(&mut self, program: &Path, args: &[String]) -> anyhow::Result<Self> {
         join_copiers(&mut self.copiers, COPY_GRACE);
-        Self::spawn_into(&self.name, program, args, self.output.clone())
+        Self::spawn_into(
+            &self.name,
+            program,
+            args,
+            self.output.clone(),
+            self.foreign.clone(),
+        )
+    }
+
+    /// Its name for messages: `controller`, or `controller (command `python3 pid.py`)`.
+    pub fn label(&self) -> String {
+        match &self.foreign {
+            Some(f) => format!("{} (command `{}`)", self.name, f.shown),
+            None => self.name.clone(),
+        }
+    }
+
+    /// What a program that is not one of hil's did not get of its real-time settings.
+    pub fn rt_shortfalls(&self) -> Vec<String> {
+        self.foreign
+            .as_ref()
+            .map(|f| f.rt.shortfalls(self.pid()))
+            .unwrap_or_default()
     }
 
     fn spawn_into(
@@ -50,24 +103,45 @@ impl ChildProc {
         program: &Path,
         args: &[String],
         output: ChildLog,
+        foreign: Option<Foreign>,
     ) -> anyhow::Result<Self> {
         let mut cmd = Command::new(program);
         cmd.args(args)
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped());
-        // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
+        let pre = foreign.as_ref().map(|f| f.rt);
+        if let Some(f) = &foreign {
+            cmd.current_dir(&f.dir);
+            if f.rt.lock_memory() {
+                cmd.env(hil_common::rt::LOCK_MEMORY_ENV, "1");
+            }
+        }
+        // SAFETY: prctl and the settings' system calls are async-signal-safe and touch no
+        // memory of the parent (`PreExec` is plain data, copied into the closure).
         unsafe {
-            cmd.pre_exec(|| {
+            cmd.pre_exec(move || {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
+                }
+                if let Some(pre) = &pre {
+                    pre.apply_in_child()?;
                 }
                 Ok(())
             });
         }
-        let mut child = cmd
-            .spawn()
-            .with_context(|| format!("cannot start {name} ({})", program.display()))?;
+        let dir = foreign.as_ref().map(|f| f.dir.clone());
+        let mut child = cmd.spawn().with_context(|| {
+            if let Some(dir) = &dir {
+                format!(
+                    "cannot start {name} ({} in {}): the program or its directory is missing, or its required real-time settings could not be applied",
+                    program.display(),
+                    dir.display()
+                )
+            } else {
+                format!("cannot start {name} ({})", program.display())
+            }
+        })?;
         let mut copiers = Vec::new();
         if let Some(out) = child.stdout.take() {
             copiers.push(output.copy(out, false));
@@ -83,6 +157,7 @@ impl ChildProc {
             child,
             status: None,
             killed: false,
+            foreign,
         })
     }
 

@@ -23,7 +23,7 @@ use hil_common::rt::RtTable;
 use hil_common::services::{ServiceId, StackNames};
 use hil_common::transport::{ShutdownFlag, missing_services};
 
-use super::child::ChildProc;
+use super::child::{ChildProc, Foreign};
 use super::hosts::HostPart;
 
 /// Poll interval of readiness and exit checks.
@@ -115,6 +115,9 @@ impl StackRun<'_> {
     /// The full argument list of a process: the standard arguments, its real-time settings
     /// (`--rt ...`, see `LaunchFile::rt_settings`), then the file's.
     pub fn args_of(&self, spec: &ProcessSpec) -> anyhow::Result<Vec<String>> {
+        if !spec.binary.is_hil() {
+            return Ok(self.foreign_args(spec));
+        }
         let mut a = vec![
             "--scenario".to_string(),
             self.scenario.display().to_string(),
@@ -141,6 +144,66 @@ impl StackRun<'_> {
         a.extend(rt.to_args());
         a.extend(spec.args.iter().cloned());
         Ok(a)
+    }
+
+    /// The argument list of a `command` process: its own, then the standard arguments
+    /// (`--scenario`, `--stack`, the time flags; `--out` for plant and monitor), no
+    /// real-time flags (they are applied to it before exec: [`Self::foreign_of`]).
+    fn foreign_args(&self, spec: &ProcessSpec) -> Vec<String> {
+        let mut a: Vec<String> = spec.binary.leading_args().to_vec();
+        a.extend([
+            "--scenario".to_string(),
+            self.scenario.display().to_string(),
+            "--stack".into(),
+            self.names.arg(),
+        ]);
+        if spec.role != Role::Controller {
+            a.push("--out".into());
+            a.push(self.dir.display().to_string());
+        }
+        a.extend(self.launch.time.flags());
+        a
+    }
+
+    /// How a `command` process is started: in the launch file's directory, with its merged
+    /// real-time settings applied before exec.
+    fn foreign_of(&self, spec: &ProcessSpec) -> anyhow::Result<Option<Foreign>> {
+        let Some(dir) = spec.binary.work_dir() else {
+            return Ok(None);
+        };
+        let rt = self
+            .launch
+            .rt_settings(spec.role, &RtTable::default())
+            .map_err(|e| anyhow::anyhow!("{}: real-time settings: {e}", spec.role.as_str()))?;
+        // A launch file given by a bare file name has an empty directory: the current one.
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        Ok(Some(Foreign {
+            dir: dir.to_path_buf(),
+            rt: hil_common::rt::PreExec::new(&rt, spec.role.is_loop()),
+            shown: spec.binary.shown(&self.hil_dir),
+        }))
+    }
+
+    /// Start the process of `spec` (a `command` with its settings applied before exec).
+    fn start(
+        &self,
+        spec: &ProcessSpec,
+        program: &std::path::Path,
+        log: &std::path::Path,
+    ) -> anyhow::Result<ChildProc> {
+        let args = self.args_of(spec)?;
+        let child = match self.foreign_of(spec)? {
+            Some(f) => ChildProc::spawn_foreign(spec.role.as_str(), program, &args, log, f)?,
+            None => ChildProc::spawn(spec.role.as_str(), program, &args, log)?,
+        };
+        for w in child.rt_shortfalls() {
+            eprintln!("hil run: {}: {w}", spec.role.as_str());
+        }
+        Ok(child)
     }
 
     fn wait_ready(&self, child: &mut ChildProc, spec: &ProcessSpec) -> Result<(), NotReady> {
@@ -185,7 +248,7 @@ impl StackRun<'_> {
                 Ok(false) => {
                     return Err(NotReady::Failed(format!(
                         "{} ended ({}) before it was ready; see {}{}",
-                        child.name,
+                        child.label(),
                         child.describe(),
                         child.log.display(),
                         last_words_note(&child.log)
@@ -201,7 +264,7 @@ impl StackRun<'_> {
             if t0.elapsed() > timeout {
                 return Err(NotReady::Failed(format!(
                     "{} is not ready after {:.1} s: service(s) {} do not exist; see {}",
-                    child.name,
+                    child.label(),
                     timeout.as_secs_f64(),
                     missing.join(", "),
                     child.log.display()
@@ -301,16 +364,20 @@ impl StackRun<'_> {
             let program = spec.binary.resolve(&self.hil_dir);
             if !program.is_file() {
                 stop = Some(Ending::Failed(format!(
-                    "{}: binary {} not found{}",
+                    "{}: {} {} not found{}",
                     spec.role.as_str(),
+                    if spec.binary.is_hil() {
+                        "binary"
+                    } else {
+                        "program"
+                    },
                     program.display(),
                     beside_hint(&program, &self.hil_dir)
                 )));
                 break;
             }
             let log = self.dir.join(format!("{}.log", spec.role.as_str()));
-            let mut child =
-                ChildProc::spawn(spec.role.as_str(), &program, &self.args_of(spec)?, &log)?;
+            let mut child = self.start(spec, &program, &log)?;
             let ready = self.wait_ready(&mut child, spec);
             let pid = child.pid();
             children.push(child);

@@ -14,6 +14,7 @@
 //! binary = "hil-controller"         # bare name: next to the `hil` executable;
 //!                                   # with a `/`: relative to this launch file (or absolute)
 //! args = ["--wake", "busy"]         # appended after the standard arguments (see below)
+//! # command = ["python3", "pid.py"] # instead of binary and args: any program (see below)
 //! ready_services = ["ready/controller"]   # optional, relative service names
 //! restart = "on-failure"            # or "never"; default: on-failure for the controller only
 //!                                   # (a restarted monitor gets --resume: same samples.bin)
@@ -37,6 +38,16 @@
 //! (`--time-scale N` or `--lockstep`) to the monitor and the plant, and `--out DIR` to the plant and the
 //! monitor; `args` comes after them. Processes start in the order monitor, controller,
 //! plant, whatever the order in the file.
+//!
+//! A process given as `command` (a program that is not one of hil's, e.g. a Python
+//! controller on the `hil` package) is started as the list says, with the standard
+//! arguments appended: `--scenario FILE --stack NAME`, the time flags (for every role), and
+//! `--out DIR` for plant and monitor. A bare first element is looked up on `PATH`, one with
+//! a `/` is taken relative to the launch file; the program runs in the launch file's
+//! directory. It is given no real-time flags: `hil run` applies its settings to the child
+//! itself before the program starts (policy, priority, CPUs, timer slack; memory locking
+//! does not survive `exec`, so it sets `HIL_RT_LOCK_MEMORY=1` for the program to lock
+//! itself). See docs/protocol.md.
 //!
 //! Real-time settings (see `hil_common::rt`): `[rt]` applies to the loop processes, plant
 //! and controller; a `[process.rt]` table overrides it key by key for its process. The
@@ -132,14 +143,67 @@ pub enum Binary {
     BesideHil(String),
     /// A path (resolved against the launch file's directory).
     Path(PathBuf),
+    /// `command = [...]`: any program with its own first arguments, run in `dir` (the
+    /// launch file's directory), given the standard arguments after `argv` and its
+    /// real-time settings by the launcher (see the module docs).
+    Command {
+        /// The program and its own arguments, as written.
+        argv: Vec<String>,
+        /// The launch file's directory: where the program runs and a relative program
+        /// path is taken from.
+        dir: PathBuf,
+    },
 }
 
 impl Binary {
-    /// The path to execute, given the directory of the running `hil`.
+    /// The path to execute, given the directory of the running `hil`. A bare `command`
+    /// program is the first match on `PATH` (itself, unresolved, when there is none).
     pub fn resolve(&self, hil_dir: &Path) -> PathBuf {
         match self {
             Binary::BesideHil(name) => hil_dir.join(name),
             Binary::Path(p) => p.clone(),
+            Binary::Command { argv, dir } => {
+                let prog = argv.first().map(String::as_str).unwrap_or_default();
+                if prog.contains('/') {
+                    return dir.join(prog);
+                }
+                std::env::var_os("PATH")
+                    .and_then(|paths| {
+                        std::env::split_paths(&paths)
+                            .map(|d| d.join(prog))
+                            .find(|c| c.is_file())
+                    })
+                    .unwrap_or_else(|| PathBuf::from(prog))
+            }
+        }
+    }
+
+    /// The program's own arguments before the standard ones (`command[1..]`).
+    pub fn leading_args(&self) -> &[String] {
+        match self {
+            Binary::Command { argv, .. } => argv.get(1..).unwrap_or_default(),
+            _ => &[],
+        }
+    }
+
+    /// The directory a `command` runs in (`None`: the launcher's own).
+    pub fn work_dir(&self) -> Option<&Path> {
+        match self {
+            Binary::Command { dir, .. } => Some(dir),
+            _ => None,
+        }
+    }
+
+    /// Whether this is a program of hil's (takes `--rt` flags and applies them itself).
+    pub fn is_hil(&self) -> bool {
+        !matches!(self, Binary::Command { .. })
+    }
+
+    /// The command line as the user wrote it, for messages: `python3 pid.py`.
+    pub fn shown(&self, hil_dir: &Path) -> String {
+        match self {
+            Binary::Command { argv, .. } => argv.join(" "),
+            other => other.resolve(hil_dir).display().to_string(),
         }
     }
 }

@@ -59,8 +59,10 @@ struct ProcessToml {
     binary: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     host: Option<String>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     args: Vec<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    command: Option<Vec<String>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     ready_services: Option<Vec<String>>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -241,6 +243,58 @@ fn processes(
         .collect())
 }
 
+/// `command = ["prog", "arg", ...]`: a program that is not one of hil's. Its first element
+/// names the program (looked up on `PATH` when bare); it runs in `base_dir`.
+fn command(
+    argv: &[String],
+    p: &ProcessToml,
+    at: &At,
+    base_dir: &Path,
+) -> Result<Binary, ConfigError> {
+    let shown = format!("{argv:?}");
+    match argv.first().map(String::as_str) {
+        None => {
+            return Err(at.invalid(
+                "command",
+                shown,
+                "must name a program, e.g. [\"python3\", \"controller.py\"]",
+            ));
+        }
+        Some(p) if p.trim().is_empty() => {
+            return Err(at.invalid("command[0]", format!("{p:?}"), "must name a program"));
+        }
+        Some(_) => {}
+    }
+    if let Some(b) = &p.binary {
+        return Err(at.invalid(
+            "binary",
+            format!("{b:?}"),
+            "a process has either `binary` (with `args`) or `command`, not both",
+        ));
+    }
+    if !p.args.is_empty() {
+        return Err(at.invalid(
+            "args",
+            format!("{:?}", p.args),
+            "with `command`, put the program's arguments in the command list itself",
+        ));
+    }
+    for (j, a) in argv.iter().enumerate().skip(1) {
+        let flag = a.split('=').next().unwrap_or(a);
+        if STANDARD_ARGS.contains(&flag) {
+            return Err(at.invalid(
+                &format!("command[{j}]"),
+                format!("{a:?}"),
+                "hil run appends --scenario, --stack and the time flags itself (and --out for plant and monitor); leave them out",
+            ));
+        }
+    }
+    Ok(Binary::Command {
+        argv: argv.to_vec(),
+        dir: base_dir.to_path_buf(),
+    })
+}
+
 /// Where a `[[process]]` table is: its file and its index, for the errors.
 struct At<'a> {
     origin: &'a str,
@@ -260,10 +314,15 @@ impl ProcessToml {
     fn from_spec(p: &ProcessSpec) -> Self {
         Self {
             name: p.role.as_str().into(),
-            binary: Some(match &p.binary {
-                Binary::BesideHil(b) => b.clone(),
-                Binary::Path(path) => path.display().to_string(),
-            }),
+            binary: match &p.binary {
+                Binary::BesideHil(b) => Some(b.clone()),
+                Binary::Path(path) => Some(path.display().to_string()),
+                Binary::Command { .. } => None,
+            },
+            command: match &p.binary {
+                Binary::Command { argv, .. } => Some(argv.clone()),
+                _ => None,
+            },
             host: p.host.clone(),
             args: p.args.clone(),
             ready_services: Some(p.ready_services.iter().map(|s| s.relative_name()).collect()),
@@ -325,8 +384,12 @@ impl ProcessToml {
     }
 
     /// `binary`: a bare name is looked up next to `hil`, a path (with a `/`) is resolved
-    /// against `base_dir`; the role's standard binary when absent.
+    /// against `base_dir`; the role's standard binary when absent. `command` instead: any
+    /// program with its own first arguments (neither `binary` nor `args` beside it).
     fn binary(&self, role: Role, at: &At, base_dir: &Path) -> Result<Binary, ConfigError> {
+        if let Some(argv) = &self.command {
+            return command(argv, self, at, base_dir);
+        }
         match self.binary.as_deref() {
             None => Ok(Binary::BesideHil(role.default_binary().into())),
             Some("") => Err(at.invalid("binary", "\"\"".into(), "must name an executable")),

@@ -435,3 +435,90 @@ fn a_bad_placement_names_the_field_and_the_hosts() {
         );
     parse(&same).unwrap();
 }
+
+#[test]
+fn a_command_process_is_read_resolved_and_written_back() {
+    let l = parse(
+        "stack = \"py\"\nscenario = \"a.toml\"\n[[process]]\nname = \"controller\"\n\
+         command = [\"python3\", \"examples/python/pid.py\", \"--gain\", \"2\"]\n",
+    )
+    .unwrap();
+    let b = &l.process(Role::Controller).binary;
+    assert_eq!(
+        *b,
+        Binary::Command {
+            argv: vec![
+                "python3".into(),
+                "examples/python/pid.py".into(),
+                "--gain".into(),
+                "2".into()
+            ],
+            dir: PathBuf::from("/base"),
+        }
+    );
+    assert!(!b.is_hil());
+    assert_eq!(b.leading_args(), ["examples/python/pid.py", "--gain", "2"]);
+    assert_eq!(b.work_dir(), Some(Path::new("/base")));
+    assert_eq!(
+        b.shown(Path::new("/x")),
+        "python3 examples/python/pid.py --gain 2"
+    );
+    // A bare program is looked up on PATH, one with a `/` in the launch file's directory.
+    let sh = Binary::Command {
+        argv: vec!["sh".into()],
+        dir: PathBuf::from("/base"),
+    };
+    assert!(
+        sh.resolve(Path::new("/x")).is_file(),
+        "{:?}",
+        sh.resolve(Path::new("/x"))
+    );
+    let rel = Binary::Command {
+        argv: vec!["./ctl.py".into()],
+        dir: PathBuf::from("/base"),
+    };
+    assert_eq!(
+        rel.resolve(Path::new("/x")),
+        PathBuf::from("/base/./ctl.py")
+    );
+    let text = l.to_toml("/base/a.toml");
+    assert_eq!(parse(&text).unwrap(), l, "{text}");
+}
+
+#[test]
+fn a_bad_command_is_refused_naming_the_field() {
+    let cases = [
+        (
+            "command = []",
+            "field `process[0].command` = []",
+            "must name a program",
+        ),
+        (
+            "command = [\" \"]",
+            "field `process[0].command[0]`",
+            "must name a program",
+        ),
+        (
+            "command = [\"python3\"]\nbinary = \"hil-controller\"",
+            "field `process[0].binary`",
+            "not both",
+        ),
+        (
+            "command = [\"python3\"]\nargs = [\"-v\"]",
+            "field `process[0].args`",
+            "in the command list itself",
+        ),
+        (
+            "command = [\"python3\", \"x.py\", \"--stack=a\"]",
+            "field `process[0].command[2]` = \"--stack=a\"",
+            "appends --scenario",
+        ),
+    ];
+    for (table, field, why) in cases {
+        let text = format!(
+            "stack = \"a\"\nscenario = \"x.toml\"\n[[process]]\nname = \"controller\"\n{table}\n"
+        );
+        let e = parse(&text).unwrap_err().to_string();
+        assert!(e.contains(field) && e.contains(why), "{table}: {e}");
+    }
+}
