@@ -20,6 +20,10 @@ use crate::workspace;
 /// The requirements file the environment is built from, relative to the workspace root.
 pub const REQUIREMENTS: &str = "tests/python/requirements.txt";
 
+/// The project's own Python package (import `hil`: controllers in Python), relative to
+/// the workspace root; installed into the environment as a user would (`pip install`).
+pub const PACKAGE: &str = "python";
+
 /// Where the environment lives: `<workspace root>/target/py-venv`.
 pub fn venv_dir() -> PathBuf {
     workspace().join("target/py-venv")
@@ -152,6 +156,83 @@ pub fn ensure_venv(python: &Path, venv: &Path, req: &Path, lock: &Path) {
         .unwrap_or_else(|e| panic!("cannot write {}: {e}", stamp.display()));
 }
 
+/// The files of the package at `dir` that make what pip installs: `pyproject.toml`, its
+/// `README.md` and every `.py` under `hil/`, sorted.
+fn package_files(dir: &Path) -> Vec<PathBuf> {
+    let mut files = vec![dir.join("pyproject.toml"), dir.join("README.md")];
+    let mut stack = vec![dir.join("hil")];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "py") {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+/// Install the package at `dir` into the environment at `venv` (under the lock at
+/// `lock`) unless the installed copy was built from the same files (a hash of their paths
+/// and contents, stamped in the environment). It is built from a copy under `target/`,
+/// so that setuptools' `build/` and `*.egg-info` never land in the source tree (pip
+/// fetches the build backend its `pyproject.toml` names from the package index).
+pub fn ensure_package(venv: &Path, dir: &Path, lock: &Path) {
+    let files = package_files(dir);
+    let mut bytes = Vec::new();
+    for f in &files {
+        bytes.extend(
+            f.strip_prefix(dir)
+                .unwrap_or(f)
+                .to_string_lossy()
+                .as_bytes(),
+        );
+        bytes.extend(
+            std::fs::read(f).unwrap_or_else(|e| panic!("cannot read {}: {e}", f.display())),
+        );
+    }
+    let want = fnv1a_hex(&bytes);
+    let _lock =
+        FileLock::exclusive(lock).unwrap_or_else(|e| panic!("cannot lock {}: {e}", lock.display()));
+    let stamp = venv.join("hil-package.hash");
+    if std::fs::read_to_string(&stamp).is_ok_and(|s| s.trim() == want) {
+        return;
+    }
+    let copy = venv.with_file_name("py-package-src");
+    let _ = std::fs::remove_dir_all(&copy);
+    for f in &files {
+        let to = copy.join(f.strip_prefix(dir).unwrap_or(f));
+        if let Some(parent) = to.parent() {
+            std::fs::create_dir_all(parent)
+                .unwrap_or_else(|e| panic!("cannot create {}: {e}", parent.display()));
+        }
+        std::fs::copy(f, &to).unwrap_or_else(|e| panic!("cannot copy {}: {e}", f.display()));
+    }
+    run(
+        &format!("pip install {}", dir.display()),
+        Command::new(venv.join("bin/python3"))
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--disable-pip-version-check",
+                "--no-input",
+                "--quiet",
+                "--no-deps",
+                "--force-reinstall",
+            ])
+            .arg(&copy),
+    );
+    std::fs::write(&stamp, format!("{want}\n"))
+        .unwrap_or_else(|e| panic!("cannot write {}: {e}", stamp.display()));
+}
+
 /// The `python3` of the tests' virtual environment (`target/py-venv/bin/python3`, with
 /// `tests/python/requirements.txt` installed), created on first use; see the module
 /// documentation. The base interpreter is the `python3` on `PATH`, run from the
@@ -163,6 +244,7 @@ pub fn venv_python() -> PathBuf {
         let root = workspace();
         let base = base_python(&root);
         ensure_venv(&base, &venv_dir(), &root.join(REQUIREMENTS), &lock_path());
+        ensure_package(&venv_dir(), &root.join(PACKAGE), &lock_path());
         venv_dir().join("bin/python3")
     })
     .clone()

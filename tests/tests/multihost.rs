@@ -444,6 +444,41 @@ fn an_fmu_plant_on_the_plant_host_runs_in_lockstep_as_hil_simulate_does() {
 }
 
 #[test]
+fn a_python_controller_on_the_controller_host_closes_the_loop_through_the_bridge_in_lockstep() {
+    let rig = Rig::new(
+        "pyctl",
+        [
+            ("monitor", "simpc"),
+            ("controller", "target"),
+            ("plant", "simpc"),
+        ],
+        120,
+        30.0,
+    );
+    // The controller is the Python RST law (examples/python/rst.py), run by the target
+    // host's `hil run` in that host's domain: the stack's services reach it through the bridge.
+    let command = format!(
+        "command = [{:?}, {:?}]\n",
+        hil_tests::python::venv_python().display().to_string(),
+        hil_tests::workspace()
+            .join("examples/python/rst.py")
+            .display()
+            .to_string()
+    );
+    let text = std::fs::read_to_string(&rig.launch).unwrap().replace(
+        "name = \"controller\"\nhost = \"target\"\n",
+        &format!("name = \"controller\"\nhost = \"target\"\n{command}"),
+    );
+    assert!(text.contains("rst.py"), "{text}");
+    std::fs::write(&rig.launch, text).unwrap();
+    rig.lockstep_equals_the_simulation(&["target", "simpc"], "simpc");
+    let log = std::fs::read_to_string(rig.out("target").join("controller.log")).unwrap();
+    assert!(log.contains("hil-controller (python)"), "{log}");
+    let r = json(&rig.out("simpc").join("report.json"));
+    assert_eq!(u(&r["lost_samples"]), 0);
+}
+
+#[test]
 fn busy_bridges_close_the_loop_as_event_driven_ones_do() {
     let rig = Rig::new(
         "busy",

@@ -5,6 +5,7 @@
 //! hil replay RUN_DIR|samples.bin|FILE.mcap [--stack S] [--speed N] [--wait-monitor SECONDS]
 //! hil replay RUN_DIR|samples.bin|FILE.mcap --controller-under-test SCENARIO --out DIR
 //!            [--stack S] [--speed N] [--tolerance DU] [--answer-timeout SECONDS]
+//!            [-- PROGRAM ARGS...]
 //! ```
 //!
 //! A `.mcap` file (from `hil export` or the monitor's live `samples.mcap`) is read back with
@@ -87,6 +88,15 @@ pub struct Args {
         allow_negative_numbers = true
     )]
     pub answer_timeout: Option<f64>,
+    /// With --controller-under-test: the controller is this program instead of
+    /// hil-controller (e.g. `-- python3 examples/python/pid.py`), given `--scenario SCENARIO
+    /// --stack S` after its own arguments, as `hil run` gives a launch file's `command`.
+    #[arg(
+        last = true,
+        value_name = "PROGRAM",
+        requires = "controller_under_test"
+    )]
+    pub command: Vec<String>,
 }
 
 /// The stack's publishers, one per service (two for stats).
@@ -180,6 +190,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             tolerance: args.tolerance.unwrap_or(0.0),
             answer_timeout: Duration::from_secs_f64(args.answer_timeout.unwrap_or(10.0)),
             wait_monitor: args.wait_monitor,
+            command: &args.command,
         });
     }
     let speed = args.speed.unwrap_or(1.0);

@@ -2,7 +2,8 @@
 //! regression-tested against recorded plant data, open loop (`hil_launch::open_loop`).
 //!
 //! Starts `hil-controller --scenario SCENARIO --stack S` (next to `hil`, its output in
-//! `DIR/controller.log`), waits for it to be ready, sends it the record's sensor samples one
+//! `DIR/controller.log`), or the program given after `--` with those arguments appended
+//! (a bare program on PATH, run in the current directory), waits for it to be ready, sends it the record's sensor samples one
 //! at a time (lockstep, or paced with `--speed`) with the record's live setpoints at the
 //! ticks they were used, and puts each answer next to the recorded command:
 //!
@@ -32,7 +33,7 @@ use hil_launch::open_loop::stack::StackController;
 use hil_launch::open_loop::{Comparison, Replayed, SetpointSchedule, Summary, open_loop};
 use hil_monitor::record_file::RecordFile;
 
-use crate::supervise::child::ChildProc;
+use crate::supervise::child::{ChildProc, Foreign};
 
 /// How long the controller may take to be ready.
 const READY_TIMEOUT: Duration = Duration::from_secs(30);
@@ -58,6 +59,8 @@ pub struct UnderTest<'a> {
     pub answer_timeout: Duration,
     /// Also wait for a monitor on the stack (it records the controller under test's run).
     pub wait_monitor: Option<f64>,
+    /// The controller as a program of the user's (`python3 pid.py`); empty: hil-controller.
+    pub command: &'a [String],
 }
 
 /// Run it; see the module docs.
@@ -89,15 +92,40 @@ pub fn run(t: &UnderTest) -> anyhow::Result<ExitCode> {
             busy.join(", ")
         );
     }
-    let program = std::env::current_exe()
-        .context("cannot locate the running hil executable")?
-        .with_file_name("hil-controller");
-    if !program.is_file() {
-        bail!(
-            "the controller binary {} does not exist (it is looked up next to hil; build it: `cargo build --release --bins`)",
-            program.display()
-        );
-    }
+    let foreign = (!t.command.is_empty()).then(|| hil_common::launchfile::Binary::Command {
+        argv: t.command.to_vec(),
+        dir: std::path::PathBuf::from("."),
+    });
+    let program = match &foreign {
+        Some(b) => {
+            let p = b.resolve(Path::new("."));
+            if !p.is_file() {
+                bail!(
+                    "the controller under test `{}`: program `{}` {}",
+                    t.command.join(" "),
+                    t.command[0],
+                    if t.command[0].contains('/') {
+                        "does not exist"
+                    } else {
+                        "is not on PATH"
+                    }
+                );
+            }
+            p
+        }
+        None => {
+            let p = std::env::current_exe()
+                .context("cannot locate the running hil executable")?
+                .with_file_name("hil-controller");
+            if !p.is_file() {
+                bail!(
+                    "the controller binary {} does not exist (it is looked up next to hil; build it: `cargo build --release --bins`)",
+                    p.display()
+                );
+            }
+            p
+        }
+    };
     std::fs::create_dir_all(t.out)
         .with_context(|| format!("--out {}: cannot create it", t.out.display()))?;
     let scenario_copy = t.out.join("controller.toml");
@@ -110,17 +138,32 @@ pub fn run(t: &UnderTest) -> anyhow::Result<ExitCode> {
     })?;
 
     let transport = Transport::open(&names, "replay")?;
-    let child = Rc::new(RefCell::new(ChildProc::spawn(
-        "controller",
-        &program,
-        &[
-            "--scenario".into(),
-            scenario_copy.display().to_string(),
-            "--stack".into(),
-            t.stack.into(),
-        ],
-        &t.out.join("controller.log"),
-    )?));
+    let mut args: Vec<String> = foreign
+        .as_ref()
+        .map(|b| b.leading_args().to_vec())
+        .unwrap_or_default();
+    args.extend([
+        "--scenario".into(),
+        scenario_copy.display().to_string(),
+        "--stack".into(),
+        t.stack.into(),
+    ]);
+    let log = t.out.join("controller.log");
+    let spawned = match &foreign {
+        Some(b) => ChildProc::spawn_foreign(
+            "controller",
+            &program,
+            &args,
+            &log,
+            Foreign {
+                dir: std::path::PathBuf::from("."),
+                rt: hil_common::rt::PreExec::new(&hil_common::rt::RtSettings::default(), true),
+                shown: b.shown(Path::new(".")),
+            },
+        )?,
+        None => ChildProc::spawn("controller", &program, &args, &log)?,
+    };
+    let child = Rc::new(RefCell::new(spawned));
     let result = (|| {
         let c = child.clone();
         let gone = Box::new(move || {
@@ -203,7 +246,8 @@ fn wait_ready(
         let mut c = child.borrow_mut();
         if c.poll()?.is_some() {
             bail!(
-                "the controller under test ended ({}) before it was ready: {}",
+                "the controller under test, {}, ended ({}) before it was ready: {}",
+                c.label(),
                 c.describe(),
                 c.output().tail().join(" | ")
             );
