@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod chaos;
 mod cmd;
+mod controller_bench;
 mod cross_host;
 mod floor;
 mod plant_bench;

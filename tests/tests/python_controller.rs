@@ -413,3 +413,48 @@ fn a_missing_program_or_one_that_dies_before_readiness_is_named_with_its_command
         "{t}"
     );
 }
+
+#[test]
+fn a_live_setpoint_reaches_the_python_controller_and_sigint_ends_it_cleanly() {
+    let case = StackDir::new("py", "setpoint");
+    let sc = scenario(&case, "scenario.toml", 100_000, Some(PID), "");
+    let cmd = python("examples/python/pid.py", &[]);
+    let out = case.dir.join("run");
+    let run = spawn_run(&launch(&case, &sc, "100", Some(&cmd), ""), &out);
+    case.wait_loop_running();
+    std::thread::sleep(Duration::from_millis(300));
+    let sp = hil(&["setpoint", "2.0", "--hold", "--stack", case.stack()]);
+    check(&sp, "hil setpoint");
+    assert!(
+        String::from_utf8_lossy(&sp.stdout).contains("tracks y_r = 2"),
+        "{}",
+        text(&sp)
+    );
+    // One outside the plant's range is refused by the Python controller as by the Rust one:
+    // it never applies (and is counted as a rejected input).
+    let bad = hil(&[
+        "setpoint",
+        "1e6",
+        "--stack",
+        case.stack(),
+        "--timeout-s",
+        "1",
+    ]);
+    assert!(!bad.status.success(), "{}", text(&bad));
+    // SAFETY: kill(2) on the test's own hil run: it stops every process with SIGINT.
+    unsafe { libc::kill(run.id() as i32, libc::SIGINT) };
+    let o = finish(run, Duration::from_secs(30));
+    let all = text(&o);
+    assert!(
+        all.contains("controller (pid") && all.contains("exit 0"),
+        "{all}"
+    );
+    let log = std::fs::read_to_string(out.join("controller.log")).unwrap();
+    assert!(log.contains("stopped by signal"), "{log}");
+    let r = report(&out);
+    let sp = &r["setpoints"][0];
+    assert_eq!(sp["value"].as_f64(), Some(2.0), "{sp}");
+    assert_eq!(sp["hold"], "for_good", "{sp}");
+    let ctl = &r["processes"]["controller"]["totals"];
+    assert!(ctl["rejected_inputs"].as_u64().unwrap() >= 1, "{ctl}");
+}

@@ -20,6 +20,9 @@ enum Cmd {
     Watch(hil_launch::watch::overhead::WatchArgs),
     /// The plant's tick cost: the built-in CSTR against the CSTR packed as an FMU.
     PlantStep(crate::plant_bench::Args),
+    /// What a controller costs the loop: hil-controller against a program of yours (a
+    /// Python controller), sensor→command and CPU per tick, alternated; then a soak.
+    Controller(crate::controller_bench::Args),
     #[command(flatten)]
     Crate(hil_bench::BenchCmd),
 }
@@ -29,6 +32,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     match args.cmd {
         Cmd::Watch(a) => hil_launch::watch::overhead::main(a),
         Cmd::PlantStep(a) => crate::plant_bench::main(a),
+        Cmd::Controller(a) => crate::controller_bench::main(a),
         Cmd::Crate(c) => hil_bench::main(c),
     }
 }
