@@ -360,7 +360,7 @@ fn a_wrong_mirror_and_a_second_controller_are_refused_with_the_reason() {
         .output()
         .unwrap();
     let second = Command::new(&py)
-        .arg(workspace().join("examples/python/pid.py"))
+        .arg(workspace().join("examples/python/rst.py"))
         .args(["--scenario", sc.to_str().unwrap(), "--stack", case.stack()])
         .output()
         .unwrap();
@@ -368,6 +368,7 @@ fn a_wrong_mirror_and_a_second_controller_are_refused_with_the_reason() {
     unsafe { libc::kill(run.id() as i32, libc::SIGINT) };
     let _ = finish(run, Duration::from_secs(60));
     let w = text(&wrong);
+    eprintln!("wrong mirror: {w}");
     assert_eq!(wrong.status.code(), Some(2), "{w}");
     let service = format!("hil/{}/sensor", case.stack());
     assert!(
@@ -457,4 +458,18 @@ fn a_live_setpoint_reaches_the_python_controller_and_sigint_ends_it_cleanly() {
     assert_eq!(sp["hold"], "for_good", "{sp}");
     let ctl = &r["processes"]["controller"]["totals"];
     assert!(ctl["rejected_inputs"].as_u64().unwrap() >= 1, "{ctl}");
+}
+
+#[test]
+fn the_python_packages_own_unit_tests_pass() {
+    // python/tests: the pure parts (scenario, reference schedule, sequence numbers, rt
+    // settings) and the loop's rules against scripted services, in stacks of their own.
+    let o = Command::new(venv_python())
+        .args(["-m", "unittest", "discover", "-s", "python/tests", "-v"])
+        .current_dir(workspace())
+        .output()
+        .unwrap();
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(t.contains("OK"), "{t}");
 }
