@@ -190,7 +190,8 @@ pub struct Stats {
     pub stall_total_ns: u64,
     /// Ticks skipped by the `skip` overrun policy (plant).
     pub skipped_ticks: u64,
-    /// The value the safe state applied last, units of u (NaN: never in the safe state).
+    /// The value the safe state applied last, units of u (plant; NaN: never in the safe
+    /// state; 0 in the controller's stats).
     pub safe_u: f64,
     /// [`overrun_code`] of the plant's policy.
     pub overrun_policy: u32,

@@ -168,6 +168,43 @@ fn a_killed_controller_is_restarted_and_re_enters_bumplessly() {
 }
 
 #[test]
+fn a_controller_killed_in_lockstep_is_restarted_and_the_run_completes() {
+    // Lockstep publishes nothing while it waits for the command: the plant refreshes its
+    // sensor publisher's connections, so the restarted controller gets the history it
+    // re-enters from instead of the plant timing out.
+    let case = Case::new("lockkill");
+    let sc_path = case.scenario(100_000, "");
+    let run = Command::new(bin("hil"))
+        .args([
+            "run",
+            sc_path.to_str().unwrap(),
+            "--lockstep",
+            "--stack",
+            case.stack(),
+        ])
+        .arg("--out")
+        .arg(case.out())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    case.wait_loop_running();
+    let pid = case.pid_of("hil-controller");
+    std::thread::sleep(Duration::from_millis(300));
+    signal(pid, libc::SIGKILL);
+    let out = finish(run, Duration::from_secs(120));
+    let all = text(&out);
+    assert!(out.status.success(), "{all}");
+    assert!(all.contains("restarting it (1 of 3)"), "{all}");
+    let r = report(&case.out());
+    assert_eq!(r["samples"].as_u64(), Some(100_000), "{all}");
+    assert_eq!(r["lost_samples"].as_u64(), Some(0));
+    assert_eq!(r["services"]["command"]["restarts"].as_u64(), Some(1));
+    let log = std::fs::read_to_string(case.out().join("controller.log")).unwrap();
+    assert!(log.contains("re-entering at tick"), "{log}");
+}
+
+#[test]
 fn a_stopped_controller_costs_deadline_misses_and_the_loop_recovers() {
     let case = Case::new("sigstop");
     let run = case.spawn_run(&case.scenario(3000, ""), "100");

@@ -25,6 +25,11 @@ pub trait SensorSink {
     fn publish(&mut self, sample: SensorSample) -> Result<(), TransportError>;
     /// Publish the plant's counters.
     fn publish_stats(&mut self, stats: Stats) -> Result<(), TransportError>;
+    /// Connect the sensor publisher to subscribers that appeared since its last sample, so
+    /// that a late one (a restarted controller) gets the history without a new sample.
+    fn refresh_connections(&mut self) -> Result<(), TransportError> {
+        Ok(())
+    }
     /// One line for the process log (stderr in the process).
     fn log(&mut self, line: &str) {
         eprintln!("hil-plant: {line}");

@@ -318,6 +318,14 @@ impl<B: ProcessBackend, S: CommandSource, K: SensorSink, C: Clock> PlantLoop<B, 
             };
             let woke = self.clock.now_ns();
             self.note_wait_stall(j + 1, asked, now, woke);
+            // Lockstep publishes nothing until the command comes: a controller restarted
+            // meanwhile would never receive the sensor history it re-enters from (iceoryx2
+            // delivers it when the publisher sends or updates its connections).
+            if matches!(self.cfg.timing, Timing::Lockstep { .. })
+                && woke.saturating_sub(opened_ns) >= MAX_WAIT_SLICE_NS
+            {
+                self.sink.refresh_connections()?;
+            }
         }
     }
 

@@ -63,4 +63,8 @@ impl SensorSink for StackSink {
     fn publish_stats(&mut self, stats: Stats) -> Result<(), TransportError> {
         self.stats.send(stats).map(|_| ())
     }
+
+    fn refresh_connections(&mut self) -> Result<(), TransportError> {
+        self.sensor.update_connections()
+    }
 }

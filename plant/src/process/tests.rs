@@ -28,6 +28,8 @@ struct BusState {
     pending: Vec<(u64, ActuatorCommand)>,
     /// Stall the plant's next sleep by this much when sample k is published.
     stall_at: Option<(u64, u64)>,
+    /// Calls of `refresh_connections`, with the time of each.
+    refreshes: Vec<u64>,
 }
 
 #[derive(Clone)]
@@ -81,6 +83,12 @@ impl SensorSink for Bus {
 
     fn log(&mut self, line: &str) {
         self.state.borrow_mut().log.push(line.to_string());
+    }
+
+    fn refresh_connections(&mut self) -> Result<(), TransportError> {
+        let now = self.clock.now_ns();
+        self.state.borrow_mut().refreshes.push(now);
+        Ok(())
     }
 }
 
@@ -426,12 +434,18 @@ fn lockstep_waits_for_every_command_and_times_out_without_one() {
     assert_eq!(r.outcome.unwrap(), Outcome::Done);
     assert!(r.state.samples.iter().all(|s| s.t_sched_ns == 0));
     assert_eq!(r.counters.deadline_misses(), 0);
+    // A prompt controller: the sensor publisher's connections are never refreshed.
+    assert!(r.state.refreshes.is_empty(), "{:?}", r.state.refreshes);
     let silent: Script = Box::new(|s| (s.k < 3).then(|| prompt(s)).flatten());
     let r = run(cfg, silent, None);
     match r.outcome {
         Err(LoopError::LockstepTimeout { k: 3, .. }) => {}
         other => panic!("{other:?}"),
     }
+    // A silent one (dead, restarting): refreshed after every wait slice from the first
+    // 100 ms on, so that a restarted controller gets the sensor history it re-enters from.
+    let n = r.state.refreshes.len() as u64;
+    assert!((49..=50).contains(&n), "{n} refreshes in 5 s of waiting");
 }
 
 #[test]
