@@ -210,7 +210,11 @@ def shift_in(hist: np.ndarray, v: float) -> None:
 
 
 def reference_taps(design: dict[str, Any], incremental_model: bool) -> tuple[list[tuple[int, float]], bool]:
-    """(offset, t) taps on y_r(k + offset) and the incremental flag of a designed law."""
+    """(offset, t) taps on y_r(k + offset) and the incremental flag of a designed law: as
+    ``hil design --json`` gives them (``reference_taps``, ``incremental``), or, from a JSON
+    written before those keys existed, derived from the law as ``design/mod.rs`` does."""
+    if "reference_taps" in design and "incremental" in design:
+        return [(int(o), float(c)) for o, c in design["reference_taps"]], bool(design["incremental"])
     t = [float(v) for v in design["t"]]
     law = design["law"]
     if law == "gpc":

@@ -77,7 +77,7 @@ fn commands(block: &[String]) -> Vec<String> {
 }
 
 /// The first line of every sh block, in order: one test below each.
-const SH_BLOCKS: [&str; 18] = [
+const SH_BLOCKS: [&str; 19] = [
     "cargo build --release --bins && target/release/hil run scenarios/demo.toml --time-scale 100 --out runs/demo",
     "cargo install --locked --path launch && cargo install --locked --path controller && cargo install --locked --path plant && cargo install --locked --path monitor && cargo install --locked --path bridge",
     "hil paper --out runs/paper",
@@ -91,6 +91,7 @@ const SH_BLOCKS: [&str; 18] = [
     "python3 tools/cstr_device.py 5020 --period 0.03 --substeps 10 --log u.log --state dev.json &",
     "hil fmu pack-cstr --out scenarios/fmu/cstr.fmu",
     "hil identify scenarios/fmu/identify.toml --live --time-scale 100 --na 1 --nb 0 --nc 1 --out runs/fmu-ident",
+    "hil run examples/python/pid-launch.toml --out runs/py-pid",
     "hil run scenarios/launch/two-hosts.toml --host target --time-scale 100 --out runs/target &",
     "hil soak scenarios/demo.toml --duration 2h --time-scale 300 --out runs/soak-2h",
     "hil soak scenarios/demo.toml --duration 30m --time-scale 300 --chaos 7 --out runs/chaos",
@@ -125,6 +126,9 @@ struct BlockRun {
     port: Option<u16>,
     device: Option<Device>,
     background: Vec<(String, Child)>,
+    /// A directory put first on the commands' `PATH` (the tests' Python environment, for
+    /// a launch file whose `command` is `python3`).
+    path_first: Option<PathBuf>,
 }
 
 impl BlockRun {
@@ -134,6 +138,7 @@ impl BlockRun {
             port: None,
             device: None,
             background: Vec::new(),
+            path_first: None,
         }
     }
 
@@ -385,6 +390,10 @@ impl BlockRun {
         let (program, args) = self.rewrite(line);
         let mut cmd = Command::new(&program);
         cmd.args(&args).current_dir(workspace());
+        if let Some(dir) = &self.path_first {
+            let path = std::env::var("PATH").unwrap_or_default();
+            cmd.env("PATH", format!("{}:{path}", dir.display()));
+        }
         let name = program.file_name().unwrap().to_string_lossy().to_string();
         let ready = match name.as_str() {
             "hil-monitor" => Some(vec![
@@ -681,7 +690,7 @@ fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
     let _domains: Domains; // declared first: dropped after the block's processes
     let mut b = BlockRun::new("hosts");
     _domains = Domains(b.case.stack().to_string());
-    b.run_block(13);
+    b.run_block(14);
     let runs = b.case.dir.join("runs");
     let r = json(&runs.join("sim-pc/report.json"));
     assert_eq!(r["lost_samples"].as_u64(), Some(0), "{r:#}");
@@ -701,9 +710,25 @@ fn a_stack_across_two_hosts_is_rehearsed_on_one_machine() {
 }
 
 #[test]
+fn a_python_controller_runs_from_its_launch_file() {
+    // `python3` of the launch file's command is the tests' environment, where the `hil`
+    // package is installed as the README's `pip install ./python` installs it.
+    let mut b = BlockRun::new("pyctl");
+    let py = hil_tests::python::venv_python();
+    b.path_first = Some(py.parent().unwrap().to_path_buf());
+    b.run_block(13);
+    let run = b.case.dir.join("runs/py-pid");
+    let log = std::fs::read_to_string(run.join("controller.log")).unwrap();
+    assert!(log.contains("hil-controller (python)"), "{log}");
+    let r = json(&run.join("report.json"));
+    assert_eq!(r["samples"].as_u64(), Some(600), "{r}");
+    assert_eq!(r["lost_samples"].as_u64(), Some(0), "{r}");
+}
+
+#[test]
 fn a_soak_runs_shortened() {
     let mut b = BlockRun::new("soak");
-    b.run_block(14);
+    b.run_block(15);
     let d = b.case.dir.join("runs/soak-2h");
     for f in ["soak.md", "soak.json", "soak.svg", "report.json"] {
         assert!(d.join(f).is_file(), "{f}");
@@ -713,14 +738,14 @@ fn a_soak_runs_shortened() {
 #[test]
 fn identification_offline_live_and_from_records_feeds_the_design() {
     let mut b = BlockRun::new("ident");
-    b.run_block(16);
+    b.run_block(17);
     assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
 }
 
 #[test]
 fn identification_through_a_launch_file_runs_on_the_device() {
     let mut b = BlockRun::new("identhw");
-    b.run_block(17);
+    b.run_block(18);
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");
     // Its runs are on the test's stack (the launch file's `hw`, overridden), not `identify`.
@@ -823,7 +848,7 @@ fn the_watchers_list_and_snapshot_a_running_stack() {
 #[test]
 fn a_chaos_soak_runs_shortened() {
     let mut b = BlockRun::new("chaos");
-    b.run_block(15);
+    b.run_block(16);
     let d = b.case.dir.join("runs/chaos");
     assert!(json(&d.join("soak.json"))["chaos"].is_object());
     // The Modbus line: the soak ran the device itself.

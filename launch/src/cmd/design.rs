@@ -82,6 +82,11 @@ pub struct DesignReport {
     pub s: Vec<f64>,
     /// T, q^0 first; for GPC the gains on y_r(k+1) … y_r(k+Ny).
     pub t: Vec<f64>,
+    /// The reference side as the law applies it: (offset, coefficient) pairs, the
+    /// coefficient on y_r(k + offset) (T with its lead, or GPC's preview gains).
+    pub reference_taps: Vec<(i64, f64)>,
+    /// The law computes Δu (incremental, R·Δu = …) rather than u (positional).
+    pub incremental: bool,
     /// Table 4 count: R·Δ + S + T as written.
     pub parameters: usize,
     /// The same with R's analytically-zero tail trimmed.
@@ -128,6 +133,8 @@ impl DesignReport {
             r_full: law.r_full.coeffs().to_vec(),
             s: law.s.coeffs().to_vec(),
             t: law.t.coeffs().to_vec(),
+            reference_taps: law.reference_taps(),
+            incremental: law.incremental,
             parameters: law.parameters(),
             parameters_effective: law.parameters_effective(),
             ms: a.ms,
