@@ -20,6 +20,9 @@ u is appended to --log as `t_s,u` (CLOCK_MONOTONIC seconds), flushed per line. W
 --state FILE the state is saved every step and a restarted device resumes from it, having
 integrated the time it was down with the last command held (a PLC reboots, the reactor
 does not). Stop it with SIGTERM or SIGKILL.
+
+Needs pymodbus 3.16.1 (`python3 -m pip install pymodbus==3.16.1`); without it, or with a
+release that lacks its simulator API, it says so and exits 2 before it listens.
 """
 
 import argparse
@@ -32,8 +35,26 @@ import struct
 import sys
 import time
 
-from pymodbus.server import ModbusTcpServer
-from pymodbus.simulator import DataType, SimData, SimDevice
+# The pymodbus release this device is written against (its simulator API changes between
+# releases); tests/src/device.rs installs the same one.
+PYMODBUS = "3.16.1"
+
+try:
+    from pymodbus.server import ModbusTcpServer
+    from pymodbus.simulator import DataType, SimData, SimDevice
+except ImportError as e:  # not installed, or a release without this API
+    try:
+        import pymodbus
+
+        found = f"pymodbus {getattr(pymodbus, '__version__', '(unknown version)')} is installed"
+    except ImportError:
+        found = "pymodbus is not installed"
+    print(
+        f"cstr_device.py: needs pymodbus {PYMODBUS} ({found}: {e}); "
+        f"install it with: python3 -m pip install pymodbus=={PYMODBUS}",
+        file=sys.stderr,
+    )
+    sys.exit(2)
 
 DA, PHI, B, BETA, TS = 0.072, 20.0, 8.0, 0.3, 0.3  # paper section 5, Ts in model time
 Y_REG, HB_SEEN_REG, U_REG, HB_REG = 0, 2, 0, 10

@@ -47,7 +47,8 @@ pub struct Args {
     /// Directory where bridge.json is written at the end.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Seconds to wait for the peer bridges before giving up.
+    /// Seconds to wait for the peer bridges before giving up (0 < s <= 3600; the default is
+    /// the launch file's `peer_timeout_s` default).
     #[arg(long, default_value_t = DEFAULT_PEER_TIMEOUT_S)]
     pub peer_timeout_s: f64,
     /// The bridge's subscriber queue on the sensor and command services it sends, samples

@@ -6,8 +6,9 @@ use hil_common::launchfile::{BridgeWake, Role};
 use hil_common::services::{StackNames, validate_stack_name};
 use thiserror::Error;
 
-/// Default time to wait for the peer bridges, seconds.
-pub const DEFAULT_PEER_TIMEOUT_S: f64 = 10.0;
+/// Default time to wait for the peer bridges, seconds: the launch file's `peer_timeout_s`
+/// default (30 s), so that `hil-bridge` by hand waits as long as under `hil run --host`.
+pub use hil_common::launchfile::DEFAULT_PEER_TIMEOUT_S;
 
 /// Default (and smallest) queue of the bridge's subscriber on the sensor and command
 /// services it sends, samples: the services' own subscriber queue

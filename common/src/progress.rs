@@ -6,7 +6,9 @@
 //!
 //! The line is redrawn by its own thread every [`TICK`] from a `poll` closure, so the work
 //! it follows only stores counters (a relaxed atomic, a file it writes anyway) and never
-//! waits for the terminal.
+//! waits for the terminal. It ends cleared ([`Line::finish`]) or drawn one last time with
+//! the work's final figures and left on the terminal ([`Line::finish_at`]: `hil run`'s
+//! line ends showing what its summary line says).
 
 use std::io::IsTerminal;
 use std::sync::Arc;
@@ -44,8 +46,10 @@ fn template(unit: &str) -> String {
     )
 }
 
-/// A running progress line; [`Line::finish`] (or drop) clears it.
+/// A running progress line; [`Line::finish`] (or drop) clears it, [`Line::finish_at`] leaves
+/// its last state drawn.
 pub struct Line {
+    expected: u64,
     bar: ProgressBar,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
@@ -105,10 +109,10 @@ impl Line {
                     }
                     std::thread::sleep(TICK);
                 }
-                b.finish_and_clear();
             })
             .ok()?;
         Some(Self {
+            expected,
             bar,
             stop,
             thread: Some(thread),
@@ -127,6 +131,21 @@ impl Line {
     /// Clear the line and stop drawing.
     pub fn finish(mut self) {
         self.halt();
+        self.bar.finish_and_clear();
+    }
+
+    /// Stop drawing, and leave the line on the terminal drawn once more with `last` (the
+    /// final figures of the work). A line that never appeared (no `Some` from its poll yet)
+    /// stays hidden.
+    pub fn finish_at(mut self, last: Status) {
+        self.halt();
+        if self.bar.is_hidden() {
+            self.bar.finish_and_clear();
+        } else {
+            self.bar.set_position(last.done.min(self.expected));
+            self.bar.set_message(last.message);
+            self.bar.abandon();
+        }
     }
 
     fn halt(&mut self) {
@@ -139,7 +158,11 @@ impl Line {
 
 impl Drop for Line {
     fn drop(&mut self) {
-        self.halt();
+        // Not finished by `finish` or `finish_at` (which took the thread): clear it.
+        if self.thread.is_some() {
+            self.halt();
+            self.bar.finish_and_clear();
+        }
     }
 }
 
@@ -163,6 +186,103 @@ mod tests {
             "misses 4 · watchdog trips 1 · y 0.180 vs y_r 1.000"
         );
         assert_eq!(stack_message(0, 0, None), "misses 0 · watchdog trips 0");
+    }
+
+    /// A terminal that keeps what is drawn on it, line by line.
+    #[derive(Debug, Clone, Default)]
+    struct Screen(Arc<std::sync::Mutex<Vec<String>>>);
+
+    impl indicatif::TermLike for Screen {
+        fn width(&self) -> u16 {
+            160
+        }
+        fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+            Ok(())
+        }
+        fn write_line(&self, s: &str) -> std::io::Result<()> {
+            self.write_str(s)
+        }
+        fn write_str(&self, s: &str) -> std::io::Result<()> {
+            if !s.is_empty() {
+                self.0.lock().unwrap().push(s.to_string());
+            }
+            Ok(())
+        }
+        fn clear_line(&self) -> std::io::Result<()> {
+            self.0.lock().unwrap().push("<clear>".into());
+            Ok(())
+        }
+        fn flush(&self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_line_finished_at_its_last_state_stays_drawn_with_it() {
+        let screen = Screen::default();
+        let target = ProgressDrawTarget::term_like(Box::new(screen.clone()));
+        let poll = || {
+            || {
+                Some(Status {
+                    done: 3,
+                    message: "misses 0 · watchdog trips 0".into(),
+                })
+            }
+        };
+        let line = Line::drawn_on(target, "", 700, "ticks", poll).expect("a thread");
+        let t0 = std::time::Instant::now();
+        while !screen
+            .0
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.contains("3/700 ticks"))
+        {
+            assert!(t0.elapsed() < Duration::from_secs(10), "never drawn");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        line.finish_at(Status {
+            done: 698,
+            message: "lost 2 · misses 3 (1 plant late, 2 command late)".into(),
+        });
+        let drawn = screen.0.lock().unwrap().clone();
+        // The last text drawn (a redraw pads the rest of the line with spaces).
+        let at = drawn
+            .iter()
+            .rposition(|l| !l.trim().is_empty() && l != "<clear>")
+            .expect("drawn");
+        let last = &drawn[at];
+        assert!(
+            !drawn[at..].iter().any(|l| l == "<clear>"),
+            "cleared after its last state: {drawn:?}"
+        );
+        assert!(
+            last.contains("698/700 ticks")
+                && last.ends_with("lost 2 · misses 3 (1 plant late, 2 command late)"),
+            "{drawn:?}"
+        );
+        // A line that never appeared stays hidden.
+        let never = Screen::default();
+        let target = ProgressDrawTarget::term_like(Box::new(never.clone()));
+        let line = Line::drawn_on(target, "", 10, "ticks", || || None).expect("a thread");
+        line.finish_at(Status {
+            done: 10,
+            message: "done".into(),
+        });
+        assert!(
+            !never.0.lock().unwrap().iter().any(|l| l.contains("ticks")),
+            "{:?}",
+            never.0.lock().unwrap()
+        );
     }
 
     #[test]

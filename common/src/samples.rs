@@ -81,6 +81,10 @@ pub mod command_flags {
     pub const SATURATED: u32 = 1 << 1;
     /// The first command computed with a live setpoint (`y_r` is its value).
     pub const SETPOINT: u32 = 1 << 2;
+    /// A live setpoint received since the controller's last command was refused (not finite,
+    /// or outside the plant's setpoint range): `y_r` is the reference it still tracks. A
+    /// `hil setpoint` waiting for its value takes it as the answer.
+    pub const SETPOINT_REFUSED: u32 = 1 << 3;
 }
 
 /// How long a live [`Setpoint`] holds (its `hold` field).

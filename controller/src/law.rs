@@ -80,8 +80,9 @@ pub struct Controller {
     setpoint_applied: bool,
     excitation: Option<Excitation>,
     limits: Limits,
-    /// Setpoints outside this range (units of y) are refused: the plant's plausible y
-    /// (`plant.x2_range` of the scenario); unbounded for a law built with [`Self::new`].
+    /// Setpoints outside this range (units of y) are refused: the plant's setpoint range
+    /// (`PlantSpec::setpoint_range` of the scenario); unbounded for a law built with
+    /// [`Self::new`].
     setpoint_range: [f64; 2],
 }
 
@@ -108,7 +109,7 @@ impl Controller {
             sc.plant.u0,
             sc.reference_schedule(),
         );
-        c.setpoint_range = sc.plant.x2_range;
+        c.setpoint_range = sc.plant.setpoint_range();
         c.excitation = sc.excitation.map(|x| Excitation {
             prbs: Prbs::new(x.amplitude, 0.0, x.hold, x.seed),
             open_loop: x.open_loop.then(|| x.offset.unwrap_or(sc.plant.u0)),
@@ -271,13 +272,18 @@ impl Controller {
         self.pending_setpoint = Some((value, hold));
     }
 
+    /// The setpoint range live setpoints must lie in, units of y.
+    pub fn setpoint_range(&self) -> [f64; 2] {
+        self.setpoint_range
+    }
+
     /// Whether the last [`step`](Self::step) took a live setpoint into use.
     pub fn setpoint_applied(&self) -> bool {
         self.setpoint_applied
     }
 
-    /// A live setpoint the law may track: finite and within the plant's plausible y range
-    /// (`plant.x2_range`); the controller process refuses (and counts) any other.
+    /// A live setpoint the law may track: finite and within the plant's setpoint range
+    /// (`plant.setpoint_range`); the controller process refuses (and counts) any other.
     pub fn accepts_setpoint(&self, value: f64) -> bool {
         value.is_finite() && value >= self.setpoint_range[0] && value <= self.setpoint_range[1]
     }

@@ -192,7 +192,7 @@ fn count(v: &Value) -> u64 {
 /// The "Across hosts" section of `report.md`.
 pub fn markdown(bridge: &Value) -> String {
     let mut s = format!(
-        "\n## Across hosts (the bridge of {})\n\n| received | forwarded | malformed | oversized | wrong kind | repeated | network hop p50 / p99 / max (µs) | origin shared memory p50 / p99 (µs) |\n|---|---:|---:|---:|---:|---:|---|---|\n",
+        "\n## Across hosts (the bridge of {})\n\n| kind received | forwarded | malformed | oversized | wrong kind | repeated | network hop p50 / p99 / max (µs) | origin shared memory p50 / p99 (µs) |\n|---|---:|---:|---:|---:|---:|---|---|\n",
         bridge["host"].as_str().unwrap_or("?")
     );
     if let Some(rx) = bridge["received"].as_object() {
@@ -214,7 +214,9 @@ pub fn markdown(bridge: &Value) -> String {
             ));
         }
     }
-    s.push_str("\n| sent | forwarded | dropped: queue full | put errors |\n|---|---:|---:|---:|\n");
+    s.push_str(
+        "\n| kind sent | forwarded | dropped: queue full | put errors |\n|---|---:|---:|---:|\n",
+    );
     if let Some(tx) = bridge["sent"].as_object() {
         for (k, c) in tx {
             s.push_str(&format!(
@@ -267,6 +269,15 @@ mod tests {
         )
         .unwrap();
         let md = markdown(&b);
+        // The first column is the sample kind, labelled as such.
+        assert!(
+            md.contains("| kind received | forwarded | malformed |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| kind sent | forwarded | dropped: queue full |"),
+            "{md}"
+        );
         assert!(
             md.contains("| command | 5 | 2 | 0 | 0 | 1 | 80 / 300 / 900 | 10 / 40 |"),
             "{md}"

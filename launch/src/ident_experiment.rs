@@ -3,10 +3,11 @@
 //! R² (eq 38), and write a model file that `hil design --model` and scenarios accept.
 
 use hil_common::Scenario;
+use hil_common::error::ConfigError;
 use hil_common::scenario::{ExcitationSpec, ModelSpec};
 use hil_common::trajectory::TrajectoryRow;
 use hil_controller::ident::els::{ElsOptions, els_stretches};
-use hil_controller::ident::validate::{predict_one_step, r_squared, simulate};
+use hil_controller::ident::validate::{failures, predict_one_step, r_squared, simulate};
 use hil_controller::ident::{IdentError, Identified, Orders};
 use hil_controller::poly::Poly;
 use serde::Serialize;
@@ -83,6 +84,65 @@ impl Records {
                     .collect(),
             },
         )
+    }
+}
+
+/// PRBS amplitude of `hil identify` when neither `--amplitude` nor the scenario's
+/// `[excitation]` sets one, units of u.
+pub const DEFAULT_AMPLITUDE: f64 = 0.2;
+/// Samples per PRBS bit when neither `--hold` nor the scenario's `[excitation]` sets it.
+pub const DEFAULT_HOLD: u32 = 4;
+/// PRBS seed when neither `--seed` nor the scenario's `[excitation]` sets it.
+pub const DEFAULT_SEED: u32 = 3;
+
+/// The excitation flags of `hil identify` as given on the command line (`None`, `false`:
+/// not given).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ExcitationFlags {
+    /// `--amplitude A`, units of u.
+    pub amplitude: Option<f64>,
+    /// `--hold N`, samples per PRBS bit.
+    pub hold: Option<u32>,
+    /// `--seed S`.
+    pub seed: Option<u32>,
+    /// `--open-loop`.
+    pub open_loop: bool,
+    /// `--offset U`, units of u.
+    pub offset: Option<f64>,
+}
+
+impl ExcitationFlags {
+    /// The experiment's excitation: each flag given replaces its field of the scenario's
+    /// `[excitation]` (`scenario`), the others keep the scenario's values, and without the
+    /// table they take [`DEFAULT_AMPLITUDE`], [`DEFAULT_HOLD`], [`DEFAULT_SEED`], closed
+    /// loop. `--offset` on a closed-loop experiment is refused: the law sets u there, and
+    /// the offset would be ignored.
+    pub fn resolve(&self, scenario: Option<ExcitationSpec>) -> Result<ExcitationSpec, ConfigError> {
+        let base = scenario.unwrap_or(ExcitationSpec {
+            amplitude: DEFAULT_AMPLITUDE,
+            hold: DEFAULT_HOLD,
+            seed: DEFAULT_SEED,
+            open_loop: false,
+            offset: None,
+        });
+        let x = ExcitationSpec {
+            amplitude: self.amplitude.unwrap_or(base.amplitude),
+            hold: self.hold.unwrap_or(base.hold),
+            seed: self.seed.unwrap_or(base.seed),
+            open_loop: self.open_loop || base.open_loop,
+            offset: self.offset.or(base.offset),
+        };
+        if let Some(o) = self.offset
+            && !x.open_loop
+        {
+            return Err(ConfigError::invalid(
+                "command line",
+                "--offset",
+                o.to_string(),
+                "sets the level of u of an open-loop experiment, and this one is closed loop (the law sets u; add --open-loop, or open_loop = true in [excitation])",
+            ));
+        }
+        Ok(x)
     }
 }
 
@@ -191,6 +251,10 @@ pub struct IdentReport {
     pub r2_simulation: f64,
     /// Residual variance σ̂².
     pub noise_variance: f64,
+    /// The validations the model fails: `one_step` (R² below
+    /// `hil_controller::ident::validate::MIN_R2_PREDICTION`), `free_run` (below
+    /// `MIN_R2_SIMULATION`); each is also a warning.
+    pub failed_validations: Vec<&'static str>,
     /// Estimation and validation samples.
     pub samples: [usize; 2],
     /// Problems a user must know about.
@@ -272,11 +336,8 @@ pub fn fit(
             m.noise_variance
         ));
     }
-    if r2p < 0.8 {
-        warnings.push(format!(
-            "R² = {r2p:.4} on the validation set is below 0.8: the model is not adequate"
-        ));
-    }
+    let failed = failures(r2p, r2s);
+    warnings.extend(failed.iter().map(ToString::to_string));
     Ok(IdentReport {
         roots_a: roots(&m.a),
         roots_b: roots(&m.b),
@@ -288,9 +349,87 @@ pub fn fit(
         r2_prediction: r2p,
         r2_simulation: r2s,
         noise_variance: m.noise_variance,
+        failed_validations: failed.iter().map(|f| f.name()).collect(),
         samples: [est.u.len(), val.u.len()],
         warnings,
         runs: Vec::new(),
         validation: (val.y.clone(), pred, sim),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TABLE: ExcitationSpec = ExcitationSpec {
+        amplitude: 0.2,
+        hold: 4,
+        seed: 3,
+        open_loop: false,
+        offset: None,
+    };
+
+    #[test]
+    fn each_excitation_flag_given_replaces_its_field_of_the_scenarios_table() {
+        let none = ExcitationFlags::default();
+        assert_eq!(none.resolve(Some(TABLE)).unwrap(), TABLE);
+        let x = ExcitationFlags {
+            hold: Some(8),
+            seed: Some(11),
+            open_loop: true,
+            offset: Some(2.5),
+            ..none
+        }
+        .resolve(Some(TABLE))
+        .unwrap();
+        assert_eq!(
+            x,
+            ExcitationSpec {
+                amplitude: 0.2,
+                hold: 8,
+                seed: 11,
+                open_loop: true,
+                offset: Some(2.5),
+            }
+        );
+        // Without the table: the defaults, the flags over them.
+        let x = ExcitationFlags {
+            amplitude: Some(0.5),
+            ..none
+        }
+        .resolve(None)
+        .unwrap();
+        assert_eq!(
+            (x.amplitude, x.hold, x.seed, x.open_loop),
+            (0.5, 4, 3, false)
+        );
+        // A scenario's open loop stays open without the flag, and takes --offset.
+        let open = ExcitationSpec {
+            open_loop: true,
+            offset: Some(1.0),
+            ..TABLE
+        };
+        let x = ExcitationFlags {
+            offset: Some(-0.5),
+            ..none
+        }
+        .resolve(Some(open))
+        .unwrap();
+        assert_eq!((x.open_loop, x.offset), (true, Some(-0.5)));
+    }
+
+    #[test]
+    fn an_offset_on_a_closed_loop_experiment_is_refused() {
+        let e = ExcitationFlags {
+            offset: Some(2.5),
+            ..Default::default()
+        }
+        .resolve(Some(TABLE))
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("command line: field `--offset` = 2.5: ") && e.contains("--open-loop"),
+            "{e}"
+        );
+    }
 }

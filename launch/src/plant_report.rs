@@ -1,20 +1,35 @@
-//! The plant's own account of a run merged into `report.json` and `report.md` after the
-//! run: for an FMU plant, `fmu.json` (what ran, the plant step's cost, how it ended).
+//! The plant's own account of a run merged into `report.json` (`plant`, with its `kind`) and
+//! `report.md` (a "Plant" section) after the run: for an FMU plant, `fmu.json` (what ran,
+//! the plant step's cost, how it ended); for a Modbus plant, `modbus.json` (the device, the
+//! bridge's reads and writes, the link's connects and timeouts, the round trips).
 //!
-//! The plant process writes `fmu.json` as it exits, which can be after the monitor wrote
-//! its report, so `hil run` merges the two once every process has ended.
+//! The plant process writes these as it exits, which can be after the monitor wrote its
+//! report, so `hil run` merges them once every process has ended.
 
 use std::path::Path;
 
 use anyhow::Context;
 use serde_json::Value;
 
-/// Merge `dir/fmu.json` into `dir/report.json` (`plant`) and `dir/report.md` (a "Plant"
-/// section); nothing to do when either is missing.
+/// The Modbus bridge's exit report in the run directory (written by `hil-plant`).
+pub const MODBUS_REPORT_FILE: &str = "modbus.json";
+
+/// Merge the plant's account (`dir/fmu.json` or `dir/modbus.json`) into `dir/report.json`
+/// (`plant`) and `dir/report.md` (a "Plant" section); nothing to do when either is missing.
 pub fn merge(dir: &Path) -> anyhow::Result<bool> {
-    let fmu_p = dir.join(hil_plant::fmu::REPORT_FILE);
     let report_p = dir.join("report.json");
-    if !fmu_p.is_file() || !report_p.is_file() {
+    let (kind, account_p, section): (&str, _, fn(&Value) -> String) = {
+        let fmu = dir.join(hil_plant::fmu::REPORT_FILE);
+        let modbus = dir.join(MODBUS_REPORT_FILE);
+        if fmu.is_file() {
+            ("fmu", fmu, markdown)
+        } else if modbus.is_file() {
+            ("modbus", modbus, modbus_markdown)
+        } else {
+            return Ok(false);
+        }
+    };
+    if !report_p.is_file() {
         return Ok(false);
     }
     let read = |p: &Path| -> anyhow::Result<Value> {
@@ -22,11 +37,11 @@ pub fn merge(dir: &Path) -> anyhow::Result<bool> {
             std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
         serde_json::from_str(&t).with_context(|| format!("{} is not JSON", p.display()))
     };
-    let fmu = read(&fmu_p)?;
+    let account = read(&account_p)?;
     let mut report = read(&report_p)?;
     let mut plant = serde_json::Map::new();
-    plant.insert("kind".into(), "fmu".into());
-    if let Some(o) = fmu.as_object() {
+    plant.insert("kind".into(), kind.into());
+    if let Some(o) = account.as_object() {
         plant.extend(o.clone());
     }
     report["plant"] = Value::Object(plant);
@@ -35,10 +50,53 @@ pub fn merge(dir: &Path) -> anyhow::Result<bool> {
     let md_p = dir.join("report.md");
     if md_p.is_file() {
         let mut md = std::fs::read_to_string(&md_p)?;
-        md.push_str(&markdown(&fmu));
+        md.push_str(&section(&account));
         std::fs::write(&md_p, md).with_context(|| format!("cannot write {}", md_p.display()))?;
     }
     Ok(true)
+}
+
+/// The "Plant: Modbus device" section of `report.md`, from `modbus.json`: the device, the
+/// bridge's counters (ticks), the link's (connections), the round trips (µs).
+pub fn modbus_markdown(m: &Value) -> String {
+    let n = |v: &Value| v.as_u64().unwrap_or(0);
+    let f = |v: &Value| v.as_f64().unwrap_or(0.0);
+    let (c, l, r) = (&m["counters"], &m["link"], &m["round_trip_us"]);
+    let ticks = n(&c["ticks"]);
+    let mut out = format!(
+        "\n## Plant: Modbus device\n\nThe plant is the device `{}` (unit {}) over Modbus TCP; these are the bridge's counts (`modbus.json`).\n\n\
+         | field link | |\n|---|---:|\n\
+         | ticks | {ticks} |\n| good reads | {} |\n| failed reads (link down, timeout, exception) | {} |\n\
+         | out-of-range reads | {} |\n| failed writes (command, heartbeat) | {} |\n\
+         | commands clamped by the bridge | {} |\n| Modbus exceptions | {} |\n\
+         | connects | {} |\n| reconnects | {} |\n| failed connects | {} |\n\
+         | connection losses | {} |\n| timeouts | {} |\n\
+         | last error | {} |\n",
+        m["device"].as_str().unwrap_or("?"),
+        n(&m["unit_id"]),
+        n(&c["good_reads"]),
+        n(&c["failed_reads"]),
+        n(&c["out_of_range_reads"]),
+        n(&c["failed_writes"]),
+        n(&c["clamped_commands"]),
+        n(&c["exceptions"]),
+        n(&l["connects"]),
+        n(&l["reconnects"]),
+        n(&l["failed_connects"]),
+        n(&l["connection_losses"]),
+        n(&l["timeouts"]),
+        c["last_error"]
+            .as_str()
+            .map_or("none".into(), |e| e.replace('|', "\\|")),
+    );
+    out.push_str(&format!(
+        "\nRound trip of a tick's exchange (write u, read y, write the heartbeat), µs:\n\n| p50 | p99 | max | exchanges |\n|---:|---:|---:|---:|\n| {:.0} | {:.0} | {:.0} | {} |\n",
+        f(&r["p50"]),
+        f(&r["p99"]),
+        f(&r["max"]),
+        n(&r["count"]),
+    ));
+    out
 }
 
 /// The "Plant: FMU" section of `report.md`.
@@ -93,4 +151,53 @@ pub fn markdown(fmu: &Value) -> String {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_modbus_plant_is_named_with_its_field_link_counters() {
+        let d = std::env::temp_dir().join(format!("hil-plant-report-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join(MODBUS_REPORT_FILE),
+            r#"{"device": "127.0.0.1:5020", "unit_id": 1,
+                "counters": {"ticks": 700, "good_reads": 0, "failed_reads": 700, "out_of_range_reads": 0,
+                             "failed_writes": 700, "clamped_commands": 0, "exceptions": 0,
+                             "last_error": "k = 699: connection refused | os error 111"},
+                "link": {"connects": 0, "reconnects": 0, "failed_connects": 9, "connection_losses": 0, "timeouts": 0},
+                "round_trip_us": {"p50": 0, "p99": 0, "max": 0, "count": 0},
+                "command_write_us": {"p50": 0, "p99": 0, "max": 0, "count": 0}}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            d.join("report.json"),
+            r#"{"samples": 700, "plant_kind": "modbus"}"#,
+        )
+        .unwrap();
+        std::fs::write(d.join("report.md"), "# Run report: hw\n").unwrap();
+        assert!(merge(&d).unwrap());
+        let r: Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("report.json")).unwrap()).unwrap();
+        assert_eq!(r["plant"]["kind"], "modbus");
+        assert_eq!(r["plant"]["counters"]["failed_reads"], 700);
+        assert_eq!(r["samples"], 700);
+        let md = std::fs::read_to_string(d.join("report.md")).unwrap();
+        for needle in [
+            "## Plant: Modbus device",
+            "The plant is the device `127.0.0.1:5020` (unit 1) over Modbus TCP",
+            "| good reads | 0 |",
+            "| failed reads (link down, timeout, exception) | 700 |",
+            "| failed connects | 9 |",
+            "| last error | k = 699: connection refused \\| os error 111 |",
+        ] {
+            assert!(md.contains(needle), "missing `{needle}` in\n{md}");
+        }
+        // Without a report there is nothing to merge into.
+        std::fs::remove_file(d.join("report.json")).unwrap();
+        assert!(!merge(&d).unwrap());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
 }

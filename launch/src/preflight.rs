@@ -1,7 +1,12 @@
 //! The checks of a whole launch before any process starts (`hil run`, and through it
 //! `hil soak` and live `hil identify`): the scenario and its design, the plant kind against
 //! the time mode, a Modbus device's timing against the period, an FMU's archive and mapping,
-//! a CARMA plant's model file, and every process binary.
+//! a CARMA plant's model file, every process binary, and every argument of the workspace's
+//! processes, parsed by the process's own parser and checked by its own checks
+//! (`hil_plant::process::PlantArgs` and `TimingFlags::resolve`: a period under 10 µs, a
+//! guard or a spin not shorter than the period; `hil_controller::process::ControllerArgs`;
+//! `hil_monitor::cli::Args` and the metrics address), so that nothing is started for a
+//! launch one of its processes would refuse.
 //!
 //! Every refusal names the user's own files (the launch file, the scenario it names), never
 //! the run directory's copies, so that what is refused is what the user has to edit.
@@ -9,11 +14,14 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow, bail};
+use clap::Parser;
 use hil_common::Scenario;
 use hil_common::error::ConfigError;
-use hil_common::launchfile::{LaunchFile, Role};
-use hil_common::scenario::PlantKind;
-use hil_plant::process::{TimingFlags, check_modbus_timing};
+use hil_common::launchfile::{Binary, LaunchFile, ProcessSpec, Role};
+use hil_common::scenario::{PlantKind, metrics_addr_problem};
+use hil_controller::process::ControllerArgs;
+use hil_monitor::cli::Args as MonitorArgs;
+use hil_plant::process::{PlantArgs, TimingFlags, check_modbus_timing};
 
 /// Where the launch came from, for the messages.
 pub struct Origin<'a> {
@@ -44,7 +52,11 @@ pub fn check(launch: &LaunchFile, origin: &Origin, hil_dir: &Path) -> Result<Sce
         hil_plant::CarmaModel::load(&spec.file)
             .map_err(|e| anyhow!("{}: {e}", launch.scenario.display()))?;
     }
+    process_args(launch, origin, &sc)?;
     binaries(launch, origin, hil_dir)?;
+    for w in sc.setpoint_warnings() {
+        eprintln!("hil run: warning: {}: {w}", launch.scenario.display());
+    }
     Ok(sc)
 }
 
@@ -113,6 +125,115 @@ fn modbus_timing(launch: &LaunchFile, origin: &Origin, sc: &Scenario) -> Result<
     )
 }
 
+/// The full argument list `hil run` gives a process of the workspace (the standard
+/// arguments, the time flags, its real-time settings, then the file's `args`, as
+/// `supervise::stack::StackRun::args_of` builds it; the paths are the user's files, the
+/// run directory does not exist yet).
+fn hil_argv(launch: &LaunchFile, spec: &ProcessSpec) -> Result<Vec<String>> {
+    let mut a = vec![
+        spec.role.default_binary().to_string(),
+        "--scenario".into(),
+        launch.scenario.display().to_string(),
+        "--stack".into(),
+        launch.stack.clone(),
+    ];
+    if spec.role != Role::Controller {
+        a.extend(["--out".to_string(), ".".to_string()]);
+        a.extend(launch.time.flags());
+    }
+    let rt = launch
+        .rt_settings(spec.role, &Default::default())
+        .map_err(|e| anyhow!("{}: real-time settings: {e}", spec.role.as_str()))?;
+    a.extend(rt.to_args());
+    a.extend(spec.args.iter().cloned());
+    Ok(a)
+}
+
+/// Where a refused process argument came from, for the messages: the launch file's
+/// `process.ROLE.args` or the time mode, against the scenario's Ts.
+fn args_origin(launch: &LaunchFile, origin: &Origin, spec: &ProcessSpec, sc: &Scenario) -> String {
+    let time = launch.time.label(sc.ts);
+    if origin.is_launch {
+        format!(
+            "{}: process `{}` with args {:?}, time mode {time}, Ts = {} s in {}",
+            origin.file.display(),
+            spec.role.as_str(),
+            spec.args,
+            sc.ts,
+            launch.scenario.display()
+        )
+    } else {
+        format!(
+            "time mode {time}, Ts = {} s in {}",
+            sc.ts,
+            launch.scenario.display()
+        )
+    }
+}
+
+/// clap's refusal on one line, without its usage and help lines: `unexpected argument
+/// '--foo' found; tip: a similar argument exists: '--spin-us'`.
+fn clap_reason(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    text.lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .map(|l| l.trim_start_matches("error: "))
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Whether `spec` runs the workspace's own binary of its role, found next to `hil`.
+fn is_workspace_binary(spec: &ProcessSpec) -> bool {
+    matches!(&spec.binary, Binary::BesideHil(name) if name == spec.role.default_binary())
+}
+
+/// Every argument of each workspace process (`hil-plant`, `hil-controller`,
+/// `hil-monitor` next to `hil`), parsed by the process's own parser and checked by its own
+/// checks, so that an argument the process would refuse at its start (a period below the
+/// plant's floor, a guard longer than the period, a misspelt flag in `args`) stops the
+/// launch before the first process starts. A `command` or a `binary` of another name or
+/// path takes arguments of its own, unchecked here.
+fn process_args(launch: &LaunchFile, origin: &Origin, sc: &Scenario) -> Result<()> {
+    for spec in launch.processes.iter().filter(|p| is_workspace_binary(p)) {
+        let argv = hil_argv(launch, spec)?;
+        let refused = |why: String| {
+            anyhow!(
+                "{why} ({}; {} would refuse it at its start, so nothing was started)",
+                args_origin(launch, origin, spec, sc),
+                spec.role.default_binary()
+            )
+        };
+        match spec.role {
+            Role::Plant => {
+                let args =
+                    PlantArgs::try_parse_from(&argv).map_err(|e| refused(clap_reason(&e)))?;
+                let flags = args.timing_flags().map_err(|e| refused(e.to_string()))?;
+                flags
+                    .resolve(sc.ts, sc.plant.overrun_policy())
+                    .map_err(|e| refused(e.to_string()))?;
+            }
+            Role::Controller => {
+                let args =
+                    ControllerArgs::try_parse_from(&argv).map_err(|e| refused(clap_reason(&e)))?;
+                args.margin_ns().map_err(|e| refused(e.to_string()))?;
+            }
+            Role::Monitor => {
+                let args =
+                    MonitorArgs::try_parse_from(&argv).map_err(|e| refused(clap_reason(&e)))?;
+                args.time_mode().map_err(|e| refused(e.to_string()))?;
+                if let Some(addr) = &args.metrics
+                    && let Some(why) = metrics_addr_problem(addr, sc.monitor.metrics_remote)
+                {
+                    return Err(refused(format!("--metrics {addr}: {why}")));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Every process's executable exists (a typo in `binary` is refused before anything
 /// starts, not after the monitor and the controller are up).
 fn binaries(launch: &LaunchFile, origin: &Origin, hil_dir: &Path) -> Result<()> {
@@ -142,7 +263,7 @@ fn binaries(launch: &LaunchFile, origin: &Origin, hil_dir: &Path) -> Result<()> 
         let whence = match &p.binary {
             hil_common::launchfile::Binary::Command { .. } => String::new(),
             hil_common::launchfile::Binary::BesideHil(_) => format!(
-                "a bare name is looked up next to the running hil, in {}; run target/release/hil of a `cargo build --release --bins`, or install all four: cargo install --path launch, controller, plant and monitor",
+                "a bare name is looked up next to the running hil, in {}; run target/release/hil of a `cargo build --release --bins`, or install all five: cargo install --locked --path launch, controller, plant, monitor and bridge",
                 hil_dir.display()
             ),
             hil_common::launchfile::Binary::Path(_) => {

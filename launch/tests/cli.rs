@@ -536,3 +536,147 @@ fn identify_refuses_bad_data() {
         &["y[77]", "NaN"],
     );
 }
+
+/// `hil identify ARGS --out OUT` on scenarios/identify.toml: its identify.json, and
+/// identify.md.
+fn identify_json(out: &Path, extra: &[&str]) -> (serde_json::Value, String) {
+    let sc = root().join("scenarios/identify.toml");
+    let mut args = vec![
+        "identify",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    let o = hil(&args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let rep =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identify.json")).unwrap()).unwrap();
+    (
+        rep,
+        std::fs::read_to_string(out.join("identify.md")).unwrap(),
+    )
+}
+
+#[test]
+fn every_excitation_flag_acts_on_a_scenario_with_an_excitation_table() {
+    // scenarios/identify.toml has [excitation] (±0.2, hold 4, seed 3, closed loop): each
+    // flag given replaces its field, alone, without --amplitude.
+    let (base, md) = identify_json(&tmp("x-base"), &[]);
+    assert!(
+        md.contains("(PRBS ±0.2 held 4 samples, dither on the law)"),
+        "{md}"
+    );
+    for (flag, shown) in [
+        (vec!["--open-loop"], "(PRBS ±0.2 held 4 samples, open loop)"),
+        (
+            vec!["--open-loop", "--offset", "0.5"],
+            "(PRBS ±0.2 held 4 samples, open loop)",
+        ),
+        (
+            vec!["--hold", "8"],
+            "(PRBS ±0.2 held 8 samples, dither on the law)",
+        ),
+        (
+            vec!["--seed", "7"],
+            "(PRBS ±0.2 held 4 samples, dither on the law)",
+        ),
+    ] {
+        let out = tmp(&format!("x-{}", flag.join("")));
+        let (rep, md) = identify_json(&out, &flag);
+        assert!(md.contains(shown), "{flag:?}: {md}");
+        assert_ne!(rep["a"], base["a"], "{flag:?} did not change the model");
+    }
+    // The offset moves the open-loop experiment.
+    let (ol, _) = identify_json(&tmp("x-ol"), &["--open-loop"]);
+    let (off, _) = identify_json(&tmp("x-ol-off"), &["--open-loop", "--offset", "0.5"]);
+    assert_ne!(ol["a"], off["a"]);
+}
+
+#[test]
+fn an_identify_flag_that_would_not_act_is_refused_naming_it() {
+    let d = tmp("x-refused");
+    let sc = root().join("scenarios/identify.toml");
+    let sc = sc.to_str().unwrap();
+    let o = d.to_str().unwrap();
+    let csv = d.join("t.csv");
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(&csv, "t,y_r,y,u,du\n").unwrap();
+    let csv = csv.to_str().unwrap();
+    for (args, needles) in [
+        (
+            vec!["identify", sc, "--offset", "2.5", "--out", o],
+            vec!["command line: field `--offset` = 2.5:", "--open-loop"],
+        ),
+        (
+            vec!["identify", csv, "--seed", "7", "--out", o],
+            vec!["`--seed 7`", "recorded data", "it would be ignored"],
+        ),
+        (
+            vec!["identify", csv, "--open-loop", "--out", o],
+            vec!["`--open-loop`", "recorded data"],
+        ),
+        (
+            vec!["identify", sc, "--validate", csv, "--out", o],
+            vec!["`--validate", "applies to recorded data"],
+        ),
+        (
+            vec!["identify", sc, "--time-scale", "100", "--out", o],
+            vec!["`--time-scale 100`", "live experiment", "add --live"],
+        ),
+    ] {
+        let out = hil(&args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");
+        }
+        assert!(!d.join("model.toml").exists(), "{args:?} wrote a model");
+    }
+}
+
+#[test]
+fn a_model_that_fails_its_free_run_validation_is_flagged_as_such() {
+    let out = tmp("x-flagged");
+    let sc = root().join("scenarios/identify.toml");
+    let o = hil(&[
+        "identify",
+        sc.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("identify.json")).unwrap()).unwrap();
+    // One step ahead it passes (0.9938), its free run does not (−7.2057).
+    assert!(rep["r2_prediction"].as_f64().unwrap() >= 0.95, "{rep}");
+    assert!(rep["r2_simulation"].as_f64().unwrap() < 0.0, "{rep}");
+    assert_eq!(rep["failed_validations"], serde_json::json!(["free_run"]));
+    assert!(
+        stdout.contains("(free run: fails its validation, below 0)")
+            && !stdout.contains("one-step: fails"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("hil: warning: the model fails its free-run validation: R² = -7.2057"),
+        "{stderr}"
+    );
+    let md = std::fs::read_to_string(out.join("identify.md")).unwrap();
+    assert!(
+        !md.contains("No warnings") && md.contains("- the model fails its free-run validation"),
+        "{md}"
+    );
+    let model = std::fs::read_to_string(out.join("model.toml")).unwrap();
+    assert!(
+        model.contains("# WARNING: the model fails its free-run validation"),
+        "{model}"
+    );
+}

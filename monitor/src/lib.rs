@@ -8,7 +8,11 @@
 //! - [`record`]: `samples.bin`, length-delimited bincode records, writer and reader;
 //! - [`csv`]: `trajectory.csv`, row by row;
 //! - [`report`]: `report.json` / `report.md`;
+//! - [`good_samples`]: the ticks with a good sensor sample, checked against the scenario's
+//!   `[monitor] min_good_fraction`;
 //! - [`plot`]: `trajectory.svg` and `latency.svg` (also for the offline simulator);
+//! - [`legend`]: the legends of every figure, in a strip under the axes, off the data;
+//! - [`palette`]: the colours of every figure;
 //! - [`session`]: a run directory with all of the above;
 //! - [`resume`]: a restarted monitor continuing its run's `samples.bin`;
 //! - [`output`]: failed writes as data (path, OS error, how much was lost) and the room
@@ -28,10 +32,13 @@
 pub mod cli;
 pub mod csv;
 pub mod error;
+pub mod good_samples;
+pub mod legend;
 pub mod mcap_export;
 pub mod mcap_import;
 pub mod metrics;
 pub mod output;
+pub mod palette;
 pub mod plot;
 pub mod pump;
 pub mod record;

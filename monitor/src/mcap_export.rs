@@ -281,7 +281,18 @@ impl<W: Write + Seek> McapSink<W> {
 
 /// Export `run_dir/samples.bin` (and its attachments) to `out`.
 pub fn export_run(run_dir: &Path, out: &Path, salvage: bool) -> Result<ExportSummary, ExportError> {
-    let bin = run_dir.join("samples.bin");
+    export_record(&run_dir.join("samples.bin"), run_dir, out, salvage)
+}
+
+/// Export the record `bin` (a `samples.bin`, whatever its file name) to `out`, with the
+/// attachments found in `run_dir` (the record's directory).
+pub fn export_record(
+    bin: &Path,
+    run_dir: &Path,
+    out: &Path,
+    salvage: bool,
+) -> Result<ExportSummary, ExportError> {
+    let bin = bin.to_path_buf();
     let reader = RecordReader::open(&bin).map_err(|e| match e {
         RecordError::Io(source) => ExportError::Open {
             path: bin.clone(),
@@ -454,6 +465,9 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let meta = RunMeta {
             scenario: "synthetic".into(),
+            stack: "test".into(),
+            plant_kind: "cstr".into(),
+            min_good_fraction: 0.5,
             law: "uhpc".into(),
             time_mode: TimeMode::Lockstep,
             ts_s: 0.3,

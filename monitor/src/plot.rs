@@ -5,9 +5,14 @@
 //! - [`plot_latency`]: latency distributions as percentile curves (HDR style, x in "nines")
 //!   and as normalized histograms.
 //!
+//! Legends go under their axes ([`crate::legend`]), never over the data; colours come from
+//! [`crate::palette`].
+//!
 //! Text goes into the SVG as `<text>` elements; plotters built without its `ttf`/`ab_glyph`
 //! features only estimates label widths, so no font file or fontconfig is needed.
 
+use crate::legend::{self, Entry, Mark};
+use crate::palette;
 use hil_common::histogram::{Bin, LatencyHistogram, Unit};
 use hil_common::trajectory::TrajectoryRow;
 use plotters::prelude::*;
@@ -15,7 +20,7 @@ use std::error::Error;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-/// Size of every plot, pixels.
+/// Size of every plot without its legends, pixels (each legend strip adds its height).
 pub const SIZE: (u32, u32) = (1000, 720);
 
 /// A plot that could not be drawn or written.
@@ -99,7 +104,12 @@ fn finite(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Draw `trajectory.svg`: y(k) and y_r(k) against t (top), u(k) against t (bottom).
+/// Left edge of a chart's plot within its area, px: the margin and the y label area (the
+/// legend under it starts there).
+const PLOT_LEFT_PX: u32 = 12 + 64;
+
+/// Draw `trajectory.svg`: y(k) and y_r(k) against t (top), u(k) against t (bottom), each
+/// with its legend under its axes.
 ///
 /// `rows` in order of k (empty gives empty axes); `title` heads the figure.
 pub fn plot_trajectory(rows: &[TrajectoryRow], path: &Path, title: &str) -> Result<(), PlotError> {
@@ -111,10 +121,20 @@ fn draw_trajectory(
     svg: &mut String,
     title: &str,
 ) -> Result<(), Box<dyn Error>> {
-    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
+    let out_legend = [
+        Entry::new("y_r (reference)", palette::RED, Mark::Line),
+        Entry::new("y (output)", palette::BLUE, Mark::Line),
+    ];
+    let in_legend = [Entry::new("u (control)", palette::GREEN, Mark::Line)];
+    let strip = |e: &[Entry]| legend::layout(e, SIZE.0 - PLOT_LEFT_PX).2;
+    let (out_strip, in_strip) = (strip(&out_legend), strip(&in_legend));
+    let root =
+        SVGBackend::with_string(svg, (SIZE.0, SIZE.1 + out_strip + in_strip)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
-    let (top, bottom) = root.split_vertically((SIZE.1 - 40) * 3 / 5);
+    let (top, bottom) = root.split_vertically((SIZE.1 - 40) * 3 / 5 + out_strip);
+    let (top, top_legend) = legend::split(&top, &out_legend, PLOT_LEFT_PX);
+    let (bottom, bottom_legend) = legend::split(&bottom, &in_legend, PLOT_LEFT_PX);
 
     let t_range = match (rows.first(), rows.last()) {
         (Some(a), Some(b)) if b.t > a.t => a.t..b.t,
@@ -138,21 +158,13 @@ fn draw_trajectory(
         .draw()?;
     out.draw_series(LineSeries::new(
         finite(rows.iter().map(|r| (r.t, r.y_r))),
-        RED.stroke_width(1),
-    ))?
-    .label("y_r (reference)")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        palette::RED.stroke_width(1),
+    ))?;
     out.draw_series(LineSeries::new(
         finite(rows.iter().map(|r| (r.t, r.y))),
-        BLUE.stroke_width(2),
-    ))?
-    .label("y (output)")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-    out.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+        palette::BLUE.stroke_width(2),
+    ))?;
+    legend::draw(&top_legend, &out_legend)?;
 
     let u_range = padded_range(rows.iter().map(|r| r.u));
     let mut inp = ChartBuilder::on(&bottom)
@@ -170,15 +182,9 @@ fn draw_trajectory(
         .draw()?;
     inp.draw_series(LineSeries::new(
         finite(rows.iter().map(|r| (r.t, r.u))),
-        GREEN.stroke_width(2),
-    ))?
-    .label("u (control)")
-    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN));
-    inp.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+        palette::GREEN.stroke_width(2),
+    ))?;
+    legend::draw(&bottom_legend, &in_legend)?;
     root.present()?;
     Ok(())
 }
@@ -225,11 +231,10 @@ fn percentile_label(x: f64) -> String {
     format!("{p:.digits$}%")
 }
 
-const PALETTE: [RGBColor; 4] = [BLUE, RED, GREEN, MAGENTA];
-
-/// Draw `latency.svg`: percentile curves of every series (top) and their histograms as
-/// densities, fraction of values per decade (bottom); both latency axes are logarithmic. Series without values are listed
-/// in the legend as "no data".
+/// Draw `latency.svg`: percentile curves of every series (top, the legend under their
+/// axes) and their histograms as densities, fraction of values per decade (bottom, same
+/// colours); both latency axes are logarithmic. Series without values are listed in the
+/// legend as "no data".
 pub fn plot_latency(series: &[LatencySeries], path: &Path, title: &str) -> Result<(), PlotError> {
     render(path, |svg| draw_latency(series, svg, title))
 }
@@ -239,10 +244,25 @@ fn draw_latency(
     svg: &mut String,
     title: &str,
 ) -> Result<(), Box<dyn Error>> {
-    let root = SVGBackend::with_string(svg, SIZE).into_drawing_area();
+    let color = |i: usize| palette::PALETTE[i % palette::PALETTE.len()];
+    let entries: Vec<Entry> = series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let label = if s.count == 0 {
+                format!("{} (no data)", s.label)
+            } else {
+                format!("{} (n = {})", s.label, s.count)
+            };
+            Entry::new(label, color(i), Mark::Line)
+        })
+        .collect();
+    let strip = legend::layout(&entries, SIZE.0 - PLOT_LEFT_PX).2;
+    let root = SVGBackend::with_string(svg, (SIZE.0, SIZE.1 + strip)).into_drawing_area();
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
-    let (top, bottom) = root.split_vertically((SIZE.1 - 40) / 2);
+    let (top, bottom) = root.split_vertically((SIZE.1 - 40) / 2 + strip);
+    let (top, top_legend) = legend::split(&top, &entries, PLOT_LEFT_PX + 6);
     let unit = series.first().map_or(Unit::Us, |s| s.unit);
 
     let max_nines = series
@@ -269,28 +289,16 @@ fn draw_latency(
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     for (i, s) in series.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
-        let label = if s.count == 0 {
-            format!("{} (no data)", s.label)
-        } else {
-            format!("{} (n = {})", s.label, s.count)
-        };
         pc.draw_series(LineSeries::new(
             finite(
                 s.curve
                     .iter()
                     .map(|&(q, v)| (nines(q, s.count), v.max(v_lo))),
             ),
-            color.stroke_width(2),
-        ))?
-        .label(label)
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+            color(i).stroke_width(2),
+        ))?;
     }
-    pc.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    legend::draw(&top_legend, &entries)?;
 
     let (x_lo, x_hi) = log_bounds(
         series
@@ -321,7 +329,6 @@ fn draw_latency(
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     for (i, s) in series.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
         // A step outline: up at each bin's lower edge, across, down at its upper edge.
         let mut pts = Vec::with_capacity(s.bins.len() * 2 + 2);
         if let Some(first) = s.bins.first() {
@@ -336,7 +343,7 @@ fn draw_latency(
         }
         hc.draw_series(LineSeries::new(
             finite(pts.into_iter()),
-            color.stroke_width(2),
+            color(i).stroke_width(2),
         ))?;
     }
     root.present()?;

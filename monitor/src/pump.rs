@@ -16,7 +16,11 @@
 //!   several) are gone, once they were seen or when this monitor was restarted mid-run: a monitor
 //!   restarted as the run ended subscribes after their last samples and would otherwise
 //!   wait for an end it can no longer see;
-//! - when the stop flag is set (SIGINT/SIGTERM), after recording what is already queued;
+//! - when the stop flag is set (SIGINT/SIGTERM), after recording what is already queued
+//!   and the final stats of every process that sent stats (waited for at most
+//!   `stop_grace`): a Ctrl-C reaches plant and controller too, and their final stats,
+//!   sent after their last tick, carry the run's last counts (the deadline misses by
+//!   cause among them), which their periodic stats of up to a second before do not;
 //! - when the source fails.
 //!
 //! A failed output file does not stop it: the session gives the file up and records on in
@@ -46,6 +50,10 @@ pub trait SampleSource {
     }
 }
 
+/// Longest [`PumpConfig::stop_grace`]: half of `hil run`'s 3 s between forwarding a stop
+/// and killing what still runs, so that the monitor writes its files in time.
+pub const MAX_STOP_GRACE: Duration = Duration::from_millis(1500);
+
 /// Default [`PumpConfig::loop_grace`]: `hil run` restarts a process within a second or two
 /// (its back-off doubles from 0.1 s), and ends a run 30 s after its first process finished.
 pub const LOOP_GRACE: Duration = Duration::from_secs(10);
@@ -58,6 +66,9 @@ pub struct PumpConfig {
     /// How long to wait for the last command after `END_OF_RUN` (or for stragglers after
     /// both peers finished).
     pub grace: Duration,
+    /// After the stop flag, how long to wait for the final stats of the processes that sent
+    /// stats: shorter than `hil run`'s 3 s between its stop request and its SIGKILL.
+    pub stop_grace: Duration,
     /// How long the loop's processes must stay gone before the monitor ends: longer than a
     /// restart of plant and controller by `hil run` takes.
     pub loop_grace: Duration,
@@ -69,8 +80,9 @@ pub struct PumpConfig {
 }
 
 impl PumpConfig {
-    /// Poll 100 ms; grace 3 periods, at least 1 s (`period` is `None` in lockstep); loop
-    /// grace [`LOOP_GRACE`] or the grace if that is longer.
+    /// Poll 100 ms; grace 3 periods, at least 1 s (`period` is `None` in lockstep); stop
+    /// grace the grace, at most [`MAX_STOP_GRACE`]; loop grace [`LOOP_GRACE`] or the grace
+    /// if that is longer.
     pub fn for_period(period: Option<Duration>) -> Self {
         let grace = period.map_or(Duration::from_secs(1), |p| {
             (p * 3).max(Duration::from_secs(1))
@@ -78,6 +90,7 @@ impl PumpConfig {
         Self {
             poll: Duration::from_millis(100),
             grace,
+            stop_grace: grace.min(MAX_STOP_GRACE),
             loop_grace: grace.max(LOOP_GRACE),
             loop_look: Duration::from_secs(1),
             resumed: false,
@@ -123,9 +136,13 @@ pub fn pump<S: SampleSource>(
     let mut loop_seen = cfg.resumed;
     let mut loop_gone_at: Option<Instant> = None;
     let mut looked_at: Option<Instant> = None;
+    let mut stopped_at: Option<Instant> = None;
     loop {
         let stopping = stop();
-        if !stopping && let Err(e) = src.wait(cfg.poll) {
+        // Right after the stop, drain what is queued at once; then wait as usual.
+        if (!stopping || stopped_at.is_some())
+            && let Err(e) = src.wait(cfg.poll)
+        {
             return transport_failed(e);
         }
         buf.clear();
@@ -134,7 +151,12 @@ pub fn pump<S: SampleSource>(
         }
         record_all(session, &buf);
         if stopping {
-            return PumpEnd::ok(EndReason::Signal);
+            let now = Instant::now();
+            let since = *stopped_at.get_or_insert(now);
+            if !session.recorder().stats_pending() || now - since >= cfg.stop_grace {
+                return PumpEnd::ok(EndReason::Signal);
+            }
+            continue;
         }
 
         let rec = session.recorder();
@@ -270,6 +292,9 @@ mod tests {
     fn session(d: &std::path::Path, n: u64) -> Session {
         let meta = RunMeta {
             scenario: "synthetic".into(),
+            stack: "test".into(),
+            plant_kind: "cstr".into(),
+            min_good_fraction: 0.5,
             law: "gpc".into(),
             time_mode: TimeMode::Scaled(100.0),
             ts_s: 0.3,
@@ -306,6 +331,7 @@ mod tests {
         PumpConfig {
             poll: Duration::from_millis(5),
             grace: Duration::from_millis(30),
+            stop_grace: Duration::from_millis(30),
             loop_grace: Duration::from_millis(40),
             loop_look: Duration::from_millis(5),
             resumed: false,
@@ -423,6 +449,68 @@ mod tests {
         assert_eq!(end.reason, EndReason::EndOfRun);
         assert!(t0.elapsed() >= fast().grace);
         assert!(t0.elapsed() < fast().grace * 20);
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_signal_waits_for_the_final_stats_of_the_processes_that_sent_stats() {
+        let stats = |seq, source, misses, final_sample| {
+            Sample::Stats(Stats {
+                seq,
+                source,
+                deadline_misses: misses,
+                misses_command_late: misses,
+                final_sample,
+                ..Default::default()
+            })
+        };
+        let (plant, controller) = (stats_source::PLANT, stats_source::CONTROLLER);
+        let always = || true;
+        // Stopped while the loop runs: the periodic stats are a second old, the final ones
+        // (sent after the processes' last tick) come one and two batches later.
+        let d = dir("sigfinal");
+        let mut s = session(&d, 100);
+        let mut batches = run_batches(3, true);
+        batches[0].extend([stats(0, plant, 1, 0), stats(0, controller, 0, 0)]);
+        batches.push(vec![stats(1, plant, 4, 1)]);
+        batches.push(vec![stats(1, controller, 0, 1)]);
+        let mut src = Script::new(batches);
+        let mut cfg = fast();
+        cfg.stop_grace = Duration::from_secs(60);
+        let end = pump(&mut src, &mut s, &always, &cfg);
+        assert_eq!(end.reason, EndReason::Signal);
+        let r = s.finish(end.reason, end.error);
+        assert!(r.processes["plant"].stats.unwrap().final_seen);
+        assert!(r.processes["controller"].stats.unwrap().final_seen);
+        assert_eq!(r.deadline_misses, 4);
+        assert_eq!(r.deadline_misses_by_cause.command_late, 4);
+        std::fs::remove_dir_all(&d).unwrap();
+
+        // Final stats that never come (a process killed): the stop waits `stop_grace`.
+        let d = dir("signofinal");
+        let mut s = session(&d, 100);
+        let mut batches = run_batches(3, true);
+        batches[0].push(stats(0, plant, 1, 0));
+        let mut src = Script::new(batches);
+        let t0 = Instant::now();
+        let end = pump(&mut src, &mut s, &always, &fast());
+        assert_eq!(end.reason, EndReason::Signal);
+        assert!(t0.elapsed() >= fast().stop_grace);
+        assert!(t0.elapsed() < fast().stop_grace * 20);
+        std::fs::remove_dir_all(&d).unwrap();
+
+        // No process sent stats (nothing ran): the stop is at once.
+        let d = dir("sigstats");
+        let mut s = session(&d, 100);
+        let mut src = Script::new(run_batches(3, true));
+        let mut cfg = fast();
+        cfg.stop_grace = Duration::from_secs(60);
+        let t0 = Instant::now();
+        assert_eq!(
+            pump(&mut src, &mut s, &always, &cfg).reason,
+            EndReason::Signal
+        );
+        assert!(t0.elapsed() < Duration::from_secs(10));
         std::fs::remove_dir_all(&d).unwrap();
     }
 

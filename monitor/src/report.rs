@@ -4,6 +4,7 @@
 //! Latencies are in the unit their field name ends with (`_us`, `_ns`); an entry with
 //! `count == 0` had nothing to measure (e.g. tick lateness in lockstep) and reads 0.
 
+use crate::good_samples::GoodSamples;
 use crate::output::OutputFailure;
 use crate::recorder::{
     GapSummary, LoopCounts, ProcessStats, QualityCounts, Recorder, TripCauses, source_name,
@@ -31,6 +32,13 @@ pub use hil_common::utc::rfc3339_utc;
 pub struct RunMeta {
     /// Scenario name.
     pub scenario: String,
+    /// The stack's name (`--stack`).
+    pub stack: String,
+    /// The scenario's plant kind (`cstr`, `cstr-rk4`, `modbus`, `fmu`, `carma`).
+    pub plant_kind: String,
+    /// The share of ticks that must have had a good sensor sample (`[monitor]
+    /// min_good_fraction`), in [0, 1].
+    pub min_good_fraction: f64,
     /// Control law (`uhpc`, `gpc`, ...).
     pub law: String,
     /// Time mode of the stack.
@@ -46,10 +54,14 @@ pub struct RunMeta {
 }
 
 impl RunMeta {
-    /// From a scenario, the time mode and `hil_controller::phi_params(scenario)`.
-    pub fn from_scenario(sc: &Scenario, time_mode: TimeMode, phi: PhiParams) -> Self {
+    /// From a scenario run on `stack`, the time mode and
+    /// `hil_controller::phi_params(scenario)`.
+    pub fn from_scenario(sc: &Scenario, stack: &str, time_mode: TimeMode, phi: PhiParams) -> Self {
         Self {
             scenario: sc.name.clone(),
+            stack: stack.to_string(),
+            plant_kind: sc.plant.kind.as_str().to_string(),
+            min_good_fraction: sc.monitor.min_good_fraction(),
             law: sc.controller.law.as_str().to_string(),
             time_mode,
             ts_s: sc.ts,
@@ -151,6 +163,13 @@ pub struct LatencyReport {
 pub struct Report {
     /// Scenario name.
     pub scenario: String,
+    /// The stack the run ran on.
+    #[serde(default)]
+    pub stack: String,
+    /// The scenario's plant kind (`cstr`, `cstr-rk4`, `modbus`, `fmu`, `carma`); `hil run`
+    /// adds the plant's own account as `plant` (a Modbus device's counters, an FMU's identity).
+    #[serde(default)]
+    pub plant_kind: String,
     /// Control law.
     pub law: String,
     /// `real-time`, `scaled` or `lockstep` ([`TimeMode::name`]).
@@ -203,6 +222,14 @@ pub struct Report {
     pub rejected_inputs: u64,
     /// Sensor samples with a quality bit set.
     pub bad_quality_samples: u64,
+    /// The ticks that had a good sensor sample, against the scenario's share.
+    #[serde(default)]
+    pub good_samples: GoodSamples,
+    /// Why the run fails although it ended: fewer than `good_samples.min_fraction` of its
+    /// ticks had a good sensor sample (one line; `hil run` prints it and exits 1). Null when
+    /// it passed, and for a run stopped by a signal or a transport error (not judged).
+    #[serde(default)]
+    pub failed_check: Option<String>,
     /// Time of the first diverged sample, s (null if none).
     pub diverged_at_s: Option<f64>,
     /// Latency distributions.
@@ -367,8 +394,18 @@ impl Report {
     ) -> Self {
         let l = rec.latencies();
         let span = rec.time_span_ns();
+        let good_samples = GoodSamples::of(rec, meta.min_good_fraction);
+        let judged = matches!(
+            end_reason,
+            EndReason::EndOfRun
+                | EndReason::EndOfRunWithoutCommand
+                | EndReason::PeersFinished
+                | EndReason::LoopGone
+        );
         Self {
             scenario: meta.scenario.clone(),
+            stack: meta.stack.clone(),
+            plant_kind: meta.plant_kind.clone(),
             law: meta.law.clone(),
             time_mode: meta.time_mode.name().to_string(),
             time_scale: meta.time_mode.time_scale(),
@@ -402,6 +439,10 @@ impl Report {
             stale_commands: rec.stale_commands(),
             rejected_inputs: rec.rejected_inputs(),
             bad_quality_samples: rec.quality().bad,
+            good_samples,
+            failed_check: judged
+                .then(|| good_samples.failure(&rec.quality()))
+                .flatten(),
             diverged_at_s: rec.diverged_at_s(),
             latency: LatencyReport {
                 sensor_to_command_us: LatencyEntry::of(&l.sensor_to_command, Unit::Us),
@@ -470,7 +511,7 @@ impl Report {
         };
         format!(
             "hil-monitor: {} ({}, {}): {}/{} samples, {} lost, {} deadline misses, {latency}, \
-             ISE {:.6}, IAE {:.6}, end: {}{}",
+             ISE {:.6}, IAE {:.6}, end: {}{}{}",
             self.scenario,
             self.law,
             self.time_mode_label(),
@@ -485,6 +526,10 @@ impl Report {
                 0 => String::new(),
                 n => format!(", {n} output file(s) failed"),
             },
+            self.failed_check
+                .as_ref()
+                .map(|why| format!("; the run fails: {why}"))
+                .unwrap_or_default(),
         )
     }
 
@@ -506,10 +551,20 @@ impl Report {
         m
     }
 
-    /// The title and the run table: law, time mode, periods, start, end, why it ended.
+    /// The title, why the run fails (if it does) and the run table: stack, plant kind, law,
+    /// time mode, periods, start, end, why it ended.
     fn md_run(&self, m: &mut String) {
         let _ = writeln!(m, "# Run report: {}\n", self.scenario);
+        if let Some(why) = &self.failed_check {
+            let _ = writeln!(m, "**The run fails**: {why}.\n");
+        }
         let _ = writeln!(m, "| run | |\n|---|---|");
+        if !self.stack.is_empty() {
+            let _ = writeln!(m, "| stack | `{}` |", self.stack);
+        }
+        if !self.plant_kind.is_empty() {
+            let _ = writeln!(m, "| plant | {} |", self.plant_kind);
+        }
         let _ = writeln!(m, "| law | {} |", self.law);
         let _ = writeln!(m, "| time mode | {} |", self.time_mode_label());
         if let Some(s) = self.time_scale {
@@ -580,7 +635,23 @@ impl Report {
         }
         let _ = writeln!(m, "| stale commands | {} |", self.stale_commands);
         let _ = writeln!(m, "| rejected inputs | {} |", self.rejected_inputs);
-        let _ = writeln!(m, "| bad-quality samples | {} |", self.bad_quality_samples);
+        let g = &self.good_samples;
+        let _ = writeln!(
+            m,
+            "| ticks with a good sensor sample | {} of {} ({}at least {} % wanted: `[monitor] min_good_fraction` = {}) |",
+            g.good,
+            g.ticks,
+            g.fraction
+                .map_or(String::new(), |f| format!("{:.1} %; ", 100.0 * f)),
+            100.0 * g.min_fraction,
+            g.min_fraction
+        );
+        let q = &self.quality;
+        let _ = writeln!(
+            m,
+            "| bad-quality samples | {} ({} failed reads, {} out of range, {} diverged) |",
+            self.bad_quality_samples, q.bad_read, q.out_of_range, q.diverged
+        );
         let _ = writeln!(
             m,
             "| incomplete ticks | {} |",
@@ -656,10 +727,20 @@ impl Report {
         let ix = &self.indices;
         let _ = writeln!(
             m,
-            "\n## Performance indices ({} samples; φ with λ = {}, Ny = {}, d = {})\n\n\
-             | ISE | IAE | ISU | TVC | var Δu | var u | var y | var φ |\n\
-             |---:|---:|---:|---:|---:|---:|---:|---:|",
+            "\n## Performance indices ({} samples; φ with λ = {}, Ny = {}, d = {})\n",
             ix.samples, self.phi.lambda, self.phi.ny, self.phi.d
+        );
+        if self.bad_quality_samples > 0 {
+            let _ = writeln!(
+                m,
+                "{} sensor samples were bad (the plant repeated its last good y): the indices include the rows built on those held values.\n",
+                self.bad_quality_samples
+            );
+        }
+        let _ = writeln!(
+            m,
+            "| ISE | IAE | ISU | TVC | var Δu | var u | var y | var φ |\n\
+             |---:|---:|---:|---:|---:|---:|---:|---:|"
         );
         let _ = writeln!(
             m,
@@ -883,6 +964,9 @@ mod tests {
     fn meta() -> RunMeta {
         RunMeta {
             scenario: "fig3".into(),
+            stack: "bench1".into(),
+            plant_kind: "cstr".into(),
+            min_good_fraction: 0.5,
             law: "uhpc".into(),
             time_mode: TimeMode::Scaled(30.0),
             ts_s: 0.3,
@@ -1122,6 +1206,71 @@ mod tests {
         }
         // The monitor has no row in the stats table.
         assert!(!md.contains("| monitor | 0 |"), "{md}");
+    }
+
+    #[test]
+    fn a_run_of_held_values_fails_and_names_its_stack_and_plant() {
+        use hil_common::samples::{SensorSample, quality};
+        let mut m = meta();
+        m.plant_kind = "modbus".into();
+        let mut rec = Recorder::new(RecorderConfig::new(0.3, m.phi));
+        for k in 0..10 {
+            rec.on_sensor(&SensorSample {
+                k,
+                seq: k,
+                y: 0.5,
+                quality: if k < 3 {
+                    quality::GOOD
+                } else {
+                    quality::BAD_READ
+                },
+                ..Default::default()
+            });
+        }
+        let now = SystemTime::now();
+        let r = Report::new(&m, &rec, EndReason::EndOfRun, None, now, now);
+        let v: serde_json::Value = serde_json::from_str(&r.to_json().unwrap()).unwrap();
+        assert_eq!(v["stack"], "bench1");
+        assert_eq!(v["plant_kind"], "modbus");
+        assert_eq!(v["quality"]["good"], 3);
+        assert_eq!(
+            v["good_samples"],
+            serde_json::json!({"good": 3, "ticks": 10, "fraction": 0.3, "min_fraction": 0.5})
+        );
+        let why = v["failed_check"].as_str().expect("the run fails");
+        assert!(
+            why.starts_with("only 3 of 10 ticks (30.0 %) had a good sensor sample")
+                && why.contains("7 failed reads"),
+            "{why}"
+        );
+        let md = r.to_markdown();
+        for needle in [
+            "**The run fails**: only 3 of 10 ticks",
+            "| stack | `bench1` |",
+            "| plant | modbus |",
+            "| ticks with a good sensor sample | 3 of 10 (30.0 %; at least 50 % wanted: `[monitor] min_good_fraction` = 0.5) |",
+            "| bad-quality samples | 7 (7 failed reads, 0 out of range, 0 diverged) |",
+            "7 sensor samples were bad (the plant repeated its last good y)",
+        ] {
+            assert!(md.contains(needle), "missing `{needle}` in\n{md}");
+        }
+        assert!(r.one_line().contains("; the run fails: only 3 of 10"));
+        // Read back, and a report of an older monitor (no such keys) too.
+        let back: Report = serde_json::from_value(v.clone()).unwrap();
+        assert_eq!(back, r);
+        let mut old = v;
+        for k in ["stack", "plant_kind", "good_samples", "failed_check"] {
+            old.as_object_mut().unwrap().remove(k);
+        }
+        let old: Report = serde_json::from_value(old).unwrap();
+        assert_eq!(old.failed_check, None);
+        // A run stopped by a signal is not judged; the check off passes it.
+        let stopped = Report::new(&m, &rec, EndReason::Signal, None, now, now);
+        assert_eq!(stopped.failed_check, None);
+        m.min_good_fraction = 0.0;
+        let off = Report::new(&m, &rec, EndReason::EndOfRun, None, now, now);
+        assert_eq!(off.failed_check, None);
+        assert!(!off.to_markdown().contains("The run fails"));
     }
 
     #[test]

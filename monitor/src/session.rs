@@ -590,6 +590,9 @@ mod tests {
     fn meta() -> (RunMeta, RecorderConfig) {
         let meta = RunMeta {
             scenario: "synthetic".into(),
+            stack: "test".into(),
+            plant_kind: "cstr".into(),
+            min_good_fraction: 0.5,
             law: "gpc".into(),
             time_mode: TimeMode::Scaled(100.0),
             ts_s: 0.3,

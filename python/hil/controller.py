@@ -89,7 +89,7 @@ class Controller:
 
     def on_setpoint(self, value: float, hold: bool) -> bool:
         """Accept a live setpoint ``value`` (units of y; ``hold``: for good rather than
-        until the next reference step)? Default: finite and within ``plant.x2_range``. An
+        until the next reference step)? Default: finite and within the plant's setpoint range (``plant.setpoint_range``). An
         accepted one applies from the next sample :meth:`step` is called with; a refused one
         counts as a rejected input."""
         return self.scenario.accepts_setpoint(value)

@@ -93,6 +93,7 @@ class ControlLoop:
         self.counters = Counters()
         self.last_u = sc.u0
         self._pending: tuple[float, bool] | None = None
+        self._refused = False  # a setpoint was refused since the last command
         self._seq = SeqTracker()
         self._stats_last = now_ns()
         self._warned_non_finite = False
@@ -181,6 +182,10 @@ class ControlLoop:
                 self._pending = (sp.value, hold)
             else:
                 self.counters.rejected_inputs += 1
+                self._refused = True
+                lo, hi = self.controller.scenario.setpoint_range
+                say(f"setpoint {f64_text(sp.value)} refused: outside the setpoint range "
+                    f"[{f64_text(lo)}, {f64_text(hi)}]")
 
     def answer(self, s: SensorSample) -> None:
         """Answer sensor sample ``s`` with u(k)."""
@@ -214,6 +219,9 @@ class ControlLoop:
             flags = CommandFlags.HELD
         if cmd.saturated:
             flags |= CommandFlags.SATURATED
+        if self._refused:
+            flags |= CommandFlags.SETPOINT_REFUSED
+            self._refused = False
         du = cmd.du if cmd.du is not None else cmd.u - self.last_u
         c.compute_ns_max = max(c.compute_ns_max, compute_ns)
         self.commands.send(

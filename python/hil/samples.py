@@ -57,6 +57,9 @@ class CommandFlags:
     """The output was clamped by the actuator limits."""
     SETPOINT: ClassVar[int] = 1 << 2
     """The first command computed with a live setpoint (``y_r`` is its value)."""
+    SETPOINT_REFUSED: ClassVar[int] = 1 << 3
+    """A live setpoint received since the last command was refused (``y_r`` is the
+    reference still tracked)."""
 
 
 class SetpointHold:

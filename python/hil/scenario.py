@@ -44,6 +44,11 @@ DEFAULT_REFERENCE: tuple[tuple[float, float], ...] = ((0.0, 1.0), (150.0, 3.0), 
 """The project's standard reference: 1.0 on [0, 150) s, 3.0 on [150, 400) s, 5.0 after."""
 
 
+CSTR_SETPOINT_RANGE = (0.0, 6.0)
+"""The built-in CSTR's default setpoint range, units of y (``CSTR_SETPOINT_RANGE`` of
+``common/src/config/scenario/plant.rs``)."""
+
+
 @dataclass(frozen=True)
 class Model:
     """CARMA/CARIMA design model A y = q^-d B u + C ξ: coefficients in powers of q^-1,
@@ -90,6 +95,7 @@ class Scenario:
     limits: Limits
     u0: float
     x2_range: tuple[float, float]
+    setpoint_range: tuple[float, float]
     u_range: tuple[float, float] | None
     reference_steps: tuple[tuple[float, float], ...]
     has_excitation: bool
@@ -111,8 +117,9 @@ class Scenario:
         return ReferenceSchedule(self.reference_steps, self.ts)
 
     def accepts_setpoint(self, value: float) -> bool:
-        """A live setpoint the law may track: finite and within ``plant.x2_range``."""
-        return math.isfinite(value) and self.x2_range[0] <= value <= self.x2_range[1]
+        """A live setpoint the law may track: finite and within the plant's setpoint range
+        (``plant.setpoint_range``; ``PlantSpec::setpoint_range`` on the Rust side)."""
+        return math.isfinite(value) and self.setpoint_range[0] <= value <= self.setpoint_range[1]
 
 
 def load(path: str | Path) -> Scenario:
@@ -179,6 +186,15 @@ def parse(text: str, origin: str, path: Path | None = None) -> Scenario:
     x2_range = r.pair(plant, "x2_range", "plant.x2_range", (-50.0, 50.0))
     if not x2_range[0] < x2_range[1]:
         r.invalid("plant.x2_range", _pair_text(x2_range), "must be [low, high] with low < high")
+    # The default of PlantSpec::setpoint_range: CSTR_SETPOINT_RANGE for the built-in CSTR,
+    # x2_range for the other kinds.
+    kind = plant.get("kind", "cstr")
+    default_sp = CSTR_SETPOINT_RANGE if kind in ("cstr", "cstr-rk4") else x2_range
+    setpoint_range = r.pair(plant, "setpoint_range", "plant.setpoint_range", default_sp)
+    if not (math.isfinite(setpoint_range[0]) and math.isfinite(setpoint_range[1])
+            and setpoint_range[0] < setpoint_range[1]):
+        r.invalid("plant.setpoint_range", _pair_text(setpoint_range),
+                  "must be [low, high] of finite numbers with low < high")
     u_range = None
     if "u_range" in plant:
         u_range = r.pair(plant, "u_range", "plant.u_range", (0.0, 0.0))
@@ -207,6 +223,7 @@ def parse(text: str, origin: str, path: Path | None = None) -> Scenario:
         limits=limits,
         u0=u0,
         x2_range=x2_range,
+        setpoint_range=setpoint_range,
         u_range=u_range,
         reference_steps=steps,
         has_excitation="excitation" in raw,

@@ -119,9 +119,17 @@ class Scenarios(unittest.TestCase):
         sc = parse(HEAD + "[plant]\nu0 = 1\nx2_range = [-2, 9]\n[reference]\nsteps = [{ t = 0, value = 2 }, { t = 30, value = 4 }]\n", "x.toml")
         self.assertEqual((sc.u0, sc.x2_range), (1.0, (-2.0, 9.0)))
         self.assertEqual(sc.reference_schedule().steps, [(0, 2.0), (100, 4.0)])
+        # The built-in CSTR's setpoint range is [0, 6] whatever x2_range (CSTR_SETPOINT_RANGE) ...
+        self.assertEqual(sc.setpoint_range, (0.0, 6.0))
+        self.assertTrue(sc.accepts_setpoint(6.0))
+        self.assertFalse(sc.accepts_setpoint(6.5))
+        self.assertFalse(sc.accepts_setpoint(math.nan))
+        # ... unless the scenario gives one; another plant kind defaults to x2_range.
+        sc = parse(HEAD + "[plant]\nsetpoint_range = [-2, 9]\n", "x.toml")
         self.assertTrue(sc.accepts_setpoint(9.0))
         self.assertFalse(sc.accepts_setpoint(9.5))
-        self.assertFalse(sc.accepts_setpoint(math.nan))
+        sc = parse(HEAD + "[plant]\nkind = \"modbus\"\nx2_range = [-1, 8]\n", "x.toml")
+        self.assertEqual(sc.setpoint_range, (-1.0, 8.0))
 
     def test_errors_name_file_field_and_value(self) -> None:
         for extra, needle in (

@@ -190,7 +190,7 @@ class Loop(unittest.TestCase):
         self.send(0, 0.5)
         self.loop.iteration()
         self.setpoint_tx.send(Setpoint(value=2.0, hold=SetpointHold.FOR_GOOD))
-        self.setpoint_tx.send(Setpoint(value=1e9, hold=SetpointHold.FOR_GOOD))  # outside x2_range
+        self.setpoint_tx.send(Setpoint(value=1e9, hold=SetpointHold.FOR_GOOD))  # outside the setpoint range
         self.send(1, 0.5, quality=Quality.BAD_READ)
         self.send(2, math.nan)
         self.send(3, 0.75)
@@ -203,7 +203,8 @@ class Loop(unittest.TestCase):
         self.assertEqual([c.seq for c in cmds], [0, 1, 2, 3, 4, 5])
         self.assertEqual(cmds[0].u, 0.5)  # y_r(0) = 1
         self.assertEqual(cmds[0].du, 0.5 - 0.25)  # Δu from u(−1) = plant.u0
-        self.assertEqual([c.flags for c in cmds[1:]], [CommandFlags.HELD, CommandFlags.HELD, CommandFlags.SETPOINT, CommandFlags.HELD, 0])
+        # The refused setpoint is said on the next command (held: a bad read), once.
+        self.assertEqual([c.flags for c in cmds[1:]], [CommandFlags.HELD | CommandFlags.SETPOINT_REFUSED, CommandFlags.HELD, CommandFlags.SETPOINT, CommandFlags.HELD, 0])
         self.assertEqual((cmds[1].u, cmds[1].du, cmds[1].y_r), (0.5, 0.0, 1.0))  # pending: not yet
         self.assertEqual((cmds[3].u, cmds[3].y_r), (2.0 - 0.75, 2.0))
         self.assertEqual(cmds[5].y_r, 2.0)

@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 pub mod device;
 pub mod fmu_fixtures;
 pub mod python;
+pub mod svg;
 
 /// `target/<profile>/`, where the workspace's binaries are.
 pub fn bin_dir() -> PathBuf {

@@ -348,3 +348,260 @@ fn a_soak_on_a_stack_in_use_is_refused_and_writes_nothing() {
     assert!(!soak.exists(), "the refused soak wrote {}", soak.display());
     assert!(run.wait().unwrap().success());
 }
+
+#[test]
+fn every_process_argument_is_checked_before_the_first_process_starts() {
+    let d = dir().join("process-args");
+    std::fs::create_dir_all(&d).unwrap();
+    let demo = workspace().join("scenarios/demo.toml");
+    let stack = format!("r2{}_args", std::process::id());
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    // A launch at 1 ms per tick whose `[[process]]` table is `table`.
+    let launch = |name: &str, table: &str| {
+        let p = d.join(name);
+        std::fs::write(
+            &p,
+            format!(
+                "stack = \"{stack}\"\nscenario = \"{}\"\n[time]\nmode = \"scaled\"\nscale = 300\n[[process]]\n{table}\n",
+                demo.display()
+            ),
+        )
+        .unwrap();
+        p.display().to_string()
+    };
+    let guard = launch(
+        "guard.toml",
+        "name = \"plant\"\nargs = [\"--guard-us\", \"5000\"]",
+    );
+    let typo = launch(
+        "typo.toml",
+        "name = \"plant\"\nargs = [\"--spinn-us\", \"3\"]",
+    );
+    let wake = launch(
+        "wake.toml",
+        "name = \"controller\"\nargs = [\"--wake\", \"sometimes\"]",
+    );
+    let metrics = launch(
+        "metrics.toml",
+        "name = \"monitor\"\nargs = [\"--metrics\", \"0.0.0.0:9464\"]",
+    );
+    let demo = demo.display().to_string();
+    for (args, needles) in [
+        (
+            // Ts = 0.3 s at ×100000 is 3 µs per tick: below the plant's 10 µs.
+            vec![
+                "run",
+                &demo,
+                "--time-scale",
+                "100000",
+                "--stack",
+                &stack,
+                "--out",
+                o,
+            ],
+            vec![
+                "--time-scale 100000: the period would be 3000 ns; at least 10 µs are needed",
+                "Ts = 0.3 s in",
+                "hil-plant would refuse it at its start, so nothing was started",
+            ],
+        ),
+        (
+            vec!["run", &guard, "--out", o],
+            vec![
+                "--guard-us 5000: the guard must be shorter than the period (1000 µs)",
+                "process `plant` with args [\"--guard-us\", \"5000\"]",
+                guard.as_str(),
+            ],
+        ),
+        (
+            vec!["run", &typo, "--out", o],
+            vec![
+                "unexpected argument '--spinn-us' found",
+                "'--spin-us'",
+                "process `plant`",
+            ],
+        ),
+        (
+            vec!["run", &wake, "--out", o],
+            vec![
+                "invalid value 'sometimes' for '--wake",
+                "process `controller`",
+                "hil-controller would refuse it",
+            ],
+        ),
+        (
+            vec!["run", &metrics, "--out", o],
+            vec![
+                "--metrics 0.0.0.0:9464: must be a loopback address",
+                "process `monitor`",
+                "hil-monitor would refuse it",
+            ],
+        ),
+    ] {
+        let err = exit_2(&args);
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: `{n}` missing from: {err}");
+        }
+        // Refused before anything started: no run directory (made before the monitor starts).
+        assert!(!out.exists(), "{args:?} created {}", out.display());
+    }
+}
+
+#[test]
+fn a_file_is_told_what_its_kind_lacks_and_not_what_it_has() {
+    let d = dir().join("note");
+    std::fs::create_dir_all(&d).unwrap();
+    // A typo in a scenario that has its [controller] table.
+    let typo = d.join("typo.toml");
+    std::fs::write(&typo, format!("samples = 10\nhorizn = 3\n{OK_CONTROLLER}")).unwrap();
+    let err = exit_2(&["run", typo.to_str().unwrap(), "--lockstep"]);
+    assert!(
+        err.contains("horizn")
+            && err.contains("(read as a scenario: it has a [controller] table")
+            && !err.contains("a scenario needs a [controller] table"),
+        "{err}"
+    );
+    // A launch file with `stack` and `scenario`, and a bad [time].
+    let sc = workspace().join("scenarios/fig4.toml");
+    let warp = d.join("warp.toml");
+    std::fs::write(
+        &warp,
+        format!(
+            "stack = \"ok\"\nscenario = \"{}\"\n[time]\nmode = \"warp\"\n",
+            sc.display()
+        ),
+    )
+    .unwrap();
+    let err = exit_2(&["run", warp.to_str().unwrap()]);
+    assert!(
+        err.contains("warp")
+            && err.contains("(read as a launch file: it has `stack`, `scenario`, [time]")
+            && !err.contains("needs `stack` and `scenario`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn export_takes_a_samples_bin_as_replay_and_identify_do_and_says_each_error_once() {
+    use hil_monitor::record::{Record, RecordWriter, Sample};
+    let d = dir().join("export");
+    std::fs::create_dir_all(&d).unwrap();
+    let record = d.join("samples.bin");
+    let mut w = RecordWriter::create(&record).unwrap();
+    for k in 0..20u64 {
+        let sensor = hil_common::samples::SensorSample {
+            seq: k,
+            k,
+            y: 0.1 * k as f64,
+            ..Default::default()
+        };
+        w.write(&Record {
+            t_recv_ns: 1_000 + k,
+            sample: Sample::Sensor(sensor),
+        })
+        .unwrap();
+    }
+    w.flush().unwrap();
+    drop(w);
+    std::fs::write(d.join("scenario.toml"), "name = \"t\"\n").unwrap();
+    let mcap = d.join("out.mcap");
+    let out = Command::new(bin("hil"))
+        .args([
+            "export",
+            record.to_str().unwrap(),
+            "--mcap",
+            mcap.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("20 messages") && stdout.contains("attached scenario.toml"),
+        "{stdout}"
+    );
+    assert!(mcap.is_file());
+    // Each error once: a record cut short, an MCAP file that cannot be written, no record.
+    let cut = d.join("cut");
+    std::fs::create_dir_all(&cut).unwrap();
+    let bytes = std::fs::read(&record).unwrap();
+    std::fs::write(cut.join("samples.bin"), &bytes[..bytes.len() - 7]).unwrap();
+    let nowhere = d.join("no/such/dir/x.mcap");
+    for (args, needle) in [
+        (
+            vec![
+                "export",
+                cut.to_str().unwrap(),
+                "--mcap",
+                mcap.to_str().unwrap(),
+            ],
+            "file ends inside the record",
+        ),
+        (
+            vec![
+                "export",
+                record.to_str().unwrap(),
+                "--mcap",
+                nowhere.to_str().unwrap(),
+            ],
+            "No such file or directory",
+        ),
+        (
+            vec![
+                "export",
+                d.join("none").to_str().unwrap(),
+                "--mcap",
+                mcap.to_str().unwrap(),
+            ],
+            "no such file or directory",
+        ),
+    ] {
+        let err = exit_2(&args);
+        assert_eq!(err.matches(needle).count(), 1, "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn the_device_without_pymodbus_names_the_package_and_version_to_install() {
+    // `python3 -S`: without site-packages, where pip puts pymodbus.
+    let has = Command::new("python3")
+        .args(["-S", "-c", "import pymodbus"])
+        .output()
+        .unwrap();
+    assert!(
+        !has.status.success(),
+        "pymodbus is importable without site-packages: this test cannot hide it"
+    );
+    let out = Command::new("python3")
+        .args(["-S", "tools/cstr_device.py", "5020"])
+        .current_dir(workspace())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("needs pymodbus 3.16.1 (pymodbus is not installed")
+            && err.contains("python3 -m pip install pymodbus==3.16.1")
+            && !err.contains("Traceback"),
+        "{err}"
+    );
+    assert!(err.contains(hil_tests::device::PYMODBUS), "{err}");
+    // A release without the simulator API the device uses: named with its version.
+    let fake = dir().join("fake-pymodbus/pymodbus");
+    std::fs::create_dir_all(&fake).unwrap();
+    std::fs::write(fake.join("__init__.py"), "__version__ = \"2.5.3\"\n").unwrap();
+    let out = Command::new("python3")
+        .args(["tools/cstr_device.py", "5020"])
+        .env("PYTHONPATH", fake.parent().unwrap())
+        .current_dir(workspace())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("(pymodbus 2.5.3 is installed"), "{err}");
+}

@@ -502,3 +502,199 @@ fn lockstep_equals_simulate_with_an_actuator_range_and_through_a_divergence() {
         );
     }
 }
+
+/// The summary line `hil run` ends with, built from the report it names.
+fn expected_summary(r: &Value, report_md: &Path) -> String {
+    let bad = u(r, "bad_quality_samples");
+    format!(
+        "hil run: {}/{} samples · lost {} · misses {} ({} plant late, {} command late) · watchdog trips {}{} · {} · ISE {:.4} · report {}",
+        u(r, "samples"),
+        u(r, "expected_samples"),
+        u(r, "lost_samples"),
+        u(r, "deadline_misses"),
+        u(r, "deadline_misses_by_cause.plant_late"),
+        u(r, "deadline_misses_by_cause.command_late"),
+        u(r, "watchdog_trips_by_cause.trips"),
+        if bad > 0 {
+            format!(" · bad-quality samples {bad}")
+        } else {
+            String::new()
+        },
+        match r["diverged_at_s"].as_f64() {
+            Some(t) => format!("diverged at {t} s"),
+            None => "not diverged".into(),
+        },
+        f(r, "indices.ise"),
+        report_md.display()
+    )
+}
+
+#[test]
+fn every_run_ends_with_one_summary_line_and_its_report_names_the_stack() {
+    let case = Case::new("summary");
+    let sc = case.scenario("scenario.toml", 300, "");
+    let out = case.out("run");
+    let run = hil(&[
+        "run",
+        sc.to_str().unwrap(),
+        "--time-scale",
+        "100",
+        "--stack",
+        case.stack(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    check(&run, "hil run");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let r = report(&out);
+    let want = expected_summary(&r, &out.canonicalize().unwrap().join("report.md"));
+    assert_eq!(stdout.lines().last(), Some(want.as_str()), "{stdout}");
+    assert_eq!(
+        stdout
+            .lines()
+            .filter(|l| l.contains(" samples · lost "))
+            .count(),
+        1,
+        "{stdout}"
+    );
+    // The report names the stack and the plant, and passed its check.
+    assert_eq!(r["stack"], case.stack());
+    assert_eq!(r["plant_kind"], "cstr");
+    assert!(r["failed_check"].is_null(), "{r}");
+    assert_eq!(u(&r, "good_samples.good"), 300);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains(&format!("| stack | `{}` |", case.stack())) && md.contains("| plant | cstr |"),
+        "{md}"
+    );
+    assert!(!md.contains("The run fails"), "{md}");
+}
+
+#[test]
+fn a_reused_run_directory_holds_only_the_new_run_and_the_verbs_that_write_into_it_still_work() {
+    let case = Case::new("reuse");
+    let sc = case.scenario("scenario.toml", 300, "");
+    let out = case.out("run");
+    let run = |file: &Path| {
+        hil(&[
+            "run",
+            file.to_str().unwrap(),
+            "--lockstep",
+            "--stack",
+            case.stack(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let first = run(&sc);
+    check(&first, "the first hil run");
+    assert!(
+        !String::from_utf8_lossy(&first.stdout).contains("held a previous run"),
+        "a fresh directory is not a previous run"
+    );
+    // `hil export` writes into the run directory on purpose, and a file of the user's is there.
+    let mcap = out.join("samples.mcap");
+    check(
+        &hil(&[
+            "export",
+            out.to_str().unwrap(),
+            "--mcap",
+            mcap.to_str().unwrap(),
+        ]),
+        "hil export",
+    );
+    assert!(mcap.is_file());
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let first_started = report(&out)["start_time"].clone();
+
+    let second = run(&sc);
+    check(&second, "the second hil run");
+    let stdout = String::from_utf8_lossy(&second.stdout);
+    let said = stdout
+        .lines()
+        .find(|l| l.contains("held a previous run"))
+        .unwrap_or_else(|| panic!("the reuse is not said: {stdout}"));
+    assert!(
+        said.starts_with(&format!(
+            "hil run: {} held a previous run: removed its ",
+            out.canonicalize().unwrap().display()
+        )) && said.contains("samples.mcap")
+            && said.contains("samples.bin")
+            && said.contains("report.json"),
+        "{said}"
+    );
+    // The previous run's MCAP is gone, the new run's files are its own, the user's file stays.
+    assert!(
+        !mcap.exists(),
+        "the previous run's samples.mcap is still there"
+    );
+    assert!(out.join("notes.txt").is_file());
+    let r = report(&out);
+    assert_ne!(r["start_time"], first_started);
+    assert_eq!(u(&r, "samples"), 300);
+    let records = hil_monitor::record::read_file(&out.join("samples.bin")).unwrap();
+    let sensors = records
+        .iter()
+        .filter(|x| matches!(x.sample, hil_monitor::record::Sample::Sensor(_)))
+        .count();
+    assert_eq!(sensors, 300, "samples.bin holds one run");
+    // Export into it again, and run its own run.toml again in it.
+    check(
+        &hil(&[
+            "export",
+            out.to_str().unwrap(),
+            "--mcap",
+            mcap.to_str().unwrap(),
+        ]),
+        "hil export again",
+    );
+    let again = run(&out.join("run.toml"));
+    check(&again, "hil run DIR/run.toml --out DIR");
+    assert!(out.join("scenario.toml").is_file() && out.join("run.toml").is_file());
+    assert_eq!(u(&report(&out), "samples"), 300);
+    assert!(!mcap.exists());
+}
+
+#[test]
+fn a_killed_monitor_leaves_no_report_reserve_and_the_run_ends_saying_there_is_no_report() {
+    let case = Case::new("monkilled");
+    // 2000 ticks of 3 ms: 6 s, killed about a second in.
+    let sc = case.scenario("scenario.toml", 2000, "");
+    let out = case.out("run");
+    let child = Command::new(bin("hil"))
+        .args(["run", sc.to_str().unwrap(), "--time-scale", "100"])
+        .args(["--stack", case.stack(), "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    case.wait_loop_running();
+    std::thread::sleep(Duration::from_millis(800));
+    let monitor = hil_tests::find_pid("hil-monitor", case.stack()).expect("the monitor runs");
+    assert!(
+        out.join(".report-reserve").is_file(),
+        "the monitor keeps room for its report"
+    );
+    // SAFETY: kill on the pid of the test's own monitor.
+    unsafe { libc::kill(monitor, libc::SIGKILL) };
+    let o = child.wait_with_output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(1), "{stdout}\n{stderr}");
+    assert!(!out.join(".report-reserve").exists(), "{stdout}");
+    assert!(
+        stdout.contains(&format!(
+            "hil run: removed {}, the room kept for the report by a monitor that did not end by itself",
+            out.canonicalize().unwrap().join(".report-reserve").display()
+        )),
+        "{stdout}"
+    );
+    let last = stdout.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("hil run: no report was written, so the outcome is unknown (see ")
+            && last.ends_with("monitor.log)"),
+        "{stdout}"
+    );
+}

@@ -336,6 +336,81 @@ fn the_loop_rides_through_a_device_restart_and_reports_the_outage() {
 }
 
 #[test]
+fn a_run_without_its_device_fails_in_one_line_and_its_report_names_the_field_link() {
+    // No device listens on the port: every read fails, the plant publishes held values
+    // flagged BAD_READ, and the run used to end with exit 0 and a normal-looking report.
+    let case = Case::new("nodevice");
+    let port = free_port();
+    let n = 100;
+    let sc = case.scenario(port, n, "[{ t = 0.0, value = 1.0 }]", 8.0, "");
+    let out = case.dir.join("run");
+    let o = case.run_command(&out).output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(1), "{stdout}\n{stderr}");
+    // One line says why, naming the key, its value, the reads and the device.
+    let why: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("hil run: error: "))
+        .collect();
+    assert_eq!(why.len(), 1, "{stderr}");
+    let device = format!("127.0.0.1:{port}");
+    for needle in [
+        "hil run: error: the run fails: only 0 of ",
+        "had a good sensor sample, fewer than `[monitor] min_good_fraction` = 0.5",
+        "failed reads (BAD_READ)",
+        &format!("the plant is the Modbus device {device}: 0 good reads"),
+    ] {
+        assert!(why[0].contains(needle), "`{needle}` not in: {}", why[0]);
+    }
+    // The summary line still ends stdout, with the figures of the report.
+    let last = stdout.lines().last().unwrap_or_default();
+    assert!(
+        last.starts_with("hil run: ")
+            && last.contains("bad-quality samples")
+            && last.ends_with("report.md"),
+        "{stdout}"
+    );
+    let report = json(&out.join("report.json"));
+    let skipped = count(&report, "skipped_ticks");
+    assert_eq!(count(&report, "good_samples.good"), 0, "{report}");
+    assert_eq!(count(&report, "good_samples.ticks"), n, "{report}");
+    assert!(report["failed_check"].is_string(), "{report}");
+    assert_eq!(report["plant_kind"], "modbus");
+    assert_eq!(report["stack"], case.stack());
+    // hil run merged the bridge's own account into the report.
+    assert_eq!(report["plant"]["kind"], "modbus", "{report}");
+    assert_eq!(report["plant"]["device"], device.as_str());
+    assert_eq!(count(&report, "plant.counters.good_reads"), 0);
+    assert_eq!(count(&report, "plant.counters.failed_reads") + skipped, n);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for needle in [
+        "**The run fails**: only 0 of ",
+        "| plant | modbus |",
+        &format!("| stack | `{}` |", case.stack()),
+        "## Plant: Modbus device",
+        &format!("The plant is the device `{device}`"),
+        "| good reads | 0 |",
+        "| failed reads (link down, timeout, exception) |",
+        "| failed connects |",
+    ] {
+        assert!(md.contains(needle), "missing `{needle}` in\n{md}");
+    }
+
+    // The check off: the same run, in the same directory, passes.
+    let mut text = std::fs::read_to_string(&sc).unwrap();
+    text.push_str("[monitor]\nmin_good_fraction = 0.0\n");
+    std::fs::write(&sc, text).unwrap();
+    let o = case.run_command(&out).output().unwrap();
+    check(&o, "hil run (modbus, no device, min_good_fraction = 0)");
+    let report = json(&out.join("report.json"));
+    assert!(report["failed_check"].is_null(), "{report}");
+    assert_eq!(count(&report, "good_samples.good"), 0);
+}
+
+#[test]
 fn malformed_maps_and_offline_or_lockstep_runs_are_refused_clearly() {
     let case = Case::new("refuse");
     let port = free_port();

@@ -610,6 +610,7 @@ fn flag_tables_match_the_constants() {
                 ("HELD", command_flags::HELD.into()),
                 ("SATURATED", command_flags::SATURATED.into()),
                 ("SETPOINT", command_flags::SETPOINT.into()),
+                ("SETPOINT_REFUSED", command_flags::SETPOINT_REFUSED.into()),
             ],
         ),
         (

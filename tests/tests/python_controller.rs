@@ -431,8 +431,9 @@ fn a_live_setpoint_reaches_the_python_controller_and_sigint_ends_it_cleanly() {
         "{}",
         text(&sp)
     );
-    // One outside the plant's range is refused by the Python controller as by the Rust one:
-    // it never applies (and is counted as a rejected input).
+    // One outside the plant's range is refused before it is sent: hil setpoint reads the
+    // range from the scenario the (Python) controller runs (the wire's refusal by either
+    // controller: tests/tests/setpoints.rs).
     let bad = hil(&[
         "setpoint",
         "1e6",
@@ -441,7 +442,8 @@ fn a_live_setpoint_reaches_the_python_controller_and_sigint_ends_it_cleanly() {
         "--timeout-s",
         "1",
     ]);
-    assert!(!bad.status.success(), "{}", text(&bad));
+    assert_eq!(bad.status.code(), Some(2), "{}", text(&bad));
+    assert!(text(&bad).contains("[0, 6]"), "{}", text(&bad));
     // SAFETY: kill(2) on the test's own hil run: it stops every process with SIGINT.
     unsafe { libc::kill(run.id() as i32, libc::SIGINT) };
     let o = finish(run, Duration::from_secs(30));
@@ -457,7 +459,7 @@ fn a_live_setpoint_reaches_the_python_controller_and_sigint_ends_it_cleanly() {
     assert_eq!(sp["value"].as_f64(), Some(2.0), "{sp}");
     assert_eq!(sp["hold"], "for_good", "{sp}");
     let ctl = &r["processes"]["controller"]["totals"];
-    assert!(ctl["rejected_inputs"].as_u64().unwrap() >= 1, "{ctl}");
+    assert!(ctl["iterations"].as_u64().unwrap() >= 1, "{ctl}");
 }
 
 #[test]

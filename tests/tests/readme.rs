@@ -13,7 +13,11 @@
 //!   go to the test's directory, the device's port 5020 becomes a free one (in the shipped
 //!   `scenarios/hw/` files too, copied, and in a quoted `--chaos-device` command), and
 //!   `scenarios/fmu/…` is a copy of the shipped directory's scenarios in the test's
-//!   directory, where the FMU the block packs goes too. A line in parentheses is a shell
+//!   directory, where the FMU the block packs goes too. The identification through a
+//!   launch file runs from the test's directory instead, with its relative `runs/…` and
+//!   `scenarios/hw/…` paths as written (the copies are in its `scenarios/hw/`). `hil run`,
+//!   `hil soak` and a live `hil identify` that name no stack get the test's. A line in
+//!   parentheses is a shell
 //!   line (`(cat A; echo B; cat C) > D`), run by `sh -c` with the same paths rewritten. A
 //!   line ending in `&` (and the monitor and controller
 //!   of "Each process by hand", three terminals) runs in the background until it is ready;
@@ -123,6 +127,10 @@ fn console_examples_print_what_the_readme_shows() {
 /// One sh block, run as described in the module docs.
 struct BlockRun {
     case: StackDir,
+    /// Run the block's `hil` lines from the test's directory with their `runs/…` and
+    /// `scenarios/hw/…` paths as written, relative (the copies of `scenarios/hw/` are
+    /// there), instead of made absolute.
+    as_written: bool,
     port: Option<u16>,
     device: Option<Device>,
     background: Vec<(String, Child)>,
@@ -135,6 +143,7 @@ impl BlockRun {
     fn new(test: &str) -> Self {
         Self {
             case: StackDir::new("rd", test),
+            as_written: false,
             port: None,
             device: None,
             background: Vec::new(),
@@ -147,12 +156,13 @@ impl BlockRun {
         self.case.dir.join(p).display().to_string()
     }
 
-    /// `scenarios/hw/<file>` with the device's port: a copy in the test's directory.
+    /// `scenarios/hw/<file>` with the device's port: a copy in the test's directory (its
+    /// `scenarios/hw/`); as written, the relative path to it from there.
     fn hw_file(&self, token: &str) -> String {
         let Some(port) = self.port else {
             return token.to_string();
         };
-        let dir = self.case.dir.join("hw");
+        let dir = self.case.dir.join("scenarios/hw");
         std::fs::create_dir_all(&dir).unwrap();
         for e in std::fs::read_dir(workspace().join("scenarios/hw")).unwrap() {
             let p = e.unwrap().path();
@@ -160,9 +170,31 @@ impl BlockRun {
             let text = text.replace("port = 5020", &format!("port = {port}"));
             std::fs::write(dir.join(p.file_name().unwrap()), text).unwrap();
         }
+        if self.as_written {
+            return token.to_string();
+        }
         dir.join(Path::new(token).file_name().unwrap())
             .display()
             .to_string()
+    }
+
+    /// A `runs/…` path of the block: in the test's directory, relative to it as written.
+    fn run_path(&self, token: &str) -> String {
+        if self.as_written {
+            token.to_string()
+        } else {
+            self.tmp(token)
+        }
+    }
+
+    /// Where the block's commands run: the repository root, or the test's directory as
+    /// written.
+    fn cwd(&self) -> PathBuf {
+        if self.as_written {
+            self.case.dir.clone()
+        } else {
+            workspace()
+        }
     }
 
     /// `scenarios/fmu/<file>`: in the test's own copy of the directory, made on first use
@@ -260,7 +292,7 @@ impl BlockRun {
                 ("--out", Some(v)) if v.starts_with("scenarios/fmu/") => {
                     args.extend(["--out".into(), self.fmu_file(v)]);
                 }
-                ("--out", Some(v)) => args.extend(["--out".into(), self.tmp(v)]),
+                ("--out", Some(v)) => args.extend(["--out".into(), self.run_path(v)]),
                 ("--stack", Some(_)) => args.extend(["--stack".into(), self.case.stack().into()]),
                 ("--duration", Some(_)) => args.extend(["--duration".into(), "3s".into()]),
                 ("--chaos-device", Some(cmd)) => {
@@ -276,7 +308,7 @@ impl BlockRun {
                         .collect();
                     args.extend(["--chaos-device".into(), cmd.join(" ")]);
                 }
-                (w, _) if w.starts_with("runs/") => args.push(self.tmp(w)),
+                (w, _) if w.starts_with("runs/") => args.push(self.run_path(w)),
                 (w, _) if w.starts_with("scenarios/hw/") => args.push(self.hw_file(w)),
                 (w, _) if w.starts_with("scenarios/fmu/") => args.push(self.fmu_file(w)),
                 (w, _) if w == "scenarios/launch/two-hosts.toml" => args.push(self.hosts_file(w)),
@@ -299,7 +331,14 @@ impl BlockRun {
             args[i + 1] = "100".into();
             args.extend(["--samples".into(), "900".into()]);
         }
-        if matches!(verb, "run" | "soak" | "identify") && !has(&args, "--stack") {
+        // `hil identify` takes a stack for a live experiment only (--live, a launch file).
+        let live_identify = verb == "identify"
+            && (has(&args, "--live")
+                || args.get(1).is_some_and(|f| {
+                    std::fs::read_to_string(self.cwd().join(f))
+                        .is_ok_and(|t| hil_common::launchfile::looks_like_launch_file(&t))
+                }));
+        if (matches!(verb, "run" | "soak") || live_identify) && !has(&args, "--stack") {
             args.extend(["--stack".into(), self.case.stack().into()]);
         }
         if matches!(verb, "run" | "soak" | "identify") && !has(&args, "--out") {
@@ -389,7 +428,7 @@ impl BlockRun {
         }
         let (program, args) = self.rewrite(line);
         let mut cmd = Command::new(&program);
-        cmd.args(&args).current_dir(workspace());
+        cmd.args(&args).current_dir(self.cwd());
         if let Some(dir) = &self.path_first {
             let path = std::env::var("PATH").unwrap_or_default();
             cmd.env("PATH", format!("{}:{path}", dir.display()));
@@ -459,6 +498,9 @@ fn json(p: &Path) -> serde_json::Value {
 #[test]
 fn the_quick_start_runs_the_demo() {
     let mut b = BlockRun::new("quick");
+    b.run_block(0);
+    assert!(b.case.dir.join("runs/demo/report.md").is_file());
+    // Twice in a row: the second run clears the first's files from runs/demo.
     b.run_block(0);
     assert!(b.case.dir.join("runs/demo/report.md").is_file());
 }
@@ -740,11 +782,24 @@ fn identification_offline_live_and_from_records_feeds_the_design() {
     let mut b = BlockRun::new("ident");
     b.run_block(17);
     assert!(b.case.dir.join("runs/ident-rec/model.toml").is_file());
+    // The record of the live experiment, validated on its validation run: the live
+    // identification test's bound (0.9926 measured at ×300 with the whole scenario).
+    let rec = json(&b.case.dir.join("runs/ident-rec/identify.json"));
+    assert!(rec["r2_prediction"].as_f64().unwrap() >= 0.95, "{rec}");
+    // The offline model passes one step ahead and is flagged for its free run (−7.2057).
+    let offline = json(&b.case.dir.join("runs/ident/identify.json"));
+    assert_eq!(
+        offline["failed_validations"],
+        serde_json::json!(["free_run"])
+    );
 }
 
 #[test]
 fn identification_through_a_launch_file_runs_on_the_device() {
+    // As written: `--out runs/ident-hw` relative, from the test's directory (a relative
+    // OUT once made the generated launch files name OUT/OUT/estimation-scenario.toml).
     let mut b = BlockRun::new("identhw");
+    b.as_written = true;
     b.run_block(18);
     let rep = json(&b.case.dir.join("runs/ident-hw/identify.json"));
     assert_eq!(rep["runs"].as_array().map(Vec::len), Some(2), "{rep}");

@@ -193,7 +193,11 @@ fn a_cut_record_is_refused_with_its_offset_and_salvaged_on_request() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no such file or directory") && err.contains("give a run directory"),
+        "{err}"
+    );
 }
 
 /// A lockstep monitor on `again`'s stack fed by `hil replay RECORD`; returns its run
@@ -236,6 +240,13 @@ fn replay_into_a_monitor(
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Heard, and said so; no warning.
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("heard by monitor (pid"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("nobody listened"));
     let m = monitor.0.take().unwrap().wait_with_output().unwrap();
     assert!(m.status.success(), "{}", String::from_utf8_lossy(&m.stderr));
     out
@@ -284,6 +295,43 @@ fn a_replayed_run_is_recorded_again_identically_by_a_monitor() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no monitor is ready"));
+}
+
+#[test]
+fn a_replay_nobody_listens_to_says_so_and_exits_1() {
+    let orig = StackDir::new("r2", "replay_rec");
+    let empty = StackDir::new("r2", "replay_void");
+    let (_, run) = record(&orig, 300, &["--lockstep"]);
+    let o = Command::new(bin("hil"))
+        .args(["replay", run.to_str().unwrap(), "--speed", "100", "--stack"])
+        .arg(empty.stack())
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(1), "{stdout}\n{stderr}");
+    // Every sample went out, to no one: the warning names the stack, says nobody listened
+    // and how to start a monitor for this run (its scenario and its time mode).
+    assert!(stdout.contains("samples of"), "{stdout}");
+    let warning = stderr
+        .lines()
+        .find(|l| l.starts_with("hil replay: warning: nobody listened"))
+        .unwrap_or_else(|| panic!("no warning: {stderr}"));
+    for needle in [
+        format!("on stack `{}`", empty.stack()),
+        "no monitor, controller or other subscriber".to_string(),
+        format!(
+            "hil-monitor --scenario {} --stack {}",
+            run.join("scenario.toml").display(),
+            empty.stack()
+        ),
+        "--lockstep".to_string(),
+        "--wait-monitor".to_string(),
+    ] {
+        assert!(warning.contains(&needle), "`{needle}` missing: {warning}");
+    }
 }
 
 /// The records of an MCAP file as JSON messages, with their receive times.

@@ -182,6 +182,45 @@ fn ls_and_top_once_follow_a_running_stack() {
     };
     assert!(iters(&b) > iters(&a));
 
+    // As text: the live view's sections with their headers, not bare latency rows.
+    let text = hil(&["top", "--once", "--stack", s.stack()]);
+    assert!(
+        text.status.success(),
+        "{}",
+        String::from_utf8_lossy(&text.stderr)
+    );
+    let text = String::from_utf8(text.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert!(
+        lines[0].starts_with(&format!("stack {} · scaled ×100", s.stack())),
+        "{text}"
+    );
+    let at = |head: &str| {
+        lines
+            .iter()
+            .position(|l| l.starts_with(head))
+            .unwrap_or_else(|| panic!("no line `{head}…` in\n{text}"))
+    };
+    let p = at("process ");
+    assert!(
+        lines[p].contains("pid") && lines[p].contains("iter/s"),
+        "{text}"
+    );
+    let mut listed: Vec<&str> = lines[p + 1..p + 4]
+        .iter()
+        .map(|l| l.split_whitespace().next().unwrap())
+        .collect();
+    listed.sort();
+    assert_eq!(listed, ["controller", "monitor", "plant"], "{text}");
+    assert!(lines[at("misses ")].contains("watchdog trips"), "{text}");
+    assert!(lines[at("this view: ")].contains("missed"), "{text}");
+    let l = at("latency µs");
+    assert!(
+        lines[l].contains("p99.9") && lines[l].contains("count"),
+        "{text}"
+    );
+    assert!(lines[l + 1].starts_with("sensor→command"), "{text}");
+
     // An unknown stack: non-zero, and the message lists the stacks that do run.
     let none = hil(&["top", "--once", "--stack", "no-such-stack"]);
     assert!(!none.status.success());
@@ -489,15 +528,16 @@ fn metrics_are_scraped_during_the_run_and_the_endpoint_closes_after() {
 }
 
 /// Run `cmd` (a shell command line) in a detached tmux session of 160 × 30 until it ends
-/// (at most `limit`), capturing the pane every 100 ms; returns its exit code and the last
-/// line seen that contains `needle`.
+/// (at most `limit`), capturing the pane every 100 ms and once after it ended; returns its
+/// exit code, the last line seen while it ran that contains `needle` (the lowest on the
+/// pane), and the one it left on the pane as it ended.
 fn on_tmux(
     tmux: &str,
     dir: &Path,
     cmd: &str,
     needle: &str,
     limit: Duration,
-) -> (String, Option<String>) {
+) -> (String, Option<String>, Option<String>) {
     let status = dir.join("tmux.status");
     let _ = std::fs::remove_file(&status);
     // One session per test (its directory's name is unique), as the tests run in parallel:
@@ -544,13 +584,20 @@ fn on_tmux(
             .output()
             .unwrap();
         let c = String::from_utf8_lossy(&o.stdout).into_owned();
-        if let Some(l) = c.lines().find(|l| l.contains(needle)) {
+        if let Some(l) = c.lines().rfind(|l| l.contains(needle)) {
             seen = Some(l.to_string());
         }
         assert!(t0.elapsed() < limit, "`{cmd}` did not end:\n{c}");
         std::thread::sleep(Duration::from_millis(100));
     }
     std::thread::sleep(Duration::from_millis(100));
+    // What the command left on the terminal as it ended.
+    let o = Command::new(tmux)
+        .args(["capture-pane", "-p", "-t", &session])
+        .output()
+        .unwrap();
+    let c = String::from_utf8_lossy(&o.stdout).into_owned();
+    let left = c.lines().rfind(|l| l.contains(needle)).map(str::to_string);
     let code = std::fs::read_to_string(&status).unwrap().trim().to_string();
     if code != "0" {
         let o = Command::new(tmux)
@@ -562,7 +609,7 @@ fn on_tmux(
             String::from_utf8_lossy(&o.stdout)
         );
     }
-    (code, seen)
+    (code, seen, left)
 }
 
 #[test]
@@ -580,7 +627,7 @@ fn run_draws_one_progress_line_on_a_terminal() {
         dir.stack(),
         dir.dir.join("run").display(),
     );
-    let (code, seen) = on_tmux(
+    let (code, seen, left) = on_tmux(
         tmux,
         &dir.dir,
         &cmd,
@@ -592,6 +639,31 @@ fn run_draws_one_progress_line_on_a_terminal() {
     assert!(
         line.contains("misses") && line.contains("watchdog trips") && line.contains("elapsed"),
         "{line}"
+    );
+    // The line ends showing the run's final figures: those of its summary line, from the
+    // report.
+    let line = left.expect("the progress line was not left on the terminal");
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.dir.join("run/report.json")).unwrap())
+            .unwrap();
+    let n = |p: &str| {
+        p.split('.')
+            .fold(&r, |x, k| &x[k])
+            .as_u64()
+            .unwrap_or_else(|| panic!("{p}: {r}"))
+    };
+    let count = format!("{}/3000 ticks · ", n("samples"));
+    let counters = format!(
+        " left · lost {} · misses {} ({} plant late, {} command late) · watchdog trips {}",
+        n("lost_samples"),
+        n("deadline_misses"),
+        n("deadline_misses_by_cause.plant_late"),
+        n("deadline_misses_by_cause.command_late"),
+        n("watchdog_trips_by_cause.trips"),
+    );
+    assert!(
+        line.contains(&count) && line.contains(&counters),
+        "the progress line's last state `{line}` is not the summary's `{count}` … `{counters}`"
     );
 }
 
@@ -612,7 +684,7 @@ fn identify_live_draws_the_line_of_each_experiment_on_a_terminal() {
         dir.dir.join("ident").display(),
     );
     // The validation run comes last: its line is the last one seen.
-    let (code, seen) = on_tmux(
+    let (code, seen, _) = on_tmux(
         tmux,
         &dir.dir,
         &cmd,
@@ -641,7 +713,7 @@ fn bench_loop_draws_its_round_trips_on_a_terminal() {
         dir.dir.join("bench").display(),
     );
     // 2 modes × (100 + 2000 + 3000) round trips.
-    let (code, seen) = on_tmux(
+    let (code, seen, _) = on_tmux(
         tmux,
         &dir.dir,
         &cmd,
@@ -711,4 +783,48 @@ fn a_run_waits_for_a_tool_attached_to_its_stack_and_names_it_if_it_stays() {
     let st = child.wait().unwrap();
     assert!(st.success(), "{first}{rest}");
     assert!(goes.join("report.json").is_file(), "{rest}");
+}
+
+#[test]
+fn ls_clean_says_when_a_stack_has_nothing_to_clean() {
+    // A stack with leftovers (a file planted under its prefix, as a killed run's node
+    // counter stays in /dev/shm): removed, and said so.
+    let left = StackDir::new("r2", "cleanleft");
+    let planted = PathBuf::from(format!(
+        "/dev/shm/{}planted.global_mgmt",
+        left.names.iox_prefix()
+    ));
+    std::fs::write(&planted, [0u8; 16]).unwrap();
+    let o = hil(&["ls", "--clean", left.stack()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.contains(&format!("stack `{}` cleaned", left.stack())),
+        "{out}"
+    );
+    assert!(!planted.exists(), "{} is left", planted.display());
+
+    // A misspelt name: nothing of it on this host. Not "cleaned": exit 1, the name, and
+    // where it looked.
+    let typo = format!("{}x", left.stack());
+    let o = hil(&["ls", "--clean", &typo]);
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    assert!(
+        !out.contains("cleaned") && !err.contains("cleaned"),
+        "{out}\n{err}"
+    );
+    assert!(
+        err.contains(&format!(
+            "--clean {typo}: stack `{typo}` has nothing to clean on this host"
+        )) && err.contains("stacks on this host: "),
+        "{err}"
+    );
 }

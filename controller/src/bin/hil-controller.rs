@@ -10,7 +10,6 @@
 //! Exits 0 after answering the `END_OF_RUN` sample, or on SIGINT/SIGTERM after the sample
 //! in hand; 2 on bad arguments, scenario or transport.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -21,43 +20,17 @@ use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, Transport};
 use hil_controller::Controller;
 use hil_controller::process::stack::{StackInputs, StackOutputs};
-use hil_controller::process::{ControlLoop, Outcome, Wake};
+use hil_controller::process::{ControlLoop, ControllerArgs, Outcome};
 
-/// Command-line arguments.
-#[derive(Debug, Parser)]
-#[command(
-    name = "hil-controller",
-    version,
-    about = "The controller process of a HIL stack"
-)]
-struct Args {
-    /// Scenario file (TOML).
-    #[arg(long)]
-    scenario: PathBuf,
-    /// Stack name (services hil/NAME/*).
-    #[arg(long)]
-    stack: String,
-    /// How to wait for sensor samples: sleep on the event, poll (one core busy), or sleep
-    /// until `--margin-us` before the next sample is due and poll (event fallback).
-    #[arg(long, value_enum, default_value_t = Wake::Event)]
-    wake: Wake,
-    /// Predictive wake-up: how long before the next sample is due to start polling, µs.
-    #[arg(long, default_value_t = 100)]
-    margin_us: u64,
-    /// Real-time settings of this process (policy, CPUs, memory lock, timer slack).
-    #[command(flatten)]
-    rt: hil_common::rt::RtArgs,
-}
+/// Command-line arguments (`hil run` checks a launch's with the same parser).
+type Args = ControllerArgs;
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
     args.rt.apply("hil-controller", true)?;
     let shutdown = ShutdownFlag::install()?;
     let sc = Scenario::from_file(&args.scenario)?;
     let names = StackNames::new(&args.stack)?;
-    let margin_ns = args
-        .margin_us
-        .checked_mul(1_000)
-        .with_context(|| format!("--margin-us {}: too large", args.margin_us))?;
+    let margin_ns = args.margin_ns()?;
     let controller = Controller::from_scenario(&sc)
         .with_context(|| format!("{}: design", args.scenario.display()))?;
     let transport = Transport::open(&names, "controller")?;

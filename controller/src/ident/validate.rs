@@ -58,3 +58,96 @@ pub fn simulate(m: &Identified, u: &[f64], y: &[f64]) -> Vec<f64> {
     }
     yhat
 }
+
+/// Least R² (eq 38) of the one-step-ahead predictor on the validation set for a model to
+/// pass its validation (below it the model is not adequate).
+pub const MIN_R2_PREDICTION: f64 = 0.8;
+
+/// Least R² of the free-run simulation on the validation set for a model to pass its
+/// free-run validation: below 0 the simulation is further from the data than their mean.
+pub const MIN_R2_SIMULATION: f64 = 0.0;
+
+/// A validation an identified model fails.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ValidationFailure {
+    /// The one-step-ahead predictor's R² is below [`MIN_R2_PREDICTION`] (or not a number).
+    Prediction {
+        /// Its R².
+        r2: f64,
+    },
+    /// The free-run simulation's R² is below [`MIN_R2_SIMULATION`] (or not a number).
+    FreeRun {
+        /// Its R².
+        r2: f64,
+    },
+}
+
+impl ValidationFailure {
+    /// `one_step` or `free_run`: which validation failed.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ValidationFailure::Prediction { .. } => "one_step",
+            ValidationFailure::FreeRun { .. } => "free_run",
+        }
+    }
+}
+
+impl std::fmt::Display for ValidationFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            ValidationFailure::Prediction { r2 } => write!(
+                f,
+                "the model fails its validation: R² = {r2:.4} of the one-step-ahead prediction on the validation set is below {MIN_R2_PREDICTION} (MIN_R2_PREDICTION); the model is not adequate"
+            ),
+            ValidationFailure::FreeRun { r2 } => write!(
+                f,
+                "the model fails its free-run validation: R² = {r2:.4} of the simulation A ŷ = q⁻ᵈ B u on the validation set is below {MIN_R2_SIMULATION} (MIN_R2_SIMULATION: further from the data than their mean); without the measured y it does not reproduce the plant, so a simulation from it (a `[plant] kind = \"carma\"` plant, an open-loop prediction) departs from the plant's own response"
+            ),
+        }
+    }
+}
+
+/// The validations failed by a model whose one-step-ahead and free-run R² are
+/// `r2_prediction` and `r2_simulation` (empty: it passes both). A NaN R² (validation data
+/// without variance, or a model that blows up) fails.
+pub fn failures(r2_prediction: f64, r2_simulation: f64) -> Vec<ValidationFailure> {
+    let mut out = Vec::new();
+    if r2_prediction.is_nan() || r2_prediction < MIN_R2_PREDICTION {
+        out.push(ValidationFailure::Prediction { r2: r2_prediction });
+    }
+    if r2_simulation.is_nan() || r2_simulation < MIN_R2_SIMULATION {
+        out.push(ValidationFailure::FreeRun { r2: r2_simulation });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_model_below_either_bound_fails_that_validation_and_nan_fails() {
+        assert_eq!(failures(0.9938, 0.5), vec![]);
+        assert_eq!(failures(0.8, 0.0), vec![], "the bounds themselves pass");
+        // The CSTR's identification: one step ahead fine, the free run far off.
+        let f = failures(0.9938, -7.2057);
+        assert_eq!(f, vec![ValidationFailure::FreeRun { r2: -7.2057 }]);
+        assert_eq!(f[0].name(), "free_run");
+        let text = f[0].to_string();
+        assert!(
+            text.contains("fails its free-run validation") && text.contains("R² = -7.2057"),
+            "{text}"
+        );
+        let f = failures(0.4113, -212.37);
+        assert_eq!(f.len(), 2);
+        assert!(f[0].to_string().contains("R² = 0.4113"), "{}", f[0]);
+        assert_eq!(failures(f64::NAN, f64::NAN).len(), 2);
+    }
+
+    #[test]
+    fn r_squared_of_a_perfect_fit_is_one_and_of_the_mean_zero() {
+        let y = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(r_squared(&y, &y, 0), 1.0);
+        assert_eq!(r_squared(&y, &[2.5; 4], 0), 0.0);
+    }
+}

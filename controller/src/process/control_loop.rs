@@ -58,6 +58,8 @@ pub struct ControlLoop<S, K, C> {
     stats_throttle: Throttle,
     inbox: Vec<SensorSample>,
     setpoints: Vec<Setpoint>,
+    /// A setpoint was refused since the last command: the next one says so.
+    refused_setpoint: bool,
 }
 
 impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
@@ -86,6 +88,7 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
             stats_throttle: Throttle::starting_at(now, NS_PER_S),
             inbox: Vec::with_capacity(64),
             setpoints: Vec::new(),
+            refused_setpoint: false,
             clock,
         }
     }
@@ -220,6 +223,13 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
                     .set_setpoint(sp.value, sp.hold == setpoint_hold::FOR_GOOD);
             } else {
                 self.counters.rejected_inputs += 1;
+                self.refused_setpoint = true;
+                let [lo, hi] = self.controller.setpoint_range();
+                let line = format!(
+                    "setpoint {} refused: outside the setpoint range [{lo}, {hi}]",
+                    sp.value
+                );
+                self.sink.log(&line);
             }
         }
         Ok(())
@@ -256,6 +266,9 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
         }
         if out.saturated {
             flags |= command_flags::SATURATED;
+        }
+        if std::mem::take(&mut self.refused_setpoint) {
+            flags |= command_flags::SETPOINT_REFUSED;
         }
         self.counters.compute_ns_max = self.counters.compute_ns_max.max(compute_ns);
         self.sink.publish(ActuatorCommand {

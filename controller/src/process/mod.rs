@@ -1,7 +1,7 @@
 //! The controller process as a library: its loop ([`ControlLoop`]), the wake-up strategies
 //! ([`wake`]), the loop's two edges as traits ([`SensorSource`], [`CommandSink`]) with their
 //! iceoryx2 implementations ([`stack`]). The `hil-controller` binary only parses its
-//! arguments and wires these together; the clock is passed in, so the unit tests drive the
+//! arguments ([`cli`]) and wires these together; the clock is passed in, so the unit tests drive the
 //! loop with a manual clock and no iceoryx2.
 //!
 //! Per sensor sample: t_recv = now, `Controller::step(k, y)` timed around it, publish the
@@ -10,6 +10,7 @@
 //! iteration on. A restarted controller receives the sensor service's history first and
 //! re-enters bumplessly from it (`Controller::resume`), answering only the newest sample.
 
+pub mod cli;
 pub mod control_loop;
 pub mod io;
 pub mod stack;
@@ -17,6 +18,7 @@ pub mod stack;
 mod tests;
 pub mod wake;
 
+pub use cli::ControllerArgs;
 pub use control_loop::{ControlLoop, Counters, Outcome, WAIT_SLICE_NS};
 pub use io::{CommandSink, SensorSource};
 pub use wake::{PlantSchedule, PredictiveStep, Wake};

@@ -267,6 +267,34 @@ fn a_setpoint_applies_from_the_next_iteration_and_nan_is_rejected() {
     let (_, bus, c) = run(batches, vec![sp(f64::NAN), sp(2.5)]);
     assert_eq!(c.rejected_inputs, 1);
     assert_eq!(bus.commands[0].y_r, 2.5);
+    // The refusal travels on the next command, once.
+    assert_ne!(bus.commands[0].flags & command_flags::SETPOINT_REFUSED, 0);
+    assert_eq!(bus.commands[1].flags & command_flags::SETPOINT_REFUSED, 0);
+}
+
+#[test]
+fn a_setpoint_outside_the_plants_range_is_refused_and_said_so_on_the_next_command() {
+    // The built-in CSTR's default setpoint range is [0, 6]: 50 (a typo for 5.0) is refused.
+    let batches = vec![vec![sample(0, 0.0)], vec![sample(1, 0.0)]];
+    let sp = Setpoint {
+        value: 50.0,
+        ..Default::default()
+    };
+    let (_, bus, c) = run(batches, vec![sp]);
+    assert_eq!(c.rejected_inputs, 1);
+    let first = bus.commands[0];
+    assert_eq!(
+        first.flags & (command_flags::SETPOINT_REFUSED | command_flags::SETPOINT),
+        command_flags::SETPOINT_REFUSED
+    );
+    assert_eq!(first.y_r, 1.0, "the scheduled reference is still tracked");
+    assert!(
+        bus.log
+            .iter()
+            .any(|l| l.contains("setpoint 50 refused") && l.contains("[0, 6]")),
+        "{:?}",
+        bus.log
+    );
 }
 
 #[test]

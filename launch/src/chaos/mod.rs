@@ -4,7 +4,7 @@
 //! The faults: SIGKILL of the controller (the supervisor restarts it), SIGKILL of the
 //! monitor (the supervisor restarts it with `--resume`: it continues the same
 //! `samples.bin`), SIGSTOP of the plant for a few periods then SIGCONT, and a burst of
-//! malformed setpoints (NaN, ±inf, ±1e300: outside `plant.x2_range`) published on the
+//! malformed setpoints (NaN, ±inf, ±1e300: outside `plant.setpoint_range`) published on the
 //! stack's setpoint service, each of which the controller refuses and counts. When the
 //! plant is a Modbus bridge, also: the device restarted (killed and started again on its
 //! port, with `--chaos-device CMD`: [`device`]), the link dropped (every connection reset

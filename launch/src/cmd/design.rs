@@ -12,8 +12,10 @@ use std::process::ExitCode;
 /// Arguments of `hil design`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Control law.
-    #[arg(long, value_parser = parse_law)]
+    /// Control law, and the flags each takes: uhpc --ny N --lambda X; gpc --ny N [--nu N]
+    /// --lambda X; gmv --lambda X; mv (λ = 0, no flag); pid [--kp --ki --kd --tf --lambda]
+    /// (any other tuning flag is refused).
+    #[arg(long, value_parser = parse_law, value_name = "uhpc|gpc|gmv|mv|pid")]
     pub law: LawKind,
     /// Output prediction horizon Ny >= d (uhpc, gpc), samples.
     #[arg(long)]

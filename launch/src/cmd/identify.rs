@@ -7,8 +7,11 @@ use hil_common::scenario::ExcitationSpec;
 use hil_common::trajectory::read_csv;
 use hil_controller::ident::Orders;
 use hil_controller::ident::els::ElsOptions;
+use hil_controller::ident::validate::{
+    MIN_R2_PREDICTION, MIN_R2_SIMULATION, ValidationFailure, failures,
+};
 use hil_launch::ident_experiment::{
-    FAULTY_FRACTION_WARNING, IdentReport, Records, RunHealth, experiments, fit,
+    ExcitationFlags, FAULTY_FRACTION_WARNING, IdentReport, Records, RunHealth, experiments, fit,
 };
 use hil_monitor::record::{Sample, read_file};
 use plotters::prelude::*;
@@ -27,25 +30,29 @@ pub struct Args {
     #[arg(long, value_parser = ["prbs"], default_value = "prbs")]
     pub excitation: String,
     /// PRBS amplitude ±A, units of u (default: the scenario's [excitation], else 0.2).
+    /// Each excitation flag given replaces its field of the scenario's [excitation].
     #[arg(long)]
     pub amplitude: Option<f64>,
     /// Samples per experiment (default: the scenario's).
     #[arg(long)]
     pub samples: Option<u64>,
-    /// Samples each PRBS bit is held.
-    #[arg(long, default_value_t = 4)]
-    pub hold: u32,
-    /// PRBS seed (the validation run uses seed + 1).
-    #[arg(long, default_value_t = 3)]
-    pub seed: u32,
-    /// Drive the plant open loop (u = offset ± A) instead of dithering a stabilizing law.
+    /// Samples each PRBS bit is held (default: the scenario's [excitation], else 4).
+    #[arg(long)]
+    pub hold: Option<u32>,
+    /// PRBS seed; the validation run uses seed + 1 (default: the scenario's [excitation],
+    /// else 3).
+    #[arg(long)]
+    pub seed: Option<u32>,
+    /// Drive the plant open loop (u = offset ± A) instead of dithering a stabilizing law
+    /// (default: the scenario's [excitation] open_loop, else closed loop).
     #[arg(long)]
     pub open_loop: bool,
-    /// Open-loop level of u (default: the scenario's plant.u0).
+    /// Open-loop level of u, units of u (default: the scenario's [excitation] offset, else
+    /// plant.u0); an open-loop experiment only.
     #[arg(long, allow_negative_numbers = true)]
     pub offset: Option<f64>,
-    /// Validation data (trajectory.csv or samples.bin); default for recorded input: its
-    /// second half.
+    /// Validation data (trajectory.csv or samples.bin) of recorded input; default: the
+    /// input's second half. An experiment validates on its own second run.
     #[arg(long)]
     pub validate: Option<PathBuf>,
     /// Order of A.
@@ -88,6 +95,125 @@ pub struct Args {
 
 /// Stack name of live experiments on a bare scenario without `--stack`.
 pub const DEFAULT_STACK: &str = "identify";
+
+/// What a model is identified from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Source {
+    /// A `trajectory.csv` or `samples.bin` of an earlier run.
+    Recorded,
+    /// An experiment on the emulator, in this process.
+    Offline,
+    /// An experiment on the live stack (`--live`, or a launch file).
+    Live,
+}
+
+/// Why a flag given would not act.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Misplaced {
+    /// An experiment's flag, on recorded data.
+    Experiment,
+    /// A live experiment's flag, on an offline one.
+    Live,
+    /// A flag of recorded data, on an experiment.
+    Recorded,
+}
+
+impl Misplaced {
+    /// The refusal of `flag` (with its value) on `input`.
+    fn refusal(self, flag: &str, input: &Path) -> String {
+        let input = input.display();
+        let why = match self {
+            Misplaced::Experiment => format!(
+                "sets up an experiment (a scenario or a launch file as input), and {input} is recorded data"
+            ),
+            Misplaced::Live => format!(
+                "applies to a live experiment (--live, or a launch file as input), and the experiment on {input} runs offline, in-process"
+            ),
+            Misplaced::Recorded => format!(
+                "applies to recorded data, and {input} sets up an experiment, which validates on its own second run (next PRBS seed, reference × 1.05)"
+            ),
+        };
+        let hint = if self == Misplaced::Live {
+            " (add --live)"
+        } else {
+            ""
+        };
+        format!("command line: `{flag}` {why}; it would be ignored{hint}")
+    }
+}
+
+/// The flags given (each with its value, as typed) that would not act on `source`, with
+/// why: a flag given must act or be refused.
+fn misplaced_flags(a: &Args, source: Source) -> Vec<(String, Misplaced)> {
+    let shown = |flag: &str, v: Option<String>| v.map(|v| format!("{flag} {v}"));
+    let time = if a.time.lockstep {
+        Some("--lockstep".to_string())
+    } else {
+        shown("--time-scale", a.time.time_scale.map(|v| v.to_string()))
+    };
+    let stack = shown("--stack", a.stack.clone());
+    let mut out = Vec::new();
+    match source {
+        Source::Recorded => {
+            let given = [
+                shown("--amplitude", a.amplitude.map(|v| v.to_string())),
+                shown("--samples", a.samples.map(|v| v.to_string())),
+                shown("--hold", a.hold.map(|v| v.to_string())),
+                shown("--seed", a.seed.map(|v| v.to_string())),
+                a.open_loop.then(|| "--open-loop".to_string()),
+                shown("--offset", a.offset.map(|v| v.to_string())),
+                a.live.then(|| "--live".to_string()),
+                stack,
+                time,
+            ];
+            out.extend(
+                given
+                    .into_iter()
+                    .flatten()
+                    .map(|f| (f, Misplaced::Experiment)),
+            );
+        }
+        Source::Offline => {
+            out.extend(
+                [stack, time]
+                    .into_iter()
+                    .flatten()
+                    .map(|f| (f, Misplaced::Live)),
+            );
+        }
+        Source::Live => {}
+    }
+    if source != Source::Recorded
+        && let Some(v) = &a.validate
+    {
+        out.push((format!("--validate {}", v.display()), Misplaced::Recorded));
+    }
+    out
+}
+
+/// The scenario and, for a launch file, the launch file of the live experiment `name` in
+/// `out` (`estimation` or `validation`); returns the file `hil run` is to run. The launch
+/// file names the scenario beside it by its file name: a relative `scenario` is taken from
+/// the launch file's directory, so a path that starts with a relative `out` would name
+/// `out/out/…`.
+fn write_experiment_files(
+    out: &Path,
+    name: &str,
+    s: &Scenario,
+    launch: Option<&hil_common::launchfile::LaunchFile>,
+) -> Result<PathBuf> {
+    let scenario_name = format!("{name}-scenario.toml");
+    let scenario = out.join(&scenario_name);
+    std::fs::write(&scenario, toml::to_string(s)?)
+        .with_context(|| format!("cannot write {}", scenario.display()))?;
+    let Some(l) = launch else {
+        return Ok(scenario);
+    };
+    let file = out.join(format!("{name}-launch.toml"));
+    std::fs::write(&file, l.to_toml(&scenario_name))
+        .with_context(|| format!("cannot write {}", file.display()))?;
+    Ok(file)
+}
 
 /// Load recorded u, y from a `trajectory.csv` or a `samples.bin`.
 pub fn load_records(path: &Path) -> Result<Records> {
@@ -154,16 +280,7 @@ fn live_experiments(
     let mut out = Vec::new();
     let mut health = Vec::new();
     for (name, s) in [("estimation", est), ("validation", val)] {
-        let scenario = a.out.join(format!("{name}-scenario.toml"));
-        std::fs::write(&scenario, toml::to_string(&s)?)?;
-        let file = match launch {
-            Some(l) => {
-                let f = a.out.join(format!("{name}-launch.toml"));
-                std::fs::write(&f, l.to_toml(&format!("{name}-scenario.toml")))?; // beside it
-                f
-            }
-            None => scenario,
-        };
+        let file = write_experiment_files(&a.out, name, &s, launch)?;
         let dir = a.out.join(name);
         let code = super::run::main(super::run::Args {
             file,
@@ -238,6 +355,14 @@ pub fn main(a: Args) -> Result<ExitCode> {
     } else {
         None
     };
+    let source = match (is_toml, a.live || launch.is_some()) {
+        (false, _) => Source::Recorded,
+        (true, false) => Source::Offline,
+        (true, true) => Source::Live,
+    };
+    if let Some((flag, why)) = misplaced_flags(&a, source).into_iter().next() {
+        bail!(why.refusal(&flag, &a.input));
+    }
     let mut health = Vec::new();
     let (est, val, source) = if is_toml {
         let scenario_path = launch
@@ -248,26 +373,17 @@ pub fn main(a: Args) -> Result<ExitCode> {
         if let Some(n) = a.samples {
             sc.samples = n;
         }
-        let x = match (a.amplitude, sc.excitation) {
-            (Some(amp), _) => ExcitationSpec {
-                amplitude: amp,
-                hold: a.hold,
-                seed: a.seed,
-                open_loop: a.open_loop,
-                offset: a.offset,
-            },
-            (None, Some(x)) => x,
-            (None, None) => ExcitationSpec {
-                amplitude: 0.2,
-                hold: a.hold,
-                seed: a.seed,
-                open_loop: a.open_loop,
-                offset: a.offset,
-            },
-        };
+        let x = ExcitationFlags {
+            amplitude: a.amplitude,
+            hold: a.hold,
+            seed: a.seed,
+            open_loop: a.open_loop,
+            offset: a.offset,
+        }
+        .resolve(sc.excitation)?;
         sc.excitation = Some(x);
         sc.validate("command line")?;
-        let (e, v) = if a.live || launch.is_some() {
+        let (e, v) = if source == Source::Live {
             let (e, v, h) = live_experiments(&a, launch.as_ref(), &sc, x)?;
             health = h;
             (e, v)
@@ -337,11 +453,20 @@ pub fn main(a: Args) -> Result<ExitCode> {
     let spec = rep.model_spec();
     // The residual variance beside the model (the design ignores it; a `[plant] kind =
     // "carma"` plant on this file takes it as the default variance of its e(k)).
+    let failed = failures(rep.r2_prediction, rep.r2_simulation);
+    let flagged: String = failed
+        .iter()
+        .map(|f| format!("# WARNING: {f}.\n"))
+        .collect();
     let model_text = format!(
-        "# Identified by `hil identify` from {source}.\n# R² (one-step prediction, validation) = {:.4}\n{}\
+        "# Identified by `hil identify` from {source}.\n# R² (one-step prediction, validation) = {:.4}{}\n\
+         # R² (free-run simulation, validation) = {:.4}{}\n{flagged}{}\
          # Residual variance σ̂² of the fit (ignored by the design; the default noise of a carma plant):\n\
          noise_variance = {}\n",
         rep.r2_prediction,
+        verdict(&failed, "one_step"),
+        rep.r2_simulation,
+        verdict(&failed, "free_run"),
         toml::to_string(&spec)?,
         toml::Value::Float(rep.noise_variance)
     );
@@ -353,12 +478,14 @@ pub fn main(a: Args) -> Result<ExitCode> {
     std::fs::write(a.out.join("identify.md"), markdown(&rep, &source))?;
     plot_fit(&rep, &a.out.join("fit.svg")).map_err(|e| anyhow::anyhow!("fit.svg: {e}"))?;
     println!(
-        "identified A = {:?}, B = {:?}, C = {:?}; R² = {:.4} (one-step), {:.4} (free run) on {} validation samples → {}",
+        "identified A = {:?}, B = {:?}, C = {:?}; R² = {:.4} (one-step{}), {:.4} (free run{}) on {} validation samples → {}",
         rep.a,
         rep.b,
         rep.c,
         rep.r2_prediction,
+        verdict(&failed, "one_step"),
         rep.r2_simulation,
+        verdict(&failed, "free_run"),
         rep.samples[1],
         a.out.join("model.toml").display()
     );
@@ -366,6 +493,21 @@ pub fn main(a: Args) -> Result<ExitCode> {
         eprintln!("hil: warning: {w}");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `: fails its validation, below B` after the R² of validation `name` (`one_step`,
+/// `free_run`) when the model fails it, else nothing.
+fn verdict(failed: &[ValidationFailure], name: &str) -> String {
+    let bound = if name == "one_step" {
+        MIN_R2_PREDICTION
+    } else {
+        MIN_R2_SIMULATION
+    };
+    if failed.iter().any(|f| f.name() == name) {
+        format!(": fails its validation, below {bound}")
+    } else {
+        String::new()
+    }
 }
 
 fn poly_str(p: &[f64]) -> String {
@@ -407,6 +549,7 @@ fn roots_str(r: &[[f64; 2]]) -> String {
 }
 
 fn markdown(r: &IdentReport, source: &str) -> String {
+    let failed = failures(r.r2_prediction, r.r2_simulation);
     let mut s = format!(
         "# Identification\n\nData: {source}; {} estimation and {} validation samples.\n\n",
         r.samples[0], r.samples[1]
@@ -422,8 +565,11 @@ fn markdown(r: &IdentReport, source: &str) -> String {
     );
     let _ = writeln!(
         s,
-        "R² (eq 38) on the validation set: **{:.4}** for the one-step-ahead predictor, {:.4} for the free-run simulation A ŷ = q⁻ᵈ B u.\n",
-        r.r2_prediction, r.r2_simulation
+        "R² (eq 38) on the validation set: **{:.4}** for the one-step-ahead predictor{}, {:.4} for the free-run simulation A ŷ = q⁻ᵈ B u{}.\n",
+        r.r2_prediction,
+        verdict(&failed, "one_step"),
+        r.r2_simulation,
+        verdict(&failed, "free_run")
     );
     let _ = writeln!(
         s,
@@ -461,10 +607,23 @@ fn markdown(r: &IdentReport, source: &str) -> String {
     s
 }
 
+/// Draw `fit.svg`: the measured y of the validation data and the model's one-step-ahead
+/// prediction against the sample number, the legend under the axes.
 fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    use hil_monitor::legend::{self, Entry, Mark};
+    use hil_monitor::palette::{BLUE, RED};
+    use hil_monitor::plot::axis_label;
     let (y, pred, _sim) = &r.validation;
-    let root = SVGBackend::new(path, (1000, 500)).into_drawing_area();
+    let entries = [
+        Entry::new("measured y", BLUE, Mark::Line),
+        Entry::new("model, one step ahead", RED, Mark::Line),
+    ];
+    // The plot starts after the margin and the y label area.
+    let left = 12 + 60;
+    let strip = legend::layout(&entries, 1000 - left).2;
+    let root = SVGBackend::new(path, (1000, 500 + strip)).into_drawing_area();
     root.fill(&WHITE)?;
+    let (area, strip_area) = legend::split(&root, &entries, left);
     let lo = y.iter().chain(pred).cloned().fold(f64::INFINITY, f64::min);
     let hi = y
         .iter()
@@ -472,7 +631,7 @@ fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), Box<dyn std::error::Erro
         .cloned()
         .fold(f64::NEG_INFINITY, f64::max);
     let pad = 0.05 * (hi - lo).max(1e-9);
-    let mut ch = ChartBuilder::on(&root)
+    let mut ch = ChartBuilder::on(&area)
         .caption(
             format!(
                 "validation: measured vs model (R² = {:.4})",
@@ -484,24 +643,110 @@ fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), Box<dyn std::error::Erro
         .x_label_area_size(36)
         .y_label_area_size(60)
         .build_cartesian_2d(0f64..y.len().max(2) as f64, (lo - pad)..(hi + pad))?;
-    ch.configure_mesh().x_desc("sample k").y_desc("y").draw()?;
+    ch.configure_mesh()
+        .x_desc("sample k")
+        .y_desc("y")
+        .x_label_formatter(&axis_label)
+        .y_label_formatter(&axis_label)
+        .draw()?;
     ch.draw_series(LineSeries::new(
         y.iter().enumerate().map(|(k, v)| (k as f64, *v)),
         BLUE.stroke_width(2),
-    ))?
-    .label("measured y")
-    .legend(|(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], BLUE));
+    ))?;
     ch.draw_series(LineSeries::new(
         pred.iter().enumerate().map(|(k, v)| (k as f64, *v)),
-        RED,
-    ))?
-    .label("model, one step ahead")
-    .legend(|(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], RED));
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+        RED.stroke_width(1),
+    ))?;
+    legend::draw(&strip_area, &entries)?;
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Debug, Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn args(line: &[&str]) -> Args {
+        let mut argv = vec!["hil-identify"];
+        argv.extend(line);
+        Cli::try_parse_from(argv).expect("parses").args
+    }
+
+    fn flags(line: &[&str], source: Source) -> Vec<String> {
+        misplaced_flags(&args(line), source)
+            .into_iter()
+            .map(|(f, _)| f)
+            .collect()
+    }
+
+    #[test]
+    fn a_flag_that_would_not_act_on_the_input_is_named_with_its_value() {
+        let rec = ["run/samples.bin", "--out", "o"];
+        assert!(flags(&rec, Source::Recorded).is_empty());
+        let mut line = rec.to_vec();
+        line.extend([
+            "--seed",
+            "7",
+            "--open-loop",
+            "--hold",
+            "8",
+            "--offset",
+            "-1",
+        ]);
+        assert_eq!(
+            flags(&line, Source::Recorded),
+            ["--hold 8", "--seed 7", "--open-loop", "--offset -1"]
+        );
+        let (flag, why) = misplaced_flags(&args(&line), Source::Recorded).remove(0);
+        assert_eq!(
+            why.refusal(&flag, Path::new("run/samples.bin")),
+            "command line: `--hold 8` sets up an experiment (a scenario or a launch file as input), and run/samples.bin is recorded data; it would be ignored"
+        );
+        let sc = ["identify.toml", "--out", "o", "--seed", "7", "--open-loop"];
+        assert!(flags(&sc, Source::Offline).is_empty());
+        let mut line = sc.to_vec();
+        line.extend(["--time-scale", "100", "--stack", "s", "--validate", "v.csv"]);
+        assert_eq!(
+            flags(&line, Source::Offline),
+            ["--stack s", "--time-scale 100", "--validate v.csv"]
+        );
+        assert_eq!(flags(&line, Source::Live), ["--validate v.csv"]);
+        // Not given: the scenario's [excitation] decides (no default hides a flag).
+        let a = args(&sc[..3]);
+        assert_eq!((a.hold, a.seed, a.open_loop), (None, None, false));
+    }
+
+    #[test]
+    fn a_live_experiment_in_a_relative_out_names_the_scenario_beside_its_launch_file() {
+        // A relative OUT, from the tests' current directory to a scratch one.
+        let scratch = std::env::temp_dir().join(format!("hil-ident-files-{}", std::process::id()));
+        std::fs::create_dir_all(&scratch).unwrap();
+        let up = std::env::current_dir().unwrap().components().count() - 1;
+        let out = Path::new(&"../".repeat(up)).join(scratch.strip_prefix("/").unwrap());
+        assert!(out.is_relative() && out.is_dir(), "{}", out.display());
+        let sc = Scenario::from_toml_str(
+            "samples = 10\n[controller]\nlaw = \"uhpc\"\nny = 6\nlambda = 4.0\n",
+            "t.toml",
+        )
+        .unwrap();
+        let launch =
+            hil_common::launchfile::LaunchFile::for_scenario(Path::new("t.toml"), "s").unwrap();
+        let file = write_experiment_files(&out, "estimation", &sc, Some(&launch)).unwrap();
+        assert_eq!(file, out.join("estimation-launch.toml"));
+        // Read back as `hil run` reads it: its scenario is the one written beside it.
+        let back = hil_common::launchfile::LaunchFile::from_file(&file).unwrap();
+        assert_eq!(back.scenario, out.join("estimation-scenario.toml"));
+        assert_eq!(Scenario::from_file(&back.scenario).unwrap().samples, 10);
+        // A bare scenario runs as the scenario itself.
+        let file = write_experiment_files(&out, "validation", &sc, None).unwrap();
+        assert_eq!(file, out.join("validation-scenario.toml"));
+        std::fs::remove_dir_all(&scratch).unwrap();
+    }
 }

@@ -11,6 +11,11 @@
 //! (`hil top`, `hil ls`, progress lines, `hil setpoint`), ticks done/expected and misses so
 //! far. A stack with no live node but dead nodes or services left is `stale`, listed with
 //! the command that removes them (`hil ls --clean STACK`, which refuses while a node lives).
+//!
+//! Exit codes: 0 listed, or cleaned; 1 `--clean` of a stack that has nothing on this host
+//! (no node, service or file: a misspelt name, say; the stacks there are named), or whose
+//! dead nodes' resources could not all be removed; 2 bad input, or `--clean` of a stack
+//! that runs.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -201,6 +206,23 @@ fn gather_stats(entries: &[StackEntry]) -> Vec<Option<StackView>> {
     sources.into_iter().map(|s| s.map(|(_, v)| v)).collect()
 }
 
+/// The files of the stack's iceoryx2 domain: its root path and its /dev/shm files.
+fn domain_files(names: &StackNames) -> Vec<std::path::PathBuf> {
+    let mut out: Vec<std::path::PathBuf> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .filter(|e| names.owns_shm_file(&e.file_name().to_string_lossy()))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default();
+    let root = std::path::PathBuf::from(names.iox_root_path());
+    if root.exists() {
+        out.push(root);
+    }
+    out
+}
+
 fn clean(stack: &str) -> anyhow::Result<ExitCode> {
     let names = StackNames::new(stack).context("--clean")?;
     if let Some(n) = alive_nodes(&names)?.first() {
@@ -209,6 +231,29 @@ fn clean(stack: &str) -> anyhow::Result<ExitCode> {
             n.name,
             n.pid
         );
+    }
+    if discover::entry(&names)?.is_none() && domain_files(&names).is_empty() {
+        let here: Vec<String> = discover::entries()?
+            .iter()
+            .map(|e| {
+                let status = match e.status {
+                    StackStatus::Running => "running",
+                    StackStatus::Stale => "stale",
+                };
+                format!("{} ({status})", e.meta.stack)
+            })
+            .collect();
+        eprintln!(
+            "hil ls: --clean {stack}: stack `{stack}` has nothing to clean on this host: no node, service or file of it ({} or /dev/shm/{}*); stacks on this host: {}",
+            names.iox_root_path(),
+            names.iox_prefix(),
+            if here.is_empty() {
+                "none".to_string()
+            } else {
+                here.join(", ")
+            }
+        );
+        return Ok(ExitCode::from(1));
     }
     let report = remove_stale_nodes(&names)?;
     for n in &report.removed {

@@ -5,8 +5,8 @@
 //! hil probe modbus://HOST[:PORT] --map FILE
 //! ```
 //!
-//! FILE is a scenario with a `[plant.modbus]` table or a map file of its own (the same keys
-//! at the top level). The URL's host and port replace the map's. Nothing is written: `u` and
+//! FILE is a scenario with a `[plant.modbus]` table, a launch file whose scenario has one
+//! (the file `hil run` ran), or a map file of its own (the same keys at the top level). The URL's host and port replace the map's. Nothing is written: `u` and
 //! the heartbeat are read back from their holding registers. A batch that failed on the link
 //! (no answer within the map's `timeout_ms`, connection refused or broken) is tried again,
 //! up to `--attempts` times, after the map's backoff; each failed attempt is named on
@@ -19,6 +19,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use hil_common::Scenario;
+use hil_common::launchfile::{LaunchFile, looks_like_launch_file};
 use hil_common::modbus_map::{DataType, ModbusSpec, SignalSpec, WordOrder};
 use hil_plant::modbus::backoff::Backoff;
 use hil_plant::modbus::codec::{decode, raw_from_words};
@@ -32,7 +33,8 @@ const MODBUS_PORT: u16 = 502;
 pub struct Args {
     /// The device: modbus://HOST[:PORT] (port 502 by default).
     pub device: String,
-    /// Register map: a scenario with a [plant.modbus] table, or a map file (TOML).
+    /// Register map: a scenario with a [plant.modbus] table, a launch file whose scenario
+    /// has one, or a map file (TOML).
     #[arg(long)]
     pub map: PathBuf,
     /// How many times to try the reads when the link fails them (a timeout, a refused or
@@ -91,12 +93,25 @@ fn parse_device(url: &str) -> anyhow::Result<(String, u16)> {
     Ok((host.to_string(), port))
 }
 
-/// The map in `path`: a scenario's `[plant.modbus]` or a map file of its own.
+/// The map in `path`: a scenario's `[plant.modbus]`, that of the scenario a launch file
+/// names, or a map file of its own.
 fn load_map(path: &std::path::Path) -> anyhow::Result<ModbusSpec> {
     let origin = path.display().to_string();
     let text = hil_common::config::read::read_config(path, &origin)?;
     let value: toml::Table =
         toml::from_str(&text).with_context(|| format!("{origin}: not a TOML file"))?;
+    if looks_like_launch_file(&text) {
+        let base = path.parent().unwrap_or_else(|| std::path::Path::new("."));
+        let launch = LaunchFile::from_toml_str(&text, &origin, base)?;
+        let sc = Scenario::from_file(&launch.scenario)?;
+        return sc.plant.modbus.with_context(|| {
+            format!(
+                "{origin}: its scenario {} has no [plant.modbus] table (plant kind `{}`): give the launch file or scenario of a Modbus plant, or a map file",
+                launch.scenario.display(),
+                sc.plant.kind.as_str()
+            )
+        });
+    }
     if value.contains_key("plant") || value.contains_key("controller") {
         let sc = Scenario::from_toml_str(&text, &origin)?;
         return sc
@@ -233,6 +248,29 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn shipped(name: &str) -> std::path::PathBuf {
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../scenarios")
+            .join(name)
+    }
+
+    #[test]
+    fn the_map_comes_from_a_launch_file_a_scenario_or_a_map_file() {
+        let from_scenario = load_map(&shipped("hw/cstr_device.toml")).unwrap();
+        let from_launch = load_map(&shipped("hw/cstr_device-launch.toml")).unwrap();
+        assert_eq!(from_launch, from_scenario);
+        assert_eq!((from_launch.port, from_launch.timeout_ms), (5020, 10.0));
+        // A launch file of an emulated plant says which scenario has no map.
+        let e = load_map(&shipped("launch/rig1.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("rig1.toml: its scenario")
+                && e.contains("fig4.toml has no [plant.modbus] table (plant kind `cstr`)"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn device_urls() {

@@ -13,15 +13,21 @@
 //! priority unless the monitor's `[process.rt]` says otherwise), and every real-time setting
 //! is checked before anything starts.
 //!
-//! Sequence: create the run directory (`runs/<UTC date-time>-<pid>/` or `--out`), copy the
-//! launch file and the scenario into it (`scenario.toml`; `run.toml` is the effective launch
+//! Sequence: create the run directory (`runs/<UTC date-time>-<pid>/` or `--out`; a `--out`
+//! that holds a previous run's files is cleared of them first, and the console says which,
+//! see `supervise::run_dir`), copy the launch file and the scenario into it (`scenario.toml`; `run.toml` is the effective launch
 //! and can be run again), remove the iceoryx2 resources of dead nodes of this stack, refuse
 //! to start if a node of the loop is alive (waiting a few seconds for tools attached to the
 //! stack, `hil ls` or `hil top`, to let go), remove whatever else of the stack's iceoryx2
 //! domain is left, then start monitor, controller and plant (see `supervise::stack`); at
 //! the end remove the domain again (unless a node of it, e.g. `hil setpoint`, is alive), so
-//! that no file of the stack stays in /dev/shm or under its root path. Exit code: 0 when the scenario completed and every process exited
-//! 0; 128 + signal when interrupted; 1 when a process failed; 3 (4) when the loop completed
+//! that no file of the stack stays in /dev/shm or under its root path. The run ends with one
+//! summary line on stdout (`supervise::outcome`: samples of expected, lost, misses by cause,
+//! watchdog trips, divergence, ISE, the report's path), which the progress line's last state
+//! shows too. Exit code: 0 when the scenario completed, every process exited 0 and enough of
+//! its ticks had a good sensor sample (`[monitor] min_good_fraction`); 128 + signal when
+//! interrupted; 1 when a process failed, or when the run completed with fewer good samples
+//! (the one-line reason on stderr); 3 (4) when the loop completed
 //! but output was lost to a full file system (to a run directory that is read-only or
 //! gone): a log, or files of the monitor (`hil_common::exit_code`).
 
@@ -56,7 +62,7 @@ pub struct Args {
     /// Run directory (default: runs/<date-time>-<pid>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Stack name (overrides the launch file's).
+    /// Stack name (overrides the launch file's `stack`; default for a bare scenario: `hil`).
     #[arg(long)]
     pub stack: Option<String>,
     /// Run this host's part of a stack split across hosts (a launch file with `[hosts]`):
@@ -88,11 +94,11 @@ fn effective_launch(args: &Args) -> anyhow::Result<(LaunchFile, bool)> {
     let mut launch = if is_launch {
         let base = args.file.parent().unwrap_or_else(|| Path::new("."));
         LaunchFile::from_toml_str(&text, &origin, base)
-            .map_err(|e| anyhow::anyhow!("{e}\n{}", kind_note(true)))?
+            .map_err(|e| anyhow::anyhow!("{e}\n{}", kind_note(true, &text)))?
     } else {
         // A bare scenario: refused as a scenario (and said so) before anything else.
         Scenario::from_toml_str(&text, &origin)
-            .map_err(|e| anyhow::anyhow!("{e}\n{}", kind_note(false)))?;
+            .map_err(|e| anyhow::anyhow!("{e}\n{}", kind_note(false, &text)))?;
         LaunchFile::for_scenario(&args.file, args.stack.as_deref().unwrap_or(DEFAULT_STACK))?
     };
     if let Some(stack) = &args.stack {
@@ -181,7 +187,18 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             names.stack()
         );
     }
-    let dir = supervise::run_dir::create(args.out.as_deref())?;
+    // A --out directory of a previous run is cleared of its files (not of the new run's
+    // inputs, nor of files no run writes), so that the two runs' files never mix.
+    let run_dir = supervise::run_dir::create(args.out.as_deref(), &[&args.file, &launch.scenario])?;
+    let dir = run_dir.path;
+    if !run_dir.cleared.is_empty() {
+        println!(
+            "hil run: {} held a previous run: removed its {} files first ({})",
+            dir.display(),
+            run_dir.cleared.len(),
+            run_dir.cleared.join(", ")
+        );
+    }
     if is_launch {
         let name = args
             .file
@@ -266,8 +283,13 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let progress =
         hil_launch::watch::progress::Progress::start(&names, &dir, sc.samples, sc.ts, &args.label);
     let summary = run.run();
+    // Every process has ended, the monitor's report is written: the progress line ends
+    // showing the figures the summary line ends the run with.
     if let Some(p) = progress {
-        p.finish();
+        match supervise::outcome::Outcome::read(&dir) {
+            Some(o) => p.finish_at(o.samples, o.figures()),
+            None => p.finish(),
+        }
     }
     let summary = summary?;
     // Nothing of the stack stays behind: dead nodes' resources (killed processes) and, once
@@ -277,6 +299,17 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             "hil run: removing what the killed {} left behind",
             summary.killed.join(", ")
         );
+    }
+    // A monitor that did not end by itself (killed) leaves the room it kept for its report.
+    let reserve = dir.join(hil_monitor::output::RESERVE_FILE);
+    if reserve.is_file() {
+        match std::fs::remove_file(&reserve) {
+            Ok(()) => println!(
+                "hil run: removed {}, the room kept for the report by a monitor that did not end by itself",
+                reserve.display()
+            ),
+            Err(e) => eprintln!("hil run: cannot remove {}: {e}", reserve.display()),
+        }
     }
     match remove_domain_if_idle(&names) {
         Ok(DomainCleanup::Failed(failed)) => {
@@ -309,21 +342,28 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         println!("hil run: the bridge's counts and network hops are in the report (`network`)");
     }
     let monitor_elsewhere = run_part_monitor_elsewhere;
-    if monitor_elsewhere {
-        println!(
+    // The run ends with one summary line on stdout: the report's figures, or why there is
+    // none here.
+    let outcome = supervise::outcome::Outcome::read(&dir);
+    let last_line = if monitor_elsewhere {
+        format!(
             "hil run: the report is written on the monitor's host; this host's bridge account is {}",
             dir.join("bridge.json").display()
-        );
-    } else if report.is_file() {
-        println!("hil run: report {}", report.display());
+        )
     } else {
-        eprintln!(
-            "hil run: no report was written (see {})",
-            dir.join("monitor.log").display()
-        );
-    }
-    Ok(match summary.ending {
-        Ending::Completed => ExitCode::SUCCESS,
+        match &outcome {
+            Some(o) => o.line("hil run"),
+            None => supervise::outcome::summary_line("hil run", &dir),
+        }
+    };
+    let code = match summary.ending {
+        Ending::Completed => match outcome.as_ref().and_then(|o| o.failure()) {
+            Some(why) => {
+                eprintln!("hil run: error: {why}");
+                ExitCode::from(1)
+            }
+            None => ExitCode::SUCCESS,
+        },
         Ending::Interrupted(sig) => {
             println!("hil run: stopped by signal {sig}");
             ExitCode::from(128u8.saturating_add(sig as u8))
@@ -336,5 +376,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             eprintln!("hil run: output lost (exit {code}): {why}");
             ExitCode::from(code)
         }
-    })
+    };
+    println!("{last_line}");
+    Ok(code)
 }

@@ -36,6 +36,9 @@ pub struct Args {
 /// Entry point of `hil simulate`.
 pub fn main(args: Args) -> Result<ExitCode> {
     let mut sc = Scenario::from_file(&args.scenario)?;
+    for w in sc.setpoint_warnings() {
+        eprintln!("hil simulate: warning: {}: {w}", args.scenario.display());
+    }
     if let Some(l) = args.law {
         sc.controller.law = l;
     }

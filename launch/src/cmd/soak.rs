@@ -20,11 +20,21 @@
 //! next to the monitor's report (latency histograms, lost samples, deadline misses):
 //! `soak.csv` (t, process, pid, rss_kib, fds), `soak.json` (per process: RSS after warm-up
 //! and at the end, its growth, FD range), `soak.md` and `soak.svg`.
+//!
+//! A soak stopped before its end (Ctrl-C: SIGINT, or SIGTERM) still writes them, for the
+//! part that ran: `soak.json` `ran_s` and `stopped_by`, and the first line of `soak.md`, say
+//! how long it ran of the `duration_s` planned and what stopped it; the warm-up is a fifth
+//! of what ran (at most 10 s), a process sampled only during it is summed up over all its
+//! samples, and sampling ends at the signal (what follows is the processes' teardown). The
+//! deadline misses the plant's stats do not attribute to a cause (flagged in the record
+//! after the last stats the monitor received) are counted as such (`timing.unattributed`),
+//! so that the causes add up to the total.
 
 use anyhow::{Context, Result, bail};
 use hil_common::Scenario;
 use hil_common::duration::parse_duration;
 use hil_common::time_mode::{TimeModeArgs, check_time_scale, parse_time_scale};
+use hil_common::transport::ShutdownFlag;
 use hil_common::utc::UtcDateTime;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -106,7 +116,8 @@ pub struct ProcessResources {
     pub rss_last_kib: u64,
     /// rss_max − rss_after_warmup, KiB.
     pub rss_growth_kib: i64,
-    /// Fewest and most open file descriptors after the warm-up.
+    /// Fewest and most open file descriptors after the warm-up (over every sample when none
+    /// came after it).
     pub fds_range: [u64; 2],
     /// Distinct pids seen (more than one: restarted).
     pub pids: Vec<u32>,
@@ -159,11 +170,18 @@ fn fds(pid: u32) -> Option<u64> {
     Some(std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count() as u64)
 }
 
-fn sampler(stack: String, every: Duration, stop: Arc<AtomicBool>) -> Vec<ResourceSample> {
+/// Sample the stack's processes every `every` until `stop`, or until a stop signal came
+/// (`shutdown`): after it the processes wind down, and their teardown is not the soak's.
+fn sampler(
+    stack: String,
+    every: Duration,
+    stop: Arc<AtomicBool>,
+    shutdown: ShutdownFlag,
+) -> Vec<ResourceSample> {
     let t0 = Instant::now();
     let mut out = Vec::new();
     let mut next = t0;
-    while !stop.load(Ordering::Relaxed) {
+    while !stop.load(Ordering::Relaxed) && !shutdown.is_raised() {
         if Instant::now() >= next {
             let t_s = t0.elapsed().as_secs_f64();
             for (process, pid) in stack_processes(&stack) {
@@ -184,7 +202,10 @@ fn sampler(stack: String, every: Duration, stop: Arc<AtomicBool>) -> Vec<Resourc
     out
 }
 
-/// Summaries per process; the warm-up is the first `warmup_s` seconds.
+/// Summaries per process; the warm-up is the first `warmup_s` seconds. A process with no
+/// sample after the warm-up (a soak stopped early, a process started late) is summed up
+/// over all its samples, so that its figures are its own, never zeros or a maximum below
+/// its last value.
 pub fn summarize(samples: &[ResourceSample], warmup_s: f64) -> Vec<ProcessResources> {
     let mut by: BTreeMap<&str, Vec<&ResourceSample>> = BTreeMap::new();
     for s in samples {
@@ -192,8 +213,11 @@ pub fn summarize(samples: &[ResourceSample], warmup_s: f64) -> Vec<ProcessResour
     }
     by.into_iter()
         .map(|(name, v)| {
-            let after: Vec<&&ResourceSample> = v.iter().filter(|s| s.t_s >= warmup_s).collect();
-            let base = after.first().map_or(v[0].rss_kib, |s| s.rss_kib);
+            let after: Vec<&ResourceSample> = match v.iter().position(|s| s.t_s >= warmup_s) {
+                Some(i) => v[i..].to_vec(),
+                None => v.clone(),
+            };
+            let base = after[0].rss_kib;
             let max = after.iter().map(|s| s.rss_kib).max().unwrap_or(base);
             let last = v.last().map_or(0, |s| s.rss_kib);
             let fmin = after.iter().map(|s| s.fds).min().unwrap_or(0);
@@ -284,11 +308,14 @@ pub fn main(args: Args) -> Result<ExitCode> {
         dur,
         dir.display()
     );
+    // A Ctrl-C stops the run (`hil run` forwards it); the soak then writes its files for
+    // the part that ran, and says so.
+    let shutdown = ShutdownFlag::install()?;
     let stop = Arc::new(AtomicBool::new(false));
     let th = {
-        let (stack, stop) = (args.stack.clone(), stop.clone());
+        let (stack, stop, shutdown) = (args.stack.clone(), stop.clone(), shutdown.clone());
         let every = Duration::from_secs_f64(args.every);
-        std::thread::spawn(move || sampler(stack, every, stop))
+        std::thread::spawn(move || sampler(stack, every, stop, shutdown))
     };
     let chaos = args.chaos.map(|seed| {
         let faults = crate::chaos::plan(seed, args.duration, modbus);
@@ -318,6 +345,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         });
         (seed, th)
     });
+    let started = Instant::now();
     let code = super::run::main(super::run::Args {
         file: soak_scenario,
         time: TimeModeArgs {
@@ -332,6 +360,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
         monitor_restart: args.chaos.map(|_| crate::chaos::MONITOR_RESTART),
         label: String::new(),
     });
+    let span = Span {
+        planned_s: dur,
+        ran_s: started.elapsed().as_secs_f64(),
+        stopped_by: shutdown.is_raised().then(|| signal_name(shutdown.signal())),
+    };
     stop.store(true, Ordering::Relaxed);
     let samples = th.join().unwrap_or_default();
     let chaos = chaos.map(|(seed, th)| {
@@ -350,7 +383,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
     // A run refused before it started (bad input, the stack already in use) has no
     // processes of its own: whatever the sampler saw is another stack's, so no soak files.
     let code = code?;
-    let warmup = (0.2 * dur).min(10.0);
+    let warmup = span.warmup_s();
     let summary = summarize(&samples, warmup);
     let mut csv = String::from("t_s,process,pid,rss_kib,fds\n");
     for s in &samples {
@@ -364,11 +397,11 @@ pub fn main(args: Args) -> Result<ExitCode> {
     std::fs::write(
         dir.join("soak.json"),
         serde_json::to_string_pretty(
-            &serde_json::json!({ "duration_s": dur, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary, "timing": timing,
+            &serde_json::json!({ "duration_s": dur, "ran_s": span.ran_s, "stopped_by": span.stopped_by, "time_scale": args.time_scale, "samples": sc.samples, "warmup_s": warmup, "processes": summary, "timing": timing,
                 "chaos": chaos.as_ref().map(|(seed, faults, link)| serde_json::json!({ "seed": seed, "faults": faults, "link": link })) }),
         )? + "\n",
     )?;
-    let mut md = markdown(&summary, &dir, dur, warmup, timing.as_ref());
+    let mut md = markdown(&summary, &dir, &span, timing.as_ref());
     if let Some((seed, faults, _)) = &chaos {
         md = md.replacen(
             "\n![resources]",
@@ -394,7 +427,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         println!("hil soak: {}", t.line());
     }
     let title = format!(
-        "soak of {}: stack `{}`, {} s at ×{}",
+        "soak of {}: stack {}, {} s at ×{}",
         args.scenario.display(),
         args.stack,
         dur,
@@ -419,7 +452,56 @@ pub fn main(args: Args) -> Result<ExitCode> {
             }
         );
     }
+    // The last line, as every `hil run` ends: the outcome from report.json.
+    println!(
+        "{}",
+        crate::supervise::outcome::summary_line("hil soak", &dir)
+    );
     Ok(code)
+}
+
+/// How long a soak ran against what was planned (`soak.json` `duration_s`, `ran_s`,
+/// `stopped_by`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Span {
+    /// `--duration`, s of wall clock.
+    pub planned_s: f64,
+    /// From the start of `hil run` (the stack's start) to its end, s of wall clock.
+    pub ran_s: f64,
+    /// The signal that stopped the soak (`SIGINT`, `SIGTERM`); none when it ran to its end.
+    pub stopped_by: Option<&'static str>,
+}
+
+impl Span {
+    /// The warm-up, s: the first fifth of what ran (of the planned duration at most), at
+    /// most 10 s.
+    pub fn warmup_s(&self) -> f64 {
+        (0.2 * self.ran_s.min(self.planned_s)).min(10.0)
+    }
+
+    /// The first line of `soak.md`.
+    pub fn sentence(&self) -> String {
+        let warmup = self.warmup_s();
+        match self.stopped_by {
+            Some(signal) => format!(
+                "Stopped by {signal} after {:.1} s of wall clock, of the {} s planned: the figures cover the {:.1} s that ran; warm-up {warmup:.1} s.",
+                self.ran_s, self.planned_s, self.ran_s
+            ),
+            None => format!(
+                "{} s of wall clock planned, {:.1} s run (the stack's start and end included); warm-up {warmup} s.",
+                self.planned_s, self.ran_s
+            ),
+        }
+    }
+}
+
+/// The name of a stop signal.
+fn signal_name(signal: i32) -> &'static str {
+    match signal {
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
 }
 
 /// The timing of a soak, from the run's report and the plant's log: what a reader needs to
@@ -438,6 +520,10 @@ pub struct Timing {
     pub plant_late: u64,
     /// The misses whose cause was the command.
     pub command_late: u64,
+    /// The misses without a cause: flagged in the record after the plant's last stats that
+    /// the monitor received (`deadline_misses − plant_late − command_late`; 0 when the
+    /// plant's final stats were recorded).
+    pub unattributed: u64,
     /// Host stalls seen by the plant.
     pub host_stalls: u64,
     /// Longest host stall, µs.
@@ -470,13 +556,17 @@ impl Timing {
                     .find(|l| l.contains("diverged at"))
                     .map(|l| l.trim_start_matches("hil-plant: ").to_string())
             });
+        let deadline_misses = n(&r["deadline_misses"]);
+        let plant_late = n(&r["deadline_misses_by_cause"]["plant_late"]);
+        let command_late = n(&r["deadline_misses_by_cause"]["command_late"]);
         Some(Self {
             samples: n(&r["samples"]),
             expected_samples: n(&r["expected_samples"]),
             lost_samples: n(&r["lost_samples"]),
-            deadline_misses: n(&r["deadline_misses"]),
-            plant_late: n(&r["deadline_misses_by_cause"]["plant_late"]),
-            command_late: n(&r["deadline_misses_by_cause"]["command_late"]),
+            deadline_misses,
+            plant_late,
+            command_late,
+            unattributed: deadline_misses.saturating_sub(plant_late + command_late),
             host_stalls: n(&r["host_stalls"]["count"]),
             longest_stall_us: r["host_stalls"]["longest_us"].as_f64().unwrap_or(0.0),
             watchdog_trips: n(&plant["totals"]["watchdog_trips"]),
@@ -506,8 +596,16 @@ impl Timing {
         } else {
             String::new()
         };
+        let unattributed = if self.unattributed > 0 {
+            format!(
+                ", {} without a cause: flagged after the plant's last stats the monitor received",
+                self.unattributed
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "timing: {}/{} samples, {} lost, {} deadline misses ({} plant late, {} command late), \
+            "timing: {}/{} samples, {} lost, {} deadline misses ({} plant late, {} command late{unattributed}), \
              {} host stalls (longest {:.0} µs), {} watchdog trips{trips}{end}",
             self.samples,
             self.expected_samples,
@@ -525,13 +623,13 @@ impl Timing {
 fn markdown(
     summary: &[ProcessResources],
     dir: &Path,
-    dur: f64,
-    warmup: f64,
+    span: &Span,
     timing: Option<&Timing>,
 ) -> String {
     let timing = timing.map_or_else(String::new, |t| format!("{}.\n\n", t.line()));
     let mut s = format!(
-        "# Soak\n\n{dur} s of wall clock; warm-up {warmup} s.\n\n{timing}| process | RSS after warm-up (KiB) | max (KiB) | growth (KiB) | last (KiB) | fds | pids |\n|---|---:|---:|---:|---:|---|---|\n"
+        "# Soak\n\n{}\n\n{timing}| process | RSS after warm-up (KiB) | max (KiB) | growth (KiB) | last (KiB) | fds | pids |\n|---|---:|---:|---:|---:|---|---|\n",
+        span.sentence()
     );
     for p in summary {
         s.push_str(&format!(
@@ -553,19 +651,32 @@ fn markdown(
     s
 }
 
+/// Draw `soak.svg`: resident memory (top, with the legend under its axes) and open file
+/// descriptors (bottom, same colours) of each process against t.
 fn plot(
     samples: &[ResourceSample],
     path: &Path,
     title: &str,
 ) -> Result<(), Box<dyn std::error::Error>> {
+    use hil_monitor::legend::{self, Entry, Mark};
+    use hil_monitor::palette::{BLUE, GREEN, RED};
     use hil_monitor::plot::axis_label;
-    let root = SVGBackend::new(path, (1000, 640)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let root = root.titled(title, ("sans-serif", 20))?;
-    let (top, bottom) = root.split_vertically(300);
-    let t_max = samples.iter().map(|s| s.t_s).fold(1.0, f64::max);
     let names = ["hil-controller", "hil-monitor", "hil-plant"];
     let colors = [BLUE, RED, GREEN];
+    let entries: Vec<Entry> = names
+        .iter()
+        .zip(colors)
+        .map(|(n, c)| Entry::new(*n, c, Mark::Line))
+        .collect();
+    // The plot starts after the margin and the y label area.
+    let left = 10 + 70;
+    let strip = legend::layout(&entries, 1000 - left).2;
+    let root = SVGBackend::new(path, (1000, 640 + strip)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 20))?;
+    let (top, bottom) = root.split_vertically(300 + strip);
+    let (top, top_legend) = legend::split(&top, &entries, left);
+    let t_max = samples.iter().map(|s| s.t_s).fold(1.0, f64::max);
     let rss_max = samples.iter().map(|s| s.rss_kib).max().unwrap_or(1) as f64 * 1.1;
     let mut ch = ChartBuilder::on(&top)
         .caption("resident memory", ("sans-serif", 16))
@@ -586,15 +697,9 @@ fn plot(
                 .filter(|s| s.process == *n)
                 .map(|s| (s.t_s, s.rss_kib as f64)),
             c.stroke_width(2),
-        ))?
-        .label(*n)
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+        ))?;
     }
-    ch.configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()?;
+    legend::draw(&top_legend, &entries)?;
     let fd_max = samples.iter().map(|s| s.fds).max().unwrap_or(1) as f64 * 1.2;
     let mut ch = ChartBuilder::on(&bottom)
         .caption("open file descriptors", ("sans-serif", 16))
@@ -619,4 +724,127 @@ fn plot(
     }
     root.present()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(t_s: f64, process: &str, rss_kib: u64, fds: u64) -> ResourceSample {
+        ResourceSample {
+            t_s,
+            process: process.into(),
+            pid: 7,
+            rss_kib,
+            fds,
+        }
+    }
+
+    #[test]
+    fn a_soak_stopped_in_its_warm_up_sums_up_every_sample() {
+        // Stopped after 6 s of a planned 60 s: with the planned warm-up (10 s) no sample
+        // came after it; the monitor's RSS fell at its end.
+        let samples: Vec<ResourceSample> = (1..=6)
+            .map(|t| {
+                sample(
+                    t as f64,
+                    "hil-monitor",
+                    [10_972, 11_000, 11_010, 11_010, 11_020, 9_036][t - 1],
+                    14 + t as u64 % 2,
+                )
+            })
+            .collect();
+        for warmup in [
+            10.0,
+            Span {
+                planned_s: 60.0,
+                ran_s: 6.2,
+                stopped_by: Some("SIGINT"),
+            }
+            .warmup_s(),
+        ] {
+            let p = &summarize(&samples, warmup)[0];
+            assert_eq!(p.samples, 6);
+            assert!(p.fds_range[0] >= 14 && p.fds_range[1] <= 15, "{p:?}");
+            assert!(
+                p.rss_max_kib >= p.rss_last_kib && p.rss_max_kib >= p.rss_after_warmup_kib,
+                "{p:?}"
+            );
+            assert_eq!(
+                p.rss_growth_kib,
+                p.rss_max_kib as i64 - p.rss_after_warmup_kib as i64
+            );
+        }
+        // The warm-up of what ran: the samples after 1.24 s.
+        let p = &summarize(&samples, 0.2 * 6.2)[0];
+        assert_eq!(
+            (p.rss_after_warmup_kib, p.rss_max_kib, p.rss_last_kib),
+            (11_000, 11_020, 9_036)
+        );
+    }
+
+    #[test]
+    fn the_first_line_says_how_long_the_soak_ran_and_what_stopped_it() {
+        let stopped = Span {
+            planned_s: 60.0,
+            ran_s: 6.24,
+            stopped_by: Some("SIGINT"),
+        };
+        assert_eq!(
+            stopped.sentence(),
+            "Stopped by SIGINT after 6.2 s of wall clock, of the 60 s planned: the figures cover the 6.2 s that ran; warm-up 1.2 s."
+        );
+        let whole = Span {
+            planned_s: 60.0,
+            ran_s: 61.3,
+            stopped_by: None,
+        };
+        assert_eq!(whole.warmup_s(), 10.0);
+        assert!(
+            whole
+                .sentence()
+                .starts_with("60 s of wall clock planned, 61.3 s run"),
+            "{}",
+            whole.sentence()
+        );
+        assert_eq!(signal_name(libc::SIGTERM), "SIGTERM");
+    }
+
+    #[test]
+    fn the_misses_add_up_to_their_total() {
+        let dir = std::env::temp_dir().join(format!("hil-soak-timing-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let report = |misses: u64| {
+            serde_json::json!({
+                "samples": 5867, "expected_samples": 60000, "lost_samples": 0,
+                "deadline_misses": misses,
+                "deadline_misses_by_cause": { "plant_late": 31, "command_late": 50 },
+                "host_stalls": { "count": 91, "longest_us": 6173.9 },
+                "processes": { "plant": { "totals": { "watchdog_trips": 0 } } },
+            })
+            .to_string()
+        };
+        std::fs::write(dir.join("report.json"), report(92)).unwrap();
+        let t = Timing::of(&dir).unwrap();
+        assert_eq!(t.unattributed, 11);
+        assert_eq!(
+            t.plant_late + t.command_late + t.unattributed,
+            t.deadline_misses
+        );
+        assert!(
+            t.line().contains("92 deadline misses (31 plant late, 50 command late, 11 without a cause: flagged after the plant's last stats the monitor received)"),
+            "{}",
+            t.line()
+        );
+        std::fs::write(dir.join("report.json"), report(81)).unwrap();
+        let t = Timing::of(&dir).unwrap();
+        assert_eq!(t.unattributed, 0);
+        assert!(
+            t.line()
+                .contains("81 deadline misses (31 plant late, 50 command late),"),
+            "{}",
+            t.line()
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

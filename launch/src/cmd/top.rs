@@ -9,7 +9,8 @@
 //! `render`); this file only opens the stack, runs the terminal and the refresh loop. The
 //! view only subscribes, without listeners, at normal priority (`watch::live`). `--once`
 //! listens for one to three seconds (until two stats samples of the plant and of the
-//! controller came, so their rates are known) and prints one snapshot, as JSON with `--json`.
+//! controller came, so their rates are known) and prints one snapshot: as text, the live
+//! view's sections without the chart (`watch::text`), or as JSON with `--json`.
 
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -23,6 +24,7 @@ use hil_launch::watch::live::{LiveSource, SetpointSink, WatchSource};
 use hil_launch::watch::procfs;
 use hil_launch::watch::render;
 use hil_launch::watch::state::{Batch, NodeSeen, ProcState, StackMeta, StackView};
+use hil_launch::watch::text;
 use ratatui::crossterm::event::{self, Event, KeyEventKind};
 
 /// How long `--once` listens at most, and how often process readings are taken.
@@ -192,15 +194,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         if args.json {
             println!("{}", serde_json::to_string(&snap)?);
         } else {
-            println!("{}", render::header(&snap, false));
-            let l = &snap.latency_us;
-            for (name, s) in [
-                ("sensor→command", &l.sensor_to_command),
-                ("control law", &l.control_law),
-                ("tick lateness", &l.tick_lateness),
-            ] {
-                println!("{}", render::latency_cells(name, s).join("  "));
-            }
+            print!("{}", text::snapshot_text(&snap));
         }
         return Ok(ExitCode::SUCCESS);
     }

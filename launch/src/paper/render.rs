@@ -7,6 +7,7 @@ use anyhow::Context;
 use hil_common::Scenario;
 
 use hil_common::scenario::{CstrParams, LawKind};
+use hil_common::trajectory::TrajectoryRow;
 
 use super::curves::{
     Branch, FIG6_TUNINGS, Run, SETTLE_WINDOW, Sensitivity, operating_point, retuned, runs,
@@ -167,12 +168,14 @@ pub fn figure_6(dir: &Path) -> anyhow::Result<Vec<[Sensitivity; 2]>> {
                 x_desc: x.into(),
                 y_desc: "|S_o|".into(),
                 curves: s_curves,
+                y_bounds: None,
             },
             Panel {
                 caption: "complementary sensitivity |T_cl(e^jω)| (eq 24)".into(),
                 x_desc: x.into(),
                 y_desc: "|T_cl|".into(),
                 curves: t_curves,
+                y_bounds: None,
             },
         ];
         let title = format!("Fig 6: sensitivity functions, Ny = {ny}, λ = {lambda} (GPC: Nu = Ny)");
@@ -223,8 +226,32 @@ pub fn overlay_runs() -> anyhow::Result<Vec<Vec<Run>>> {
     sets.iter().map(|s| Ok(runs(s)?)).collect()
 }
 
-/// The output and control panels of overlaid runs (the reference of the first run).
-fn trajectory_panels(runs: &[Run]) -> [Panel; 2] {
+/// The y axis of a panel of overlaid runs: the span of `value` over the runs that
+/// completed, padded by 5 %, when a run that diverged goes beyond it (its swings would
+/// flatten every other trace); `None` (every curve spans the axis) otherwise.
+fn bounds_of_completed(runs: &[Run], value: fn(&TrajectoryRow) -> f64) -> Option<(f64, f64)> {
+    let span = |diverged: bool| {
+        runs.iter()
+            .filter(|r| r.diverged_at_s.is_some() == diverged)
+            .flat_map(|r| r.rows.iter().map(value))
+            .filter(|v| v.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let ((lo, hi), (dlo, dhi)) = (span(false), span(true));
+    if !(lo.is_finite() && hi > lo) {
+        return None;
+    }
+    let pad = (hi - lo) * 0.05;
+    let (lo, hi) = (lo - pad, hi + pad);
+    (dlo < lo || dhi > hi).then_some((lo, hi))
+}
+
+/// The output and control panels of overlaid runs (the reference of the first run). The
+/// control axis spans the runs that completed: a diverged run's u is cut at it (and its
+/// legend says how far it went), so that the others do not look flat.
+pub fn trajectory_panels(runs: &[Run]) -> [Panel; 2] {
     let mut y = vec![Curve::new(
         "y_r (reference)",
         runs.first()
@@ -254,12 +281,14 @@ fn trajectory_panels(runs: &[Run]) -> [Panel; 2] {
             x_desc: "t (s)".into(),
             y_desc: "y".into(),
             curves: y,
+            y_bounds: None,
         },
         Panel {
             caption: "control".into(),
             x_desc: "t (s)".into(),
             y_desc: "u".into(),
             curves: u,
+            y_bounds: bounds_of_completed(runs, |p| p.u),
         },
     ]
 }
@@ -321,6 +350,7 @@ pub fn static_figure(dir: &Path) -> anyhow::Result<Vec<Branch>> {
         x_desc: "u (steady input)".into(),
         y_desc: "y (steady output)".into(),
         curves,
+        y_bounds: None,
     }];
     write_figure(dir, STATIC_FILE, "The CSTR's static curve (Fig 2)", &panels)?;
     Ok(branches)
@@ -335,6 +365,7 @@ pub fn identification_figure(dir: &Path, id: &Identification) -> anyhow::Result<
         caption: "validation run: measured y and one-step-ahead predictions".into(),
         x_desc: "t (s)".into(),
         y_desc: "y".into(),
+        y_bounds: None,
         curves: vec![
             Curve::new("y (measured)", pick(|v| v.1), Style::Line, 5),
             Curve::new(
@@ -701,20 +732,55 @@ pub fn markdown(
     m
 }
 
-/// A self-contained HTML page: the Markdown's tables as HTML, the SVGs inlined.
+/// `text` escaped for HTML, with the Markdown it uses inline: `code` and **strong** (a
+/// backtick or a `**` without its closing one stays as it is).
+pub fn inline_html(text: &str) -> String {
+    let esc = text
+        .replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;");
+    let mut out = String::with_capacity(esc.len());
+    let mut rest = esc.as_str();
+    while let Some(i) = rest.find(['`', '*']) {
+        let (before, from) = rest.split_at(i);
+        out.push_str(before);
+        let (mark, tag) = if from.starts_with('`') {
+            ("`", "code")
+        } else if from.starts_with("**") {
+            ("**", "strong")
+        } else {
+            out.push('*');
+            rest = &from[1..];
+            continue;
+        };
+        let body = &from[mark.len()..];
+        match body.find(mark) {
+            Some(j) if j > 0 => {
+                let _ = write!(out, "<{tag}>{}</{tag}>", &body[..j]);
+                rest = &body[j + mark.len()..];
+            }
+            _ => {
+                out.push_str(mark);
+                rest = body;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// A self-contained HTML page: the Markdown's tables as HTML (the row above `|---|` as
+/// header cells), its inline code and bold as `<code>` and `<strong>`, the SVGs inlined.
 pub fn html(md: &str, dir: &Path) -> anyhow::Result<String> {
     let mut h = String::from(
         "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>The paper, regenerated</title>\
          <style>body{font-family:sans-serif;max-width:60em;margin:auto}table{border-collapse:collapse}\
-         td,th{border:1px solid #999;padding:2px 6px;text-align:right}</style></head><body>\n",
+         td,th{border:1px solid #999;padding:2px 6px;text-align:right}th{background:#eee}\
+         code{font-size:90%;background:#f4f4f4;padding:0 2px}</style></head><body>\n",
     );
     let mut in_table = false;
-    for line in md.lines() {
-        let esc = line
-            .replace('&', "&amp;")
-            .replace('<', "&lt;")
-            .replace('>', "&gt;")
-            .replace("**", "");
+    let mut lines = md.lines().peekable();
+    while let Some(line) = lines.next() {
         if line.starts_with('|') {
             if line.starts_with("|---") {
                 continue;
@@ -723,8 +789,22 @@ pub fn html(md: &str, dir: &Path) -> anyhow::Result<String> {
                 h.push_str("<table>\n");
                 in_table = true;
             }
-            let cells: Vec<&str> = esc.trim_matches('|').split('|').map(str::trim).collect();
-            let _ = writeln!(h, "<tr><td>{}</td></tr>", cells.join("</td><td>"));
+            let cell = if lines.peek().is_some_and(|l| l.starts_with("|---")) {
+                "th"
+            } else {
+                "td"
+            };
+            let cells: Vec<String> = line
+                .trim()
+                .trim_matches('|')
+                .split('|')
+                .map(|c| inline_html(c.trim()))
+                .collect();
+            let _ = writeln!(
+                h,
+                "<tr><{cell}>{}</{cell}></tr>",
+                cells.join(&format!("</{cell}><{cell}>"))
+            );
             continue;
         }
         if in_table {
@@ -732,18 +812,18 @@ pub fn html(md: &str, dir: &Path) -> anyhow::Result<String> {
             in_table = false;
         }
         if let Some(t) = line.strip_prefix("## ") {
-            let _ = writeln!(h, "<h2>{t}</h2>");
+            let _ = writeln!(h, "<h2>{}</h2>", inline_html(t));
         } else if let Some(t) = line.strip_prefix("### ") {
-            let _ = writeln!(h, "<h3>{t}</h3>");
+            let _ = writeln!(h, "<h3>{}</h3>", inline_html(t));
         } else if let Some(t) = line.strip_prefix("# ") {
-            let _ = writeln!(h, "<h1>{t}</h1>");
+            let _ = writeln!(h, "<h1>{}</h1>", inline_html(t));
         } else if let Some(rest) = line.strip_prefix("![") {
             let file = rest.split("](").nth(1).unwrap_or("").trim_end_matches(')');
             let svg = std::fs::read_to_string(dir.join(file))
                 .with_context(|| format!("{}", dir.join(file).display()))?;
             let _ = writeln!(h, "<figure>{svg}</figure>");
         } else if !line.trim().is_empty() {
-            let _ = writeln!(h, "<p>{esc}</p>");
+            let _ = writeln!(h, "<p>{}</p>", inline_html(line));
         }
     }
     if in_table {
@@ -751,4 +831,62 @@ pub fn html(md: &str, dir: &Path) -> anyhow::Result<String> {
     }
     h.push_str("</body></html>\n");
     Ok(h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fig7_control_axis_spans_the_runs_that_completed() {
+        let all = overlay_runs().unwrap();
+        let fig7 = &all[0];
+        let diverged = fig7.iter().filter(|r| r.diverged_at_s.is_some()).count();
+        assert_eq!(diverged, 1, "λ = 5 loses the reactor");
+        let [y, u] = trajectory_panels(fig7);
+        assert_eq!(y.y_bounds, None, "the output axis shows every run");
+        let (lo, hi) = u.y_bounds.expect("the control axis is bounded");
+        for r in fig7.iter().filter(|r| r.diverged_at_s.is_none()) {
+            for p in &r.rows {
+                assert!(
+                    (lo..=hi).contains(&p.u),
+                    "{}: u = {} off {lo}..{hi}",
+                    r.label,
+                    p.u
+                );
+            }
+        }
+        // The completed runs fill the axis instead of a tenth of it (it spanned ±40).
+        assert!(hi - lo < 10.0, "{lo}..{hi}");
+        // Figs 8-11: no run diverged, every axis spans its curves.
+        for runs in &all[1..] {
+            if runs.iter().all(|r| r.diverged_at_s.is_none()) {
+                assert_eq!(trajectory_panels(runs)[1].y_bounds, None);
+            }
+        }
+    }
+
+    #[test]
+    fn html_has_header_cells_code_and_no_backticks() {
+        let dir = std::env::temp_dir().join(format!("hil-paper-html-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let md = "# T\n\nRun `hil paper` **now** <here> & *there*.\n\n| a | `b` |\n|---|---:|\n| 1 | 2 |\n\n## `x` y\n";
+        let h = html(md, &dir).unwrap();
+        assert!(
+            h.contains(
+                "<p>Run <code>hil paper</code> <strong>now</strong> &lt;here&gt; &amp; *there*.</p>"
+            ),
+            "{h}"
+        );
+        assert!(
+            h.contains("<tr><th>a</th><th><code>b</code></th></tr>"),
+            "{h}"
+        );
+        assert!(h.contains("<tr><td>1</td><td>2</td></tr>"), "{h}");
+        assert!(h.contains("<h2><code>x</code> y</h2>"), "{h}");
+        assert!(!h.contains('`'), "{h}");
+        assert_eq!(inline_html("a ` b"), "a ` b");
+        assert_eq!(inline_html("``"), "``");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -1,8 +1,9 @@
-//! The process plumbing of `hil run`: child processes, the run directory, and the start /
-//! supervise / stop sequence of one stack.
+//! The process plumbing of `hil run`: child processes, the run directory, the start /
+//! supervise / stop sequence of one stack, and the run's outcome read back from its report.
 
 pub mod child;
 pub mod child_log;
 pub mod hosts;
+pub mod outcome;
 pub mod run_dir;
 pub mod stack;

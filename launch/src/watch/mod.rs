@@ -10,6 +10,7 @@
 //! - [`procfs`]: CPU and memory of a process from `/proc`;
 //! - [`app`]: the keys and modes of `hil top`;
 //! - [`render`]: the ratatui drawing of a snapshot;
+//! - [`text`]: a snapshot as plain text (`hil top --once`);
 //! - [`progress`]: the live progress line of `hil run`, `hil soak`, `hil identify --live`
 //!   and `hil bench watch` on a terminal;
 //! - [`pty`]: a child process on a pseudo-terminal of its own (`hil top` in the bench);
@@ -24,4 +25,5 @@ pub mod progress;
 pub mod pty;
 pub mod render;
 pub mod state;
+pub mod text;
 pub mod window;

@@ -1,7 +1,8 @@
 //! The one live progress line of `hil run` (and so of `hil soak` and `hil identify --live`)
 //! and of `hil bench watch` on a terminal ([`hil_common::progress::Line`]): ticks
 //! done/expected, elapsed and left, misses and watchdog trips so far, the last y against
-//! y_r. Nothing is drawn when stdout is not a terminal.
+//! y_r. Nothing is drawn when stdout is not a terminal. At the end of a run the line is left
+//! showing the figures of the run's summary line (`Progress::finish_at`).
 //!
 //! Its sources cost the loop nothing it would notice: the counters come from the stack's
 //! `stats` service (one subscriber, about a sample per second per process), y and y_r from
@@ -90,6 +91,12 @@ impl Progress {
     /// Clear the line and stop drawing.
     pub fn finish(self) {
         self.line.finish();
+    }
+
+    /// Stop drawing and leave the line showing the run's final figures: `done` ticks (the
+    /// report's complete rows) and `message` (what the run's summary line says of them).
+    pub fn finish_at(self, done: u64, message: String) {
+        self.line.finish_at(Status { done, message });
     }
 }
 

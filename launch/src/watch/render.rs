@@ -1,6 +1,7 @@
 //! Drawing one [`Snapshot`] with ratatui: header, processes, loop counters, latency
 //! percentiles, the chart of y, y_r and u, and the key line. Pure: the frame is the only
-//! output, so a `TestBackend` shows exactly what a terminal would.
+//! output, so a `TestBackend` shows exactly what a terminal would. The cells and lines are
+//! public: `hil top --once` prints the same ones as text ([`super::text`]).
 
 use ratatui::Frame;
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -12,7 +13,7 @@ use ratatui::widgets::{
 };
 
 use super::app::App;
-use super::state::{ProcState, Snapshot};
+use super::state::{ProcState, ProcessRow, Snapshot};
 use super::window::WindowedSummary;
 use hil_common::histogram::Summary;
 
@@ -61,6 +62,83 @@ fn state_text(s: ProcState) -> &'static str {
     }
 }
 
+/// Column headers of the process table.
+pub const PROCESS_HEADER: [&str; 10] = [
+    "process",
+    "pid",
+    "state",
+    "restarts",
+    "cpu %",
+    "rss MiB",
+    "iterations",
+    "iter/s",
+    "rejected",
+    "lost",
+];
+
+/// Column headers of the latency table (window percentiles, then since start), µs.
+pub const LATENCY_HEADER: [&str; 10] = [
+    "latency µs",
+    "p50",
+    "p90",
+    "p99",
+    "p99.9",
+    "max",
+    "all p50",
+    "all p99",
+    "all max",
+    "count",
+];
+
+/// One row of the process table, under [`PROCESS_HEADER`] (`-` for what is not known).
+pub fn process_cells(p: &ProcessRow) -> Vec<String> {
+    vec![
+        p.role.clone(),
+        p.pid.to_string(),
+        state_text(p.state).into(),
+        p.restarts.to_string(),
+        opt(p.cpu_pct, |v| format!("{v:.1}")),
+        opt(p.rss_kib, |v| format!("{:.1}", v as f64 / 1024.0)),
+        opt(p.iterations, |v| v.to_string()),
+        opt(p.iterations_per_s, |v| format!("{v:.0}")),
+        opt(p.rejected_inputs, |v| v.to_string()),
+        opt(p.lost_inputs, |v| v.to_string()),
+    ]
+}
+
+/// The loop's counters by cause, and what the view itself received.
+pub fn counter_lines(s: &Snapshot) -> [String; 2] {
+    let c = &s.counters;
+    let v = &s.view;
+    [
+        format!(
+            "misses {} (plant late {}, command late {}) · watchdog trips {} · stale {} · rejected {} · lost {} · host stalls {}",
+            c.deadline_misses,
+            c.misses_plant_late,
+            c.misses_command_late,
+            c.watchdog_trips,
+            c.stale_commands,
+            c.rejected_inputs,
+            c.lost_inputs,
+            c.host_stalls
+        ),
+        format!(
+            "this view: {} sensor, {} command, {} stats samples received, {} missed",
+            v.sensors, v.commands, v.stats, v.missed
+        ),
+    ]
+}
+
+/// The three rows of the latency table, under [`LATENCY_HEADER`].
+pub fn latency_rows(s: &Snapshot) -> [Vec<String>; 3] {
+    let l = &s.latency_us;
+    [
+        latency_cells("sensor→command", &l.sensor_to_command),
+        latency_cells("control law", &l.control_law),
+        latency_cells("tick lateness", &l.tick_lateness),
+    ]
+}
+
 /// One latency row: name, window p50/p90/p99/p99.9/max, since-start p99/max/count, µs.
 pub fn latency_cells(name: &str, l: &WindowedSummary) -> Vec<String> {
     let w: &Summary = &l.window;
@@ -96,26 +174,8 @@ pub fn draw(f: &mut Frame, app: &App, snap: &Snapshot) {
         head,
     );
     draw_processes(f, snap, procs);
-    let c = &snap.counters;
-    let v = &snap.view;
     f.render_widget(
-        Paragraph::new(vec![
-            Line::from(format!(
-                "misses {} (plant late {}, command late {}) · watchdog trips {} · stale {} · rejected {} · lost {} · host stalls {}",
-                c.deadline_misses,
-                c.misses_plant_late,
-                c.misses_command_late,
-                c.watchdog_trips,
-                c.stale_commands,
-                c.rejected_inputs,
-                c.lost_inputs,
-                c.host_stalls
-            )),
-            Line::from(format!(
-                "this view: {} sensor, {} command, {} stats samples received, {} missed",
-                v.sensors, v.commands, v.stats, v.missed
-            )),
-        ]),
+        Paragraph::new(counter_lines(snap).map(Line::from).to_vec()),
         counters,
     );
     draw_latency(f, snap, lat);
@@ -141,20 +201,7 @@ pub fn draw(f: &mut Frame, app: &App, snap: &Snapshot) {
 }
 
 fn draw_processes(f: &mut Frame, snap: &Snapshot, area: Rect) {
-    let rows = snap.processes.iter().map(|p| {
-        Row::new(vec![
-            p.role.clone(),
-            p.pid.to_string(),
-            state_text(p.state).into(),
-            p.restarts.to_string(),
-            opt(p.cpu_pct, |v| format!("{v:.1}")),
-            opt(p.rss_kib, |v| format!("{:.1}", v as f64 / 1024.0)),
-            opt(p.iterations, |v| v.to_string()),
-            opt(p.iterations_per_s, |v| format!("{v:.0}")),
-            opt(p.rejected_inputs, |v| v.to_string()),
-            opt(p.lost_inputs, |v| v.to_string()),
-        ])
-    });
+    let rows = snap.processes.iter().map(|p| Row::new(process_cells(p)));
     let widths = [
         Constraint::Length(14),
         Constraint::Length(8),
@@ -168,34 +215,14 @@ fn draw_processes(f: &mut Frame, snap: &Snapshot, area: Rect) {
         Constraint::Length(6),
     ];
     let t = Table::new(rows, widths)
-        .header(
-            Row::new(vec![
-                "process",
-                "pid",
-                "state",
-                "restarts",
-                "cpu %",
-                "rss MiB",
-                "iterations",
-                "iter/s",
-                "rejected",
-                "lost",
-            ])
-            .style(Style::new().add_modifier(Modifier::BOLD)),
-        )
+        .header(Row::new(PROCESS_HEADER).style(Style::new().add_modifier(Modifier::BOLD)))
         .block(Block::new().borders(Borders::TOP).title(" processes "));
     f.render_widget(t, area);
 }
 
 fn draw_latency(f: &mut Frame, snap: &Snapshot, area: Rect) {
     let l = &snap.latency_us;
-    let rows = [
-        latency_cells("sensor→command", &l.sensor_to_command),
-        latency_cells("control law", &l.control_law),
-        latency_cells("tick lateness", &l.tick_lateness),
-    ]
-    .into_iter()
-    .map(Row::new);
+    let rows = latency_rows(snap).into_iter().map(Row::new);
     let widths = [
         Constraint::Length(15),
         Constraint::Length(8),
@@ -209,21 +236,7 @@ fn draw_latency(f: &mut Frame, snap: &Snapshot, area: Rect) {
         Constraint::Length(8),
     ];
     let t = Table::new(rows, widths)
-        .header(
-            Row::new(vec![
-                "latency µs",
-                "p50",
-                "p90",
-                "p99",
-                "p99.9",
-                "max",
-                "all p50",
-                "all p99",
-                "all max",
-                "count",
-            ])
-            .style(Style::new().add_modifier(Modifier::BOLD)),
-        )
+        .header(Row::new(LATENCY_HEADER).style(Style::new().add_modifier(Modifier::BOLD)))
         .block(
             Block::new()
                 .borders(Borders::TOP)

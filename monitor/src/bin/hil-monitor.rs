@@ -4,7 +4,8 @@
 //! time after END_OF_RUN, both peers' final stats, the loop's processes gone, or
 //! SIGINT/SIGTERM), writes the run's
 //! files and prints a one-line summary. Exit codes (`hil_common::exit_code`): 0 the run was
-//! recorded; 1 the transport failed (the report is still written); 2 bad arguments or
+//! recorded (also when it fails the scenario's `[monitor] min_good_fraction`: the report's
+//! `failed_check` says why, and `hil run` exits 1 on it); 1 the transport failed (the report is still written); 2 bad arguments or
 //! scenario, or a real-time setting could not be obtained with `--rt-required`; 3 out of
 //! space: an output file (or the run directory) could not be written because its file
 //! system is full; 4 an output file could not be written for another reason (read-only or
@@ -60,7 +61,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     let names = StackNames::new(&args.stack).map_err(TransportError::from)?;
     let phi = hil_controller::phi_params(&scenario);
     let mode = args.time_mode()?;
-    let mut meta = RunMeta::from_scenario(&scenario, mode, phi);
+    let mut meta = RunMeta::from_scenario(&scenario, names.stack(), mode, phi);
     meta.monitor_rt = Some(rt);
     let queue = hil_common::services::monitor_queue(&scenario.monitor, mode.period_s(scenario.ts))
         .map_err(|e| {

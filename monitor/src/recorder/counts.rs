@@ -6,6 +6,9 @@ use serde::{Deserialize, Serialize};
 /// Sensor samples by [`quality`] bit, in samples.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct QualityCounts {
+    /// Samples with no quality bit set (`GOOD`: a measurement).
+    #[serde(default)]
+    pub good: u64,
     /// Samples with any quality bit set.
     pub bad: u64,
     /// `BAD_READ`.
@@ -36,7 +39,9 @@ pub struct LoopCounts {
 impl QualityCounts {
     /// Count the quality bits of sensor sample `s`.
     pub(super) fn count(&mut self, s: &SensorSample) {
-        if s.quality != quality::GOOD {
+        if s.quality == quality::GOOD {
+            self.good += 1;
+        } else {
             self.bad += 1;
         }
         if s.quality & quality::BAD_READ != 0 {

@@ -116,6 +116,8 @@ pub struct Recorder {
     /// The flag counts (the pairing counts incomplete ticks and late samples).
     loops: LoopCounts,
     diverged_at_k: Option<u64>,
+    /// The highest tick k of a sensor sample received.
+    max_sensor_k: Option<u64>,
     end_of_run_k: Option<u64>,
     max_command_k: Option<u64>,
     processes: BTreeMap<u32, ProcessStats>,
@@ -143,6 +145,7 @@ impl Recorder {
             quality: QualityCounts::default(),
             loops: LoopCounts::default(),
             diverged_at_k: None,
+            max_sensor_k: None,
             end_of_run_k: None,
             max_command_k: None,
             processes: BTreeMap::new(),
@@ -171,6 +174,7 @@ impl Recorder {
         self.sensor_seq.observe(s.seq);
         self.saw_time(s.t_pub_ns);
         self.quality.count(s);
+        self.max_sensor_k = Some(self.max_sensor_k.map_or(s.k, |m| m.max(s.k)));
         if s.quality & quality::DIVERGED != 0 {
             self.diverged_at_k.get_or_insert(s.k);
         }
@@ -302,6 +306,12 @@ impl Recorder {
     /// Sensor samples by quality.
     pub fn quality(&self) -> QualityCounts {
         self.quality
+    }
+
+    /// The ticks the plant ran as far as the sensor samples tell: the highest tick k
+    /// received + 1 (ticks whose sample was lost or skipped included); 0 before any sample.
+    pub fn ticks_seen(&self) -> u64 {
+        self.max_sensor_k.map_or(0, |k| k + 1)
     }
 
     /// Loop events from the sample flags, and the ticks the pairing gave up or saw late.

@@ -11,7 +11,6 @@
 //! Exit codes: 0 the run ended (all ticks, or SIGINT/SIGTERM after a final `END_OF_RUN`
 //! tick); 1 the plant diverged; 2 bad arguments, scenario or transport.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
@@ -20,62 +19,17 @@ use hil_common::Scenario;
 use hil_common::clock::MonotonicClock;
 use hil_common::scenario::PlantKind;
 use hil_common::services::StackNames;
-use hil_common::time_mode::{TimeModeArgs, TimeScaleError};
 use hil_common::transport::{ShutdownFlag, Transport};
 use hil_plant::fmu::FmuPlant;
 use hil_plant::modbus::ModbusPlant;
 use hil_plant::process::stack::{StackCommands, StackSink};
 use hil_plant::process::{
-    Outcome, PlantLoop, PlantLoopConfig, ProcessBackend, Timing, TimingFlags, check_modbus_timing,
+    Outcome, PlantArgs, PlantLoop, PlantLoopConfig, ProcessBackend, Timing, check_modbus_timing,
 };
 use hil_plant::{CarmaPlant, Emulator};
 
-/// Command-line arguments.
-#[derive(Debug, Parser)]
-#[command(
-    name = "hil-plant",
-    version,
-    about = "The plant process of a HIL stack"
-)]
-struct Args {
-    /// Scenario file (TOML).
-    #[arg(long)]
-    scenario: PathBuf,
-    /// Stack name (services hil/NAME/*).
-    #[arg(long)]
-    stack: String,
-    /// `--time-scale N` (the period is ts / N) or `--lockstep`; real time without either.
-    #[command(flatten)]
-    time: TimeModeArgs,
-    /// Guard before each tick, µs: a command must arrive by t_{k+1} − guard to be applied
-    /// at t_{k+1}. Default: a tenth of the period.
-    #[arg(long)]
-    guard_us: Option<u64>,
-    /// Lockstep only: give up when no command arrives for this long, seconds.
-    #[arg(long, default_value_t = 10.0)]
-    lockstep_timeout_s: f64,
-    /// Sleep until this long before each tick, then spin to the exact instant, µs (0: sleep
-    /// to the tick; the wake-up latency of an idle CPU then adds to the tick lateness).
-    #[arg(long, default_value_t = 0)]
-    spin_us: u64,
-    /// Directory for the backend's exit report (`modbus.json` for a Modbus plant).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Real-time settings of this process (policy, CPUs, memory lock, timer slack).
-    #[command(flatten)]
-    rt: hil_common::rt::RtArgs,
-}
-
-impl Args {
-    fn timing_flags(&self) -> Result<TimingFlags, TimeScaleError> {
-        Ok(TimingFlags {
-            time: self.time.time_mode()?,
-            lockstep_timeout_s: self.lockstep_timeout_s,
-            guard_us: self.guard_us,
-            spin_us: self.spin_us,
-        })
-    }
-}
+/// Command-line arguments (`hil run` checks a launch's with the same parser).
+type Args = PlantArgs;
 
 fn run(args: Args) -> anyhow::Result<ExitCode> {
     args.rt.apply("hil-plant", true)?;

@@ -1,8 +1,8 @@
 //! The plant process as a library: its tick loop ([`PlantLoop`]), the loop's two edges as
 //! traits ([`CommandSource`], [`SensorSink`]) with their iceoryx2 implementations
-//! ([`stack`]), the schedule and its overrun policies ([`schedule`]), the counters and the
-//! checked timing flags. The `hil-plant` binary only parses its arguments and wires these
-//! together. Every reading of the time goes through a [`hil_common::clock::Clock`], so the
+//! ([`stack`]), the schedule and its overrun policies ([`schedule`]), the counters, the
+//! command line ([`cli`]) and the checked timing flags. The `hil-plant` binary only parses its
+//! arguments and wires these together. Every reading of the time goes through a [`hil_common::clock::Clock`], so the
 //! unit tests drive the loop with a manual clock, without iceoryx2.
 //!
 //! ```
@@ -54,6 +54,7 @@
 //! ```
 
 pub mod backend;
+pub mod cli;
 pub mod config;
 pub mod counters;
 pub mod io;
@@ -64,6 +65,7 @@ pub mod stack;
 mod tests;
 
 pub use backend::{FinishError, ProcessBackend};
+pub use cli::PlantArgs;
 pub use config::{TimingError, TimingFlags, check_modbus_timing};
 pub use counters::{Counters, MissCause};
 pub use io::{CommandSource, SensorSink};

@@ -439,12 +439,55 @@ pub fn looks_like_launch_file(text: &str) -> bool {
     }
 }
 
-/// Why a file was read as the kind it was read as, for the end of an error message.
-pub fn kind_note(is_launch: bool) -> &'static str {
-    if is_launch {
-        "(read as a launch file: it has a launch-file key (stack, scenario, [time], [[process]], [rt]) and no [controller] table; a launch file needs `stack` and `scenario`)"
+/// Why a file was read as the kind it was read as (`is_launch`, from
+/// [`looks_like_launch_file`] on `text`), for the end of an error message about it: the keys
+/// that decided, and what that kind of file needs only when this one lacks it (`stack`
+/// and `scenario` for a launch file, a `[controller]` table for a scenario).
+pub fn kind_note(is_launch: bool, text: &str) -> String {
+    let Ok(table) = toml::from_str::<toml::Table>(text) else {
+        return "(read as a scenario: it is not valid TOML, so no launch-file key could be seen)"
+            .into();
+    };
+    if !is_launch {
+        return if table.contains_key("controller") {
+            "(read as a scenario: it has a [controller] table, which a launch file does not have)"
+                .into()
+        } else {
+            "(read as a scenario: it has no launch-file key (stack, scenario, [time], [[process]], [rt]); a scenario needs a [controller] table)"
+                .into()
+        };
+    }
+    let has: Vec<String> = LAUNCH_KEYS
+        .iter()
+        .filter_map(|k| table.get(*k).map(|v| key_label(k, v)))
+        .collect();
+    let missing: Vec<String> = ["stack", "scenario"]
+        .iter()
+        .filter(|k| !table.contains_key(**k))
+        .map(|k| format!("`{k}`"))
+        .collect();
+    let needs = if missing.is_empty() {
+        String::new()
     } else {
-        "(read as a scenario: it has no launch-file key (stack, scenario, [time], [[process]], [rt]); a scenario needs a [controller] table)"
+        format!(
+            "; a launch file needs `stack` and `scenario`, and this one has no {}",
+            missing.join(" and no ")
+        )
+    };
+    format!(
+        "(read as a launch file: it has {} and no [controller] table{needs})",
+        has.join(", ")
+    )
+}
+
+/// A top-level key as a reader writes it: `stack`, `[time]`, `[[process]]`.
+fn key_label(key: &str, value: &toml::Value) -> String {
+    match value {
+        toml::Value::Table(_) => format!("[{key}]"),
+        toml::Value::Array(a) if !a.is_empty() && a.iter().all(toml::Value::is_table) => {
+            format!("[[{key}]]")
+        }
+        _ => format!("`{key}`"),
     }
 }
 

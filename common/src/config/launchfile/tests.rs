@@ -522,3 +522,31 @@ fn a_bad_command_is_refused_naming_the_field() {
         assert!(e.contains(field) && e.contains(why), "{table}: {e}");
     }
 }
+
+#[test]
+fn the_kind_note_says_what_the_file_lacks_and_nothing_about_what_it_has() {
+    let note = |text: &str| kind_note(looks_like_launch_file(text), text);
+    // A launch file with both keys (a bad [time] mode, say): no word of what it needs.
+    let n = note("stack = \"a\"\nscenario = \"x.toml\"\n[time]\nmode = \"warp\"\n");
+    assert_eq!(
+        n,
+        "(read as a launch file: it has `stack`, `scenario`, [time] and no [controller] table)"
+    );
+    let n = note("scenario = \"x.toml\"\n[[process]]\nname = \"plant\"\n");
+    assert!(
+        n.contains("it has `scenario`, [[process]]")
+            && n.ends_with("needs `stack` and `scenario`, and this one has no `stack`)"),
+        "{n}"
+    );
+    let n = note("[rt]\npolicy = \"fifo\"\n");
+    assert!(n.ends_with("has no `stack` and no `scenario`)"), "{n}");
+    // A scenario with its [controller] (a typo elsewhere): not told it needs one.
+    let n = note("samples = 10\nhorizn = 3\n[controller]\nlaw = \"uhpc\"\n");
+    assert!(
+        n.contains("it has a [controller] table") && !n.contains("needs"),
+        "{n}"
+    );
+    let n = note("samples = 10\n");
+    assert!(n.ends_with("a scenario needs a [controller] table)"), "{n}");
+    assert!(note("not toml [").contains("not valid TOML"));
+}

@@ -35,11 +35,15 @@ pub use events::{Event, ExcitationSpec};
 pub use fmu::{FmuSpec, FmuValue, rebase_text};
 pub use model::{ModelFile, ModelSpec};
 pub use monitor::{
-    DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec, RecordFormat,
-    metrics_addr_problem,
+    DEFAULT_MIN_GOOD_FRACTION, DEFAULT_STALL_TOLERANCE_S, MAX_STALL_TOLERANCE_S, MonitorSpec,
+    RecordFormat, metrics_addr_problem,
 };
-pub use plant::{CstrParams, MAX_SUBSTEPS, OverrunPolicy, PlantKind, PlantSpec, WatchdogSpec};
+pub use plant::{
+    CSTR_SETPOINT_RANGE, CstrParams, MAX_SUBSTEPS, OverrunPolicy, PlantKind, PlantSpec,
+    SETPOINT_EDGE_FRACTION, WatchdogSpec,
+};
 pub use reference::{ReferenceSchedule, ReferenceSpec, Step, sample_time, tick_of};
+pub use validate::near_edge;
 
 /// Sampling period of the paper's CSTR design model, seconds (section 5).
 pub const PAPER_TS: f64 = 0.3;
@@ -138,6 +142,57 @@ mod tests {
     use super::*;
 
     #[test]
+    fn references_outside_the_plants_setpoint_range_are_refused_and_near_its_edges_warned() {
+        let sc = |extra: &str| {
+            Scenario::from_toml_str(
+                &format!("[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n{extra}"),
+                "s.toml",
+            )
+        };
+        // The built-in CSTR: [0, 6] by default; the standard reference 1 / 3 / 5 is inside.
+        let ok = sc("").unwrap();
+        assert_eq!(ok.plant.setpoint_range(), CSTR_SETPOINT_RANGE);
+        assert!(ok.setpoint_warnings().is_empty());
+        // A typo for 5.0 is refused naming the step, its value and the range.
+        let e = sc("[reference]\nsteps = [{ t = 0.0, value = 1.0 }, { t = 9.0, value = 50.0 }]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("reference.steps[1].value") && e.contains("50") && e.contains("[0, 6]"),
+            "{e}"
+        );
+        // Near the edge: warned, not refused.
+        let near = sc("[reference]\nsteps = [{ t = 0.0, value = 5.9 }]\n").unwrap();
+        let w = near.setpoint_warnings();
+        assert!(w.len() == 1 && w[0].contains("upper edge"), "{w:?}");
+        // A scenario may declare its own, inside x2_range.
+        let wide = sc("[plant]\nsetpoint_range = [-1.0, 8.0]\n[reference]\nsteps = [{ t = 0.0, value = 7.0 }]\n")
+            .unwrap();
+        assert_eq!(wide.plant.setpoint_range(), [-1.0, 8.0]);
+        let e = sc("[plant]\nsetpoint_range = [0.0, 80.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("plant.setpoint_range") && e.contains("x2_range"),
+            "{e}"
+        );
+        let e = sc("[plant]\nsetpoint_range = [3.0, 1.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("plant.setpoint_range") && e.contains("low < high"),
+            "{e}"
+        );
+        // Another plant kind defaults to its x2_range.
+        let p = PlantSpec {
+            kind: PlantKind::Modbus,
+            x2_range: [-1.0, 9.0],
+            ..PlantSpec::default()
+        };
+        assert_eq!(p.setpoint_range(), [-1.0, 9.0]);
+    }
+
+    #[test]
     fn sizes_past_their_limits_are_refused_when_the_scenario_is_read() {
         let sc = |extra: &str| {
             Scenario::from_toml_str(
@@ -224,6 +279,32 @@ mod tests {
         );
         let none = Scenario::from_toml_str(head, "m.toml").unwrap();
         assert_eq!(none.monitor.metrics_addr(), None);
+    }
+
+    #[test]
+    fn the_good_fraction_defaults_to_a_half_and_is_a_fraction() {
+        let head = "[controller]\nlaw = \"uhpc\"\nny = 18\nlambda = 10\n";
+        let sc = |m: &str| Scenario::from_toml_str(&format!("{head}[monitor]\n{m}\n"), "g.toml");
+        let none = Scenario::from_toml_str(head, "g.toml").unwrap();
+        assert_eq!(none.monitor.min_good_fraction(), DEFAULT_MIN_GOOD_FRACTION);
+        assert_eq!(DEFAULT_MIN_GOOD_FRACTION, 0.5);
+        for ok in ["0", "0.0", "0.9", "1.0"] {
+            let s = sc(&format!("min_good_fraction = {ok}")).unwrap();
+            assert_eq!(s.monitor.min_good_fraction(), ok.parse::<f64>().unwrap());
+        }
+        for bad in ["1.5", "-0.1", "nan", "inf"] {
+            let e = sc(&format!("min_good_fraction = {bad}"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("g.toml")
+                    && e.contains("field `monitor.min_good_fraction`")
+                    && e.contains("at most 1"),
+                "{bad}: {e}"
+            );
+        }
+        let e = sc("min_good_fraction = \"half\"").unwrap_err().to_string();
+        assert!(e.contains("monitor.min_good_fraction"), "{e}");
     }
 
     #[test]

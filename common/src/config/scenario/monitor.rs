@@ -7,6 +7,7 @@
 //! metrics = "127.0.0.1:9464"     # Prometheus/OpenMetrics endpoint, loopback only by default
 //! # metrics_remote = true        # allow an address other hosts can reach
 //! record = ["bin", "mcap"]       # samples.bin (always) and samples.mcap, written live
+//! min_good_fraction = 0.5        # fewer ticks with a good sensor sample: the run fails
 //! ```
 
 use std::net::SocketAddr;
@@ -17,6 +18,10 @@ use crate::config::error::ConfigError;
 
 /// Default stall tolerance, s of wall clock.
 pub const DEFAULT_STALL_TOLERANCE_S: f64 = 10.0;
+
+/// Default share of a run's ticks that must have had a good sensor sample (`[monitor]
+/// min_good_fraction`), as a fraction of the ticks.
+pub const DEFAULT_MIN_GOOD_FRACTION: f64 = 0.5;
 
 /// Largest stall tolerance a scenario may ask for, s (the queue limit per period is
 /// [`crate::services::MAX_MONITOR_QUEUE`]).
@@ -44,6 +49,12 @@ pub struct MonitorSpec {
     /// (`samples.mcap`, the layout of `hil export`). Default `["bin"]`.
     #[serde(default)]
     pub record: Option<Vec<RecordFormat>>,
+    /// The share of the run's ticks, in [0, 1], that must have had a good sensor sample
+    /// (received, no quality bit set) for a run that ended to pass: below it the report says
+    /// why (`failed_check`) and `hil run` exits 1. Default [`DEFAULT_MIN_GOOD_FRACTION`]; 0
+    /// turns the check off.
+    #[serde(default)]
+    pub min_good_fraction: Option<f64>,
 }
 
 /// A record file of the monitor (`[monitor] record`).
@@ -69,6 +80,16 @@ impl MonitorSpec {
                 &format!("must be a positive number of seconds, at most {MAX_STALL_TOLERANCE_S}"),
             ));
         }
+        if let Some(f) = self.min_good_fraction
+            && !(f.is_finite() && (0.0..=1.0).contains(&f))
+        {
+            return Err(ConfigError::invalid(
+                origin,
+                "monitor.min_good_fraction",
+                f.to_string(),
+                "must be a fraction of the run's ticks, at least 0 (no check) and at most 1 (every tick)",
+            ));
+        }
         if let Some(r) = &self.record {
             let dup = r.iter().enumerate().any(|(i, f)| r[..i].contains(f));
             if !r.contains(&RecordFormat::Bin) || dup {
@@ -88,6 +109,12 @@ impl MonitorSpec {
         self.record
             .as_ref()
             .is_some_and(|r| r.contains(&RecordFormat::Mcap))
+    }
+
+    /// The share of ticks with a good sensor sample a run needs (`min_good_fraction`, or
+    /// [`DEFAULT_MIN_GOOD_FRACTION`]).
+    pub fn min_good_fraction(&self) -> f64 {
+        self.min_good_fraction.unwrap_or(DEFAULT_MIN_GOOD_FRACTION)
     }
 
     /// The metrics address, parsed (checked by the scenario's validation).

@@ -104,6 +104,12 @@ pub struct PlantSpec {
     /// included, load and output noise not): leaving it is a divergence.
     #[serde(default = "default_x2_range")]
     pub x2_range: [f64; 2],
+    /// The references the loop may be asked to track, units of y: every `[reference]` step
+    /// and every live setpoint (`hil setpoint`) must lie in it. Default
+    /// ([`PlantSpec::setpoint_range`]): [`CSTR_SETPOINT_RANGE`] for the built-in CSTR,
+    /// `x2_range` for the other kinds (an FMU's, a device's or a model's plausible output).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setpoint_range: Option<[f64; 2]>,
     /// The device and its register map (`kind = "modbus"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modbus: Option<ModbusSpec>,
@@ -126,7 +132,28 @@ pub struct PlantSpec {
     pub overrun: Option<OverrunPolicy>,
 }
 
+/// The default setpoint range of the built-in CSTR, units of y (dimensionless
+/// temperature): from the feed temperature (y = 0) to 6. The paper's references lie in 1..5;
+/// the discrete model of eq (37) at Ts = 0.3 s loses its stability above y ≈ 6.55 (the
+/// Euler map's eigenvalue leaves the unit circle on the hot branch, `static_curve`), so a
+/// reference above 6 asks for an operating point the emulated reactor cannot hold, and a
+/// typo such as 50 for 5.0 diverges within a few ticks.
+pub const CSTR_SETPOINT_RANGE: [f64; 2] = [0.0, 6.0];
+
+/// A reference within this fraction of the setpoint range's width from an edge is warned
+/// about (near the edge, a load step or an overshoot leaves the region the plant can hold).
+pub const SETPOINT_EDGE_FRACTION: f64 = 0.05;
+
 impl PlantSpec {
+    /// The setpoint range in force, units of y: `setpoint_range` when written, else
+    /// [`CSTR_SETPOINT_RANGE`] for `cstr` and `cstr-rk4`, else `x2_range`.
+    pub fn setpoint_range(&self) -> [f64; 2] {
+        self.setpoint_range.unwrap_or(match self.kind {
+            PlantKind::Cstr | PlantKind::CstrRk4 => CSTR_SETPOINT_RANGE,
+            _ => self.x2_range,
+        })
+    }
+
     /// The overrun policy in force: the scenario's, or the kind's default.
     pub fn overrun_policy(&self) -> OverrunPolicy {
         self.overrun
@@ -159,6 +186,7 @@ impl Default for PlantSpec {
             substeps: default_substeps(),
             x1_range: default_x1_range(),
             x2_range: default_x2_range(),
+            setpoint_range: None,
             modbus: None,
             fmu: None,
             carma: None,

@@ -37,6 +37,7 @@ impl Scenario {
         self.controller.validate(origin, self.model.d)?;
         self.plant.validate(origin)?;
         self.reference.validate(origin)?;
+        self.validate_references_in_range(origin)?;
         if let Some(x) = &self.excitation {
             x.validate(origin)?;
         }
@@ -68,6 +69,48 @@ impl Scenario {
             return invalid(origin, "monitor.metrics", a, why);
         }
         Ok(())
+    }
+
+    /// Every reference step lies in the plant's setpoint range.
+    fn validate_references_in_range(&self, origin: &str) -> Result<(), ConfigError> {
+        let [lo, hi] = self.plant.setpoint_range();
+        for (i, st) in self.reference.steps.iter().enumerate() {
+            if !(st.value >= lo && st.value <= hi) {
+                return invalid(
+                    origin,
+                    &format!("reference.steps[{i}].value"),
+                    st.value,
+                    &format!(
+                        "must lie in the plant's setpoint range [{lo}, {hi}] (plant.setpoint_range{})",
+                        if self.plant.setpoint_range.is_none() {
+                            ", the default of this plant kind"
+                        } else {
+                            ""
+                        }
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Warnings about references near an edge of the setpoint range (within
+    /// [`super::plant::SETPOINT_EDGE_FRACTION`] of its width): one line each.
+    pub fn setpoint_warnings(&self) -> Vec<String> {
+        let [lo, hi] = self.plant.setpoint_range();
+        self.reference
+            .steps
+            .iter()
+            .enumerate()
+            .filter_map(|(i, st)| {
+                near_edge(st.value, [lo, hi]).map(|edge| {
+                    format!(
+                        "reference.steps[{i}].value = {} is near the {edge} edge of the setpoint range [{lo}, {hi}]: a load step or an overshoot may leave the region the plant can hold",
+                        st.value
+                    )
+                })
+            })
+            .collect()
     }
 
     /// The top-level keys: a positive period `ts` (seconds) and at least one sample.
@@ -434,8 +477,28 @@ impl PlantSpec {
         Ok(())
     }
 
-    /// The physical ranges of x1 and x2 are ordered, low < high.
+    /// The physical ranges of x1 and x2 are ordered, low < high; the setpoint range, when
+    /// written, is finite, ordered and inside `x2_range`.
     fn validate_ranges(&self, origin: &str) -> Result<(), ConfigError> {
+        if let Some(r) = self.setpoint_range {
+            let [x_lo, x_hi] = self.x2_range;
+            if !(r[0].is_finite() && r[1].is_finite() && r[0] < r[1]) {
+                return invalid(
+                    origin,
+                    "plant.setpoint_range",
+                    format!("{r:?}"),
+                    "must be [low, high] of finite numbers with low < high",
+                );
+            }
+            if r[0] < x_lo || r[1] > x_hi {
+                return invalid(
+                    origin,
+                    "plant.setpoint_range",
+                    format!("{r:?}"),
+                    &format!("must lie inside plant.x2_range [{x_lo}, {x_hi}]"),
+                );
+            }
+        }
         for (name, r) in [
             ("plant.x1_range", self.x1_range),
             ("plant.x2_range", self.x2_range),
@@ -628,5 +691,18 @@ fn validate_load(
             format!("{:?}", v.or(f)),
             "must be finite",
         ),
+    }
+}
+
+/// `"upper"` or `"lower"` when `v` lies within [`super::plant::SETPOINT_EDGE_FRACTION`] of
+/// the range's width from that edge.
+pub fn near_edge(v: f64, [lo, hi]: [f64; 2]) -> Option<&'static str> {
+    let margin = (hi - lo) * super::plant::SETPOINT_EDGE_FRACTION;
+    if v > hi - margin {
+        Some("upper")
+    } else if v < lo + margin {
+        Some("lower")
+    } else {
+        None
     }
 }

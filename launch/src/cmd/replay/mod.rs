@@ -21,6 +21,14 @@
 //! refused. With `--wait-monitor`, the replay first waits that long for the monitor's
 //! readiness mark, so that nothing is published before anyone listens.
 //!
+//! A replay nobody listened to (no other node on `S` at its start, about once a second
+//! while it publishes, nor at its end: no monitor, no `hil top`, no subscriber of its own)
+//! went nowhere: `hil replay` says so on stderr, naming the stack and how to start a
+//! monitor on it, and exits 1, so that a script does not take it for a replay that was
+//! recorded. Exit codes: 0 the record went out and something listened; 1 nothing
+//! listened; 2 bad input (the flag, its value and its limit named), an unreadable record,
+//! or a stack that refuses the replay's publishers.
+//!
 //! With `--controller-under-test`, only the sensor samples (and the live setpoints) go out,
 //! to a `hil-controller` of that scenario that `hil replay` starts on `S`, and its answers
 //! are compared with the recorded commands ([`under_test`]).
@@ -35,10 +43,13 @@ use anyhow::{Context, bail};
 use hil_common::clock::MonotonicClock;
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats, stats_source};
 use hil_common::services::{ServiceId, StackNames};
-use hil_common::transport::{Sender, Transport, TransportError, missing_services};
+use hil_common::transport::{Sender, Transport, TransportError, alive_nodes, missing_services};
 use hil_monitor::record::Sample;
 use hil_monitor::record_file::RecordFile;
 use hil_monitor::replay::{ReplaySink, replay};
+
+/// How often a replay looks for listeners on its stack while it publishes, ns.
+const LISTENER_LOOK_NS: u64 = 1_000_000_000;
 
 /// Fastest replay, × the recorded pace.
 pub const MAX_SPEED: f64 = 10_000.0;
@@ -99,18 +110,97 @@ pub struct Args {
     pub command: Vec<String>,
 }
 
-/// The stack's publishers, one per service (two for stats).
+/// The stack's publishers, one per service (two for stats), and what listened.
 struct StackSink {
     sensor: Sender<SensorSample>,
     command: Sender<ActuatorCommand>,
     setpoint: Sender<Setpoint>,
     plant_stats: Sender<Stats>,
     controller_stats: Sender<Stats>,
+    listeners: Listeners,
+}
+
+/// The other nodes seen on the replay's stack (a monitor, `hil top`, any subscriber), looked
+/// for at the start, about once a second while the replay publishes, and at the end.
+struct Listeners {
+    names: StackNames,
+    /// The nodes seen, `name (pid N)`, in the order they were first seen.
+    seen: Vec<String>,
+    /// When the nodes were last listed, ns.
+    looked_ns: Option<u64>,
+}
+
+impl Listeners {
+    fn new(names: &StackNames) -> Self {
+        Self {
+            names: names.clone(),
+            seen: Vec::new(),
+            looked_ns: None,
+        }
+    }
+
+    /// List the stack's live nodes other than this process's own, at most once per
+    /// [`LISTENER_LOOK_NS`] unless `now_ns` is `None` (look now).
+    fn look(&mut self, now_ns: Option<u64>) -> Result<(), TransportError> {
+        if let (Some(now), Some(last)) = (now_ns, self.looked_ns)
+            && now.saturating_sub(last) < LISTENER_LOOK_NS
+        {
+            return Ok(());
+        }
+        self.looked_ns = now_ns.or(self.looked_ns);
+        let me = std::process::id() as i32;
+        for n in alive_nodes(&self.names)?
+            .into_iter()
+            .filter(|n| n.pid != me)
+        {
+            let who = format!("{} (pid {})", n.name, n.pid);
+            if !self.seen.contains(&who) {
+                self.seen.push(who);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The warning of a replay that nobody listened to.
+fn nobody_listened(stack: &str, samples: u64, record: &std::path::Path) -> String {
+    let run = if record.is_dir() {
+        record.to_path_buf()
+    } else {
+        record
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .map_or_else(|| PathBuf::from("."), std::path::Path::to_path_buf)
+    };
+    let scenario = run.join("scenario.toml");
+    let scenario = if scenario.is_file() {
+        scenario.display().to_string()
+    } else {
+        "SCENARIO.toml".to_string()
+    };
+    // The recorded run's time mode, from its report.
+    let report: Option<serde_json::Value> = std::fs::read_to_string(run.join("report.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let time = match report
+        .as_ref()
+        .map(|r| (r["time_mode"].as_str(), r["time_scale"].as_f64()))
+    {
+        Some((Some("lockstep"), _)) => " --lockstep".to_string(),
+        Some((Some("scaled"), Some(n))) => format!(" --time-scale {n}"),
+        Some((Some("real-time"), _)) => String::new(),
+        _ => " --time-scale N".to_string(),
+    };
+    format!(
+        "hil replay: warning: nobody listened on stack `{stack}`: no monitor, controller or other subscriber was attached while the {samples} samples went out, so no one recorded them; start a monitor on the stack first and let the replay wait for it: hil-monitor --scenario {scenario} --stack {stack} --out DIR{time} & hil replay {} --stack {stack} --wait-monitor 10",
+        record.display()
+    )
 }
 
 impl ReplaySink for StackSink {
     type Error = TransportError;
-    fn publish(&mut self, sample: &Sample, _now_ns: u64) -> Result<(), TransportError> {
+    fn publish(&mut self, sample: &Sample, now_ns: u64) -> Result<(), TransportError> {
+        self.listeners.look(Some(now_ns))?;
         match *sample {
             Sample::Sensor(s) => self.sensor.forward(s),
             Sample::Command(c) => self.command.forward(c),
@@ -205,15 +295,27 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         setpoint: t.setpoint_sender()?,
         plant_stats: t.stats_sender()?,
         controller_stats: t.stats_sender()?,
+        listeners: Listeners::new(&names),
     };
+    sink.listeners.look(None)?;
     let t0 = Instant::now();
     let n = replay(file.records()?, &mut sink, &MonotonicClock, speed)
         .with_context(|| format!("{}", file.path().display()))?;
+    sink.listeners.look(None)?;
     println!(
-        "hil replay: {n} samples of {} on stack `{}` in {:.1} s (×{speed})",
+        "hil replay: {n} samples of {} on stack `{}` in {:.1} s (×{speed}){}",
         file.path().display(),
         args.stack,
         t0.elapsed().as_secs_f64(),
+        if sink.listeners.seen.is_empty() {
+            String::new()
+        } else {
+            format!(", heard by {}", sink.listeners.seen.join(", "))
+        }
     );
+    if sink.listeners.seen.is_empty() {
+        eprintln!("{}", nobody_listened(&args.stack, n, &args.record));
+        return Ok(ExitCode::from(1));
+    }
     Ok(ExitCode::SUCCESS)
 }
