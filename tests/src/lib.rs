@@ -159,6 +159,23 @@ pub fn ensure_python_package(module: &str, spec: &str) {
     }
 }
 
+/// `hil ARGS...` run to its end, its output captured.
+pub fn hil_output(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(bin("hil"))
+        .args(args)
+        .output()
+        .expect("hil runs")
+}
+
+/// A finished process's stdout and stderr, one after the other, for assertion messages.
+pub fn output_text(o: &std::process::Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
 /// A live (not zombie) process whose executable name ends with `name` and whose arguments
 /// hold `--stack STACK`: the process of that role in a test's stack.
 pub fn find_pid(name: &str, stack: &str) -> Option<i32> {

@@ -102,18 +102,11 @@ fn launch(
 }
 
 fn hil(args: &[&str]) -> Output {
-    Command::new(bin("hil"))
-        .args(args)
-        .output()
-        .expect("hil runs")
+    hil_tests::hil_output(args)
 }
 
 fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    hil_tests::output_text(o)
 }
 
 fn check(o: &Output, what: &str) {

@@ -11,18 +11,11 @@ use hil_tests::python::venv_python;
 use hil_tests::{StackDir, bin, workspace};
 
 fn hil(args: &[&str]) -> Output {
-    Command::new(bin("hil"))
-        .args(args)
-        .output()
-        .expect("hil runs")
+    hil_tests::hil_output(args)
 }
 
 fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
+    hil_tests::output_text(o)
 }
 
 /// A launch file for fig4 with `samples` ticks at ×100 on the case's stack, with the
