@@ -125,27 +125,18 @@ fn modbus_timing(launch: &LaunchFile, origin: &Origin, sc: &Scenario) -> Result<
     )
 }
 
-/// The full argument list `hil run` gives a process of the workspace (the standard
-/// arguments, the time flags, its real-time settings, then the file's `args`, as
-/// `supervise::stack::StackRun::args_of` builds it; the paths are the user's files, the
-/// run directory does not exist yet).
+/// The full argument list `hil run` gives a process of the workspace, program first
+/// (`supervise::argv::process_args`; the paths are the user's files, the run directory
+/// does not exist yet).
 fn hil_argv(launch: &LaunchFile, spec: &ProcessSpec) -> Result<Vec<String>> {
-    let mut a = vec![
-        spec.role.default_binary().to_string(),
-        "--scenario".into(),
-        launch.scenario.display().to_string(),
-        "--stack".into(),
-        launch.stack.clone(),
-    ];
-    if spec.role != Role::Controller {
-        a.extend(["--out".to_string(), ".".to_string()]);
-        a.extend(launch.time.flags());
-    }
-    let rt = launch
-        .rt_settings(spec.role, &Default::default())
-        .map_err(|e| anyhow!("{}: real-time settings: {e}", spec.role.as_str()))?;
-    a.extend(rt.to_args());
-    a.extend(spec.args.iter().cloned());
+    let mut a = vec![spec.role.default_binary().to_string()];
+    a.extend(crate::supervise::argv::process_args(
+        launch,
+        spec,
+        &launch.scenario,
+        &launch.stack,
+        Path::new("."),
+    )?);
     Ok(a)
 }
 

@@ -1,6 +1,7 @@
 //! The process plumbing of `hil run`: child processes, the run directory, the start /
 //! supervise / stop sequence of one stack, and the run's outcome read back from its report.
 
+pub mod argv;
 pub mod child;
 pub mod child_log;
 pub mod hosts;

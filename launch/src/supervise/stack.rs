@@ -112,57 +112,15 @@ enum NotReady {
 }
 
 impl StackRun<'_> {
-    /// The full argument list of a process: the standard arguments, its real-time settings
-    /// (`--rt ...`, see `LaunchFile::rt_settings`), then the file's.
+    /// The full argument list of a process ([`super::argv::process_args`]).
     pub fn args_of(&self, spec: &ProcessSpec) -> anyhow::Result<Vec<String>> {
-        if !spec.binary.is_hil() {
-            return Ok(self.foreign_args(spec));
-        }
-        let mut a = vec![
-            "--scenario".to_string(),
-            self.scenario.display().to_string(),
-            "--stack".into(),
-            self.names.arg(),
-        ];
-        match spec.role {
-            Role::Monitor => {
-                a.push("--out".into());
-                a.push(self.dir.display().to_string());
-                a.extend(self.launch.time.flags());
-            }
-            Role::Plant => {
-                a.push("--out".into());
-                a.push(self.dir.display().to_string());
-                a.extend(self.launch.time.flags());
-            }
-            Role::Controller => {}
-        }
-        let rt = self
-            .launch
-            .rt_settings(spec.role, &RtTable::default())
-            .map_err(|e| anyhow::anyhow!("{}: real-time settings: {e}", spec.role.as_str()))?;
-        a.extend(rt.to_args());
-        a.extend(spec.args.iter().cloned());
-        Ok(a)
-    }
-
-    /// The argument list of a `command` process: its own, then the standard arguments
-    /// (`--scenario`, `--stack`, the time flags; `--out` for plant and monitor), no
-    /// real-time flags (they are applied to it before exec: [`Self::foreign_of`]).
-    fn foreign_args(&self, spec: &ProcessSpec) -> Vec<String> {
-        let mut a: Vec<String> = spec.binary.leading_args().to_vec();
-        a.extend([
-            "--scenario".to_string(),
-            self.scenario.display().to_string(),
-            "--stack".into(),
-            self.names.arg(),
-        ]);
-        if spec.role != Role::Controller {
-            a.push("--out".into());
-            a.push(self.dir.display().to_string());
-        }
-        a.extend(self.launch.time.flags());
-        a
+        super::argv::process_args(
+            self.launch,
+            spec,
+            &self.scenario,
+            &self.names.arg(),
+            &self.dir,
+        )
     }
 
     /// How a `command` process is started: in the launch file's directory, with its merged
