@@ -683,7 +683,9 @@ fn identify_live_draws_the_line_of_each_experiment_on_a_terminal() {
         dir.stack(),
         dir.dir.join("ident").display(),
     );
-    // The validation run comes last: its line is the last one seen.
+    // The validation run comes last: its line is the last one seen, either while it runs
+    // (y against y_r) or, as 400 ticks at 100× take about a second, already in its final
+    // state (the run's figures, ending with the ISE, which a 160-column pane may cut).
     let (code, seen, _) = on_tmux(
         tmux,
         &dir.dir,
@@ -694,7 +696,9 @@ fn identify_live_draws_the_line_of_each_experiment_on_a_terminal() {
     assert_eq!(code, "0", "hil identify --live failed");
     let line = seen.expect("no progress line was drawn");
     assert!(
-        line.starts_with("validation ") && line.contains("misses") && line.contains("y_r"),
+        line.starts_with("validation ")
+            && line.contains("misses")
+            && (line.contains("y_r") || line.contains("diverged")),
         "{line}"
     );
 }
