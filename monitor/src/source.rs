@@ -17,10 +17,18 @@ use hil_common::services::StackNames;
 use hil_common::transport::{
     ReadyMark, Receiver, Sequenced, Transport, TransportError, Waiter, alive_nodes,
 };
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Node name of the monitor in its stack.
 pub const ROLE: &str = "monitor";
+
+/// Shortest time between two wake-ups of the monitor: it takes the samples of a loop
+/// faster than this in batches. Between two wake-ups its listeners stay notified, so the
+/// plant and the controller skip the `sendto` of their notifications to it, and the
+/// monitor writes its files once per batch instead of once per sample. What a killed
+/// monitor had taken but not yet written is at most one batch, which the history a
+/// restarted monitor takes covers (README, "Limits").
+pub const BATCH: Duration = Duration::from_millis(100);
 
 /// Every subscription of the monitor on one stack.
 ///
@@ -38,6 +46,8 @@ pub struct StackSource {
     setpoints: Vec<Setpoint>,
     stats_buf: Vec<Stats>,
     names: StackNames,
+    /// When the last wait ended (`None` before the first).
+    woke: Option<Instant>,
     _transport: Transport,
 }
 
@@ -67,6 +77,7 @@ impl StackSource {
             setpoints: Vec::new(),
             stats_buf: Vec::new(),
             names: names.clone(),
+            woke: None,
             _transport: transport,
         })
     }
@@ -76,14 +87,19 @@ impl SampleSource for StackSource {
     type Error = TransportError;
 
     /// Sleep on the sensor and command events (setpoints and stats carry no event; they are
-    /// drained on every wake-up, at the latest after `timeout`).
+    /// drained on every wake-up, at the latest after `timeout`), at least [`BATCH`] after
+    /// the last wake-up.
     fn wait(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        if let Some(rest) = self.woke.and_then(|t| BATCH.checked_sub(t.elapsed())) {
+            std::thread::sleep(rest.min(timeout));
+        }
         let listeners: Vec<_> = [self.sensor.listener(), self.command.listener()]
             .into_iter()
             .flatten()
             .collect();
         // Events, timeout and a signal all lead to a drain; the pump checks the stop flag.
         self.waiter.wait(&listeners, timeout)?;
+        self.woke = Some(Instant::now());
         Ok(())
     }
 

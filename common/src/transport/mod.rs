@@ -64,7 +64,7 @@ mod error;
 mod linger;
 mod ports;
 mod signals;
-mod waiting;
+pub mod waiting;
 
 pub use admin::{
     CleanupFailure, NodeInfo, ReadyMark, StaleCleanup, alive_nodes, dead_nodes, is_loop_node,

@@ -246,9 +246,10 @@ impl Debug for EventListener {
 
 impl EventListener {
     /// Sleep on this listener alone until it is notified or `timeout` passes, consuming the
-    /// notifications; returns how many there were (0: timeout or a signal). No WaitSet: one
-    /// listener needs none, and iceoryx2's semaphore-based event (no file descriptor) can
-    /// only be waited on this way.
+    /// notifications; returns how many there were (0: timeout or a signal). Two system
+    /// calls when notified (a `ppoll` and the `recvfrom` of iceoryx2's `try_wait`), one on
+    /// a timeout: iceoryx2's own `timed_wait` takes seven (see the module
+    /// [`waiting`](super::waiting)).
     ///
     /// A signal that interrupts the wait is not an error: it returns 0 like a timeout, and
     /// the caller's loop checks its [`ShutdownFlag`](super::ShutdownFlag). On Linux this
@@ -256,7 +257,21 @@ impl EventListener {
     /// and continued by SIGCONT, which fails the wait with EINTR although no handler ran
     /// (signal(7), "Interruption of system calls ... by stop signals").
     pub fn timed_wait(&self, timeout: Duration) -> Result<u64> {
-        self.interrupted_is_none(self.listener.timed_wait(|_| {}, timeout))
+        let mut fd = [libc::pollfd {
+            fd: self.raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        }];
+        match super::waiting::poll(&mut fd, timeout) {
+            Ok(0) => Ok(0),
+            Ok(_) => self.drain(),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
+            Err(e) => Err(TransportError::Receive {
+                service: self.service.clone(),
+                step: Some("ppoll".into()),
+                source: e.into(),
+            }),
+        }
     }
 
     /// Consume pending notifications; returns how many there were (a signal interrupting

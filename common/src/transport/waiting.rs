@@ -1,10 +1,25 @@
-//! Sleeping on event listeners with a timeout.
+//! Sleeping on event listeners with a timeout: one `ppoll` on the listeners' sockets.
+//!
+//! iceoryx2's own ways cost more system calls per wait than the wake-up itself needs
+//! (measured with `strace -c`, docs/transport.md "System calls per wait"):
+//! - a `WaitSet` wait is `epoll_wait`, a `fcntl(F_GETFD)` per ready descriptor (the
+//!   reactor checks that it is still open) and the `recvfrom` that consumes the
+//!   notification; attaching per wait adds two `epoll_ctl` and, per attachment, an
+//!   `openat`/`read`/`close` of `/proc/sys/fs/epoll/max_user_watches`;
+//! - `Listener::timed_wait` switches the socket to blocking mode and back (four `fcntl`),
+//!   sets `SO_RCVTIMEO` (`setsockopt`) and reads until the socket is empty (a second
+//!   `recvfrom` that fails with EAGAIN): seven calls.
+//!
+//! Here a wait is one `ppoll` on the sockets (nanosecond timeout), and one `recvfrom` per
+//! listener that fired (iceoryx2's `Listener::try_wait`, whose socket stays in
+//! non-blocking mode). A notifier sends a datagram only to a listener that has consumed
+//! its last one (iceoryx2 keeps a notified state per connection), so a listener that is
+//! drained once per wake-up costs its notifiers one `sendto` per wake-up, not per sample.
 
 use std::fmt::Debug;
 use std::time::Duration;
 
-use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::prelude::FileDescriptorBased;
 
 use super::{EventListener, Result, TransportError};
 
@@ -19,12 +34,16 @@ pub enum Wake {
     Interrupted,
 }
 
-/// Sleeps on event listeners: an iceoryx2 WaitSet created with signal handling disabled.
+/// Most listeners one wait takes.
+pub const MAX_LISTENERS: usize = 64;
+
+/// Sleeps on event listeners. It holds nothing of its own: the listeners' sockets are
+/// polled as they are, so waiting installs no signal handler and attaches nothing.
 ///
-/// [`Waiter::arm`] attaches listeners once for a whole loop (cheapest per wait);
-/// [`Waiter::wait`] attaches, waits once and detaches.
+/// [`Waiter::arm`] fixes the listeners for a whole loop; [`Waiter::wait`] takes them for one
+/// wait. Both cost the same per wait.
 pub struct Waiter {
-    ws: WaitSet<ipc::Service>,
+    _private: (),
 }
 
 impl Debug for Waiter {
@@ -34,48 +53,33 @@ impl Debug for Waiter {
 }
 
 impl Waiter {
-    /// A WaitSet that installs no signal handler.
+    /// A waiter (never fails today; the `Result` keeps the signature of a waiter that
+    /// has to create something).
     pub fn new() -> Result<Self> {
-        let ws = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| TransportError::Wait {
-                step: None,
-                source: e.into(),
-            })?;
-        Ok(Self { ws })
+        Ok(Self { _private: () })
     }
 
-    /// Attach `listeners` (at most 64) for repeated waits; they stay attached until the
-    /// returned [`Armed`] is dropped.
+    /// Fix `listeners` (at most [`MAX_LISTENERS`]) for repeated waits.
     pub fn arm<'w, 'l>(&'w self, listeners: &[&'l EventListener]) -> Result<Armed<'w, 'l>> {
-        assert!(listeners.len() <= 64, "at most 64 listeners per waiter");
-        let mut guards = Vec::with_capacity(listeners.len());
-        for l in listeners {
-            guards.push(self.ws.attach_notification(&l.listener).map_err(|e| {
-                TransportError::Wait {
-                    step: Some(format!("attach `{}`", l.service)),
-                    source: e.into(),
-                }
-            })?);
-        }
+        assert!(
+            listeners.len() <= MAX_LISTENERS,
+            "at most {MAX_LISTENERS} listeners per waiter"
+        );
         Ok(Armed {
-            ws: &self.ws,
-            guards,
+            _waiter: self,
             listeners: listeners.to_vec(),
         })
     }
 
-    /// Attach `listeners`, sleep once (see [`Armed::wait`]), detach.
+    /// Sleep once on `listeners` (see [`Armed::wait`]).
     pub fn wait(&self, listeners: &[&EventListener], timeout: Duration) -> Result<Wake> {
         self.arm(listeners)?.wait(timeout)
     }
 }
 
-/// Listeners attached to a [`Waiter`].
+/// Listeners fixed for the waits of a [`Waiter`].
 pub struct Armed<'w, 'l> {
-    ws: &'w WaitSet<ipc::Service>,
-    guards: Vec<WaitSetGuard<'w, 'l, ipc::Service>>,
+    _waiter: &'w Waiter,
     listeners: Vec<&'l EventListener>,
 }
 
@@ -91,44 +95,77 @@ impl Armed<'_, '_> {
     /// Sleep until one of the listeners is notified or `timeout` passes, then consume the
     /// notifications of those that fired (so that the next wait sleeps again).
     ///
-    /// The WaitSet's timeout has a resolution of about 1 ms (epoll): pass a deadline that
-    /// must be met to a loop that checks the clock, not to a single wait. With no listener
-    /// attached (a bridge that sends only setpoints, say) it sleeps `timeout` and returns
-    /// [`Wake::Timeout`] (an empty iceoryx2 WaitSet refuses to wait).
+    /// The timeout has the kernel's timer resolution (`ppoll`), but a deadline that must
+    /// be met still belongs to a loop that checks the clock: a wait may end early on a
+    /// signal. With no listener it sleeps `timeout` and returns [`Wake::Timeout`] (a bridge
+    /// that sends only setpoints, say).
     pub fn wait(&self, timeout: Duration) -> Result<Wake> {
-        if self.guards.is_empty() {
-            std::thread::sleep(timeout);
-            return Ok(Wake::Timeout);
+        let n = self.listeners.len();
+        let mut fds = [libc::pollfd {
+            fd: -1,
+            events: 0,
+            revents: 0,
+        }; MAX_LISTENERS];
+        for (p, l) in fds.iter_mut().zip(&self.listeners) {
+            p.fd = l.raw_fd();
+            p.events = libc::POLLIN;
         }
+        let ready = match poll(&mut fds[..n], timeout) {
+            Ok(0) => return Ok(Wake::Timeout),
+            Ok(_) => fds[..n].iter().map(|p| p.revents != 0),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {
+                return Ok(Wake::Interrupted);
+            }
+            Err(e) => {
+                return Err(TransportError::Wait {
+                    step: Some("ppoll".into()),
+                    source: e.into(),
+                });
+            }
+        };
         let mut fired = 0u64;
-        let mut drain_err = None;
-        let result = self
-            .ws
-            .wait_and_process_once_with_timeout(
-                |id| {
-                    for (i, g) in self.guards.iter().enumerate() {
-                        if id.has_event_from(g) {
-                            fired |= 1 << i;
-                            if let Err(e) = self.listeners[i].drain() {
-                                drain_err = Some(e);
-                            }
-                        }
-                    }
-                    CallbackProgression::Continue
-                },
-                timeout,
-            )
-            .map_err(|e| TransportError::Wait {
-                step: None,
-                source: e.into(),
-            })?;
-        if let Some(e) = drain_err {
-            return Err(e);
+        for (i, r) in ready.enumerate() {
+            if r {
+                fired |= 1 << i;
+                self.listeners[i].drain()?;
+            }
         }
-        Ok(match result {
-            WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => Wake::Interrupted,
-            _ if fired != 0 => Wake::Events(fired),
-            _ => Wake::Timeout,
+        Ok(if fired == 0 {
+            Wake::Timeout
+        } else {
+            Wake::Events(fired)
         })
+    }
+}
+
+/// One `ppoll` on `fds` for at most `timeout` (none: sleep). Returns how many are ready.
+pub(super) fn poll(fds: &mut [libc::pollfd], timeout: Duration) -> std::io::Result<usize> {
+    let ts = libc::timespec {
+        tv_sec: timeout.as_secs().min(i64::MAX as u64) as libc::time_t,
+        tv_nsec: timeout.subsec_nanos() as libc::c_long,
+    };
+    // SAFETY: `fds` is a valid slice of pollfd for the call's duration; `ts` outlives it;
+    // a null signal mask keeps the thread's own.
+    let r = unsafe {
+        libc::ppoll(
+            fds.as_mut_ptr(),
+            fds.len() as libc::nfds_t,
+            &ts,
+            std::ptr::null(),
+        )
+    };
+    if r < 0 {
+        Err(std::io::Error::last_os_error())
+    } else {
+        Ok(r as usize)
+    }
+}
+
+impl EventListener {
+    /// The listener's socket (iceoryx2's unix-datagram event), polled by a wait.
+    pub(super) fn raw_fd(&self) -> i32 {
+        // SAFETY: the descriptor stays open for the life of the listener, which outlives
+        // every wait that borrows it.
+        unsafe { self.listener.file_descriptor().native_handle() }
     }
 }
