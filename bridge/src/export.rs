@@ -29,7 +29,7 @@ use hil_common::clock::now_ns;
 use hil_common::launchfile::{BridgeWake, Role};
 use hil_common::samples::stats_source;
 use hil_common::seq::{SeqEvent, SeqTracker};
-use hil_common::services::StackNames;
+use hil_common::services::{Depth, Qos, StackNames};
 use hil_common::transport::{Transport, TransportError, Wake};
 use zenoh::pubsub::Publisher;
 use zenoh::qos::{CongestionControl, Priority};
@@ -128,11 +128,21 @@ pub fn take_local(
     let t = Transport::open(names, "bridge-out")?;
     let sensor = plan
         .sends(Kind::Sensor)
-        .then(|| t.sensor_receiver_queued(queue))
+        .then(|| {
+            t.sensor_receiver_queued(Depth {
+                queue,
+                history: Qos::SENSOR.history_size,
+            })
+        })
         .transpose()?;
     let command = plan
         .sends(Kind::Command)
-        .then(|| t.command_receiver_queued(queue))
+        .then(|| {
+            t.command_receiver_queued(Depth {
+                queue,
+                history: Qos::COMMAND.history_size,
+            })
+        })
         .transpose()?;
     let setpoint = plan
         .sends(Kind::Setpoint)

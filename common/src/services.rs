@@ -151,7 +151,10 @@ pub struct Qos {
     pub max_publishers: usize,
     /// Subscribers admitted at once.
     pub max_subscribers: usize,
-    /// Samples kept for late subscribers (a restarted controller rebuilds its memory).
+    /// Samples kept for late subscribers (a restarted controller rebuilds its memory), and
+    /// what a subscriber other than the monitor takes; the monitor creates `sensor` and
+    /// `command` with more ([`monitor_history`]) and `stats` with
+    /// [`MONITOR_STATS_HISTORY`].
     pub history_size: usize,
     /// Per-subscriber queue, samples.
     pub subscriber_buffer: usize,
@@ -248,6 +251,45 @@ pub fn monitor_queue(
         });
     }
     Ok((needed as usize).max(floor))
+}
+
+/// How long a killed monitor may take to be back without losing a sample, s: `hil run`
+/// restarts it after a back-off of 0.1 s that doubles with every restart (0.1, 0.2,
+/// 0.4 s, ...), and a monitor takes about 0.1–0.3 s to start and subscribe. The sensor
+/// and command services keep this much history (plus a batch of the monitor and a margin,
+/// [`monitor_history`]), which a restarted monitor takes.
+pub const MONITOR_RESTART_S: f64 = 2.0;
+
+/// Longest time between two wake-ups of the monitor, s: what it takes from the services in
+/// one batch and then writes (`hil_monitor::source::BATCH`).
+pub const MONITOR_BATCH_S: f64 = 0.1;
+
+/// Stats samples kept for a restarted monitor, per publisher (each sends about one a
+/// second, and one at its end).
+pub const MONITOR_STATS_HISTORY: usize = 4;
+
+/// The queue and the history a subscriber asks of a publish-subscribe service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Depth {
+    /// Its queue, samples (the service must hold at least this).
+    pub queue: usize,
+    /// The history it takes when it connects, samples: at most the service's (a service
+    /// created with less gives what it has) and at most `queue`.
+    pub history: usize,
+}
+
+/// The history the monitor takes from `sensor` and `command` (and creates them with), samples:
+/// [`MONITOR_RESTART_S`] + [`MONITOR_BATCH_S`] at the wall-clock `period_s`, plus
+/// [`MONITOR_QUEUE_MARGIN`], at least [`Qos::SENSOR`]'s 16 and at most its `queue`
+/// ([`monitor_queue`]). In lockstep (`None`), where the tick rate is the host's, the whole
+/// queue.
+pub fn monitor_history(queue: usize, period_s: Option<f64>) -> usize {
+    let Some(period_s) = period_s.filter(|p| p.is_finite() && *p > 0.0) else {
+        return queue;
+    };
+    let needed =
+        ((MONITOR_RESTART_S + MONITOR_BATCH_S) / period_s).ceil() as usize + MONITOR_QUEUE_MARGIN;
+    needed.max(Qos::SENSOR.history_size).min(queue)
 }
 
 /// Check a stack name: non-empty, at most [`MAX_STACK_NAME_LEN`] characters of `[A-Za-z0-9_-]`.

@@ -15,6 +15,7 @@
 //! - [`palette`]: the colours of every figure;
 //! - [`session`]: a run directory with all of the above;
 //! - [`resume`]: a restarted monitor continuing its run's `samples.bin`;
+//! - [`already_recorded`]: the samples a restarted monitor receives again, dropped;
 //! - [`output`]: failed writes as data (path, OS error, how much was lost) and the room
 //!   kept for the report;
 //! - [`say`]: stdout/stderr lines that never panic;
@@ -29,6 +30,7 @@
 //! - [`record_file`]: a record on disk, `samples.bin` or MCAP, read from its start;
 //! - [`error`]: the error type of the crate, [`MonitorError`].
 
+pub mod already_recorded;
 pub mod cli;
 pub mod csv;
 pub mod error;

@@ -247,6 +247,12 @@ pub struct Report {
     /// The sequence numbers lost, as ranges `[first, last]`, per service that lost any.
     #[serde(default)]
     pub lost_ranges: BTreeMap<String, LostRanges>,
+    /// Ticks whose command no controller produced because the controller was down (killed
+    /// and restarted): not lost samples, since nothing was published; the plant held its
+    /// input through them, and they are deadline misses. `ranges` are ticks, where
+    /// `lost_ranges` are sequence numbers of each publisher.
+    #[serde(default)]
+    pub commands_not_produced: crate::recorder::NotProduced,
     /// Per process (`plant`, `controller`, `monitor`): stats and real-time settings.
     pub processes: BTreeMap<String, ProcessReport>,
     /// Setpoint changes received, with the tick they took effect at.
@@ -457,6 +463,7 @@ impl Report {
             loop_counts: rec.loop_counts(),
             services: rec.services(),
             lost_ranges: rec.lost_ranges(),
+            commands_not_produced: rec.not_produced().clone(),
             processes: rec
                 .processes()
                 .iter()
@@ -790,6 +797,33 @@ impl Report {
                 shown.join(", "),
                 if rest > 0 {
                     format!(" and {rest} more gaps (report.json `lost_ranges`)")
+                } else {
+                    String::new()
+                }
+            );
+        }
+        let np = &self.commands_not_produced;
+        if np.ticks > 0 {
+            let shown: Vec<String> = np
+                .ranges
+                .iter()
+                .take(10)
+                .map(|[a, b]| {
+                    if a == b {
+                        a.to_string()
+                    } else {
+                        format!("{a}..={b}")
+                    }
+                })
+                .collect();
+            let rest = np.ranges.len().saturating_sub(10) as u64 + np.more;
+            let _ = writeln!(
+                m,
+                "\nCommands not produced (controller down), not lost: {} ticks: {}{}",
+                np.ticks,
+                shown.join(", "),
+                if rest > 0 {
+                    format!(" and {rest} more outages (report.json `commands_not_produced`)")
                 } else {
                     String::new()
                 }

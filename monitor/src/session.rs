@@ -17,6 +17,7 @@
 //! `output_errors`, and the recorder keeps counting in memory. The report is written into the
 //! room a [`Reserve`] kept free for it.
 
+use crate::already_recorded::AlreadyRecorded;
 use crate::csv::TrajectoryCsv;
 use crate::error::MonitorError;
 use crate::mcap_export::McapSink;
@@ -161,9 +162,11 @@ pub struct Session {
     started: SystemTime,
     /// Which run the record is (`samples.json`); none for a session without one.
     origin: Option<RecordOrigin>,
-    /// After a resume: sensor samples up to this sequence number are already recorded (the
-    /// service's history delivers them again) and are dropped.
-    skip_sensor_upto: Option<u64>,
+    /// After a resume: the samples already recorded, which the services' history delivers
+    /// again and which are dropped.
+    already: AlreadyRecorded,
+    /// After a resume: `samples.json` is written again once the first new sample came.
+    origin_pending: bool,
 }
 
 impl Session {
@@ -188,7 +191,8 @@ impl Session {
             other_failures,
             started: SystemTime::now(),
             origin: None,
-            skip_sensor_upto: None,
+            already: AlreadyRecorded::default(),
+            origin_pending: false,
         })
     }
 
@@ -254,16 +258,15 @@ impl Session {
             other_failures,
             started: origin.started(),
             origin: None,
-            skip_sensor_upto: None,
+            already: AlreadyRecorded::default(),
+            origin_pending: false,
         };
         let mut resume = Resume::default();
         for r in reader.by_ref() {
             match r {
                 Ok(r) => {
                     resume.records += 1;
-                    if let Sample::Sensor(x) = &r.sample {
-                        s.skip_sensor_upto = Some(x.seq);
-                    }
+                    s.already.note(&r);
                     s.feed(&r);
                 }
                 Err(RecordError::Truncated { offset }) => resume.truncated_at = Some(offset),
@@ -293,6 +296,7 @@ impl Session {
         ));
         origin.resumes.push(resume);
         s.save_origin(origin);
+        s.origin_pending = true;
         Ok(s)
     }
 
@@ -374,16 +378,16 @@ impl Session {
     /// [`Self::flush`]). A file that fails is given up; the recorder takes the sample in any
     /// case.
     pub fn record(&mut self, r: &Record) {
-        if let (Some(upto), Sample::Sensor(x)) = (self.skip_sensor_upto, &r.sample) {
-            if x.seq <= upto {
-                if let Some(last) = self.origin.as_mut().and_then(|o| o.resumes.last_mut()) {
-                    last.duplicates += 1;
-                }
-                return;
+        if self.already.take(r) {
+            if let Some(last) = self.origin.as_mut().and_then(|o| o.resumes.last_mut()) {
+                last.duplicates += 1;
             }
-            // The history is over: the first sample not yet recorded.
-            self.skip_sensor_upto = None;
-            if let Some(o) = self.origin.take() {
+            return;
+        }
+        if self.origin_pending && matches!(r.sample, Sample::Sensor(_)) {
+            // The sensor history is over: the first sensor sample not yet recorded.
+            self.origin_pending = false;
+            if let Some(o) = self.origin.clone() {
                 self.save_origin(o);
             }
         }
@@ -694,8 +698,9 @@ mod tests {
             (20, Some(whole), 5)
         );
         assert_eq!(s.recorder().completed_rows(), 10);
-        // The service's history hands seq 6..=9 again; 10..=14 were published while no
-        // monitor ran; 15..=19 are new.
+        // The services' history hands seq 6..=9 again, sensor samples and commands (the
+        // commands after the sensor samples, as they come from another service); 10..=14
+        // were published while no monitor ran; 15..=19 are new.
         for k in 6..10 {
             let x = sensor(k, k, 20_000, 0);
             s.record(&Record {
@@ -703,10 +708,18 @@ mod tests {
                 sample: Sample::Sensor(x),
             });
         }
+        for k in 6..10 {
+            let x = sensor(k, k, 20_000, 0);
+            s.record(&Record {
+                t_recv_ns: x.t_pub_ns + 1,
+                sample: Sample::Command(command(&x, k, 40_000)),
+            });
+        }
         ticks(&mut s, 15..20);
         let report = s.finish(EndReason::EndOfRun, None);
         assert_eq!(report.resumes.len(), 1);
-        assert_eq!(report.resumes[0].duplicates, 4);
+        assert_eq!(report.resumes[0].duplicates, 8);
+        assert_eq!(report.services["command"].lost, 5, "10..=14 only");
         assert_eq!(report.samples, 15);
         let sensor = &report.services["sensor"];
         assert_eq!((sensor.received, sensor.lost), (15, 5));

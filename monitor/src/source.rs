@@ -13,7 +13,7 @@ use crate::pump::SampleSource;
 use crate::record::{Record, Sample};
 use hil_common::clock::now_ns;
 use hil_common::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
-use hil_common::services::StackNames;
+use hil_common::services::{Depth, StackNames};
 use hil_common::transport::{
     ReadyMark, Receiver, Sequenced, Transport, TransportError, Waiter, alive_nodes,
 };
@@ -53,16 +53,17 @@ pub struct StackSource {
 
 impl StackSource {
     /// Open the monitor's node on stack `names` and subscribe to everything, with sensor
-    /// and command queues of `queue` samples.
+    /// and command queues and histories of `depth` (`services::monitor_queue` and
+    /// `services::monitor_history`), and the last stats of each publisher.
     ///
     /// Stats are subscribed last: the launcher takes the existence of `sensor`, `command`
     /// and `stats` as the monitor's readiness, so by then every subscriber is in place.
-    pub fn open(names: &StackNames, queue: usize) -> Result<Self, TransportError> {
+    pub fn open(names: &StackNames, depth: Depth) -> Result<Self, TransportError> {
         let transport = Transport::open(names, ROLE)?;
         let setpoint = transport.setpoint_receiver()?;
-        let sensor = transport.sensor_receiver_queued(queue)?;
-        let command = transport.command_receiver_queued(queue)?;
-        let stats = transport.stats_receiver()?;
+        let sensor = transport.sensor_receiver_queued(depth)?;
+        let command = transport.command_receiver_queued(depth)?;
+        let stats = transport.stats_receiver_with_history()?;
         let waiter = transport.waiter()?;
         let ready = transport.announce_ready()?;
         Ok(Self {
@@ -147,7 +148,14 @@ mod tests {
     fn the_loop_is_present_while_a_node_of_it_other_than_the_monitor_lives() {
         let names = StackNames::new(&format!("m{}_loop", std::process::id())).unwrap();
         {
-            let mut src = StackSource::open(&names, 4096).unwrap();
+            let mut src = StackSource::open(
+                &names,
+                Depth {
+                    queue: 4096,
+                    history: 16,
+                },
+            )
+            .unwrap();
             assert_eq!(src.loop_present(), Some(false), "the monitor alone");
             let tool = Transport::open(&names, "top-1").unwrap();
             assert_eq!(src.loop_present(), Some(false), "a watcher is not the loop");
@@ -166,7 +174,14 @@ mod tests {
     fn every_service_reaches_the_monitor_in_order() {
         let names = StackNames::new(&format!("m{}_src", std::process::id())).unwrap();
         {
-            let mut src = StackSource::open(&names, 4096).unwrap();
+            let mut src = StackSource::open(
+                &names,
+                Depth {
+                    queue: 4096,
+                    history: 16,
+                },
+            )
+            .unwrap();
             let peer = Transport::open(&names, "plant").unwrap();
             let mut sensor = peer.sensor_sender().unwrap();
             let mut command = peer.command_sender().unwrap();

@@ -120,6 +120,43 @@ fn a_chaos_soak_loses_nothing_uncounted_and_recovers_from_every_fault() {
         applied > 10_000 && commands > 10_000,
         "{applied} {commands}"
     );
+    // The monitor was back within its restart window each time (hil_common::services::
+    // MONITOR_RESTART_S, 2 s; it takes well under a second): the history it took covered the
+    // outage, and no sensor sample, command or stats sample is lost.
+    let period_ticks = |s: f64| (s / 0.001).ceil() as u64;
+    let monitor_back_in_time = faults
+        .iter()
+        .filter(|f| f["kind"].to_string().contains("kill-monitor"))
+        .all(|f| f["recovery_s"].as_f64().unwrap() < 1.5);
+    if monitor_back_in_time {
+        assert_eq!(report["lost_samples"], 0, "{}", report["lost_ranges"]);
+    } else {
+        eprintln!("a monitor took over 1.5 s to come back; losses are not asserted: {faults:?}");
+    }
+    // The ticks no controller answered lie inside the two controller outages, and are not
+    // lost samples but commands never produced.
+    let outages: Vec<(u64, u64)> = faults
+        .iter()
+        .filter(|f| f["kind"].to_string().contains("kill-controller"))
+        .map(|f| {
+            let k = f["tick"].as_u64().unwrap();
+            (k, k + period_ticks(f["recovery_s"].as_f64().unwrap() + 1.0))
+        })
+        .collect();
+    let np = &report["commands_not_produced"];
+    assert!(np["ticks"].as_u64().unwrap() > 0, "{np}");
+    let mut np_ticks = 0;
+    for r in np["ranges"].as_array().unwrap() {
+        let (a, b) = (r[0].as_u64().unwrap(), r[1].as_u64().unwrap());
+        np_ticks += b - a + 1;
+        assert!(
+            outages
+                .iter()
+                .any(|&(k, end)| a + 50 >= k && a <= end && b <= end),
+            "not-produced ticks {a}..={b} outside the controller outages {outages:?}"
+        );
+    }
+    assert_eq!(np["ticks"].as_u64(), Some(np_ticks), "{np}");
     // The controller was restarted twice; its commands are counted per instance.
     assert_eq!(
         report["services"]["command"]["restarts"], 2,

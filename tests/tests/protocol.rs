@@ -1653,8 +1653,12 @@ fn the_python_example_opens_the_services_of_the_rust_code() {
         .unwrap();
     let t = Transport::open(&stack.names, "monitor").unwrap();
     let setpoint = t.setpoint_receiver().unwrap();
-    let sensor = t.sensor_receiver_queued(queue).unwrap();
-    let command = t.command_receiver_queued(queue).unwrap();
+    let depth = services::Depth {
+        queue,
+        history: services::monitor_history(queue, Some(0.001)),
+    };
+    let sensor = t.sensor_receiver_queued(depth).unwrap();
+    let command = t.command_receiver_queued(depth).unwrap();
     let stats = t.stats_receiver().unwrap();
     let mut script = python_example(&doc, stack.stack());
     script.push_str("\nprint(subscriber.buffer_size)\n");

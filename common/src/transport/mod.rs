@@ -56,7 +56,10 @@ use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 
 use crate::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
-use crate::services::{Qos, ServiceId, StackNames};
+use crate::services::{Depth, Qos, ServiceId, StackNames};
+use iceoryx2::service::builder::publish_subscribe::{
+    PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
+};
 
 mod admin;
 mod domain;
@@ -157,32 +160,43 @@ impl<S: IceoryxService> Transport<S> {
         &self.names
     }
 
-    /// Open (or create) `id` with its [`Qos`], or with a larger subscriber queue `queue`
-    /// (samples): created with it, or required of the existing service.
+    /// Open (or create) `id` with its [`Qos`], or with a larger subscriber queue and history
+    /// (`depth`): a service created here gets both; an existing one must hold the queue,
+    /// and one created with a shorter history is opened with what it has.
     fn pubsub<T: Sequenced>(
         &self,
         id: &ServiceId,
-        queue: Option<usize>,
+        depth: Option<Depth>,
     ) -> Result<(String, PubSubFactory<S, T, ()>, Qos)> {
         let full = self.names.service(id);
         let mut qos = id.qos().expect("a publish-subscribe service has a QoS");
-        if let Some(n) = queue {
-            qos.subscriber_buffer = qos.subscriber_buffer.max(n);
+        if let Some(d) = depth {
+            qos.subscriber_buffer = qos.subscriber_buffer.max(d.queue);
+            qos.history_size = qos.history_size.max(d.history);
         }
-        let svc = self
-            .node
-            .service_builder(&service_name(&full)?)
-            .publish_subscribe::<T>()
-            .max_publishers(qos.max_publishers)
-            .max_subscribers(qos.max_subscribers)
-            .history_size(qos.history_size)
-            .subscriber_max_buffer_size(qos.subscriber_buffer)
-            .open_or_create()
-            .map_err(|e| TransportError::Service {
-                service: full.clone(),
-                step: None,
-                source: e.into(),
-            })?;
+        let name = service_name(&full)?;
+        let build = |history: usize| {
+            self.node
+                .service_builder(&name)
+                .publish_subscribe::<T>()
+                .max_publishers(qos.max_publishers)
+                .max_subscribers(qos.max_subscribers)
+                .history_size(history)
+                .subscriber_max_buffer_size(qos.subscriber_buffer)
+                .open_or_create()
+        };
+        let default_history = id.qos().map_or(0, |q| q.history_size);
+        let svc = match build(qos.history_size) {
+            Err(PublishSubscribeOpenOrCreateError::PublishSubscribeOpenError(
+                PublishSubscribeOpenError::DoesNotSupportRequestedMinHistorySize,
+            )) if qos.history_size > default_history => build(default_history),
+            r => r,
+        }
+        .map_err(|e| TransportError::Service {
+            service: full.clone(),
+            step: None,
+            source: e.into(),
+        })?;
         Ok((full, svc, qos))
     }
 
@@ -224,11 +238,13 @@ impl Transport {
     pub fn sensor_receiver(&self) -> Result<Receiver<SensorSample>> {
         self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent), None)
     }
-    /// Sensor samples in with a queue of at least `queue` samples (the monitor, sized by its
-    /// stall tolerance: `services::monitor_queue`). The service must be created with it (the
-    /// monitor starts first) or already hold it; otherwise opening fails.
-    pub fn sensor_receiver_queued(&self, queue: usize) -> Result<Receiver<SensorSample>> {
-        self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent), Some(queue))
+    /// Sensor samples in with a queue of at least `depth.queue` samples (the monitor, sized by
+    /// its stall tolerance: `services::monitor_queue`) and a history of `depth.history`
+    /// (`services::monitor_history`). The service must be created with the queue (the
+    /// monitor starts first) or already hold it; otherwise opening fails. A service created
+    /// with a shorter history gives what it has.
+    pub fn sensor_receiver_queued(&self, depth: Depth) -> Result<Receiver<SensorSample>> {
+        self.receiver(ServiceId::Sensor, Some(ServiceId::SensorEvent), Some(depth))
     }
     /// Sensor samples in without a listener, for observers that poll (`hil top`): the
     /// plant's notify never reaches them, so watching costs the loop one queue push per
@@ -240,13 +256,13 @@ impl Transport {
     pub fn command_receiver(&self) -> Result<Receiver<ActuatorCommand>> {
         self.receiver(ServiceId::Command, Some(ServiceId::CommandEvent), None)
     }
-    /// Commands in with a queue of at least `queue` samples (the monitor; see
+    /// Commands in with a queue and a history of `depth` (the monitor; see
     /// [`Self::sensor_receiver_queued`]).
-    pub fn command_receiver_queued(&self, queue: usize) -> Result<Receiver<ActuatorCommand>> {
+    pub fn command_receiver_queued(&self, depth: Depth) -> Result<Receiver<ActuatorCommand>> {
         self.receiver(
             ServiceId::Command,
             Some(ServiceId::CommandEvent),
-            Some(queue),
+            Some(depth),
         )
     }
     /// Commands in without a listener, for observers that poll (see
@@ -261,6 +277,13 @@ impl Transport {
     /// Stats in (monitor).
     pub fn stats_receiver(&self) -> Result<Receiver<Stats>> {
         self.receiver(ServiceId::Stats, None, None)
+    }
+    /// Stats in with the last [`MONITOR_STATS_HISTORY`](crate::services::MONITOR_STATS_HISTORY)
+    /// of each publisher first (the monitor, which creates the service with that history).
+    pub fn stats_receiver_with_history(&self) -> Result<Receiver<Stats>> {
+        let history = crate::services::MONITOR_STATS_HISTORY;
+        let queue = Qos::STATS.subscriber_buffer;
+        self.receiver(ServiceId::Stats, None, Some(Depth { queue, history }))
     }
 
     /// A waiter for this process's listeners.

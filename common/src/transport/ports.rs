@@ -18,7 +18,7 @@ use iceoryx2::service::Service as IceoryxService;
 
 use super::{Result, SourceError, Transport, TransportError};
 use crate::samples::{ActuatorCommand, SensorSample, Setpoint, Stats};
-use crate::services::ServiceId;
+use crate::services::{Depth, ServiceId};
 
 /// Sample types that carry a publisher sequence number (0, 1, 2, ... per publisher).
 pub trait Sequenced: Copy + Debug + ZeroCopySend + 'static {
@@ -85,13 +85,22 @@ impl Transport {
         &self,
         id: ServiceId,
         event: Option<ServiceId>,
-        queue: Option<usize>,
+        depth: Option<Depth>,
     ) -> Result<Receiver<T>> {
-        let (service, svc, qos) = self.pubsub::<T>(&id, queue)?;
+        let (service, svc, qos) = self.pubsub::<T>(&id, depth)?;
         let mut builder = svc.subscriber_builder();
-        if queue.is_some() {
-            builder = builder.buffer_size(qos.subscriber_buffer);
-        }
+        let buffer = match depth {
+            Some(_) => {
+                builder = builder.buffer_size(qos.subscriber_buffer);
+                qos.subscriber_buffer
+            }
+            None => svc.static_config().subscriber_max_buffer_size(),
+        };
+        // Every subscriber asks for its history, so that a service the monitor created with a
+        // long one (for its own restart) hands the others no more than their QoS says.
+        let wanted = depth.map_or(id.qos().map_or(0, |q| q.history_size), |d| d.history);
+        builder =
+            builder.history_request(wanted.min(svc.static_config().history_size()).min(buffer));
         let subscriber = builder.create().map_err(|e| match e {
             SubscriberCreateError::ExceedsMaxSupportedSubscribers => {
                 TransportError::SubscriberLimit {

@@ -181,7 +181,13 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
                 c.y_r
             );
         }
-        if let Some(c) = inbox.iter().find(|c| c.y_r == args.value) {
+        // Only a command for a sample the controller took after the send: older ones (the
+        // command service's history, which the monitor sizes for its restart) may carry the
+        // same y_r from before.
+        if let Some(c) = inbox
+            .iter()
+            .find(|c| c.y_r == args.value && c.t_recv_ns >= sent_ns)
+        {
             println!(
                 "hil setpoint: stack `{}` tracks y_r = {} from tick {} on, {}",
                 names.stack(),

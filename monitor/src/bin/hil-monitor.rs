@@ -25,7 +25,7 @@
 use clap::Parser;
 use hil_common::Scenario;
 use hil_common::exit_code;
-use hil_common::services::StackNames;
+use hil_common::services::{Depth, StackNames};
 use hil_common::transport::{ShutdownFlag, TransportError};
 use hil_monitor::cli::Args;
 use hil_monitor::metrics::{Metered, Metrics, MetricsServer};
@@ -70,6 +70,10 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
                 reason: e.to_string(),
             })
         })?;
+    let depth = Depth {
+        queue,
+        history: hil_common::services::monitor_history(queue, mode.period_s(scenario.ts)),
+    };
     let period_ns = mode.period_s(scenario.ts).map(|p| (p * 1e9).round() as u64);
     let cfg = RecorderConfig::new(scenario.ts, phi)
         .with_queue(queue)
@@ -83,7 +87,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     let origin = RecordOrigin::new(names.stack(), &text);
     // A restarted monitor subscribes before it reads the record back: what the plant
     // publishes meanwhile waits in its queue.
-    let early = args.resume.then(|| StackSource::open(&names, queue));
+    let early = args.resume.then(|| StackSource::open(&names, depth));
     let mut session = if args.resume {
         Session::resume(&args.out, meta, cfg, origin)?
     } else {
@@ -116,7 +120,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
         }
         None => None,
     };
-    let end = match early.unwrap_or_else(|| StackSource::open(&names, queue)) {
+    let end = match early.unwrap_or_else(|| StackSource::open(&names, depth)) {
         Ok(source) => {
             let mut source = Metered::new(source, metrics.as_ref().map(|(m, _)| m.clone()));
             let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);

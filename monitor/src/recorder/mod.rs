@@ -30,6 +30,34 @@ mod gaps;
 mod latencies;
 mod process_stats;
 mod rows;
+
+/// Ticks without a command because no controller ran ([`Recorder::not_produced`]).
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct NotProduced {
+    /// How many ticks.
+    pub ticks: u64,
+    /// The first [`MAX_LOST_RANGES`](hil_common::seq::MAX_LOST_RANGES) outages, as tick
+    /// ranges `[first, last]`.
+    pub ranges: Vec<[u64; 2]>,
+    /// Outages beyond those (their ticks are in `ticks` all the same).
+    pub more: u64,
+}
+
+impl NotProduced {
+    /// The ticks `first..end` (none when `end <= first`).
+    fn add(&mut self, first: u64, end: u64) {
+        if end <= first {
+            return;
+        }
+        self.ticks += end - first;
+        if self.ranges.len() < hil_common::seq::MAX_LOST_RANGES {
+            self.ranges.push([first, end - 1]);
+        } else {
+            self.more += 1;
+        }
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests;
 
@@ -120,6 +148,11 @@ pub struct Recorder {
     max_sensor_k: Option<u64>,
     end_of_run_k: Option<u64>,
     max_command_k: Option<u64>,
+    /// The tick of the last command received (`None` before the first).
+    last_command_k: Option<u64>,
+    /// Ticks no controller answered because the controller was down (see
+    /// [`Recorder::not_produced`]).
+    not_produced: NotProduced,
     processes: BTreeMap<u32, ProcessStats>,
     setpoints: Vec<Setpoint>,
     /// (k, y_r) of every command flagged `SETPOINT`: where a live setpoint took effect.
@@ -148,6 +181,8 @@ impl Recorder {
             max_sensor_k: None,
             end_of_run_k: None,
             max_command_k: None,
+            last_command_k: None,
+            not_produced: NotProduced::default(),
             processes: BTreeMap::new(),
             setpoints: Vec::new(),
             setpoints_applied: Vec::new(),
@@ -192,7 +227,14 @@ impl Recorder {
 
     /// Take a command u(k) from the controller.
     pub fn on_command(&mut self, c: &ActuatorCommand) {
-        self.command_seq.observe(c.seq);
+        if let (SeqEvent::Restart { .. }, Some(last)) =
+            (self.command_seq.observe(c.seq), self.last_command_k)
+        {
+            // A new controller's first command: the ticks between the last one of the
+            // controller before and this one were never answered.
+            self.not_produced.add(last + 1, c.k);
+        }
+        self.last_command_k = Some(c.k);
         self.saw_time(c.t_send_ns);
         self.latencies.on_command(c);
         self.gaps.on_command(c);
@@ -296,6 +338,14 @@ impl Recorder {
             put(format!("stats/{}", source_name(*src)), t);
         }
         m
+    }
+
+    /// The ticks whose command was never produced because the controller was down: between
+    /// the last command of a controller and the first of the one `hil run` restarted (its
+    /// sequence numbers start again from 0). Nothing was published for them, so they are
+    /// not lost samples; the plant held its input through them (as deadline misses).
+    pub fn not_produced(&self) -> &NotProduced {
+        &self.not_produced
     }
 
     /// Samples lost in sequence gaps, summed over every service.

@@ -195,6 +195,37 @@ fn a_restarted_controller_is_not_a_gap() {
 }
 
 #[test]
+fn ticks_no_controller_answered_are_not_produced_not_lost() {
+    let mut rec = Recorder::new(cfg());
+    for k in 0..20u64 {
+        let s = sensor(k, k, 0, 0);
+        rec.on_sensor(&s);
+        // Killed after tick 4; the next controller answers from tick 9 on (seq from 0),
+        // killed after tick 12; the third from tick 16. Ticks 5..=8 and 13..=15 never had a
+        // command.
+        match k {
+            0..=4 => rec.on_command(&command(&s, k, 10)),
+            9..=12 => rec.on_command(&command(&s, k - 9, 10)),
+            16.. => rec.on_command(&command(&s, k - 16, 10)),
+            _ => {}
+        }
+    }
+    let np = rec.not_produced();
+    assert_eq!(np.ticks, 7);
+    assert_eq!(np.ranges, vec![[5, 8], [13, 15]]);
+    assert_eq!(rec.lost_samples(), 0);
+    assert_eq!(rec.services()["command"].restarts, 2);
+    // A controller that answers the very next tick leaves nothing out.
+    let mut rec = Recorder::new(cfg());
+    for k in 0..4u64 {
+        let s = sensor(k, k, 0, 0);
+        rec.on_sensor(&s);
+        rec.on_command(&command(&s, if k < 2 { k } else { k - 2 }, 10));
+    }
+    assert_eq!(rec.not_produced().ticks, 0);
+}
+
+#[test]
 fn latencies_from_known_time_stamps() {
     let mut rec = Recorder::new(cfg());
     // Tick lateness 100 µs, sensor-to-command 20..=119 µs, arrival 50 µs after publish.
