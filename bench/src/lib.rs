@@ -29,6 +29,7 @@ mod report;
 mod round_trip;
 mod scale;
 mod sockets;
+mod syscalls;
 pub mod transport_variant;
 mod wire;
 
@@ -48,6 +49,8 @@ pub enum BenchCmd {
     Scale(scale::ScaleArgs),
     /// The host's timer floor: wake-up lateness of absolute periodic sleeps (µs).
     Jitter(jitter_cmd::JitterArgs),
+    /// System calls per tick of each process of one stack (strace -c).
+    Syscalls(syscalls::SyscallsArgs),
     /// The controller side of `bench loop` (started by it).
     #[command(hide = true)]
     Pong(pong::PongArgs),
@@ -71,6 +74,7 @@ pub fn main(cmd: BenchCmd) -> anyhow::Result<ExitCode> {
         BenchCmd::Loop(a) => round_trip::main(a),
         BenchCmd::Scale(a) => scale::main(a),
         BenchCmd::Jitter(a) => jitter_cmd::main(a),
+        BenchCmd::Syscalls(a) => syscalls::main(a),
         BenchCmd::Pong(a) => pong::main(a),
     }
 }

@@ -62,6 +62,11 @@ pub struct ScaleArgs {
     /// enough ticks to overlap: every stack must still run when the last one starts.
     #[arg(long, default_value_t = 0)]
     pub ramp_ms: u64,
+    /// The `hil` of the build to measure (default: this one); `hil run` starts the
+    /// binaries beside it. Run the bench once per build, one after the other, to compare
+    /// two builds side by side.
+    #[arg(long)]
+    pub hil: Option<PathBuf>,
     /// Real-time settings of every stack's loop processes (passed to each `hil run`).
     #[command(flatten)]
     pub rt: hil_common::rt::RtArgs,
@@ -107,6 +112,10 @@ pub struct ProcSample {
     pub cpu_fraction: f64,
     /// VmRSS at the second sample, KiB.
     pub rss_kib: u64,
+    /// PSS (proportional set size, `/proc/<pid>/smaps_rollup`) at the second sample, KiB:
+    /// the shared binary, libraries and shared memory divided among the processes that
+    /// map them, where RSS counts them once per process.
+    pub pss_kib: u64,
 }
 
 /// One stack of one step.
@@ -215,6 +224,17 @@ fn rss_kib(pid: i32) -> u64 {
         .unwrap_or(0)
 }
 
+fn pss_kib(pid: i32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/smaps_rollup"))
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("Pss:"))
+                .and_then(|v| v.split_whitespace().next()?.parse().ok())
+        })
+        .unwrap_or(0)
+}
+
 /// `root` and its children (one level: `hil run` starts the three processes directly).
 fn family(root: i32) -> Vec<i32> {
     let mut pids = vec![root];
@@ -280,6 +300,14 @@ struct Running {
     out: PathBuf,
 }
 
+/// How every `hil run` of the bench starts: which build, its real-time arguments, the pause
+/// between two starts (ms).
+struct How {
+    exe: PathBuf,
+    rt_args: Vec<String>,
+    ramp_ms: u64,
+}
+
 /// Run `n` stacks at once at `time_scale` for `samples` ticks.
 fn step(
     n: usize,
@@ -287,10 +315,14 @@ fn step(
     samples: u64,
     scenario: &Path,
     work: &Path,
-    rt_args: &[String],
-    ramp_ms: u64,
+    how: &How,
 ) -> anyhow::Result<Step> {
-    let exe = crate::self_exe()?;
+    let How {
+        exe,
+        rt_args,
+        ramp_ms,
+    } = how;
+    let ramp_ms = *ramp_ms;
     let period_s = 0.3 / time_scale;
     let expected_ns = (samples as f64 * period_s * 1e9) as u64;
     let load_before = loadavg();
@@ -299,7 +331,7 @@ fn step(
     for i in 0..n {
         let names = StackNames::new(&format!("s{}n{n}x{}_{i}", std::process::id(), time_scale))?;
         let out = work.join(names.stack());
-        let child = Command::new(&exe)
+        let child = Command::new(exe)
             .arg("run")
             .arg(scenario)
             .args(["--time-scale", &time_scale.to_string(), "--stack"])
@@ -350,6 +382,7 @@ fn step(
                         name: comm_of(*pid),
                         cpu_fraction: (cb - ca) as f64 / clk_tck() / wall,
                         rss_kib: rss_kib(*pid),
+                        pss_kib: pss_kib(*pid),
                     }
                 })
                 .collect(),
@@ -470,14 +503,15 @@ fn print_step(s: &Step) {
         (
             v.iter().map(|p| p.cpu_fraction).sum::<f64>() / k * 100.0,
             v.iter().map(|p| p.rss_kib).sum::<u64>() as f64 / k / 1024.0,
+            v.iter().map(|p| p.pss_kib).sum::<u64>() as f64 / k / 1024.0,
         )
     };
-    let (pc, pr) = by_name("hil-plant");
-    let (cc, cr) = by_name("hil-controller");
-    let (mc, mr) = by_name("hil-monitor");
-    let (hc, hr) = by_name("hil");
+    let (pc, pr, pp) = by_name("hil-plant");
+    let (cc, cr, cp) = by_name("hil-controller");
+    let (mc, mr, mp) = by_name("hil-monitor");
+    let (hc, hr, hp) = by_name("hil");
     println!(
-        "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} % | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
+        "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} % | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
         s.period_ms,
         s.stacks,
         {
@@ -524,6 +558,10 @@ fn print_step(s: &Step) {
         cr,
         mr,
         hr,
+        pp,
+        cp,
+        mp,
+        hp,
         mean(&|r| r.shm_kib as f64),
         mean(&|r| r.shm_allocated_kib as f64),
         s.load_before
@@ -546,10 +584,17 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         machine.load_before
     );
     println!(
-        "\n| period | stacks | misses | CPU µs/tick/stack | s→c p99 µs | CPU plant/ctl/mon/hil | RSS plant/ctl/mon/hil | shm/stack | shm alloc KiB | load before |"
+        "\n| period | stacks | misses | CPU µs/tick/stack | s→c p99 µs | CPU plant/ctl/mon/hil | RSS plant/ctl/mon/hil | PSS plant/ctl/mon/hil | shm/stack | shm alloc KiB | load before |"
     );
-    println!("|---|---:|---:|---:|---:|---|---|---:|---:|---|");
-    let rt_args = args.rt.settings()?.to_args();
+    println!("|---|---:|---:|---:|---:|---|---|---|---:|---:|---|");
+    let how = How {
+        exe: match &args.hil {
+            Some(p) => p.clone(),
+            None => crate::self_exe()?,
+        },
+        rt_args: args.rt.settings()?.to_args(),
+        ramp_ms: args.ramp_ms,
+    };
     let mut steps = Vec::new();
     let mut best = BTreeMap::new();
     for (time_scale, samples, counts) in [
@@ -565,15 +610,7 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         let mut missed = false;
         let mut key = String::new();
         for &n in counts.iter() {
-            let s = step(
-                n,
-                time_scale,
-                samples,
-                &scenario,
-                &work,
-                &rt_args,
-                args.ramp_ms,
-            )?;
+            let s = step(n, time_scale, samples, &scenario, &work, &how)?;
             print_step(&s);
             key = format!("{}", s.period_ms);
             missed |= s.deadline_misses > 0 || s.failed_stacks > 0;

@@ -8,10 +8,12 @@
 //! through a fresh recorder, so counts, lost ranges, histograms, indices and
 //! `trajectory.csv` are rebuilt from the file and the final report covers the whole run; a
 //! record cut by the SIGKILL in mid-write is cut off at its offset (said on stderr and in
-//! [`Resume`]), and new records are appended after the last whole one. The samples the
-//! plant published while no monitor ran show as a sequence gap (`lost_ranges.sensor`);
-//! the sensor history iceoryx2 hands a new subscriber (the last 16 samples, already
-//! recorded) is dropped and counted ([`Resume::duplicates`]).
+//! [`Resume`]), and new records are appended after the last whole one. The services'
+//! history (`hil_common::services::monitor_history`, 2 s and a batch at the run's period)
+//! hands the new subscriber what was published while no monitor ran, and before it what
+//! the killed monitor had recorded already, which is dropped and counted
+//! ([`Resume::duplicates`], [`crate::already_recorded`]). Only an outage longer than the
+//! history shows as a sequence gap (`lost_ranges`).
 
 use crate::record::RecordError;
 use serde::{Deserialize, Serialize};
@@ -47,8 +49,8 @@ pub struct Resume {
     pub truncated_at: Option<u64>,
     /// Bytes of that partial record, removed.
     pub truncated_bytes: u64,
-    /// Sensor samples received again after the restart (the service's history) and
-    /// dropped, since the record already held them.
+    /// Samples (sensor, command, stats) received again after the restart (the services'
+    /// history) and dropped, since the record already held them.
     pub duplicates: u64,
 }
 

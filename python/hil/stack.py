@@ -275,7 +275,14 @@ class Stack:
         """Subscriber of ``relative`` (+ listener of ``event``)."""
         full, factory = self._pubsub(relative, cls, qos)
         try:
-            subscriber = factory.subscriber_builder().create()  # type: ignore[attr-defined]
+            # Ask for this QoS's history, not the service's: the monitor creates `sensor` and
+            # `command` with a longer one for its own restart (docs/protocol.md).
+            history = min(qos.history_size, factory.static_config.history_size)  # type: ignore[attr-defined]
+            subscriber = (
+                factory.subscriber_builder()  # type: ignore[attr-defined]
+                .history_request(history)
+                .create()
+            )
         except Exception as e:  # noqa: BLE001
             if _variant(e) == "ExceedsMaxSupportedSubscribers":
                 raise TransportError(

@@ -3,6 +3,7 @@
 //! sleeps on.
 
 use std::fmt::Debug;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
@@ -127,6 +128,7 @@ impl Transport {
                             source: e.into(),
                         })?,
                     service: ev_name,
+                    fired: AtomicBool::new(false),
                 })
             }
             None => None,
@@ -243,6 +245,9 @@ pub struct EventListener {
     pub(super) service: String,
     /// The iceoryx2 listener (a waiter attaches it).
     pub(super) listener: Listener<ipc::Service>,
+    /// The last wait saw the socket readable and left its notification to be consumed at
+    /// the start of the next wait (see [`EventListener::timed_wait`]).
+    pub(super) fired: AtomicBool,
 }
 
 impl Debug for EventListener {
@@ -254,11 +259,17 @@ impl Debug for EventListener {
 }
 
 impl EventListener {
-    /// Sleep on this listener alone until it is notified or `timeout` passes, consuming the
-    /// notifications; returns how many there were (0: timeout or a signal). Two system
-    /// calls when notified (a `ppoll` and the `recvfrom` of iceoryx2's `try_wait`), one on
-    /// a timeout: iceoryx2's own `timed_wait` takes seven (see the module
+    /// Sleep on this listener alone until it is notified or `timeout` passes; returns how
+    /// many notifications there were (0: timeout or a signal). Two system calls per
+    /// notification (a `ppoll`, and the `recvfrom` of iceoryx2's `try_wait` that consumes
+    /// it), one per timeout: iceoryx2's own `timed_wait` takes seven (see the module
     /// [`waiting`](super::waiting)).
+    ///
+    /// **The notification is consumed at the start of the next wait**, which then returns
+    /// at once so that the caller looks at its queue again before it sleeps: a notifier
+    /// marks a listener notified only after its `sendto`, and a listener woken on another
+    /// core that consumes it at once finds the mark not yet set, which costs iceoryx2 a
+    /// second `recvfrom` that fails with EAGAIN. By the next wait the mark is long set.
     ///
     /// A signal that interrupts the wait is not an error: it returns 0 like a timeout, and
     /// the caller's loop checks its [`ShutdownFlag`](super::ShutdownFlag). On Linux this
@@ -266,6 +277,9 @@ impl EventListener {
     /// and continued by SIGCONT, which fails the wait with EINTR although no handler ran
     /// (signal(7), "Interruption of system calls ... by stop signals").
     pub fn timed_wait(&self, timeout: Duration) -> Result<u64> {
+        if self.fired.load(Ordering::Relaxed) {
+            return self.drain();
+        }
         let mut fd = [libc::pollfd {
             fd: self.raw_fd(),
             events: libc::POLLIN,
@@ -273,7 +287,10 @@ impl EventListener {
         }];
         match super::waiting::poll(&mut fd, timeout) {
             Ok(0) => Ok(0),
-            Ok(_) => self.drain(),
+            Ok(_) => {
+                self.fired.store(true, Ordering::Relaxed);
+                Ok(1)
+            }
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(0),
             Err(e) => Err(TransportError::Receive {
                 service: self.service.clone(),
@@ -286,6 +303,7 @@ impl EventListener {
     /// Consume pending notifications; returns how many there were (a signal interrupting
     /// it counts as none, as in [`EventListener::timed_wait`]).
     pub fn drain(&self) -> Result<u64> {
+        self.fired.store(false, Ordering::Relaxed);
         self.interrupted_is_none(self.listener.try_wait(|_| {}))
     }
 

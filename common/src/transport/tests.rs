@@ -46,11 +46,42 @@ fn samples_round_trip_and_wake_the_waiter() {
         let seqs: Vec<u64> = got.iter().map(|s| s.seq).collect();
         assert_eq!(seqs, vec![0, 1, 2]);
         assert_eq!(got[2].y, 1.0);
-        // The notifications were consumed: the next wait sleeps again.
+        // The next wait consumes the notification and returns at once, so that the caller
+        // looks at its queue again; nothing new came, and the wait after it sleeps.
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_secs(1)).unwrap(),
+            Wake::Events(1)
+        );
+        assert_eq!(rx.drain_into(&mut got).unwrap(), 0);
         assert_eq!(
             waiter.wait(&[l], Duration::from_millis(5)).unwrap(),
             Wake::Timeout
         );
+        // A sample sent between the wake-up and the next wait is not missed: the notifier
+        // found the listener still notified and sent nothing, but the wait returns at once
+        // and the queue holds it.
+        tx.send(sensor(3, 1.5)).unwrap();
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_secs(1)).unwrap(),
+            Wake::Events(1)
+        );
+        tx.send(sensor(4, 2.0)).unwrap();
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_secs(1)).unwrap(),
+            Wake::Events(1),
+            "the pending notification is consumed"
+        );
+        got.clear();
+        assert_eq!(rx.drain_into(&mut got).unwrap(), 2);
+        assert_eq!(
+            waiter.wait(&[l], Duration::from_millis(5)).unwrap(),
+            Wake::Timeout
+        );
+        // The same with the listener's own wait.
+        tx.send(sensor(5, 2.5)).unwrap();
+        assert_eq!(l.timed_wait(Duration::from_secs(1)).unwrap(), 1);
+        assert!(l.timed_wait(Duration::from_secs(1)).unwrap() >= 1);
+        assert_eq!(l.timed_wait(Duration::from_millis(5)).unwrap(), 0);
     }
     remove_domain(&n);
 }

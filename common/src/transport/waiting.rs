@@ -92,14 +92,26 @@ impl Debug for Armed<'_, '_> {
 }
 
 impl Armed<'_, '_> {
-    /// Sleep until one of the listeners is notified or `timeout` passes, then consume the
-    /// notifications of those that fired (so that the next wait sleeps again).
+    /// Sleep until one of the listeners is notified or `timeout` passes. The notifications
+    /// of those that fired are consumed at the start of the next wait, which then returns
+    /// at once so that the caller looks at its queues before it sleeps (see
+    /// [`EventListener::timed_wait`] for why).
     ///
     /// The timeout has the kernel's timer resolution (`ppoll`), but a deadline that must
     /// be met still belongs to a loop that checks the clock: a wait may end early on a
     /// signal. With no listener it sleeps `timeout` and returns [`Wake::Timeout`] (a bridge
     /// that sends only setpoints, say).
     pub fn wait(&self, timeout: Duration) -> Result<Wake> {
+        let mut drained = 0u64;
+        for (i, l) in self.listeners.iter().enumerate() {
+            if l.fired.load(std::sync::atomic::Ordering::Relaxed) {
+                l.drain()?;
+                drained |= 1 << i;
+            }
+        }
+        if drained != 0 {
+            return Ok(Wake::Events(drained));
+        }
         let n = self.listeners.len();
         let mut fds = [libc::pollfd {
             fd: -1,
@@ -127,7 +139,9 @@ impl Armed<'_, '_> {
         for (i, r) in ready.enumerate() {
             if r {
                 fired |= 1 << i;
-                self.listeners[i].drain()?;
+                self.listeners[i]
+                    .fired
+                    .store(true, std::sync::atomic::Ordering::Relaxed);
             }
         }
         Ok(if fired == 0 {
