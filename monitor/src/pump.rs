@@ -174,7 +174,15 @@ pub fn pump<S: SampleSource>(
         if rec.peers_finished() && now - *peers_done_at.get_or_insert(now) >= cfg.grace {
             return PumpEnd::ok(EndReason::PeersFinished);
         }
-        if looked_at.is_none_or(|t| now - t >= cfg.loop_look) {
+        // Samples from the loop since the last look say it is there, so the nodes are
+        // listed only once they stop (a listing reads the stack's node directory, some
+        // fifty system calls). The first look is always a listing: a resumed monitor's
+        // first samples are the services' history, which says nothing of who is alive.
+        if looked_at.is_some() && buf.iter().any(|r| r.sample.is_from_loop()) {
+            looked_at = Some(now);
+            loop_seen = true;
+            loop_gone_at = None;
+        } else if looked_at.is_none_or(|t| now - t >= cfg.loop_look) {
             looked_at = Some(now);
             match src.loop_present() {
                 Some(true) => {
@@ -235,6 +243,8 @@ mod tests {
         fail_after: Option<usize>,
         /// What `loop_present` answers, look by look; the last answer repeats.
         present: VecDeque<Option<bool>>,
+        /// How often `loop_present` was asked.
+        looks: usize,
     }
 
     impl Script {
@@ -245,6 +255,7 @@ mod tests {
                 waits: 0,
                 fail_after: None,
                 present: VecDeque::from([None]),
+                looks: 0,
             }
         }
     }
@@ -274,6 +285,7 @@ mod tests {
             Ok(())
         }
         fn loop_present(&mut self) -> Option<bool> {
+            self.looks += 1;
             if self.present.len() > 1 {
                 self.present.pop_front().flatten()
             } else {
@@ -663,6 +675,24 @@ mod tests {
         let md = std::fs::read_to_string(d.join(files::REPORT_MD)).unwrap();
         assert!(md.contains("## Output errors"), "{md}");
         assert!(!d.join(crate::output::RESERVE_FILE).exists());
+        std::fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn the_nodes_are_listed_only_once_the_loop_stops_sending() {
+        // 40 ticks, one per wait, a wait of 5 ms each where a look is due every 5 ms: with
+        // samples coming, only the first look lists the nodes.
+        let d = dir("looks");
+        let mut s = session(&d, 40);
+        let mut src = Script::new(run_batches(40, true));
+        src.present = VecDeque::from([Some(true)]);
+        let cfg = PumpConfig {
+            loop_look: Duration::ZERO,
+            ..fast()
+        };
+        let end = pump(&mut src, &mut s, &never, &cfg);
+        assert_eq!(end.reason, EndReason::EndOfRun);
+        assert_eq!(src.looks, 1, "listed while samples came");
         std::fs::remove_dir_all(&d).unwrap();
     }
 

@@ -30,6 +30,14 @@ pub enum Sample {
     Stats(Stats),
 }
 
+impl Sample {
+    /// Whether the loop's processes published it (sensor samples, commands, stats), as
+    /// opposed to a setpoint that any tool may send.
+    pub fn is_from_loop(&self) -> bool {
+        !matches!(self, Sample::Setpoint(_))
+    }
+}
+
 /// A sample with the time the monitor took it from its subscriber.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Record {
