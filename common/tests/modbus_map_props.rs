@@ -184,7 +184,7 @@ fn check(text: &str) {
             assert!(m.backoff_initial_ms <= m.backoff_max_ms, "{m:?}");
             assert!(m.u_min.is_finite() && m.u_max.is_finite() && m.u_min < m.u_max);
             assert_eq!(m.u.kind, RegisterKind::Holding);
-            assert_eq!(m.heartbeat.kind, RegisterKind::Holding);
+            assert_eq!(m.heartbeat.unwrap().kind, RegisterKind::Holding);
             for s in [&m.y, &m.u] {
                 assert!(s.scale.is_finite() && s.scale != 0.0 && s.offset.is_finite());
                 assert!(s.registers().end <= 1 << 16);

@@ -29,7 +29,7 @@
 //! address = 0
 //! type = "f32"
 //!
-//! [heartbeat]             # one u16 holding register, +1 (wrapping) every tick
+//! [heartbeat]             # optional: one u16 holding register, +1 (wrapping) every tick
 //! kind = "holding"
 //! address = 10
 //! ```
@@ -245,8 +245,10 @@ pub struct ModbusSpec {
     pub y: SignalSpec,
     /// The actuator command.
     pub u: SignalSpec,
-    /// The heartbeat register.
-    pub heartbeat: HeartbeatSpec,
+    /// The heartbeat register; optional: many devices have none (the bridge then says, once,
+    /// that the device cannot notice a dead bridge).
+    #[serde(default)]
+    pub heartbeat: Option<HeartbeatSpec>,
 }
 
 impl ModbusSpec {
@@ -339,9 +341,9 @@ impl ModbusSpec {
                 "the actuator is written: it must be a holding register (input registers are read-only)",
             );
         }
-        match self.heartbeat.kind {
-            RegisterKind::Holding => Ok(()),
-            k => table.invalid(
+        match self.heartbeat.map(|h| h.kind) {
+            None | Some(RegisterKind::Holding) => Ok(()),
+            Some(k) => table.invalid(
                 "heartbeat.kind",
                 format!("{:?}", k.as_str()),
                 "the heartbeat is written: it must be a holding register",
@@ -370,12 +372,14 @@ impl ModbusSpec {
 
     /// No two signals may share a register of the same table.
     fn validate_no_overlap(&self, table: &Table) -> Result<(), ConfigError> {
-        let hb = u32::from(self.heartbeat.address);
-        let spans = [
+        let mut spans = vec![
             ("y", self.y.kind, self.y.registers()),
             ("u", self.u.kind, self.u.registers()),
-            ("heartbeat", self.heartbeat.kind, hb..hb + 1),
         ];
+        if let Some(h) = self.heartbeat {
+            let hb = u32::from(h.address);
+            spans.push(("heartbeat", h.kind, hb..hb + 1));
+        }
         for i in 0..spans.len() {
             for j in i + 1..spans.len() {
                 let (na, ka, ra) = &spans[i];
@@ -513,6 +517,15 @@ address = 10
         for n in needles {
             assert!(e.contains(n), "`{n}` not in: {e}");
         }
+    }
+
+    #[test]
+    fn the_heartbeat_is_optional() {
+        let text = "host = \"127.0.0.1\"\nu_min = 0.0\nu_max = 5.0\n\
+                    [y]\nkind = \"input\"\naddress = 0\ntype = \"f32\"\n\
+                    [u]\nkind = \"holding\"\naddress = 0\ntype = \"f32\"\n";
+        let m = ModbusSpec::from_toml_str(text, "map.toml").unwrap();
+        assert_eq!(m.heartbeat, None);
     }
 
     #[test]

@@ -158,15 +158,23 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         ms(spec.timeout_ms),
         Backoff::new(ms(spec.backoff_initial_ms), ms(spec.backoff_max_ms)),
     )?;
-    let heartbeat = SignalSpec {
-        kind: spec.heartbeat.kind,
-        address: spec.heartbeat.address,
-        data_type: DataType::U16,
-        word_order: WordOrder::Big,
-        scale: 1.0,
-        offset: 0.0,
-    };
-    let signals = [("y", spec.y), ("u", spec.u), ("heartbeat", heartbeat)];
+    let mut signals = vec![("y", spec.y), ("u", spec.u)];
+    match spec.heartbeat {
+        Some(h) => signals.push((
+            "heartbeat",
+            SignalSpec {
+                kind: h.kind,
+                address: h.address,
+                data_type: DataType::U16,
+                word_order: WordOrder::Big,
+                scale: 1.0,
+                offset: 0.0,
+            },
+        )),
+        None => {
+            println!("the map has no heartbeat register: the device cannot notice a dead bridge")
+        }
+    }
     let ops: Vec<Op> = signals
         .iter()
         .map(|(_, s)| Op::Read {

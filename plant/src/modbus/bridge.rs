@@ -45,6 +45,9 @@ pub enum BridgeError {
     Runtime(#[from] std::io::Error),
 }
 
+/// Said once, to `plant.log`, when the map has no heartbeat register.
+pub const NO_HEARTBEAT: &str = "the map has no heartbeat register: the device cannot notice a dead bridge (a killed or frozen plant leaves the last u on the actuator until the device's own timeout, if it has one)";
+
 /// A plant made of real sensors and actuators on a Modbus TCP device.
 #[derive(Debug)]
 pub struct ModbusPlant {
@@ -92,6 +95,10 @@ impl ModbusPlant {
             Backoff::new(ms(spec.backoff_initial_ms), ms(spec.backoff_max_ms)),
         )?;
         let actuator = Actuator::new(spec.u, spec.u_min, spec.u_max, u0)?;
+        let log = match spec.heartbeat {
+            Some(_) => Vec::new(),
+            None => vec![NO_HEARTBEAT.to_string()],
+        };
         Ok(Self {
             spec,
             ts,
@@ -105,7 +112,7 @@ impl ModbusPlant {
             counters: BridgeCounters::default(),
             round_trip: LatencyHistogram::default(),
             command_write: LatencyHistogram::default(),
-            log: Vec::new(),
+            log,
         })
     }
 
@@ -213,23 +220,23 @@ impl PlantBackend for ModbusPlant {
         self.counters.ticks += 1;
         let cmd = self.prepare(k, u_prev);
         self.heartbeat = self.heartbeat.wrapping_add(1);
-        let ops = [
-            self.write_u(&cmd),
-            self.read_y(),
-            Op::Write {
-                address: self.spec.heartbeat.address,
+        let mut ops = vec![self.write_u(&cmd), self.read_y()];
+        if let Some(h) = self.spec.heartbeat {
+            ops.push(Op::Write {
+                address: h.address,
                 words: vec![self.heartbeat],
-            },
-        ];
+            });
+        }
         let t0 = Instant::now();
         let mut results = self.link.run(&ops).into_iter();
         let elapsed = t0.elapsed();
         self.collect_log(k);
-        let (w, r, h) = (
-            results.next().expect("one result per op"),
+        let (w, r) = (
             results.next().expect("one result per op"),
             results.next().expect("one result per op"),
         );
+        // No heartbeat register: nothing to fail.
+        let h = results.next().unwrap_or(Ok(Vec::new()));
         if w.is_ok() && r.is_ok() && h.is_ok() {
             self.round_trip
                 .record(u64::try_from(elapsed.as_nanos()).unwrap_or(u64::MAX));
@@ -339,15 +346,36 @@ mod tests {
             u_max: 8.0,
             y: f32_at(RegisterKind::Input, 0),
             u: f32_at(RegisterKind::Holding, 0),
-            heartbeat: HeartbeatSpec {
+            heartbeat: Some(HeartbeatSpec {
                 kind: RegisterKind::Holding,
                 address: 10,
-            },
+            }),
         }
     }
 
     fn bridge(port: u16, timeout_ms: f64) -> ModbusPlant {
         ModbusPlant::new(spec(port, timeout_ms), 0.3, [-50.0, 50.0], 0.25, 0.0).unwrap()
+    }
+
+    #[test]
+    fn a_map_without_a_heartbeat_writes_none_and_says_so_once() {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let holder = std::thread::spawn(move || listener.accept().map(|(s, _)| s));
+        let mut sp = spec(port, 20.0);
+        sp.heartbeat = None;
+        let mut b = ModbusPlant::new(sp, 0.3, [-50.0, 50.0], 0.25, 0.0).unwrap();
+        b.tick(0, 0.5).unwrap();
+        b.tick(1, 0.5).unwrap();
+        let r = b.report();
+        assert_eq!(r.counters.failed_writes, 2, "u only, two ticks");
+        let log = b.take_log();
+        assert_eq!(
+            log.iter().filter(|l| l.as_str() == NO_HEARTBEAT).count(),
+            1,
+            "{log:?}"
+        );
+        drop(holder.join());
     }
 
     #[test]
