@@ -102,3 +102,90 @@ fn a_killed_run_is_cleaned_up_by_the_next_run_of_the_stack() {
     assert!(stdout.contains("removed the stale resources"), "{stdout}");
     assert_eq!(leftovers(&sd), Vec::<PathBuf>::new());
 }
+
+/// Wait until `path` exists (a process's domain), at most 20 s.
+fn wait_for(path: &std::path::Path, what: &str) {
+    let t0 = Instant::now();
+    while !path.exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "{what} never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+#[test]
+fn a_process_started_by_hand_and_a_tool_leave_nothing_when_they_end() {
+    // A monitor started by hand, stopped with SIGINT: the last node of its stack, it
+    // removes the domain as it goes.
+    let sd = StackDir::new("n", "byhand");
+    let scenario = sd.fig4_scenario(200, "");
+    let child = Command::new(bin("hil-monitor"))
+        .args([
+            "--scenario",
+            scenario.to_str().unwrap(),
+            "--stack",
+            sd.stack(),
+        ])
+        .args(["--time-scale", "300", "--out"])
+        .arg(sd.dir.join("mon"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let ready = PathBuf::from(sd.names.iox_root_path());
+    wait_for(&ready, "the monitor");
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: kill(2) on the test's own child.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let o = child.wait_with_output().unwrap();
+    assert!(
+        o.status.code().is_some(),
+        "the monitor died of a signal: {o:?}"
+    );
+    assert_eq!(leftovers(&sd), Vec::<PathBuf>::new(), "hil-monitor");
+
+    // hil replay of a record onto a stack where nobody listens: it warns, exits 1, and
+    // leaves nothing of that stack.
+    let rec = StackDir::new("n", "recorded");
+    finish(run(&rec, 100));
+    let target = StackDir::new("n", "replayed");
+    let o = Command::new(bin("hil"))
+        .arg("replay")
+        .arg(rec.dir.join("run100/samples.bin"))
+        .args(["--speed", "100", "--stack", target.stack()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{o:?}");
+    assert_eq!(leftovers(&target), Vec::<PathBuf>::new(), "hil replay");
+    assert_eq!(leftovers(&rec), Vec::<PathBuf>::new(), "hil run");
+
+    // What a process killed by a signal (or an older build) leaves, files without a node:
+    // hil ls shows it stale with the command that removes it, which does.
+    let left = StackDir::new("n", "leftover");
+    std::fs::create_dir_all(left.names.iox_root_path()).unwrap();
+    let planted = PathBuf::from(format!(
+        "/dev/shm/{}planted.global_mgmt",
+        left.names.iox_prefix()
+    ));
+    std::fs::write(&planted, [0u8; 16]).unwrap();
+    let o = Command::new(bin("hil")).arg("ls").output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = out
+        .lines()
+        .find(|l| l.starts_with(&format!("{}  ", left.stack())))
+        .unwrap_or_else(|| panic!("hil ls does not list the leftovers:\n{out}"));
+    assert!(
+        line.contains("stale")
+            && line.contains("2 files left")
+            && line.contains(&format!("hil ls --clean {}", left.stack())),
+        "{line}"
+    );
+    let o = Command::new(bin("hil"))
+        .args(["ls", "--clean", left.stack()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{o:?}");
+    assert_eq!(leftovers(&left), Vec::<PathBuf>::new(), "hil ls --clean");
+}

@@ -139,6 +139,24 @@ pub fn alive_nodes(names: &StackNames) -> Result<Vec<NodeInfo>> {
     Ok(alive)
 }
 
+/// Whether the stack's domain holds a node that is not dead: alive, or one iceoryx2 cannot
+/// read yet (a node being created, whose details are not written) or may not read.
+pub fn any_node_not_dead(names: &StackNames) -> Result<bool> {
+    let mut found = false;
+    Node::<ipc::Service>::list(&names.iceoryx_config(), |st| {
+        if !matches!(st, NodeState::Dead(_)) {
+            found = true;
+            return CallbackProgression::Stop;
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| TransportError::Nodes {
+        stack: names.stack().into(),
+        source: e,
+    })?;
+    Ok(found)
+}
+
 /// The nodes of the stack whose process is gone without cleaning up (a crash, SIGKILL):
 /// what [`remove_stale_nodes`] would remove.
 pub fn dead_nodes(names: &StackNames) -> Result<Vec<NodeInfo>> {

@@ -96,7 +96,7 @@ pub enum DomainCleanup {
 /// processes ended (so that nothing of the stack stays behind).
 pub fn remove_domain_if_idle(names: &StackNames) -> super::Result<DomainCleanup> {
     super::remove_stale_nodes(names)?;
-    if !super::alive_nodes(names)?.is_empty() {
+    if super::admin::any_node_not_dead(names)? {
         return Ok(DomainCleanup::InUse);
     }
     let failed = remove_domain(names);

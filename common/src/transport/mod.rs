@@ -100,11 +100,25 @@ pub type ThreadSafe = iceoryx2::service::ipc_threadsafe::Service;
 /// The iceoryx2 node of one process of one stack (`S`: the iceoryx2 variant, `ipc` unless
 /// opened with [`Transport::open_threadsafe`]).
 ///
-/// Dropping it (after its ports) releases every resource of the process.
+/// Dropping it (after its ports) releases every resource of the process, and **the last
+/// node of the stack to go removes the stack's domain** ([`remove_domain_if_idle`]): a
+/// `hil top` still attached when a run ended, a `hil setpoint`, a replay or a process
+/// started by hand leave nothing in `/dev/shm` or under `/tmp/hil-iox/` when they end, on
+/// an error or a stop request too (a process killed by a signal cannot; `hil ls` shows
+/// what it left as stale, with the command that removes it).
 pub struct Transport<S: IceoryxService = ipc::Service> {
     names: StackNames,
     role: String,
-    node: Node<S>,
+    /// `None` only while being dropped.
+    node: Option<Node<S>>,
+}
+
+impl<S: IceoryxService> Drop for Transport<S> {
+    fn drop(&mut self) {
+        drop(self.node.take());
+        // Best effort: a failure leaves what `hil ls` shows as stale.
+        let _ = remove_domain_if_idle(&self.names);
+    }
 }
 
 impl<S: IceoryxService> Debug for Transport<S> {
@@ -134,6 +148,12 @@ impl Transport<ThreadSafe> {
 }
 
 impl<S: IceoryxService> Transport<S> {
+    fn node(&self) -> &Node<S> {
+        self.node
+            .as_ref()
+            .expect("the node lives until the transport is dropped")
+    }
+
     fn open_variant(names: &StackNames, role: &str) -> Result<Self> {
         set_log_level_from_env_or(LogLevel::Warn);
         let node_err = |source: SourceError| TransportError::Node {
@@ -151,7 +171,7 @@ impl<S: IceoryxService> Transport<S> {
         Ok(Self {
             names: names.clone(),
             role: role.into(),
-            node,
+            node: Some(node),
         })
     }
 
@@ -176,7 +196,7 @@ impl<S: IceoryxService> Transport<S> {
         }
         let name = service_name(&full)?;
         let build = |history: usize| {
-            self.node
+            self.node()
                 .service_builder(&name)
                 .publish_subscribe::<T>()
                 .max_publishers(qos.max_publishers)
@@ -203,7 +223,7 @@ impl<S: IceoryxService> Transport<S> {
     fn event(&self, id: &ServiceId) -> Result<(String, EventFactory<S>)> {
         let full = self.names.service(id);
         let ev = self
-            .node
+            .node()
             .service_builder(&service_name(&full)?)
             .event()
             .open_or_create()

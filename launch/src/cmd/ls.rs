@@ -78,6 +78,8 @@ struct StackOut {
     /// `hil setpoint` (node `<tool>-<pid>`).
     attached: Vec<ProcessOut>,
     services: Vec<String>,
+    /// Files of a stale stack's domain.
+    files: usize,
     clean: Option<String>,
 }
 
@@ -112,6 +114,7 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
                 processes,
                 attached,
                 services: e.services.clone(),
+                files: e.files,
                 clean: e.clean.clone(),
             }
         })
@@ -146,9 +149,10 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
                 s.law.as_deref().unwrap_or("?")
             ),
             StackStatus::Stale => println!(
-                "{}  stale  (no live process; {} services left) clean with: {}",
+                "{}  stale  (no live process; {} services, {} files left) clean with: {}",
                 s.stack,
                 s.services.len(),
+                s.files,
                 s.clean.as_deref().unwrap_or("")
             ),
         }
@@ -206,23 +210,6 @@ fn gather_stats(entries: &[StackEntry]) -> Vec<Option<StackView>> {
     sources.into_iter().map(|s| s.map(|(_, v)| v)).collect()
 }
 
-/// The files of the stack's iceoryx2 domain: its root path and its /dev/shm files.
-fn domain_files(names: &StackNames) -> Vec<std::path::PathBuf> {
-    let mut out: Vec<std::path::PathBuf> = std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.flatten()
-                .filter(|e| names.owns_shm_file(&e.file_name().to_string_lossy()))
-                .map(|e| e.path())
-                .collect()
-        })
-        .unwrap_or_default();
-    let root = std::path::PathBuf::from(names.iox_root_path());
-    if root.exists() {
-        out.push(root);
-    }
-    out
-}
-
 fn clean(stack: &str) -> anyhow::Result<ExitCode> {
     let names = StackNames::new(stack).context("--clean")?;
     if let Some(n) = alive_nodes(&names)?.first() {
@@ -232,7 +219,7 @@ fn clean(stack: &str) -> anyhow::Result<ExitCode> {
             n.pid
         );
     }
-    if discover::entry(&names)?.is_none() && domain_files(&names).is_empty() {
+    if discover::entry(&names)?.is_none() && discover::domain_files(&names).is_empty() {
         let here: Vec<String> = discover::entries()?
             .iter()
             .map(|e| {

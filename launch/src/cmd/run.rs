@@ -133,6 +133,10 @@ fn launch_host_of(
     if h == *here { None } else { h }
 }
 
+/// How long `hil run` waits at its end for tools still attached to the stack before it
+/// leaves the domain to the last of them.
+const END_ATTACHED_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// Entry point of `hil run`.
 pub fn main(args: Args) -> anyhow::Result<ExitCode> {
     let shutdown = ShutdownFlag::install()?;
@@ -311,7 +315,19 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
             Err(e) => eprintln!("hil run: cannot remove {}: {e}", reserve.display()),
         }
     }
-    match remove_domain_if_idle(&names) {
+    // A tool still attached (`hil ls` gathering stats, a `hil top`) is given a moment to
+    // go: one that ends as the last process does can see it alive, and it sees the tool,
+    // and neither would remove the domain. One that stays on removes it when it ends.
+    let attached_until = std::time::Instant::now() + END_ATTACHED_WAIT;
+    let cleanup = loop {
+        match remove_domain_if_idle(&names) {
+            Ok(DomainCleanup::InUse) if std::time::Instant::now() < attached_until => {
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+            r => break r,
+        }
+    };
+    match cleanup {
         Ok(DomainCleanup::Failed(failed)) => {
             for (path, e) in failed {
                 eprintln!("hil run: cannot remove {}: {e}", path.display());

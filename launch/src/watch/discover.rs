@@ -36,6 +36,9 @@ pub struct StackEntry {
     pub services: Vec<String>,
     /// The command that removes what a stale stack left (`None` while it runs).
     pub clean: Option<String>,
+    /// Files of a stale stack's domain (its `/dev/shm` files and root path); 0 while it
+    /// runs.
+    pub files: usize,
 }
 
 /// The names of the stacks that have a domain on this host, sorted.
@@ -70,12 +73,36 @@ pub fn nodes_of(names: &StackNames) -> anyhow::Result<Vec<NodeSeen>> {
     Ok(nodes)
 }
 
-/// One stack; `None` when its domain holds nothing (no node, no service).
+/// The files of the stack's iceoryx2 domain: its `/dev/shm` files and its root path.
+pub fn domain_files(names: &StackNames) -> Vec<std::path::PathBuf> {
+    let mut out: Vec<std::path::PathBuf> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.flatten()
+                .filter(|e| names.owns_shm_file(&e.file_name().to_string_lossy()))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default();
+    let root = std::path::PathBuf::from(names.iox_root_path());
+    if root.exists() {
+        out.push(root);
+    }
+    out
+}
+
+/// One stack; `None` when its domain holds nothing (no node, no service, no file). A
+/// domain with files but no live node (what a process killed by a signal leaves, or an
+/// old build's tools) is stale.
 pub fn entry(names: &StackNames) -> anyhow::Result<Option<StackEntry>> {
     let nodes = nodes_of(names)?;
     let services = service_names(names)?;
     let running = nodes.iter().any(|n| n.state == ProcState::Alive);
-    if !running && nodes.is_empty() && services.is_empty() {
+    let files = if running {
+        0
+    } else {
+        domain_files(names).len()
+    };
+    if !running && nodes.is_empty() && services.is_empty() && files == 0 {
         return Ok(None);
     }
     let meta = nodes
@@ -97,6 +124,7 @@ pub fn entry(names: &StackNames) -> anyhow::Result<Option<StackEntry>> {
         meta,
         nodes,
         services,
+        files,
     }))
 }
 
