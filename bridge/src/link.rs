@@ -114,7 +114,11 @@ pub fn config(o: &BridgeOptions) -> Result<Config, LinkError> {
         "connect/retry",
         "{period_init_ms: 250, period_max_ms: 1000, period_increase_factor: 2}".into(),
     )?;
-    set(&mut c, "transport/link/tx/lease", "1000".into())?;
+    set(
+        &mut c,
+        "transport/link/tx/lease",
+        hil_common::launchfile::LINK_LEASE_MS.to_string(),
+    )?;
     set(&mut c, "transport/link/tx/keep_alive", "4".into())?;
     if let Some(ca) = &o.tls.root_ca {
         set(

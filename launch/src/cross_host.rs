@@ -134,8 +134,9 @@ pub fn merge(dir: &Path, hosts: &StampHosts) -> anyhow::Result<bool> {
             std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
         serde_json::from_str(&t).with_context(|| format!("{} is not JSON", p.display()))
     };
-    let bridge = read(&bridge_p)?;
+    let mut bridge = read(&bridge_p)?;
     let mut report = read(&report_p)?;
+    let moved = classify_link_outages(&mut report, &mut bridge, hosts.plant.is_none());
     let mut hops = serde_json::Map::new();
     if let Some(rx) = bridge["received"].as_object() {
         for (k, r) in rx {
@@ -169,6 +170,24 @@ pub fn merge(dir: &Path, hosts: &StampHosts) -> anyhow::Result<bool> {
     let md_p = dir.join("report.md");
     if md_p.is_file() {
         let mut md = std::fs::read_to_string(&md_p)?;
+        if moved > 0
+            && let Ok(w) = serde_json::from_value::<hil_monitor::recorder::TripCauses>(
+                report["watchdog_trips_by_cause"].clone(),
+            )
+        {
+            md = md
+                .lines()
+                .map(|l| {
+                    if l.starts_with("| watchdog trips |") {
+                        hil_monitor::report::watchdog_row(&w)
+                    } else {
+                        l.to_string()
+                    }
+                })
+                .collect::<Vec<_>>()
+                .join("\n")
+                + "\n";
+        }
         md.push_str(&markdown(&bridge));
         if let Some((c, u_us, _)) = &corrected {
             md.push_str(&format!(
@@ -179,6 +198,71 @@ pub fn merge(dir: &Path, hosts: &StampHosts) -> anyhow::Result<bool> {
         std::fs::write(&md_p, md).with_context(|| format!("cannot write {}", md_p.display()))?;
     }
     Ok(true)
+}
+
+/// The bridges' outage record against the run: an outage of a peer that began once the
+/// plant had published its last sample and never ended is that host's end of the run, not
+/// an outage, and is dropped from the record (kept as `departed_at_end_ns`). With the plant
+/// on this host (its stamps and the outages are of this host's clock), a watchdog trip
+/// whose miss run overlaps an outage is moved from `controller_stall` or `unexplained` to
+/// `link` (a plant stall stays one); an outage counts from a link lease
+/// ([`LINK_LEASE_MS`](hil_common::launchfile::LINK_LEASE_MS)) before the bridge recorded
+/// it, as the bridge notices a cut that much later. Returns how many trips were moved.
+fn classify_link_outages(report: &mut Value, bridge: &mut Value, plant_here: bool) -> u64 {
+    let run_end = report["last_sensor_pub_ns"].as_u64();
+    let mut spans: Vec<(u64, u64)> = Vec::new();
+    if let Some(peers) = bridge["peers"].as_object_mut() {
+        for p in peers.values_mut() {
+            let Some(list) = p["outages"].as_array().cloned() else {
+                continue;
+            };
+            let (mut kept, mut departed) = (Vec::new(), None);
+            for o in list {
+                let lost = o["lost_ns"].as_u64().unwrap_or(0);
+                let back = o["back_ns"].as_u64();
+                if back.is_none() && run_end.is_some_and(|end| lost >= end) {
+                    departed = Some(lost);
+                } else {
+                    // The bridge noticed the loss up to a link lease after the cut.
+                    let lease_ns = hil_common::launchfile::LINK_LEASE_MS * 1_000_000;
+                    spans.push((lost.saturating_sub(lease_ns), back.unwrap_or(u64::MAX)));
+                    kept.push(o);
+                }
+            }
+            p["outages"] = Value::Array(kept);
+            if let Some(t) = departed {
+                p["departed_at_end_ns"] = t.into();
+            }
+        }
+    }
+    if !plant_here || spans.is_empty() {
+        return 0;
+    }
+    let w = &mut report["watchdog_trips_by_cause"];
+    let Some(windows) = w["windows"].as_array_mut() else {
+        return 0;
+    };
+    let mut moved: Vec<String> = Vec::new();
+    for t in windows.iter_mut() {
+        let (from, to) = (
+            t["from_ns"].as_u64().unwrap_or(0),
+            t["to_ns"].as_u64().unwrap_or(0),
+        );
+        let cause = t["cause"].as_str().unwrap_or("").to_string();
+        if (cause == "controller_stall" || cause == "unexplained")
+            && spans.iter().any(|&(lost, back)| lost < to && from < back)
+        {
+            t["cause"] = "link".into();
+            moved.push(cause);
+        }
+    }
+    for cause in &moved {
+        let n = w[cause.as_str()].as_u64().unwrap_or(0);
+        w[cause.as_str()] = n.saturating_sub(1).into();
+    }
+    let link = w["link"].as_u64().unwrap_or(0) + moved.len() as u64;
+    w["link"] = link.into();
+    moved.len() as u64
 }
 
 fn num(v: &Value) -> f64 {
@@ -248,6 +332,47 @@ pub fn markdown(bridge: &Value) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn trips_in_a_link_outage_are_the_links_and_a_peers_end_is_no_outage() {
+        let mut report: Value = serde_json::from_str(
+            r#"{"last_sensor_pub_ns": 10000,
+                "watchdog_trips_by_cause": {"trips": 3, "plant_stall": 1, "controller_stall": 1,
+                  "unexplained": 1, "unclassified": 0, "windows": [
+                    {"from_ns": 1000, "to_ns": 1200, "cause": "controller_stall"},
+                    {"from_ns": 1100, "to_ns": 1300, "cause": "plant_stall"},
+                    {"from_ns": 5000, "to_ns": 5200, "cause": "unexplained"}]}}"#,
+        )
+        .unwrap();
+        let mut bridge: Value = serde_json::from_str(
+            r#"{"peers": {"target": {"outages": [
+                {"lost_ns": 900, "back_ns": 1500},
+                {"lost_ns": 10500, "back_ns": null}]}}}"#,
+        )
+        .unwrap();
+        // The plant on another host: its stamps are another clock, nothing is moved.
+        let (mut r2, mut b2) = (report.clone(), bridge.clone());
+        assert_eq!(classify_link_outages(&mut r2, &mut b2, false), 0);
+        assert_eq!(
+            b2["peers"]["target"]["outages"].as_array().unwrap().len(),
+            1
+        );
+        assert_eq!(classify_link_outages(&mut report, &mut bridge, true), 1);
+        let w = &report["watchdog_trips_by_cause"];
+        assert_eq!(
+            (
+                w["controller_stall"].as_u64(),
+                w["plant_stall"].as_u64(),
+                w["unexplained"].as_u64(),
+                w["link"].as_u64()
+            ),
+            (Some(0), Some(1), Some(1), Some(1))
+        );
+        assert_eq!(w["windows"][0]["cause"], "link");
+        let p = &bridge["peers"]["target"];
+        assert_eq!(p["outages"].as_array().unwrap().len(), 1, "{p}");
+        assert_eq!(p["departed_at_end_ns"], 10500);
+    }
 
     #[test]
     fn the_offset_is_interpolated_between_estimates_and_held_outside() {

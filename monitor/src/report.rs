@@ -253,6 +253,10 @@ pub struct Report {
     /// `lost_ranges` are sequence numbers of each publisher.
     #[serde(default)]
     pub commands_not_produced: crate::recorder::NotProduced,
+    /// The latest publication of a sensor sample, CLOCK_MONOTONIC ns of the plant's host
+    /// (where a stack across hosts ends, on the plant's clock).
+    #[serde(default)]
+    pub last_sensor_pub_ns: Option<u64>,
     /// Per process (`plant`, `controller`, `monitor`): stats and real-time settings.
     pub processes: BTreeMap<String, ProcessReport>,
     /// Setpoint changes received, with the tick they took effect at.
@@ -388,6 +392,28 @@ fn overrun_name(code: u32) -> Option<String> {
     }
 }
 
+/// The `| watchdog trips | … |` row of `report.md`: the trips and their causes (also
+/// rewritten by `hil run` when it classifies trips across hosts).
+pub fn watchdog_row(w: &TripCauses) -> String {
+    format!(
+        "| watchdog trips | {} ({} during a plant stall, {} during a controller stall, {} unexplained{}{}) |",
+        w.trips,
+        w.plant_stall,
+        w.controller_stall,
+        w.unexplained,
+        if w.link > 0 {
+            format!(", {} during a link outage between the hosts", w.link)
+        } else {
+            String::new()
+        },
+        if w.unclassified > 0 {
+            format!(", {} unclassified", w.unclassified)
+        } else {
+            String::new()
+        }
+    )
+}
+
 impl Report {
     /// Assemble the report of `rec`.
     pub fn new(
@@ -464,6 +490,7 @@ impl Report {
             services: rec.services(),
             lost_ranges: rec.lost_ranges(),
             commands_not_produced: rec.not_produced().clone(),
+            last_sensor_pub_ns: rec.last_sensor_pub_ns(),
             processes: rec
                 .processes()
                 .iter()
@@ -610,20 +637,7 @@ impl Report {
             "| host stalls | {} (longest {:.0} µs, total {:.0} µs) |",
             self.host_stalls.count, self.host_stalls.longest_us, self.host_stalls.total_us
         );
-        let w = &self.watchdog_trips_by_cause;
-        let _ = writeln!(
-            m,
-            "| watchdog trips | {} ({} during a plant stall, {} during a controller stall, {} unexplained{}) |",
-            w.trips,
-            w.plant_stall,
-            w.controller_stall,
-            w.unexplained,
-            if w.unclassified > 0 {
-                format!(", {} unclassified", w.unclassified)
-            } else {
-                String::new()
-            }
-        );
+        let _ = writeln!(m, "{}", watchdog_row(&self.watchdog_trips_by_cause));
         let g = &self.wake_gaps;
         let _ = writeln!(
             m,

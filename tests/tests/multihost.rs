@@ -742,8 +742,12 @@ fn across_two_network_namespaces_the_loop_survives_a_link_cut() {
     );
 
     let r = json(&rig.out("simpc").join("report.json"));
-    // The plant's watchdog tripped during the cut, and applied its safe value.
-    assert!(u(&r["watchdog_trips_by_cause"]["trips"]) >= 1, "{r:#}");
+    // The plant's watchdog tripped during the cut, and applied its safe value; the trip is
+    // the link's (from the bridge's outage record), not a controller stall.
+    let w = &r["watchdog_trips_by_cause"];
+    assert!(u(&w["trips"]) >= 1, "{r:#}");
+    assert!(u(&w["link"]) >= 1, "{w:#}");
+    assert_eq!(u(&w["controller_stall"]), 0, "{w:#}");
     assert!(r["safe_value_applied"].as_f64().is_some(), "{r:#}");
     assert!(
         u(&r["loop_counts"]["safe_state_samples"]) >= 10,
@@ -767,6 +771,11 @@ fn across_two_network_namespaces_the_loop_survives_a_link_cut() {
     assert!(!outages.is_empty(), "{:#}", r["network"]);
     assert!(
         outages.iter().any(|o| o["back_ns"].as_u64().is_some()),
+        "{outages:?}"
+    );
+    // The other host's end of the run is not an outage.
+    assert!(
+        outages.iter().all(|o| o["back_ns"].as_u64().is_some()),
         "{outages:?}"
     );
     let md = std::fs::read_to_string(rig.out("simpc").join("report.md")).unwrap();

@@ -39,7 +39,7 @@ pub struct GapSummary {
 }
 
 /// Watchdog trips by the stall they coincide with (`report.json` `watchdog_trips_by_cause`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct TripCauses {
     /// Trips seen in the sensor flags.
     pub trips: u64,
@@ -49,8 +49,31 @@ pub struct TripCauses {
     pub controller_stall: u64,
     /// Neither process was seen to stall.
     pub unexplained: u64,
+    /// The link between two hosts was down (set by `hil run` from the bridges' outage
+    /// record, for a stack across hosts; the monitor alone cannot see it).
+    #[serde(default)]
+    pub link: u64,
     /// Trips beyond [`MAX_EVENTS`], not classified.
     pub unclassified: u64,
+    /// The first [`MAX_TRIP_WINDOWS`] trips: their miss run and cause, for the
+    /// classification across hosts.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub windows: Vec<TripWindow>,
+}
+
+/// Trips listed with their window in `report.json`.
+pub const MAX_TRIP_WINDOWS: usize = 1_000;
+
+/// One watchdog trip: the publication of the last sample before its miss run and of the
+/// trip's own sample (the plant's clock), and its cause.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TripWindow {
+    /// Start of the miss run, CLOCK_MONOTONIC ns of the plant's host.
+    pub from_ns: u64,
+    /// The trip, ns.
+    pub to_ns: u64,
+    /// `plant_stall`, `controller_stall`, `unexplained` or `link`.
+    pub cause: String,
 }
 
 /// One stream of stamps of one process.
@@ -166,12 +189,22 @@ impl Gaps {
             ..TripCauses::default()
         };
         for &(from, to) in &self.trips {
-            if self.plant.overlaps(from, to) {
+            let cause = if self.plant.overlaps(from, to) {
                 c.plant_stall += 1;
+                "plant_stall"
             } else if self.controller.overlaps(from, to) {
                 c.controller_stall += 1;
+                "controller_stall"
             } else {
                 c.unexplained += 1;
+                "unexplained"
+            };
+            if c.windows.len() < MAX_TRIP_WINDOWS {
+                c.windows.push(TripWindow {
+                    from_ns: from,
+                    to_ns: to,
+                    cause: cause.into(),
+                });
             }
         }
         c
@@ -263,15 +296,19 @@ mod tests {
         g.on_command(&command(16, t + 1));
         let c = g.trip_causes();
         assert_eq!(
-            c,
-            TripCauses {
-                trips: 3,
-                plant_stall: 1,
-                controller_stall: 1,
-                unexplained: 1,
-                unclassified: 0
-            }
+            (
+                c.trips,
+                c.plant_stall,
+                c.controller_stall,
+                c.unexplained,
+                c.link,
+                c.unclassified
+            ),
+            (3, 1, 1, 1, 0, 0)
         );
+        let causes: Vec<&str> = c.windows.iter().map(|w| w.cause.as_str()).collect();
+        assert_eq!(causes, ["plant_stall", "controller_stall", "unexplained"]);
+        assert!(c.windows.iter().all(|w| w.from_ns < w.to_ns));
         assert_eq!(g.plant().count, 1);
         assert_eq!(
             g.controller().count,

@@ -146,6 +146,8 @@ pub struct Recorder {
     diverged_at_k: Option<u64>,
     /// The highest tick k of a sensor sample received.
     max_sensor_k: Option<u64>,
+    /// The latest publication time of a sensor sample, ns of the plant's clock.
+    last_sensor_pub_ns: Option<u64>,
     end_of_run_k: Option<u64>,
     max_command_k: Option<u64>,
     /// The tick of the last command received (`None` before the first).
@@ -179,6 +181,7 @@ impl Recorder {
             loops: LoopCounts::default(),
             diverged_at_k: None,
             max_sensor_k: None,
+            last_sensor_pub_ns: None,
             end_of_run_k: None,
             max_command_k: None,
             last_command_k: None,
@@ -210,6 +213,10 @@ impl Recorder {
         self.saw_time(s.t_pub_ns);
         self.quality.count(s);
         self.max_sensor_k = Some(self.max_sensor_k.map_or(s.k, |m| m.max(s.k)));
+        self.last_sensor_pub_ns = Some(
+            self.last_sensor_pub_ns
+                .map_or(s.t_pub_ns, |m| m.max(s.t_pub_ns)),
+        );
         if s.quality & quality::DIVERGED != 0 {
             self.diverged_at_k.get_or_insert(s.k);
         }
@@ -346,6 +353,11 @@ impl Recorder {
     /// not lost samples; the plant held its input through them (as deadline misses).
     pub fn not_produced(&self) -> &NotProduced {
         &self.not_produced
+    }
+
+    /// The latest publication time of a sensor sample (the plant's clock), ns.
+    pub fn last_sensor_pub_ns(&self) -> Option<u64> {
+        self.last_sensor_pub_ns
     }
 
     /// Samples lost in sequence gaps, summed over every service.

@@ -76,6 +76,10 @@ mod schema;
 pub use hosts::{BridgeWake, DEFAULT_PEER_TIMEOUT_S, HostSpec, TlsFiles, check_endpoint};
 use schema::LaunchToml;
 
+/// The Zenoh link lease of the bridges, ms: a cut link is noticed within about this long
+/// (and a peer's outage recorded that much after it began).
+pub const LINK_LEASE_MS: u64 = 1_000;
+
 /// Default time a process may take to become ready, seconds.
 pub const DEFAULT_READY_TIMEOUT_S: f64 = 10.0;
 
