@@ -48,17 +48,24 @@ pub struct StackSource {
     names: StackNames,
     /// When the last wait ended (`None` before the first).
     woke: Option<Instant>,
+    /// Shortest time between two wake-ups ([`batch_interval`]).
+    batch: Duration,
     _transport: Transport,
 }
 
 impl StackSource {
     /// Open the monitor's node on stack `names` and subscribe to everything, with sensor
     /// and command queues and histories of `depth` (`services::monitor_queue` and
-    /// `services::monitor_history`), and the last stats of each publisher.
+    /// `services::monitor_history`), and the last stats of each publisher; the loop runs at
+    /// the wall-clock `period` (`None`: lockstep).
     ///
     /// Stats are subscribed last: the launcher takes the existence of `sensor`, `command`
     /// and `stats` as the monitor's readiness, so by then every subscriber is in place.
-    pub fn open(names: &StackNames, depth: Depth) -> Result<Self, TransportError> {
+    pub fn open(
+        names: &StackNames,
+        depth: Depth,
+        period: Option<Duration>,
+    ) -> Result<Self, TransportError> {
         let transport = Transport::open(names, ROLE)?;
         let setpoint = transport.setpoint_receiver()?;
         let sensor = transport.sensor_receiver_queued(depth)?;
@@ -79,6 +86,7 @@ impl StackSource {
             stats_buf: Vec::new(),
             names: names.clone(),
             woke: None,
+            batch: batch_interval(period, depth.queue),
             _transport: transport,
         })
     }
@@ -89,9 +97,9 @@ impl SampleSource for StackSource {
 
     /// Sleep on the sensor and command events (setpoints and stats carry no event; they are
     /// drained on every wake-up, at the latest after `timeout`), at least [`BATCH`] after
-    /// the last wake-up.
+    /// the last wake-up ([`batch_interval`]).
     fn wait(&mut self, timeout: Duration) -> Result<(), TransportError> {
-        if let Some(rest) = self.woke.and_then(|t| BATCH.checked_sub(t.elapsed())) {
+        if let Some(rest) = self.woke.and_then(|t| self.batch.checked_sub(t.elapsed())) {
             std::thread::sleep(rest.min(timeout));
         }
         let listeners: Vec<_> = [self.sensor.listener(), self.command.listener()]
@@ -138,11 +146,34 @@ impl SampleSource for StackSource {
     }
 }
 
+/// The shortest time between two wake-ups of a monitor whose loop runs at the wall-clock
+/// `period` with sensor and command queues of `queue` samples: [`BATCH`], but no longer
+/// than an eighth of the queue takes to fill (51 ms at the fastest period, 0.1 ms, and the
+/// smallest queue). None in lockstep, where the loop runs as fast as the host lets it
+/// (tens of thousands of ticks a second): that monitor wakes on every notification.
+pub fn batch_interval(period: Option<Duration>, queue: usize) -> Duration {
+    period.map_or(Duration::ZERO, |p| {
+        BATCH.min(p.saturating_mul(u32::try_from(queue / 8).unwrap_or(u32::MAX)))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use hil_common::samples::{sensor_flags, stats_source};
     use hil_common::transport::remove_domain;
+
+    #[test]
+    fn the_batch_interval_fits_the_queue_and_lockstep_has_none() {
+        let ms = Duration::from_millis;
+        assert_eq!(batch_interval(None, 4096), Duration::ZERO);
+        assert_eq!(batch_interval(Some(ms(300)), 4096), BATCH);
+        assert_eq!(batch_interval(Some(ms(1)), 4096), BATCH);
+        assert_eq!(
+            batch_interval(Some(Duration::from_micros(100)), 4096),
+            ms(51) + Duration::from_micros(200)
+        );
+    }
 
     #[test]
     fn the_loop_is_present_while_a_node_of_it_other_than_the_monitor_lives() {
@@ -154,6 +185,7 @@ mod tests {
                     queue: 4096,
                     history: 16,
                 },
+                Some(BATCH),
             )
             .unwrap();
             assert_eq!(src.loop_present(), Some(false), "the monitor alone");
@@ -180,6 +212,7 @@ mod tests {
                     queue: 4096,
                     history: 16,
                 },
+                Some(BATCH),
             )
             .unwrap();
             let peer = Transport::open(&names, "plant").unwrap();

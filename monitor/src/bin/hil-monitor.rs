@@ -75,6 +75,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
         history: hil_common::services::monitor_history(queue, mode.period_s(scenario.ts)),
     };
     let period_ns = mode.period_s(scenario.ts).map(|p| (p * 1e9).round() as u64);
+    let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);
     let cfg = RecorderConfig::new(scenario.ts, phi)
         .with_queue(queue)
         .with_period_ns(period_ns);
@@ -87,7 +88,9 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
     let origin = RecordOrigin::new(names.stack(), &text);
     // A restarted monitor subscribes before it reads the record back: what the plant
     // publishes meanwhile waits in its queue.
-    let early = args.resume.then(|| StackSource::open(&names, depth));
+    let early = args
+        .resume
+        .then(|| StackSource::open(&names, depth, period));
     let mut session = if args.resume {
         Session::resume(&args.out, meta, cfg, origin)?
     } else {
@@ -120,10 +123,9 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
         }
         None => None,
     };
-    let end = match early.unwrap_or_else(|| StackSource::open(&names, depth)) {
+    let end = match early.unwrap_or_else(|| StackSource::open(&names, depth, period)) {
         Ok(source) => {
             let mut source = Metered::new(source, metrics.as_ref().map(|(m, _)| m.clone()));
-            let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);
             let end = pump(
                 &mut source,
                 &mut session,
