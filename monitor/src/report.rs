@@ -392,6 +392,28 @@ fn overrun_name(code: u32) -> Option<String> {
     }
 }
 
+/// The first ten `[first, last]` ranges as `a..=b` (or `a`), comma separated, then how many
+/// more there are (`more` counted beyond the list), named `what`.
+fn ranges_text(ranges: &[[u64; 2]], more: u64, what: &str) -> String {
+    let shown: Vec<String> = ranges
+        .iter()
+        .take(10)
+        .map(|[a, b]| {
+            if a == b {
+                a.to_string()
+            } else {
+                format!("{a}..={b}")
+            }
+        })
+        .collect();
+    let rest = ranges.len().saturating_sub(10) as u64 + more;
+    if rest > 0 {
+        format!("{} and {rest} more {what}", shown.join(", "))
+    } else {
+        shown.join(", ")
+    }
+}
+
 /// The `| watchdog trips | … |` row of `report.md`: the trips and their causes (also
 /// rewritten by `hil run` when it classifies trips across hosts).
 pub fn watchdog_row(w: &TripCauses) -> String {
@@ -792,55 +814,23 @@ impl Report {
             );
         }
         for (name, r) in &self.lost_ranges {
-            let shown: Vec<String> = r
-                .ranges
-                .iter()
-                .take(10)
-                .map(|[a, b]| {
-                    if a == b {
-                        a.to_string()
-                    } else {
-                        format!("{a}..={b}")
-                    }
-                })
-                .collect();
-            let rest = r.ranges.len().saturating_sub(10) as u64 + r.more;
             let _ = writeln!(
                 m,
-                "\nLost {name} sequence numbers: {}{}",
-                shown.join(", "),
-                if rest > 0 {
-                    format!(" and {rest} more gaps (report.json `lost_ranges`)")
-                } else {
-                    String::new()
-                }
+                "\nLost {name} sequence numbers: {}",
+                ranges_text(&r.ranges, r.more, "gaps (report.json `lost_ranges`)")
             );
         }
         let np = &self.commands_not_produced;
         if np.ticks > 0 {
-            let shown: Vec<String> = np
-                .ranges
-                .iter()
-                .take(10)
-                .map(|[a, b]| {
-                    if a == b {
-                        a.to_string()
-                    } else {
-                        format!("{a}..={b}")
-                    }
-                })
-                .collect();
-            let rest = np.ranges.len().saturating_sub(10) as u64 + np.more;
             let _ = writeln!(
                 m,
-                "\nCommands not produced (controller down), not lost: {} ticks: {}{}",
+                "\nCommands not produced (controller down), not lost: {} ticks: {}",
                 np.ticks,
-                shown.join(", "),
-                if rest > 0 {
-                    format!(" and {rest} more outages (report.json `commands_not_produced`)")
-                } else {
-                    String::new()
-                }
+                ranges_text(
+                    &np.ranges,
+                    np.more,
+                    "outages (report.json `commands_not_produced`)"
+                )
             );
         }
     }
