@@ -207,36 +207,35 @@ fn stat_of(pid: i32) -> Option<(i32, u64)> {
     Some((ppid, utime + stime))
 }
 
-fn comm_of(pid: i32) -> String {
+/// `comm` of a process (empty once it is gone).
+pub(crate) fn comm_of(pid: i32) -> String {
     std::fs::read_to_string(format!("/proc/{pid}/comm"))
         .map(|s| s.trim().to_string())
         .unwrap_or_default()
 }
 
-fn rss_kib(pid: i32) -> u64 {
-    std::fs::read_to_string(format!("/proc/{pid}/status"))
+/// The KiB figure of line `key` (e.g. `VmRSS:`) of `/proc/<pid>/<file>`, 0 if unreadable.
+fn kib_field(pid: i32, file: &str, key: &str) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/{file}"))
         .ok()
         .and_then(|s| {
             s.lines()
-                .find_map(|l| l.strip_prefix("VmRSS:"))
+                .find_map(|l| l.strip_prefix(key))
                 .and_then(|v| v.split_whitespace().next()?.parse().ok())
         })
         .unwrap_or(0)
+}
+
+fn rss_kib(pid: i32) -> u64 {
+    kib_field(pid, "status", "VmRSS:")
 }
 
 fn pss_kib(pid: i32) -> u64 {
-    std::fs::read_to_string(format!("/proc/{pid}/smaps_rollup"))
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find_map(|l| l.strip_prefix("Pss:"))
-                .and_then(|v| v.split_whitespace().next()?.parse().ok())
-        })
-        .unwrap_or(0)
+    kib_field(pid, "smaps_rollup", "Pss:")
 }
 
 /// `root` and its children (one level: `hil run` starts the three processes directly).
-fn family(root: i32) -> Vec<i32> {
+pub(crate) fn family(root: i32) -> Vec<i32> {
     let mut pids = vec![root];
     if let Ok(dir) = std::fs::read_dir("/proc") {
         for e in dir.flatten() {

@@ -25,6 +25,7 @@ use serde::Serialize;
 
 use crate::machine::Machine;
 use crate::ping::remove_domain;
+use crate::scale::{comm_of, family};
 
 /// Arguments of `hil bench syscalls`.
 #[derive(Debug, clap::Args)]
@@ -106,34 +107,14 @@ fn parse_strace(text: &str) -> (u64, u64, Vec<(String, u64)>) {
     (calls, errors, by)
 }
 
-fn comm_of(pid: i32) -> String {
-    std::fs::read_to_string(format!("/proc/{pid}/comm"))
-        .map(|s| s.trim().to_string())
-        .unwrap_or_default()
-}
-
-/// The children of `root` whose `comm` is one of the loop's processes.
+/// The children of `root` whose `comm` is one of the loop's processes, by name.
 fn loop_children(root: i32) -> Vec<(i32, String)> {
-    let mut out = Vec::new();
-    if let Ok(dir) = std::fs::read_dir("/proc") {
-        for e in dir.flatten() {
-            let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok()) else {
-                continue;
-            };
-            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
-                continue;
-            };
-            let ppid = stat
-                .rfind(')')
-                .and_then(|i| stat[i + 2..].split_whitespace().nth(1)?.parse::<i32>().ok());
-            let comm = comm_of(pid);
-            if ppid == Some(root)
-                && ["hil-plant", "hil-controller", "hil-monitor"].contains(&comm.as_str())
-            {
-                out.push((pid, comm));
-            }
-        }
-    }
+    let mut out: Vec<(i32, String)> = family(root)
+        .into_iter()
+        .filter(|&p| p != root)
+        .map(|p| (p, comm_of(p)))
+        .filter(|(_, c)| ["hil-plant", "hil-controller", "hil-monitor"].contains(&c.as_str()))
+        .collect();
     out.sort_by(|a, b| a.1.cmp(&b.1));
     out
 }
