@@ -194,7 +194,7 @@ def _run(cls: type[Controller], argv: list[str]) -> int:
     if scenario.has_excitation:
         warn("the scenario's [excitation] is not applied: the Python controller sends its law's u")
 
-    from .loop import END_OF_RUN, ControlLoop  # iceoryx2 is imported (and checked) here
+    from .loop import ControlLoop  # iceoryx2 is imported (and checked) here
     from .stack import Stack
 
     stack = Stack(names, "controller")
@@ -214,9 +214,8 @@ def _run(cls: type[Controller], argv: list[str]) -> int:
         lp = ControlLoop(law, sensor, setpoints, commands, stats, shutdown.is_raised, obtained)
         started = time.monotonic()
         failure: Exception | None = None
-        outcome = None
         try:
-            outcome = lp.run()
+            lp.run()
         except HilError as e:
             failure = e
         except Exception as e:  # noqa: BLE001 - the law's own code raised
@@ -237,7 +236,9 @@ def _run(cls: type[Controller], argv: list[str]) -> int:
     if failure is not None:
         fail(f"{cls.__name__} raised {type(failure).__name__}: {failure} (at tick {c.k}, after {c.iterations} iterations)")
         return 1
-    end = "end of run" if outcome == END_OF_RUN else f"stopped by signal {shutdown.signal}"
+    # A signal names the end even when the END_OF_RUN sample came first: hil run forwards
+    # its SIGINT to the plant as well, whose last sample can overtake this process's signal.
+    end = f"stopped by signal {shutdown.signal}" if shutdown.signal else "end of run"
     say(
         f"{c.iterations} iterations, {c.rejected_inputs} rejected, {c.lost_inputs} lost, "
         f"max law cost {c.compute_ns_max} ns ({end})"

@@ -62,9 +62,11 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     drop(lp.into_parts());
     drop(ready);
     drop(transport);
-    let end = match outcome? {
-        Outcome::EndOfRun => "end of run".to_string(),
-        Outcome::Stopped => format!("stopped by signal {}", shutdown.signal()),
+    // A signal names the end even when the END_OF_RUN sample came first: hil run forwards
+    // its SIGINT to the plant as well, whose last sample can overtake this process's signal.
+    let end = match (outcome?, shutdown.signal()) {
+        (Outcome::EndOfRun, 0) => "end of run".to_string(),
+        (_, signal) => format!("stopped by signal {signal}"),
     };
     println!(
         "hil-controller: {} iterations, {} rejected, {} lost, max law cost {} ns ({end})",
