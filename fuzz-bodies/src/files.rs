@@ -9,7 +9,7 @@ use hil_common::launchfile::LaunchFile;
 use hil_common::modbus_map::ModbusSpec;
 use hil_common::scenario::ModelSpec;
 use hil_controller::indices::IndexAccumulator;
-use hil_plant::modbus::actuator::Actuator;
+use hil_plant::field::actuator::Actuator;
 use hil_plant::{Emulator, PlantBackend};
 
 /// Ticks of the emulator a fuzzed scenario runs (its sub-steps, events and noise).
@@ -86,7 +86,7 @@ pub fn modbus_map(data: &[u8]) {
         f64::NAN,
     ] {
         let p = act.prepare(u);
-        let v = p.encoded.value;
+        let v = p.value;
         assert!(
             (m.u_min..=m.u_max).contains(&v),
             "command {u} sent as {v}, outside [{}, {}]",

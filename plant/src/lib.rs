@@ -9,7 +9,8 @@
 //! - [`noise`]: seeded Gaussian output noise;
 //! - [`backend`]: the [`PlantBackend`] trait, [`Measurement`], [`PlantError`];
 //! - [`emulator`]: the software CSTR;
-//! - [`modbus`]: the hardware bridge to a Modbus TCP device;
+//! - [`field`]: the hardware bridge, one tick over any field protocol ([`field::FieldLink`]);
+//! - [`modbus`]: the field link to a Modbus TCP device;
 //! - [`fmu`]: an FMI 2.0 / 3.0 co-simulation FMU as the plant;
 //! - [`carma`]: an identified linear CARMA model (a `model.toml`) as the plant;
 //! - [`software`]: the plants that run without hardware, as one backend;
@@ -21,6 +22,7 @@ pub mod carma;
 pub mod cstr;
 pub mod emulator;
 pub mod events;
+pub mod field;
 pub mod fmu;
 pub mod jacobian;
 pub mod modbus;

@@ -4,7 +4,7 @@
 //! input (NaN, infinities, any scale, offset or limits) panics or leaves the limits.
 
 use hil_common::modbus_map::{DataType, RegisterKind, SignalSpec, WordOrder};
-use hil_plant::modbus::actuator::Actuator;
+use hil_plant::field::actuator::Actuator;
 use hil_plant::modbus::codec::{decode, encode_within, raw_from_words, words_from_raw};
 use proptest::prelude::*;
 
@@ -186,10 +186,10 @@ proptest! {
         for u in commands {
             let p = act.prepare(u);
             prop_assert!(
-                (u_min..=u_max).contains(&p.encoded.value),
+                (u_min..=u_max).contains(&p.value),
                 "{} → {:?} outside [{}, {}]", u, p, u_min, u_max
             );
-            prop_assert!(p.encoded.value.is_finite());
+            prop_assert!(p.value.is_finite());
         }
     }
 }

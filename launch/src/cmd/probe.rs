@@ -21,7 +21,7 @@ use anyhow::{Context, bail};
 use hil_common::Scenario;
 use hil_common::launchfile::{LaunchFile, looks_like_launch_file};
 use hil_common::modbus_map::{DataType, ModbusSpec, SignalSpec, WordOrder};
-use hil_plant::modbus::backoff::Backoff;
+use hil_plant::field::backoff::Backoff;
 use hil_plant::modbus::codec::{decode, raw_from_words};
 use hil_plant::modbus::link::{Link, LinkError, Op, OpError};
 

@@ -61,6 +61,18 @@ pub struct Encoded {
     pub value: f64,
 }
 
+impl crate::field::actuator::Encoding for SignalSpec {
+    type Encoded = Encoded;
+
+    fn data_type(&self) -> &'static str {
+        self.data_type.as_str()
+    }
+
+    fn encode_within(&self, value: f64, lo: f64, hi: f64) -> Option<(Encoded, f64)> {
+        encode_within(self, value, lo, hi).map(|e| (e, e.value))
+    }
+}
+
 impl Encoded {
     /// The registers to write.
     pub fn words(&self) -> &[u16] {

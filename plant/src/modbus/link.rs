@@ -14,7 +14,8 @@ use hil_common::modbus_map::RegisterKind;
 use tokio_modbus::client::{Context, Reader, Writer};
 use tokio_modbus::{ExceptionCode, Slave};
 
-use super::backoff::Backoff;
+use crate::field::backoff::Backoff;
+pub use crate::field::link::{LinkCounters, LinkError, LinkEvent};
 
 /// One request of a batch.
 #[derive(Debug, Clone, PartialEq)]
@@ -49,70 +50,6 @@ pub enum OpError {
     /// There was no usable connection for it.
     #[error(transparent)]
     Link(#[from] LinkError),
-}
-
-/// Why the link could not carry a request.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum LinkError {
-    /// Down, and the backoff does not allow an attempt yet.
-    #[error("not connected (next attempt in {retry_in_ms:.0} ms; last error: {last})")]
-    Backoff {
-        /// Time left before the next attempt, ms.
-        retry_in_ms: f64,
-        /// The failure that took the link down.
-        last: String,
-    },
-    /// The host name did not resolve, or the TCP connection was refused or failed.
-    #[error("cannot connect to {addr}: {reason}")]
-    Connect {
-        /// `host:port`.
-        addr: String,
-        /// OS or resolver error text.
-        reason: String,
-    },
-    /// The batch did not complete within the time budget; the connection was dropped.
-    #[error("no answer within {timeout_ms} ms")]
-    Timeout {
-        /// The budget, ms.
-        timeout_ms: f64,
-    },
-    /// The connection broke or the answer was malformed; the connection was dropped.
-    #[error("transport: {0}")]
-    Transport(String),
-}
-
-/// Connection counters.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct LinkCounters {
-    /// Successful connections, the first included.
-    pub connects: u64,
-    /// Successful connections after the link had been lost.
-    pub reconnects: u64,
-    /// Connection attempts that failed (refused, unreachable, timed out).
-    pub failed_connects: u64,
-    /// Live connections dropped after a transport error or a timeout.
-    pub connection_losses: u64,
-    /// Batches cut by the time budget.
-    pub timeouts: u64,
-}
-
-/// What happened to the connection during one batch (for the process log).
-#[derive(Debug, Clone, PartialEq)]
-pub enum LinkEvent {
-    /// Connected (`reconnect`: after a loss).
-    Connected {
-        /// Whether the link had been up before.
-        reconnect: bool,
-    },
-    /// A live connection was dropped.
-    Lost(String),
-    /// An attempt failed; the next one waits `retry_in`.
-    ConnectFailed {
-        /// The error text.
-        error: String,
-        /// The backoff before the next attempt.
-        retry_in: Duration,
-    },
 }
 
 /// The device connection.

@@ -3,28 +3,7 @@
 use hil_common::histogram::{LatencyHistogram, Summary, Unit};
 use serde::Serialize;
 
-use super::link::LinkCounters;
-
-/// Counters of the bridge, in ticks or requests as named.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct BridgeCounters {
-    /// Ticks handled.
-    pub ticks: u64,
-    /// Ticks whose y was read and plausible (quality `GOOD`).
-    pub good_reads: u64,
-    /// Ticks whose y could not be read: link down, timeout, exception (`BAD_READ`).
-    pub failed_reads: u64,
-    /// Ticks whose y was read but not finite or outside `plant.x2_range` (`OUT_OF_RANGE`).
-    pub out_of_range_reads: u64,
-    /// Command or heartbeat writes that did not reach the device.
-    pub failed_writes: u64,
-    /// Commands outside [u_min, u_max] (clamped) or not finite (the last value held).
-    pub clamped_commands: u64,
-    /// Modbus exception answers of the device.
-    pub exceptions: u64,
-    /// The last error, with its tick (`None` if there was none).
-    pub last_error: Option<String>,
-}
+use crate::field::{FieldCounters, LinkCounters};
 
 /// The bridge's exit report (`modbus.json`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -34,7 +13,7 @@ pub struct ModbusReport {
     /// Unit identifier.
     pub unit_id: u8,
     /// Bridge counters.
-    pub counters: BridgeCounters,
+    pub counters: FieldCounters,
     /// Connection counters.
     pub link: LinkCounters,
     /// Round trip of each complete tick exchange (write u, read y, write heartbeat), µs.
@@ -48,7 +27,7 @@ impl ModbusReport {
     pub fn new(
         device: String,
         unit_id: u8,
-        counters: BridgeCounters,
+        counters: FieldCounters,
         link: LinkCounters,
         round_trip: &LatencyHistogram,
         command_write: &LatencyHistogram,

@@ -1,23 +1,33 @@
-//! The actuator guard: whatever the controller sends, the register receives a finite value
-//! inside [u_min, u_max] that the device decodes inside them too.
+//! The actuator guard: whatever the controller sends, the device receives a finite value
+//! inside [u_min, u_max] that it decodes inside them too (a Modbus register's or an OPC UA
+//! node's data type, through [`Encoding`]).
 
-use hil_common::modbus_map::SignalSpec;
-
-use super::codec::{Encoded, encode_within};
+/// How engineering values become what the link writes.
+pub trait Encoding {
+    /// A value as the link writes it (registers, a typed node value).
+    type Encoded: Copy + std::fmt::Debug + PartialEq;
+    /// The data type, for messages (`f32`, `Int16`).
+    fn data_type(&self) -> &'static str;
+    /// An encoding of `value` that the device decodes inside `[lo, hi]` (the nearest such
+    /// value of the data type), with the decoded value; `None` if there is none nearby.
+    fn encode_within(&self, value: f64, lo: f64, hi: f64) -> Option<(Self::Encoded, f64)>;
+}
 
 /// A command as it will be written.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Prepared {
-    /// Registers and the value the device will decode.
-    pub encoded: Encoded,
+pub struct Prepared<T> {
+    /// What the link writes.
+    pub encoded: T,
+    /// The engineering value the device will decode from it.
+    pub value: f64,
     /// The command was changed: outside the limits (clamped) or not finite (held).
     pub clamped: bool,
 }
 
 /// Limits, encoding, and the last command the device acknowledged.
 #[derive(Debug, Clone)]
-pub struct Actuator {
-    spec: SignalSpec,
+pub struct Actuator<E> {
+    spec: E,
     u_min: f64,
     u_max: f64,
     /// The value sent in place of a NaN command: the last prepared one.
@@ -27,11 +37,9 @@ pub struct Actuator {
 
 /// The limits admit no value of the register's type.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error(
-    "no {data_type} value of the u register decodes within [u_min, u_max] = [{u_min}, {u_max}] near {at}"
-)]
+#[error("no {data_type} value of u decodes within [u_min, u_max] = [{u_min}, {u_max}] near {at}")]
 pub struct Unrepresentable {
-    /// The register's type.
+    /// The register's or node's data type.
     pub data_type: &'static str,
     /// Lower limit, engineering units.
     pub u_min: f64,
@@ -41,14 +49,14 @@ pub struct Unrepresentable {
     pub at: f64,
 }
 
-impl Actuator {
+impl<E: Encoding> Actuator<E> {
     /// A guard for `spec` with limits `[u_min, u_max]` (validated: finite, ordered); `u0`
     /// is held if the very first command is NaN.
-    pub fn new(spec: SignalSpec, u_min: f64, u_max: f64, u0: f64) -> Result<Self, Unrepresentable> {
+    pub fn new(spec: E, u_min: f64, u_max: f64, u0: f64) -> Result<Self, Unrepresentable> {
         for at in [u_min, u_max] {
-            if encode_within(&spec, at, u_min, u_max).is_none() {
+            if spec.encode_within(at, u_min, u_max).is_none() {
                 return Err(Unrepresentable {
-                    data_type: spec.data_type.as_str(),
+                    data_type: spec.data_type(),
                     u_min,
                     u_max,
                     at,
@@ -64,15 +72,17 @@ impl Actuator {
         })
     }
 
-    /// The registers for command `u`: clamped to the limits (±∞ included), NaN replaced by
+    /// What to write for command `u`: clamped to the limits (±∞ included), NaN replaced by
     /// the last prepared value.
-    pub fn prepare(&mut self, u: f64) -> Prepared {
+    pub fn prepare(&mut self, u: f64) -> Prepared<E::Encoded> {
         let target = if u.is_nan() {
             self.hold
         } else {
             u.clamp(self.u_min, self.u_max)
         };
-        let encoded = encode_within(&self.spec, target, self.u_min, self.u_max)
+        let (encoded, value) = self
+            .spec
+            .encode_within(target, self.u_min, self.u_max)
             // The nearest limit is representable (checked in `new`).
             .or_else(|| {
                 let nearest = if target - self.u_min < self.u_max - target {
@@ -80,12 +90,13 @@ impl Actuator {
                 } else {
                     self.u_max
                 };
-                encode_within(&self.spec, nearest, self.u_min, self.u_max)
+                self.spec.encode_within(nearest, self.u_min, self.u_max)
             })
             .expect("both limits are representable (checked in Actuator::new)");
-        self.hold = encoded.value;
+        self.hold = value;
         Prepared {
             encoded,
+            value,
             clamped: u.is_nan() || target != u,
         }
     }
@@ -105,7 +116,7 @@ impl Actuator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hil_common::modbus_map::{DataType, RegisterKind, WordOrder};
+    use hil_common::modbus_map::{DataType, RegisterKind, SignalSpec, WordOrder};
 
     fn f32_reg() -> SignalSpec {
         SignalSpec {
@@ -122,14 +133,10 @@ mod tests {
     fn nan_and_out_of_range_commands_never_reach_the_register() {
         let mut a = Actuator::new(f32_reg(), -2.0, 8.0, 0.5).unwrap();
         let p = a.prepare(f64::NAN);
-        assert_eq!((p.encoded.value, p.clamped), (0.5, true));
+        assert_eq!((p.value, p.clamped), (0.5, true));
         let p = a.prepare(3.25);
-        assert_eq!((p.encoded.value, p.clamped), (3.25, false));
-        assert_eq!(
-            a.prepare(f64::NAN).encoded.value,
-            3.25,
-            "NaN holds the last value"
-        );
+        assert_eq!((p.value, p.clamped), (3.25, false));
+        assert_eq!(a.prepare(f64::NAN).value, 3.25, "NaN holds the last value");
         for (u, want) in [
             (9.0, 8.0),
             (f64::INFINITY, 8.0),
@@ -137,7 +144,7 @@ mod tests {
             (f64::NEG_INFINITY, -2.0),
         ] {
             let p = a.prepare(u);
-            assert_eq!((p.encoded.value, p.clamped), (want, true), "{u}");
+            assert_eq!((p.value, p.clamped), (want, true), "{u}");
         }
         assert_eq!(a.applied_or(7.0), 7.0);
         a.acknowledged(8.0);
