@@ -4,6 +4,7 @@
 //!   - [`scenario`]: scenario files (model, law, tuning, plant, reference, events);
 //!   - [`launchfile`]: launch files of `hil run`;
 //!   - [`modbus_map`]: the register map of a Modbus TCP plant;
+//!   - [`opcua_map`]: the node map of an OPC UA plant;
 //!   - [`error`]: configuration errors naming file, field and value;
 //! - [`trajectory`]: the `trajectory.csv` record shared by simulator and monitor;
 //! - [`samples`]: the zero-copy sample types exchanged between processes;
@@ -37,6 +38,6 @@ pub mod trajectory;
 pub mod transport;
 pub mod utc;
 
-pub use config::{error, launchfile, modbus_map, scenario};
+pub use config::{error, launchfile, modbus_map, opcua_map, scenario};
 pub use error::ConfigError;
 pub use scenario::{ReferenceSchedule, Scenario};

@@ -13,15 +13,15 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow, bail};
 use clap::Parser;
 use hil_common::Scenario;
 use hil_common::error::ConfigError;
 use hil_common::launchfile::{Binary, LaunchFile, ProcessSpec, Role};
-use hil_common::scenario::{PlantKind, metrics_addr_problem};
+use hil_common::scenario::metrics_addr_problem;
 use hil_controller::process::ControllerArgs;
 use hil_monitor::cli::Args as MonitorArgs;
-use hil_plant::process::{PlantArgs, TimingFlags, check_modbus_timing};
+use hil_plant::process::{FieldTiming, PlantArgs, TimingFlags};
 
 /// Where the launch came from, for the messages.
 pub struct Origin<'a> {
@@ -38,8 +38,8 @@ pub fn check(launch: &LaunchFile, origin: &Origin, hil_dir: &Path) -> Result<Sce
     // a loop predicted unstable) is reported here, not in a log.
     hil_controller::Controller::from_scenario(&sc)
         .map_err(|e| anyhow!("{}: {e}", launch.scenario.display()))?;
-    if sc.plant.kind == PlantKind::Modbus {
-        modbus_timing(launch, origin, &sc)?;
+    if let Some(field) = FieldTiming::of(&sc.plant) {
+        field_timing(launch, origin, &sc, field)?;
     }
     if let Some(spec) = &sc.plant.fmu {
         // The archive and the mapping, before any process starts (the FMU's code runs in
@@ -79,14 +79,14 @@ fn scenario(launch: &LaunchFile, origin: &Origin) -> Result<Scenario> {
     }
 }
 
-/// A Modbus device keeps its own time: no lockstep, and two exchanges of up to the timeout
+/// A device in the field keeps its own time: no lockstep, and two exchanges of up to the timeout
 /// plus the plant's guard fit in one period.
-fn modbus_timing(launch: &LaunchFile, origin: &Origin, sc: &Scenario) -> Result<()> {
-    let spec = sc
-        .plant
-        .modbus
-        .as_ref()
-        .context("a validated Modbus plant has its [plant.modbus] table")?;
+fn field_timing(
+    launch: &LaunchFile,
+    origin: &Origin,
+    sc: &Scenario,
+    field: FieldTiming,
+) -> Result<()> {
     let plant_args = &launch.process(Role::Plant).args;
     let flag = |name: &str| -> Result<Option<u64>> {
         let Some(i) = plant_args.iter().position(|a| a == name) else {
@@ -108,7 +108,7 @@ fn modbus_timing(launch: &LaunchFile, origin: &Origin, sc: &Scenario) -> Result<
     };
     let why = match flags
         .resolve(sc.ts, sc.plant.overrun_policy())
-        .and_then(|t| check_modbus_timing(spec, &t))
+        .and_then(|t| field.check(&t))
     {
         Ok(()) => return Ok(()),
         Err(e) => e,

@@ -130,7 +130,7 @@ impl PlantBackend for Emulator {
             match self.kind {
                 PlantKind::Cstr => step_discrete(self.state, u_prev, &p, self.ts),
                 PlantKind::CstrRk4 => step_rk4(self.state, u_prev, &p, self.ts, self.substeps),
-                PlantKind::Modbus | PlantKind::Fmu | PlantKind::Carma => {
+                PlantKind::Modbus | PlantKind::Opcua | PlantKind::Fmu | PlantKind::Carma => {
                     unreachable!("refused by Emulator::from_scenario")
                 }
             }

@@ -11,6 +11,7 @@
 //! - [`emulator`]: the software CSTR;
 //! - [`field`]: the hardware bridge, one tick over any field protocol ([`field::FieldLink`]);
 //! - [`modbus`]: the field link to a Modbus TCP device;
+//! - [`opcua`]: the field link to an OPC UA server;
 //! - [`fmu`]: an FMI 2.0 / 3.0 co-simulation FMU as the plant;
 //! - [`carma`]: an identified linear CARMA model (a `model.toml`) as the plant;
 //! - [`software`]: the plants that run without hardware, as one backend;
@@ -27,6 +28,7 @@ pub mod fmu;
 pub mod jacobian;
 pub mod modbus;
 pub mod noise;
+pub mod opcua;
 pub mod process;
 pub mod software;
 pub mod static_curve;

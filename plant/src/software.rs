@@ -27,7 +27,7 @@ pub enum SoftwareError {
 /// outputs.
 ///
 /// # Panics
-/// For a hardware plant (`kind = "modbus"`).
+/// For a hardware plant (`kind = "modbus"` or `"opcua"`).
 pub fn from_scenario(
     sc: &Scenario,
     out: Option<&Path>,
@@ -42,6 +42,8 @@ pub fn from_scenario(
             Box::new(MonotonicClock),
         )?),
         PlantKind::Carma => Box::new(CarmaPlant::from_scenario(sc)?),
-        PlantKind::Modbus => panic!("software::from_scenario: a Modbus plant is hardware"),
+        PlantKind::Modbus | PlantKind::Opcua => {
+            panic!("software::from_scenario: a field plant (Modbus, OPC UA) is hardware")
+        }
     })
 }

@@ -10,6 +10,7 @@ use std::path::{Path, PathBuf};
 
 pub mod device;
 pub mod fmu_fixtures;
+pub mod opcua_device;
 pub mod python;
 pub mod svg;
 

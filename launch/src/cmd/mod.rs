@@ -11,7 +11,7 @@
 //! - [`identify`]: from an experiment or recorded data to a model file
 //!   (`hil_launch::ident_experiment` runs the experiments and the fit);
 //! - [`fmu`]: inspect, check and pack FMUs;
-//! - [`probe`]: read a Modbus device's mapped signals once;
+//! - [`probe`]: read a Modbus device's or an OPC UA server's mapped signals once, browse a server;
 //! - [`export`]: a run's record as an MCAP file;
 //! - [`replay`]: a record published again onto a stack;
 //! - [`paper`]: the paper's tables and figures, regenerated (`hil_launch::paper`);

@@ -1,5 +1,5 @@
 //! `hil-plant`: the plant process. Parses its arguments and wires the scenario's backend (the
-//! CSTR emulator, the Modbus TCP bridge for `[plant] kind = "modbus"`, a co-simulation FMU
+//! CSTR emulator, the field bridge for `[plant] kind = "modbus"` or `"opcua"`, a co-simulation FMU
 //! for `kind = "fmu"`, or an identified CARMA model for `kind = "carma"`) into the tick loop
 //! of `hil_plant::process` over the stack's iceoryx2 services; `docs/timing.md` says what one
 //! tick does.
@@ -22,9 +22,11 @@ use hil_common::services::StackNames;
 use hil_common::transport::{ShutdownFlag, Transport};
 use hil_plant::fmu::FmuPlant;
 use hil_plant::modbus::ModbusPlant;
+use hil_plant::opcua::OpcuaPlant;
+use hil_plant::opcua::link::FirstConnect;
 use hil_plant::process::stack::{StackCommands, StackSink};
 use hil_plant::process::{
-    Outcome, PlantArgs, PlantLoop, PlantLoopConfig, ProcessBackend, Timing, check_modbus_timing,
+    FieldTiming, Outcome, PlantArgs, PlantLoop, PlantLoopConfig, ProcessBackend, Timing,
 };
 use hil_plant::{CarmaPlant, Emulator};
 
@@ -37,23 +39,30 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
     let overrun = sc.plant.overrun_policy();
     let timing = args.timing_flags()?.resolve(sc.ts, overrun)?;
     match sc.plant.kind {
-        PlantKind::Modbus => {
-            let spec = sc
-                .plant
-                .modbus
-                .as_ref()
-                .context("validated: kind = modbus has its table")?;
-            check_modbus_timing(spec, &timing)
-                .with_context(|| args.scenario.display().to_string())?;
-            let mut plant = ModbusPlant::from_scenario(&sc)
-                .with_context(|| args.scenario.display().to_string())?;
-            match plant.connect() {
-                Ok(()) => println!("hil-plant: modbus {}: connected", plant.device()),
-                Err(why) => eprintln!(
-                    "hil-plant: modbus {}: {why}; retrying with backoff while the loop runs",
-                    plant.device()
-                ),
+        PlantKind::Modbus | PlantKind::Opcua => {
+            let scenario = args.scenario.display().to_string();
+            FieldTiming::of(&sc.plant)
+                .context("validated: a field plant has its table")?
+                .check(&timing)
+                .context(scenario.clone())?;
+            if sc.plant.kind == PlantKind::Modbus {
+                let mut plant = ModbusPlant::from_scenario(&sc).context(scenario)?;
+                let first = plant.connect();
+                announce("modbus", plant.device(), first, "");
+                return run_with(&args, &sc, timing, plant);
             }
+            let mut plant = OpcuaPlant::from_scenario(&sc).context(scenario.clone())?;
+            let first = match plant.link_mut().connect_checked() {
+                // A node that is not what the map says, a refused certificate or identity:
+                // refused before the run.
+                Err(FirstConnect::Refused(why)) => {
+                    return Err(anyhow::anyhow!("{scenario}: {}: {why}", plant.device()));
+                }
+                Err(FirstConnect::Down(why)) => Err(why),
+                Ok(()) => Ok(()),
+            };
+            let security = format!(" ({})", plant.link().security().label());
+            announce("opcua", plant.device(), first, &security);
             run_with(&args, &sc, timing, plant)
         }
         PlantKind::Cstr | PlantKind::CstrRk4 => {
@@ -97,6 +106,17 @@ fn run(args: Args) -> anyhow::Result<ExitCode> {
             );
             run_with(&args, &sc, timing, plant)
         }
+    }
+}
+
+/// The first connect of a field plant, said before the run (a failure is retried with
+/// backoff while the loop runs).
+fn announce(protocol: &str, device: &str, first: Result<(), String>, detail: &str) {
+    match first {
+        Ok(()) => println!("hil-plant: {protocol} {device}: connected{detail}"),
+        Err(why) => eprintln!(
+            "hil-plant: {protocol} {device}: {why}; retrying with backoff while the loop runs"
+        ),
     }
 }
 

@@ -6,7 +6,7 @@
 //! while it is down, an exchange returns at once with [`LinkError::Backoff`] until the next
 //! attempt is due, so a tick never waits longer than the link's timeout whatever the device
 //! does. Implementations: [`crate::modbus::ModbusLink`] (Modbus TCP) and
-//! OPC UA (to come).
+//! [`crate::opcua::OpcuaLink`] (OPC UA).
 
 use std::time::Duration;
 
@@ -105,6 +105,12 @@ pub enum LinkError {
     Backoff {
         /// Time left before the next attempt, ms.
         retry_in_ms: f64,
+        /// The failure that took the link down.
+        last: String,
+    },
+    /// Down, and a connect is under way beside the ticks (OPC UA).
+    #[error("not connected (connecting; last error: {last})")]
+    Connecting {
         /// The failure that took the link down.
         last: String,
     },

@@ -11,7 +11,7 @@
 //! - [`backoff`]: the reconnect delays;
 //! - [`counters`]: what a field plant counts.
 //!
-//! The protocols: [`crate::modbus`] (Modbus TCP).
+//! The protocols: [`crate::modbus`] (Modbus TCP) and [`crate::opcua`] (OPC UA).
 
 pub mod actuator;
 pub mod backoff;

@@ -103,6 +103,11 @@ where
         &self.link
     }
 
+    /// The link, to connect it in its own way before the run.
+    pub fn link_mut(&mut self) -> &mut L {
+        &mut self.link
+    }
+
     /// The counters so far.
     pub fn counters(&self) -> &FieldCounters {
         &self.counters

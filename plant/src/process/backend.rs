@@ -6,6 +6,7 @@ use std::path::Path;
 use crate::carma::CarmaPlant;
 use crate::fmu::{FmuPlant, REPORT_FILE};
 use crate::modbus::ModbusPlant;
+use crate::opcua::OpcuaPlant;
 use crate::{Emulator, PlantBackend};
 
 /// Why a backend's exit report could not be written.
@@ -38,6 +39,29 @@ impl ProcessBackend for Emulator {}
 
 impl ProcessBackend for CarmaPlant {}
 
+/// Print a report's lines and write it as JSON to `out/file`.
+fn write_report<T: serde::Serialize>(
+    text: &str,
+    report: &T,
+    out: Option<&Path>,
+    file: &str,
+) -> Result<(), FinishError> {
+    for line in text.lines() {
+        println!("hil-plant: {line}");
+    }
+    if let Some(dir) = out {
+        let write_err = |path: &Path, source| FinishError::Write {
+            path: path.display().to_string(),
+            source,
+        };
+        std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
+        let path = dir.join(file);
+        let text = serde_json::to_string_pretty(report).expect("the report serializes") + "\n";
+        std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
+    }
+    Ok(())
+}
+
 impl ProcessBackend for ModbusPlant {
     fn log(&mut self) -> Vec<String> {
         self.take_log()
@@ -45,20 +69,18 @@ impl ProcessBackend for ModbusPlant {
 
     fn finish(&self, out: Option<&Path>) -> Result<(), FinishError> {
         let report = self.report();
-        for line in report.to_text().lines() {
-            println!("hil-plant: {line}");
-        }
-        if let Some(dir) = out {
-            let write_err = |path: &Path, source| FinishError::Write {
-                path: path.display().to_string(),
-                source,
-            };
-            std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
-            let path = dir.join("modbus.json");
-            let text = serde_json::to_string_pretty(&report).expect("the report serializes") + "\n";
-            std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
-        }
-        Ok(())
+        write_report(&report.to_text(), &report, out, "modbus.json")
+    }
+}
+
+impl ProcessBackend for OpcuaPlant {
+    fn log(&mut self) -> Vec<String> {
+        self.take_log()
+    }
+
+    fn finish(&self, out: Option<&Path>) -> Result<(), FinishError> {
+        let report = self.report();
+        write_report(&report.to_text(), &report, out, crate::opcua::REPORT_FILE)
     }
 }
 
@@ -77,16 +99,6 @@ impl ProcessBackend for FmuPlant {
             s.count,
             report.steps_slower_than_period
         );
-        if let Some(dir) = out {
-            let write_err = |path: &Path, source| FinishError::Write {
-                path: path.display().to_string(),
-                source,
-            };
-            std::fs::create_dir_all(dir).map_err(|e| write_err(dir, e))?;
-            let path = dir.join(REPORT_FILE);
-            let text = serde_json::to_string_pretty(&report).expect("the report serializes") + "\n";
-            std::fs::write(&path, text).map_err(|e| write_err(&path, e))?;
-        }
-        Ok(())
+        write_report("", &report, out, REPORT_FILE)
     }
 }

@@ -1,8 +1,7 @@
 //! From the plant binary's timing flags and the scenario to the loop's [`Timing`], checked.
 
 use hil_common::clock::{NS_PER_S, scaled_period_ns};
-use hil_common::modbus_map::ModbusSpec;
-use hil_common::scenario::OverrunPolicy;
+use hil_common::scenario::{OverrunPolicy, PlantSpec};
 use hil_common::time_mode::{TimeMode, TimeScaleError, check_time_scale};
 
 use super::schedule::{Clocked, Timing, start_lead_ns};
@@ -36,18 +35,23 @@ pub enum TimingError {
     /// The time scale is not finite and > 0.
     #[error(transparent)]
     TimeScale(#[from] TimeScaleError),
-    /// A Modbus device keeps its own time.
+    /// A device in the field keeps its own time.
     #[error(
-        "a Modbus plant runs on the device's own clock: run it in real time or with \
+        "a {protocol} plant runs on the device's own clock: run it in real time or with \
          --time-scale (matching the device's period), not --lockstep"
     )]
-    ModbusLockstep,
+    FieldLockstep {
+        /// `Modbus`, `OPC UA`.
+        protocol: &'static str,
+    },
     /// The device's exchanges do not fit the period.
     #[error(
-        "field `plant.modbus.timeout_ms` = {timeout_ms}: two exchanges of up to the timeout plus \
+        "field `{table}.timeout_ms` = {timeout_ms}: two exchanges of up to the timeout plus \
          the guard ({guard_us} µs) must fit in the period ({period_us} µs)"
     )]
-    ModbusTimeout {
+    FieldTimeout {
+        /// `plant.modbus`, `plant.opcua`.
+        table: &'static str,
         /// The timeout, ms.
         timeout_ms: f64,
         /// The guard, µs.
@@ -132,22 +136,55 @@ impl TimingFlags {
     }
 }
 
-/// A device keeps its own time: no lockstep, and the two exchanges of a tick (the command
-/// write on arrival, the tick's write-read-heartbeat), each bounded by the timeout, plus the
-/// guard must fit in one period.
-pub fn check_modbus_timing(m: &ModbusSpec, timing: &Timing) -> Result<(), TimingError> {
-    match *timing {
-        Timing::Lockstep { .. } => Err(TimingError::ModbusLockstep),
-        Timing::Clocked(c) => {
-            let need_ns = 2.0 * m.timeout_ms * 1e6 + c.guard_ns as f64;
-            if need_ns >= c.period_ns as f64 {
-                return Err(TimingError::ModbusTimeout {
-                    timeout_ms: m.timeout_ms,
-                    guard_us: c.guard_ns / 1_000,
-                    period_us: c.period_ns / 1_000,
-                });
+/// A device's exchange budget, as its table gives it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FieldTiming {
+    /// The protocol's name in messages (`Modbus`, `OPC UA`).
+    pub protocol: &'static str,
+    /// The table (`plant.modbus`, `plant.opcua`).
+    pub table: &'static str,
+    /// One exchange's timeout, ms.
+    pub timeout_ms: f64,
+}
+
+impl FieldTiming {
+    /// The budget of a field plant (`None` for a software plant).
+    pub fn of(plant: &PlantSpec) -> Option<Self> {
+        if let Some(m) = &plant.modbus {
+            return Some(Self {
+                protocol: "Modbus",
+                table: "plant.modbus",
+                timeout_ms: m.timeout_ms,
+            });
+        }
+        plant.opcua.as_ref().map(|o| Self {
+            protocol: "OPC UA",
+            table: "plant.opcua",
+            timeout_ms: o.timeout_ms,
+        })
+    }
+
+    /// A device keeps its own time: no lockstep, and the two exchanges of a tick (the
+    /// command write on arrival, the tick's write-read-heartbeat), each bounded by the
+    /// timeout, plus the guard must fit in one period. Connects are bounded by their own
+    /// timeout and happen in ticks whose exchange they replace.
+    pub fn check(&self, timing: &Timing) -> Result<(), TimingError> {
+        match *timing {
+            Timing::Lockstep { .. } => Err(TimingError::FieldLockstep {
+                protocol: self.protocol,
+            }),
+            Timing::Clocked(c) => {
+                let need_ns = 2.0 * self.timeout_ms * 1e6 + c.guard_ns as f64;
+                if need_ns >= c.period_ns as f64 {
+                    return Err(TimingError::FieldTimeout {
+                        table: self.table,
+                        timeout_ms: self.timeout_ms,
+                        guard_us: c.guard_ns / 1_000,
+                        period_us: c.period_ns / 1_000,
+                    });
+                }
+                Ok(())
             }
-            Ok(())
         }
     }
 }

@@ -66,7 +66,7 @@ mod tests;
 
 pub use backend::{FinishError, ProcessBackend};
 pub use cli::PlantArgs;
-pub use config::{TimingError, TimingFlags, check_modbus_timing};
+pub use config::{FieldTiming, TimingError, TimingFlags};
 pub use counters::{Counters, MissCause};
 pub use io::{CommandSource, SensorSink};
 pub use plant_loop::{LoopError, Outcome, PlantLoop, PlantLoopConfig, TickEnd};

@@ -119,7 +119,14 @@ fn default_steps_per_period() -> u32 {
 
 /// The keys of a scenario that name a file relative to the scenario's directory, as paths
 /// of table names and the key: what [`rebase_text`] rebases.
-pub const REBASED_PATH_KEYS: &[&[&str]] = &[&["plant", "fmu", "file"], &["plant", "carma", "file"]];
+pub const REBASED_PATH_KEYS: &[&[&str]] = &[
+    &["plant", "fmu", "file"],
+    &["plant", "carma", "file"],
+    &["plant", "opcua", "security", "certificate"],
+    &["plant", "opcua", "security", "private_key"],
+    &["plant", "opcua", "security", "trusted_server_certs"],
+    &["plant", "opcua", "user", "password_file"],
+];
 
 /// The text of a scenario file with every relative file of [`REBASED_PATH_KEYS`]
 /// (`plant.fmu.file`, `plant.carma.file`) made relative to `base` (the original file's

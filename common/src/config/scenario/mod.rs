@@ -114,7 +114,7 @@ impl Scenario {
         Ok(sc)
     }
 
-    /// Make the files the scenario names (`plant.fmu.file`, `plant.carma.file`) relative
+    /// Make the files the scenario names (`plant.fmu.file`, `plant.carma.file`, the OPC UA plant's certificates and password file) relative
     /// to `base`, the directory of the scenario file, instead of the working directory.
     pub fn resolve_paths(&mut self, base: &Path) {
         if let Some(f) = &mut self.plant.fmu {
@@ -122,6 +122,9 @@ impl Scenario {
         }
         if let Some(c) = &mut self.plant.carma {
             c.resolve(base);
+        }
+        if let Some(o) = &mut self.plant.opcua {
+            o.resolve(base);
         }
     }
 

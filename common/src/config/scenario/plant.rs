@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::carma::CarmaSpec;
 use super::fmu::FmuSpec;
 use crate::config::modbus_map::ModbusSpec;
+use crate::config::opcua_map::OpcuaSpec;
 
 /// Which emulator integrates the CSTR, or the hardware bridge.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -18,6 +19,8 @@ pub enum PlantKind {
     CstrRk4,
     /// Real sensors and actuators over Modbus TCP, mapped by the `[plant.modbus]` table.
     Modbus,
+    /// Real sensors and actuators on an OPC UA server, mapped by the `[plant.opcua]` table.
+    Opcua,
     /// A co-simulation FMU (FMI 2.0 or 3.0), mapped by the `[plant.fmu]` table.
     Fmu,
     /// A linear CARMA model read from a model file (`hil identify`'s `model.toml`), named by
@@ -29,7 +32,13 @@ impl PlantKind {
     /// Whether the plant is software (it can run offline, in `hil simulate`, and in
     /// lockstep).
     pub fn is_emulated(self) -> bool {
-        !matches!(self, PlantKind::Modbus)
+        !self.is_field()
+    }
+
+    /// Whether the plant is a device in the field (Modbus TCP, OPC UA): it keeps its own
+    /// time, so it cannot run in lockstep or offline.
+    pub fn is_field(self) -> bool {
+        matches!(self, PlantKind::Modbus | PlantKind::Opcua)
     }
 
     /// Whether the plant is the paper's CSTR computed by the stack itself (`params`, `x0`,
@@ -44,6 +53,7 @@ impl PlantKind {
             PlantKind::Cstr => "cstr",
             PlantKind::CstrRk4 => "cstr-rk4",
             PlantKind::Modbus => "modbus",
+            PlantKind::Opcua => "opcua",
             PlantKind::Fmu => "fmu",
             PlantKind::Carma => "carma",
         }
@@ -99,6 +109,7 @@ pub struct PlantSpec {
     #[serde(default = "default_x1_range")]
     pub x1_range: [f64; 2],
     /// Physical range of x2 (temperature); leaving it is a divergence. For `kind = "modbus"`
+    /// and `kind = "opcua"`
     /// it is the plausibility range of the measured y: a reading outside it is flagged
     /// `OUT_OF_RANGE`; for `kind = "carma"`, the range of the model's output (offset
     /// included, load and output noise not): leaving it is a divergence.
@@ -113,6 +124,9 @@ pub struct PlantSpec {
     /// The device and its register map (`kind = "modbus"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modbus: Option<ModbusSpec>,
+    /// The server and its node map (`kind = "opcua"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub opcua: Option<OpcuaSpec>,
     /// The FMU and its variable mapping (`kind = "fmu"` only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fmu: Option<FmuSpec>,
@@ -188,6 +202,7 @@ impl Default for PlantSpec {
             x2_range: default_x2_range(),
             setpoint_range: None,
             modbus: None,
+            opcua: None,
             fmu: None,
             carma: None,
             u_range: None,
@@ -217,7 +232,7 @@ impl OverrunPolicy {
     /// measures the software, not the host's stalls).
     pub fn default_for(kind: PlantKind) -> Self {
         match kind {
-            PlantKind::Modbus => Self::Skip,
+            PlantKind::Modbus | PlantKind::Opcua => Self::Skip,
             PlantKind::Cstr | PlantKind::CstrRk4 | PlantKind::Fmu | PlantKind::Carma => Self::Slip,
         }
     }

@@ -371,7 +371,7 @@ impl CstrParams {
 
 impl PlantSpec {
     /// Check parameters, actuator range, watchdog, initial state, sub-steps, ranges and
-    /// the Modbus, FMU and CARMA tables.
+    /// the Modbus, OPC UA, FMU and CARMA tables.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         self.params.validate(origin, "plant.params")?;
         self.validate_u_range(origin)?;
@@ -379,6 +379,7 @@ impl PlantSpec {
         self.validate_state(origin)?;
         self.validate_ranges(origin)?;
         self.validate_modbus(origin)?;
+        self.validate_opcua(origin)?;
         self.validate_fmu(origin)?;
         self.validate_carma(origin)
     }
@@ -513,6 +514,29 @@ impl PlantSpec {
             }
         }
         Ok(())
+    }
+
+    /// A `[plant.opcua]` table exactly when `kind = "opcua"`, and a valid one.
+    fn validate_opcua(&self, origin: &str) -> Result<(), ConfigError> {
+        match (self.kind, &self.opcua) {
+            (PlantKind::Opcua, Some(m)) => m.validate(origin, "plant.opcua"),
+            (PlantKind::Opcua, None) => invalid(
+                origin,
+                "plant.opcua",
+                "(missing)",
+                "kind = \"opcua\" needs a [plant.opcua] table (endpoint, nodes)",
+            ),
+            (kind, Some(_)) => invalid(
+                origin,
+                "plant.opcua",
+                "(a table)",
+                &format!(
+                    "is read only with kind = \"opcua\", not {:?}",
+                    kind.as_str()
+                ),
+            ),
+            (_, None) => Ok(()),
+        }
     }
 
     /// A `[plant.modbus]` table exactly when `kind = "modbus"`, and a valid one.

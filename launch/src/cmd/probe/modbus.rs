@@ -1,47 +1,27 @@
-//! `hil probe`: read the mapped signals of a Modbus device once and print raw registers and
-//! engineering values, to commission a register map by hand.
+//! `hil probe modbus://HOST[:PORT] --map FILE`: read the mapped signals of a Modbus device
+//! once and print raw registers and engineering values, to commission a register map by
+//! hand.
 //!
-//! ```text
-//! hil probe modbus://HOST[:PORT] --map FILE
-//! ```
-//!
-//! FILE is a scenario with a `[plant.modbus]` table, a launch file whose scenario has one
-//! (the file `hil run` ran), or a map file of its own (the same keys at the top level). The URL's host and port replace the map's. Nothing is written: `u` and
+//! The URL's host and port replace the map's. Nothing is written: `u` and
 //! the heartbeat are read back from their holding registers. A batch that failed on the link
 //! (no answer within the map's `timeout_ms`, connection refused or broken) is tried again,
 //! up to `--attempts` times, after the map's backoff; each failed attempt is named on
 //! stderr, stdout shows the last. Exit 0 when every read of an attempt succeeded, 1
 //! otherwise.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use hil_common::Scenario;
-use hil_common::launchfile::{LaunchFile, looks_like_launch_file};
 use hil_common::modbus_map::{DataType, ModbusSpec, SignalSpec, WordOrder};
 use hil_plant::field::backoff::Backoff;
 use hil_plant::modbus::codec::{decode, raw_from_words};
 use hil_plant::modbus::link::{Link, LinkError, Op, OpError};
 
+use super::Args;
+
 /// Standard Modbus TCP port.
 const MODBUS_PORT: u16 = 502;
-
-/// Arguments of `hil probe`.
-#[derive(Debug, clap::Args)]
-pub struct Args {
-    /// The device: modbus://HOST[:PORT] (port 502 by default).
-    pub device: String,
-    /// Register map: a scenario with a [plant.modbus] table, a launch file whose scenario
-    /// has one, or a map file (TOML).
-    #[arg(long)]
-    pub map: PathBuf,
-    /// How many times to try the reads when the link fails them (a timeout, a refused or
-    /// broken connection); a device exception is not retried.
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=100))]
-    pub attempts: u32,
-}
 
 /// What one batch of reads returned.
 type Results = Vec<Result<Vec<u16>, OpError>>;
@@ -93,33 +73,14 @@ fn parse_device(url: &str) -> anyhow::Result<(String, u16)> {
     Ok((host.to_string(), port))
 }
 
-/// The map in `path`: a scenario's `[plant.modbus]`, that of the scenario a launch file
-/// names, or a map file of its own.
+/// The map in `path` (see [`super::plant_table`]).
 fn load_map(path: &std::path::Path) -> anyhow::Result<ModbusSpec> {
-    let origin = path.display().to_string();
-    let text = hil_common::config::read::read_config(path, &origin)?;
-    let value: toml::Table =
-        toml::from_str(&text).with_context(|| format!("{origin}: not a TOML file"))?;
-    if looks_like_launch_file(&text) {
-        let base = path.parent().unwrap_or_else(|| std::path::Path::new("."));
-        let launch = LaunchFile::from_toml_str(&text, &origin, base)?;
-        let sc = Scenario::from_file(&launch.scenario)?;
-        return sc.plant.modbus.with_context(|| {
-            format!(
-                "{origin}: its scenario {} has no [plant.modbus] table (plant kind `{}`): give the launch file or scenario of a Modbus plant, or a map file",
-                launch.scenario.display(),
-                sc.plant.kind.as_str()
-            )
-        });
-    }
-    if value.contains_key("plant") || value.contains_key("controller") {
-        let sc = Scenario::from_toml_str(&text, &origin)?;
-        return sc
-            .plant
-            .modbus
-            .with_context(|| format!("{origin}: the scenario has no [plant.modbus] table"));
-    }
-    Ok(ModbusSpec::from_toml_str(&text, &origin)?)
+    super::plant_table(
+        path,
+        "modbus",
+        |sc| sc.plant.modbus,
+        |text, origin| Ok(ModbusSpec::from_toml_str(text, origin)?),
+    )
 }
 
 fn describe(spec: &SignalSpec) -> String {
@@ -143,10 +104,20 @@ fn describe(spec: &SignalSpec) -> String {
     )
 }
 
-/// Entry point of `hil probe`.
-pub fn main(args: Args) -> anyhow::Result<ExitCode> {
+/// `hil probe modbus://…`.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let (host, port) = parse_device(&args.device)?;
-    let mut spec = load_map(&args.map)?;
+    let Some(map) = &args.map else {
+        bail!(
+            "command line: field `--map` = (missing): a Modbus probe reads the signals of a register map (a scenario, a launch file or a map file)"
+        );
+    };
+    if args.browse.is_some() {
+        bail!(
+            "command line: field `--browse`: lists the children of an OPC UA node; a Modbus device has no address space to browse"
+        );
+    }
+    let mut spec = load_map(map)?;
     spec.host = host;
     spec.port = port;
     spec.validate(&args.device, "")?;
