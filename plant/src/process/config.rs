@@ -37,11 +37,11 @@ pub enum TimingError {
     TimeScale(#[from] TimeScaleError),
     /// A device in the field keeps its own time.
     #[error(
-        "a {protocol} plant runs on the device's own clock: run it in real time or with \
+        "{protocol} plant runs on the device's own clock: run it in real time or with \
          --time-scale (matching the device's period), not --lockstep"
     )]
     FieldLockstep {
-        /// `Modbus`, `OPC UA`.
+        /// `a Modbus`, `an OPC UA`.
         protocol: &'static str,
     },
     /// The device's exchanges do not fit the period.
@@ -164,6 +164,13 @@ impl FieldTiming {
         })
     }
 
+    fn article_protocol(&self) -> &'static str {
+        match self.protocol {
+            "OPC UA" => "an OPC UA",
+            _ => "a Modbus",
+        }
+    }
+
     /// A device keeps its own time: no lockstep, and the two exchanges of a tick (the
     /// command write on arrival, the tick's write-read-heartbeat), each bounded by the
     /// timeout, plus the guard must fit in one period. Connects are bounded by their own
@@ -171,7 +178,7 @@ impl FieldTiming {
     pub fn check(&self, timing: &Timing) -> Result<(), TimingError> {
         match *timing {
             Timing::Lockstep { .. } => Err(TimingError::FieldLockstep {
-                protocol: self.protocol,
+                protocol: self.article_protocol(),
             }),
             Timing::Clocked(c) => {
                 let need_ns = 2.0 * self.timeout_ms * 1e6 + c.guard_ns as f64;
