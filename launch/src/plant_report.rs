@@ -1,7 +1,8 @@
 //! The plant's own account of a run merged into `report.json` (`plant`, with its `kind`) and
 //! `report.md` (a "Plant" section) after the run: for an FMU plant, `fmu.json` (what ran,
 //! the plant step's cost, how it ended); for a Modbus plant, `modbus.json` (the device, the
-//! bridge's reads and writes, the link's connects and timeouts, the round trips).
+//! bridge's reads and writes, the link's connects and timeouts, the round trips); for an
+//! OPC UA plant, `opcua.json` (the same, with the statuses and ages of y).
 //!
 //! The plant process writes these as it exits, which can be after the monitor wrote its
 //! report, so `hil run` merges them once every process has ended.
@@ -14,17 +15,20 @@ use serde_json::Value;
 /// The Modbus bridge's exit report in the run directory (written by `hil-plant`).
 pub const MODBUS_REPORT_FILE: &str = "modbus.json";
 
-/// Merge the plant's account (`dir/fmu.json` or `dir/modbus.json`) into `dir/report.json`
+/// Merge the plant's account (`dir/fmu.json`, `dir/modbus.json` or `dir/opcua.json`) into `dir/report.json`
 /// (`plant`) and `dir/report.md` (a "Plant" section); nothing to do when either is missing.
 pub fn merge(dir: &Path) -> anyhow::Result<bool> {
     let report_p = dir.join("report.json");
     let (kind, account_p, section): (&str, _, fn(&Value) -> String) = {
         let fmu = dir.join(hil_plant::fmu::REPORT_FILE);
         let modbus = dir.join(MODBUS_REPORT_FILE);
+        let opcua = dir.join(hil_plant::opcua::REPORT_FILE);
         if fmu.is_file() {
             ("fmu", fmu, markdown)
         } else if modbus.is_file() {
             ("modbus", modbus, modbus_markdown)
+        } else if opcua.is_file() {
+            ("opcua", opcua, opcua_markdown)
         } else {
             return Ok(false);
         }
@@ -97,6 +101,67 @@ pub fn modbus_markdown(m: &Value) -> String {
         n(&r["count"]),
     ));
     out
+}
+
+/// The "Plant: OPC UA server" section of `report.md`, from `opcua.json`.
+pub fn opcua_markdown(m: &Value) -> String {
+    let n = |v: &Value| v.as_u64().unwrap_or(0);
+    let f = |v: &Value| v.as_f64().unwrap_or(0.0);
+    let (c, l, r, a) = (
+        &m["counters"],
+        &m["link"],
+        &m["round_trip_us"],
+        &m["value_age_us"],
+    );
+    let statuses = m["statuses"]
+        .as_object()
+        .map(|o| {
+            o.iter()
+                .map(|(k, v)| format!("{k} {}", n(v)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        })
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "none".into());
+    format!(
+        "\n## Plant: OPC UA server\n\nThe plant is the server `{}` ({}); these are the field plant's counts (`opcua.json`).\n\n\
+         | field link | |\n|---|---:|\n\
+         | ticks | {} |\n| good reads | {} |\n| failed reads (link down, timeout, refusal) | {} |\n\
+         | doubtful reads (Bad, Uncertain, older than {} ms) | {} |\n| out-of-range reads | {} |\n\
+         | failed writes (command, heartbeat) | {} |\n| commands clamped by the bridge | {} |\n\
+         | connects | {} |\n| reconnects | {} |\n| failed connects | {} |\n\
+         | connection losses | {} |\n| timeouts | {} |\n| statuses of y | {statuses} |\n\
+         | last error | {} |\n\
+         \nRound trip of a tick's exchange (write u and the heartbeat, read y) and age of y, µs:\n\n\
+         | | p50 | p99 | max | count |\n|---|---:|---:|---:|---:|\n\
+         | round trip | {:.0} | {:.0} | {:.0} | {} |\n| age of y | {:.0} | {:.0} | {:.0} | {} |\n",
+        m["endpoint"].as_str().unwrap_or("?"),
+        m["security"].as_str().unwrap_or("?"),
+        n(&c["ticks"]),
+        n(&c["good_reads"]),
+        n(&c["failed_reads"]),
+        f(&m["max_age_ms"]),
+        n(&c["doubtful_reads"]),
+        n(&c["out_of_range_reads"]),
+        n(&c["failed_writes"]),
+        n(&c["clamped_commands"]),
+        n(&l["connects"]),
+        n(&l["reconnects"]),
+        n(&l["failed_connects"]),
+        n(&l["connection_losses"]),
+        n(&l["timeouts"]),
+        c["last_error"]
+            .as_str()
+            .map_or("none".into(), |e| e.replace('|', "\\|")),
+        f(&r["p50"]),
+        f(&r["p99"]),
+        f(&r["max"]),
+        n(&r["count"]),
+        f(&a["p50"]),
+        f(&a["p99"]),
+        f(&a["max"]),
+        n(&a["count"]),
+    )
 }
 
 /// The "Plant: FMU" section of `report.md`.

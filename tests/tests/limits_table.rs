@@ -11,7 +11,7 @@ use hil_tests::workspace;
 /// are read from their source instead: [`BIN_CONSTANTS`].
 fn constants() -> BTreeMap<String, f64> {
     use hil_common::scenario::fmu;
-    use hil_common::{config::read, histogram, modbus_map, scenario, seq, services};
+    use hil_common::{config::read, histogram, modbus_map, opcua_map, scenario, seq, services};
     use hil_controller::{ident::els, limits};
     use hil_plant::fmu::archive;
     BTreeMap::from([
@@ -67,6 +67,11 @@ fn constants() -> BTreeMap<String, f64> {
         (
             "hil_common::modbus_map::MAX_LINK_MS",
             modbus_map::MAX_LINK_MS,
+        ),
+        ("hil_common::opcua_map::MAX_LINK_MS", opcua_map::MAX_LINK_MS),
+        (
+            "hil_common::opcua_map::MAX_NODE_ID_CHARS",
+            opcua_map::MAX_NODE_ID_CHARS as f64,
         ),
         (
             "hil_plant::fmu::archive::MAX_FMU_FILE_BYTES",

@@ -163,6 +163,14 @@ fn the_loop_tracks_the_setpoint_through_an_opcua_server_and_the_server_sees_the_
         assert!((y - want).abs() < TOLERANCE, "y({k}) = {y} (want {want})");
     }
     let m = json(&out.join("opcua.json"));
+    // hil run merged the plant's account into the report.
+    assert_eq!(report["plant"]["kind"], "opcua", "{report}");
+    assert_eq!(report["plant"]["counters"], m["counters"], "{report}");
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("## Plant: OPC UA server") && md.contains("statuses of y"),
+        "{md}"
+    );
     eprintln!(
         "opcua round trip p50 {} µs, p99 {} µs; value age p50 {} µs",
         m["round_trip_us"]["p50"], m["round_trip_us"]["p99"], m["value_age_us"]["p50"]

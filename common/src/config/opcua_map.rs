@@ -545,6 +545,13 @@ impl OpcuaSpec {
 
 fn check_node_id(t: &Table, field: &str, node: &str) -> Result<(), ConfigError> {
     let n = node.trim();
+    if n.chars().count() > MAX_NODE_ID_CHARS {
+        return t.invalid(
+            field,
+            format!("({} characters)", n.chars().count()),
+            &format!("at most {MAX_NODE_ID_CHARS} characters (MAX_NODE_ID_CHARS)"),
+        );
+    }
     let body = match n.strip_prefix("ns=") {
         Some(rest) => match rest.split_once(';') {
             Some((ns, body)) if ns.parse::<u16>().is_ok() => body,
@@ -552,14 +559,13 @@ fn check_node_id(t: &Table, field: &str, node: &str) -> Result<(), ConfigError> 
         },
         None => n,
     };
-    let ok = n.len() <= MAX_NODE_ID_CHARS
-        && match body.split_at_checked(2) {
-            Some(("i=", v)) => v.parse::<u32>().is_ok(),
-            Some(("s=", v)) => !v.is_empty(),
-            Some(("g=", v)) => v.len() == 36,
-            Some(("b=", v)) => !v.is_empty(),
-            _ => false,
-        };
+    let ok = match body.split_at_checked(2) {
+        Some(("i=", v)) => v.parse::<u32>().is_ok(),
+        Some(("s=", v)) => !v.is_empty(),
+        Some(("g=", v)) => v.len() == 36,
+        Some(("b=", v)) => !v.is_empty(),
+        _ => false,
+    };
     if ok {
         Ok(())
     } else {

@@ -31,6 +31,7 @@ pub const RUN_FILES: &[&str] = &[
     "samples.json",
     "samples.mcap",
     "modbus.json",
+    "opcua.json",
     "fmu.json",
     "fmu_outputs.csv",
     "bridge.json",
