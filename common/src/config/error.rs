@@ -1,6 +1,8 @@
 //! Configuration errors that name the file, the field and the offending value, and
 //! [`from_toml`], the one way the configuration files are deserialized.
 
+use std::fmt::Display;
+
 use serde::de::DeserializeOwned;
 use thiserror::Error;
 
@@ -126,6 +128,40 @@ fn did_you_mean(message: &str) -> Option<String> {
             Some(format!("did you mean `{k}`?"))
         }
         _ => None,
+    }
+}
+
+/// Where a map is: its file and the dotted path of its table (empty at the top level).
+pub(crate) struct Table<'a> {
+    /// The file, for messages.
+    pub(crate) origin: &'a str,
+    /// The dotted path of the table (`plant.modbus`), empty at the top level.
+    pub(crate) at: &'a str,
+}
+
+impl Table<'_> {
+    /// The dotted name of key `name` of this table.
+    pub(crate) fn field(&self, name: &str) -> String {
+        if self.at.is_empty() {
+            name.to_string()
+        } else {
+            format!("{}.{name}", self.at)
+        }
+    }
+
+    /// Refuse key `name` = `value` of this table: `reason` says what was expected.
+    pub(crate) fn invalid<T>(
+        &self,
+        name: &str,
+        value: impl Display,
+        reason: &str,
+    ) -> Result<T, ConfigError> {
+        Err(ConfigError::invalid(
+            self.origin,
+            &self.field(name),
+            value.to_string(),
+            reason,
+        ))
     }
 }
 

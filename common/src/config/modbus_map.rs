@@ -36,11 +36,9 @@
 //!
 //! Every error names the file, the field (`plant.modbus.u.kind`) and the value.
 
-use std::fmt::Display;
-
 use serde::{Deserialize, Serialize};
 
-use crate::config::error::ConfigError;
+use crate::config::error::{ConfigError, Table};
 
 /// The four Modbus data tables. Only registers carry the 16- and 32-bit values of a map;
 /// coils and discrete inputs are named so that a map using them is refused by name.
@@ -401,33 +399,6 @@ impl ModbusSpec {
             }
         }
         Ok(())
-    }
-}
-
-/// Where a map is: its file and the dotted path of its table (empty at the top level).
-struct Table<'a> {
-    origin: &'a str,
-    at: &'a str,
-}
-
-impl Table<'_> {
-    /// The dotted name of key `name` of this table.
-    fn field(&self, name: &str) -> String {
-        if self.at.is_empty() {
-            name.to_string()
-        } else {
-            format!("{}.{name}", self.at)
-        }
-    }
-
-    /// Refuse key `name` = `value` of this table: `reason` says what was expected.
-    fn invalid<T>(&self, name: &str, value: impl Display, reason: &str) -> Result<T, ConfigError> {
-        Err(ConfigError::invalid(
-            self.origin,
-            &self.field(name),
-            value.to_string(),
-            reason,
-        ))
     }
 }
 

@@ -45,12 +45,11 @@
 //!
 //! Every error names the file, the field (`plant.opcua.u.type`) and the value.
 
-use std::fmt::Display;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::error::ConfigError;
+use crate::config::error::{ConfigError, Table};
 
 /// Default `timeout_ms`: one tick's exchange, ms.
 pub const DEFAULT_TIMEOUT_MS: f64 = 50.0;
@@ -590,31 +589,6 @@ fn validate_node(t: &Table, name: &str, n: &NodeSpec) -> Result<(), ConfigError>
         return t.invalid(&format!("{name}.offset"), n.offset, "must be finite");
     }
     Ok(())
-}
-
-/// Where in which file a table sits, for its errors.
-struct Table<'a> {
-    origin: &'a str,
-    at: &'a str,
-}
-
-impl Table<'_> {
-    fn field(&self, name: &str) -> String {
-        if self.at.is_empty() {
-            name.to_string()
-        } else {
-            format!("{}.{name}", self.at)
-        }
-    }
-
-    fn invalid<T>(&self, name: &str, value: impl Display, reason: &str) -> Result<T, ConfigError> {
-        Err(ConfigError::invalid(
-            self.origin,
-            &self.field(name),
-            value.to_string(),
-            reason,
-        ))
-    }
 }
 
 #[cfg(test)]
