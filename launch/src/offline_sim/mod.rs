@@ -12,6 +12,9 @@
 //! A lockstep run of the live stack performs exactly these calls in the same order, so its
 //! trajectory equals this one bit for bit.
 
+#[cfg(test)]
+mod golden;
+
 use hil_common::Scenario;
 use hil_common::trajectory::TrajectoryRow;
 use hil_controller::indices::{IndexAccumulator, PerformanceIndices};
