@@ -1,5 +1,8 @@
-//! The offline simulator: the same controller and plant code the live processes run, in one
-//! process, deterministic, in the order fixed by `docs/timing.md`:
+//! The offline simulator: the live stack's own loops in one process, deterministic. The
+//! plant process's [`PlantLoop`] and the controller process's [`ControlLoop`] run in
+//! lockstep over the in-memory [`edge`] instead of iceoryx2, on a [`ManualClock`], and the
+//! monitor's [`Recorder`] pairs their samples into the trajectory rows and indices, in the
+//! order fixed by `docs/timing.md`:
 //!
 //! ```text
 //! u_prev = u(−1) = plant.u0
@@ -9,29 +12,50 @@
 //!     u_prev = guard(u(k))               // the plant's actuator guard: clamp to plant.u_range
 //! ```
 //!
-//! A lockstep run of the live stack performs exactly these calls in the same order, so its
-//! trajectory equals this one bit for bit.
+//! A lockstep run of the live stack is the same code over other edges, so its trajectory
+//! equals this one bit for bit by construction.
+//!
+//! ```
+//! use hil_common::Scenario;
+//! use hil_launch::offline_sim::simulate;
+//!
+//! let sc = Scenario::from_toml_str("samples = 50\n[controller]\nlaw = \"uhpc\"\nny = 6\nlambda = 4.0\n", "example").unwrap();
+//! let r = simulate(&sc).unwrap();
+//! assert_eq!(r.rows.len(), 50);
+//! assert!(r.diverged_at_s.is_none());
+//! ```
 
+pub mod edge;
 #[cfg(test)]
 mod golden;
 
 use hil_common::Scenario;
+use hil_common::clock::{ManualClock, MonotonicClock};
+use hil_common::scenario::PlantKind;
 use hil_common::trajectory::TrajectoryRow;
-use hil_controller::indices::{IndexAccumulator, PerformanceIndices};
+use hil_controller::indices::PerformanceIndices;
+use hil_controller::process::{ControlLoop, Wake};
 use hil_controller::{Controller, DesignError, phi_params};
-use hil_plant::PlantError;
-use hil_plant::watchdog::Watchdog;
+use hil_monitor::recorder::{Recorder, RecorderConfig};
+use hil_plant::carma::CarmaPlant;
+use hil_plant::fmu::FmuPlant;
+use hil_plant::process::{Outcome, PlantLoop, PlantLoopConfig, ProcessBackend, Timing};
+use hil_plant::{Emulator, PlantError};
 use serde::Serialize;
 
 /// Why a scenario cannot be simulated offline.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimError {
-    /// The plant is hardware (`plant.kind = "modbus"`): there is nothing to simulate offline.
+    /// The plant is hardware (`plant.kind = "modbus"` or `"opcua"`): there is nothing to
+    /// simulate offline.
     #[error(
-        "field `plant.kind` = \"modbus\": a hardware plant cannot be simulated offline: run it \
+        "field `plant.kind` = \"{kind}\": a hardware plant cannot be simulated offline: run it \
          with `hil run`, or simulate a copy of the scenario with kind = \"cstr\""
     )]
-    HardwarePlant,
+    HardwarePlant {
+        /// The scenario's `plant.kind`.
+        kind: &'static str,
+    },
     /// More samples than the simulator keeps rows for.
     #[error(
         "field `samples` = {samples}: at most {MAX_SIM_SAMPLES} for the offline simulator \
@@ -48,6 +72,10 @@ pub enum SimError {
     /// The scenario's software plant cannot be built (an FMU, a CARMA model file).
     #[error("{0}")]
     Fmu(String),
+    /// The loops stopped with an error of their own (a plant error other than divergence,
+    /// the lockstep timeout): a defect of the simulator, never of the scenario.
+    #[error("the offline loops failed: {0}")]
+    Loop(String),
 }
 
 /// Most samples an offline run simulates (`samples`): 10 million rows, 400 MB.
@@ -87,61 +115,97 @@ impl SimResult {
     }
 }
 
+/// The plant loop's lockstep timeout offline, ns: the in-memory controller answers within
+/// the same call, so only a controller that answers nothing would reach it.
+const SIM_LOCKSTEP_TIMEOUT_NS: u64 = 1_000_000_000;
+
 /// Run a validated scenario.
 ///
 /// The plant is the built-in CSTR, the scenario's FMU or its CARMA model
-/// ([`hil_plant::software`]). A Modbus
-/// plant (`plant.kind = "modbus"`) is refused ([`SimError::HardwarePlant`]): it is
-/// the hardware, there is nothing to simulate offline.
+/// ([`hil_plant::software`]). A field plant (`plant.kind = "modbus"` or `"opcua"`) is
+/// refused ([`SimError::HardwarePlant`]): it is the hardware, there is nothing to simulate
+/// offline.
 pub fn simulate(sc: &Scenario) -> Result<SimResult, SimError> {
     if !sc.plant.kind.is_emulated() {
-        return Err(SimError::HardwarePlant);
+        return Err(SimError::HardwarePlant {
+            kind: sc.plant.kind.as_str(),
+        });
     }
     if sc.samples > MAX_SIM_SAMPLES {
         return Err(SimError::TooManySamples {
             samples: sc.samples,
         });
     }
-    let mut controller = Controller::from_scenario(sc)?;
-    let mut plant =
-        hil_plant::software::from_scenario(sc, None).map_err(|e| SimError::Fmu(e.to_string()))?;
-    let mut acc = IndexAccumulator::new(phi_params(sc));
-    let mut rows = Vec::with_capacity(sc.samples as usize);
-    let mut u_prev = sc.plant.u0;
-    let [lo, hi] = sc
-        .plant
-        .u_range
-        .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]);
-    let mut guard = Watchdog::new(sc.plant.watchdog, lo, hi, sc.plant.u0);
-    let mut diverged = None;
-    for k in 0..sc.samples {
-        let m = match plant.tick(k, u_prev) {
-            Ok(m) => m,
-            Err(PlantError::Diverged { t_s, reason, .. }) => {
-                diverged = Some((t_s, reason));
-                break;
-            }
-            Err(e) => unreachable!("ticks are issued in order: {e}"),
-        };
-        // As the live controller does: the law's memory follows what the plant applied.
-        controller.note_applied(m.u_applied);
-        let out = controller.step(k, m.y);
-        let row = TrajectoryRow {
-            t: sc.time_of(k),
-            y_r: out.y_r,
-            y: m.y,
-            u: out.u,
-            du: out.du,
-        };
-        acc.push(&row);
-        rows.push(row);
-        // The plant's guard, as in the live plant process: the command is applied at the
-        // next tick, clamped to plant.u_range (no-op without a range).
-        u_prev = guard.decide(k + 1, Some(out.u), u_prev).u;
+    let controller = Controller::from_scenario(sc)?;
+    let refused = |e: &dyn std::fmt::Display| SimError::Fmu(e.to_string());
+    match sc.plant.kind {
+        PlantKind::Cstr | PlantKind::CstrRk4 => run(sc, controller, Emulator::from_scenario(sc)),
+        PlantKind::Carma => {
+            let plant = CarmaPlant::from_scenario(sc).map_err(|e| refused(&e))?;
+            run(sc, controller, plant)
+        }
+        PlantKind::Fmu => {
+            let plant = FmuPlant::from_scenario(sc, None, 0, Box::new(MonotonicClock))
+                .map_err(|e| refused(&e))?;
+            run(sc, controller, plant)
+        }
+        PlantKind::Modbus | PlantKind::Opcua => Err(SimError::HardwarePlant {
+            kind: sc.plant.kind.as_str(),
+        }),
     }
+}
+
+/// The plant loop over `plant` and the control loop over `controller`, in lockstep over the
+/// in-memory edge, recorded by the monitor's recorder.
+fn run<B: ProcessBackend>(
+    sc: &Scenario,
+    controller: Controller,
+    plant: B,
+) -> Result<SimResult, SimError> {
+    let clock = ManualClock::new(0);
+    let wire = edge::Wire::shared(Recorder::new(RecorderConfig::new(sc.ts, phi_params(sc))));
+    let control = ControlLoop::new(
+        controller,
+        Wake::Event,
+        0,
+        edge::ControllerIn::new(wire.clone()),
+        edge::ControllerOut::new(wire.clone()),
+        clock.clone(),
+        Box::new(|| false),
+    );
+    let cfg = PlantLoopConfig::from_scenario(
+        sc,
+        Timing::Lockstep {
+            timeout_ns: SIM_LOCKSTEP_TIMEOUT_NS,
+        },
+    );
+    let mut plant_loop = PlantLoop::new(
+        plant,
+        edge::PlantIn::new(wire.clone(), control, clock.clone()),
+        edge::PlantOut::new(wire.clone()),
+        clock,
+        Box::new(|| false),
+        cfg,
+    );
+    let outcome = plant_loop.run();
+    let (_, mut plant_in, _) = plant_loop.into_parts();
+    // The plant's last sample (END_OF_RUN, or DIVERGED) is answered as the live controller
+    // answers it: its command completes the last row.
+    let answered = plant_in.pump();
+    let loop_err = |e: &dyn std::fmt::Display| SimError::Loop(e.to_string());
+    let outcome = outcome.map_err(|e| loop_err(&e))?;
+    answered.map_err(|e| loop_err(&e))?;
+    let mut control = plant_in.into_control();
+    control.publish_stats(true).map_err(|e| loop_err(&e))?;
+    let mut w = wire.borrow_mut();
+    let diverged = match outcome {
+        Outcome::Done => None,
+        Outcome::Diverged(PlantError::Diverged { t_s, reason, .. }) => Some((t_s, reason)),
+        Outcome::Diverged(e) => return Err(loop_err(&e)),
+    };
     Ok(SimResult {
-        rows,
-        indices: acc.finish(),
+        rows: w.recorder.take_rows(),
+        indices: w.recorder.indices(),
         diverged_at_s: diverged.as_ref().map(|d| d.0),
         diverged_reason: diverged.map(|d| d.1),
     })

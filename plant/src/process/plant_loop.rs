@@ -48,6 +48,23 @@ pub struct PlantLoopConfig {
     pub u_range: [f64; 2],
 }
 
+impl PlantLoopConfig {
+    /// The run of scenario `sc` with `timing`: its samples, u(−1), watchdog and actuator
+    /// range (the plant process and the offline simulator build it alike).
+    pub fn from_scenario(sc: &hil_common::Scenario, timing: Timing) -> Self {
+        Self {
+            samples: sc.samples,
+            u0: sc.plant.u0,
+            timing,
+            watchdog: sc.plant.watchdog,
+            u_range: sc
+                .plant
+                .u_range
+                .unwrap_or([f64::NEG_INFINITY, f64::INFINITY]),
+        }
+    }
+}
+
 /// Why the loop stopped with an error.
 #[derive(Debug, thiserror::Error)]
 pub enum LoopError {
