@@ -163,7 +163,10 @@ fn run<B: ProcessBackend>(
     plant: B,
 ) -> Result<SimResult, SimError> {
     let clock = ManualClock::new(0);
-    let wire = edge::Wire::shared(Recorder::new(RecorderConfig::new(sc.ts, phi_params(sc))));
+    let mut recorder = Recorder::new(RecorderConfig::new(sc.ts, phi_params(sc)));
+    // Every row stays in memory (MAX_SIM_SAMPLES): allocated once, 40 B each.
+    recorder.reserve_rows(sc.samples as usize);
+    let wire = edge::Wire::shared(recorder);
     let control = ControlLoop::new(
         controller,
         Wake::Event,

@@ -287,6 +287,12 @@ impl Recorder {
         self.trajectory.take_rows()
     }
 
+    /// Room for `n` more completed rows before [`Recorder::take_rows`] (the offline
+    /// simulator keeps every row of its run, and knows how many).
+    pub fn reserve_rows(&mut self, n: usize) {
+        self.trajectory.reserve_rows(n);
+    }
+
     /// Rows completed over the whole run.
     pub fn completed_rows(&self) -> u64 {
         self.trajectory.completed()

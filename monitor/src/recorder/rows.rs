@@ -176,6 +176,11 @@ impl Trajectory {
         &self.rows
     }
 
+    /// Room for `n` more rows.
+    pub(super) fn reserve_rows(&mut self, n: usize) {
+        self.rows.reserve(n);
+    }
+
     /// Take the completed rows.
     pub(super) fn take_rows(&mut self) -> Vec<TrajectoryRow> {
         std::mem::take(&mut self.rows)
