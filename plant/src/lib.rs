@@ -16,10 +16,12 @@
 //! - [`carma`]: an identified linear CARMA model (a `model.toml`) as the plant;
 //! - [`software`]: the plants that run without hardware, as one backend;
 //! - [`watchdog`]: the actuator's guard (validation, clamp, safe state);
-//! - [`process`]: the plant process's tick loop, its edges and its overrun policies.
+//! - [`process`]: the plant process's tick loop, its edges and its overrun policies;
+//! - [`conformance`]: the suite every backend is held to (what the tick loop relies on).
 
 pub mod backend;
 pub mod carma;
+pub mod conformance;
 pub mod cstr;
 pub mod emulator;
 pub mod events;

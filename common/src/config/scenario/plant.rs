@@ -112,7 +112,9 @@ pub struct PlantSpec {
     /// and `kind = "opcua"`
     /// it is the plausibility range of the measured y: a reading outside it is flagged
     /// `OUT_OF_RANGE`; for `kind = "carma"`, the range of the model's output (offset
-    /// included, load and output noise not): leaving it is a divergence.
+    /// included, load and output noise not): leaving it is a divergence. For `kind = "fmu"`
+    /// it is not checked (an FMU fails by a failed call or a non-finite output, and its
+    /// outputs may be in any unit); it only bounds the default `setpoint_range`.
     #[serde(default = "default_x2_range")]
     pub x2_range: [f64; 2],
     /// The references the loop may be asked to track, units of y: every `[reference]` step
