@@ -14,10 +14,17 @@
 //! commands). SIGINT or
 //! SIGTERM to `hil run` is forwarded to every child. Whatever is still running
 //! [`STOP_GRACE`] after a stop request is killed, and the summary says so.
+//!
+//! The decisions (readiness, restarts and their backoff, the bridge, processes on other
+//! hosts gone, a lost monitor, the finish and stop graces, the end of the run) are made by
+//! the state machines of [`super::machine`]; this file does the process handling around
+//! them and reads the time only through the [`Clock`] it is given ([`MonotonicClock`] in
+//! `hil run`).
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use hil_common::clock::{Clock, MonotonicClock};
 use hil_common::launchfile::{LaunchFile, ProcessSpec, Role};
 use hil_common::rt::RtTable;
 use hil_common::services::{ServiceId, StackNames};
@@ -25,6 +32,10 @@ use hil_common::transport::{ShutdownFlag, missing_services};
 
 use super::child::{ChildProc, Foreign};
 use super::hosts::HostPart;
+use super::live_stack::LiveStack;
+use super::machine::ready::{ReadyEnd, ReadyEvent, wait_ready};
+use super::machine::stop::{Stoppable, stop_within};
+use super::machine::supervision::{Supervisor, Timing, supervise};
 
 /// Poll interval of readiness and exit checks.
 pub const POLL: Duration = Duration::from_millis(5);
@@ -100,7 +111,7 @@ fn ready_mark_of(name: &str) -> ServiceId {
 }
 
 /// " (its last line: ...)" of a failed process's log, or nothing.
-fn last_words_note(log: &std::path::Path) -> String {
+pub(super) fn last_words_note(log: &std::path::Path) -> String {
     super::child_log::last_words(log)
         .map(|l| format!(" (its last line: {l})"))
         .unwrap_or_default()
@@ -164,20 +175,30 @@ impl StackRun<'_> {
         Ok(child)
     }
 
-    fn wait_ready(&self, child: &mut ChildProc, spec: &ProcessSpec) -> Result<(), NotReady> {
+    fn wait_ready(
+        &self,
+        clock: &impl Clock,
+        child: &mut ChildProc,
+        spec: &ProcessSpec,
+    ) -> Result<(), NotReady> {
         let timeout = Duration::from_secs_f64(self.launch.ready_timeout_s);
-        self.wait_services(child, &spec.ready_services, timeout)
+        self.wait_services(clock, child, &spec.ready_services, timeout)
     }
 
     /// Wait for the processes of `roles`, which run on other hosts: their readiness marks,
     /// mirrored here by the bridge, within the launch file's `peer_timeout_s`.
-    fn wait_remote(&self, bridge: &mut ChildProc, roles: &[Role]) -> Result<(), NotReady> {
+    fn wait_remote(
+        &self,
+        clock: &impl Clock,
+        bridge: &mut ChildProc,
+        roles: &[Role],
+    ) -> Result<(), NotReady> {
         if roles.is_empty() {
             return Ok(());
         }
         let marks: Vec<ServiceId> = roles.iter().map(|r| ready_mark(*r)).collect();
         let timeout = Duration::from_secs_f64(self.launch.peer_timeout_s);
-        self.wait_services(bridge, &marks, timeout).map_err(|e| match e {
+        self.wait_services(clock, bridge, &marks, timeout).map_err(|e| match e {
             NotReady::Failed(why) => NotReady::Failed(format!(
                 "{} on another host: {why} (the processes there start when their own `hil run --host` does)",
                 roles.iter().map(|r| r.as_str()).collect::<Vec<_>>().join(", ")
@@ -186,49 +207,53 @@ impl StackRun<'_> {
         })
     }
 
-    /// Wait until `services` exist while `child` runs, at most `timeout`.
+    /// Wait until `services` exist while `child` runs, at most `timeout`
+    /// ([`super::machine::ready`]).
     fn wait_services(
         &self,
+        clock: &impl Clock,
         child: &mut ChildProc,
         services: &[ServiceId],
         timeout: Duration,
     ) -> Result<(), NotReady> {
-        let t0 = Instant::now();
-        loop {
-            if self.shutdown.is_raised() {
-                return Err(NotReady::Interrupted);
-            }
-            match child.is_running() {
-                Ok(true) => {}
-                // It did its whole job (a short run, or the launcher was descheduled longer
-                // than the run lasted): it was ready; the supervision sees it ended.
-                Ok(false) if child.succeeded() => return Ok(()),
-                Ok(false) => {
-                    return Err(NotReady::Failed(format!(
-                        "{} ended ({}) before it was ready; see {}{}",
-                        child.label(),
-                        child.describe(),
-                        child.log.display(),
-                        last_words_note(&child.log)
-                    )));
+        let end = wait_ready(
+            clock,
+            timeout.as_nanos() as u64,
+            POLL.as_nanos() as u64,
+            || {
+                if self.shutdown.is_raised() {
+                    return Ok(ReadyEvent::Interrupted);
                 }
-                Err(e) => return Err(NotReady::Failed(format!("{e:#}"))),
-            }
-            let missing = missing_services(&self.names, services)
-                .map_err(|e| NotReady::Failed(e.to_string()))?;
-            if missing.is_empty() {
-                return Ok(());
-            }
-            if t0.elapsed() > timeout {
-                return Err(NotReady::Failed(format!(
-                    "{} is not ready after {:.1} s: service(s) {} do not exist; see {}",
-                    child.label(),
-                    timeout.as_secs_f64(),
-                    missing.join(", "),
-                    child.log.display()
-                )));
-            }
-            std::thread::sleep(POLL);
+                if !child
+                    .is_running()
+                    .map_err(|e| NotReady::Failed(format!("{e:#}")))?
+                {
+                    return Ok(ReadyEvent::Ended {
+                        success: child.succeeded(),
+                    });
+                }
+                let missing = missing_services(&self.names, services)
+                    .map_err(|e| NotReady::Failed(e.to_string()))?;
+                Ok(ReadyEvent::Running { missing })
+            },
+        )?;
+        match end {
+            ReadyEnd::Ready => Ok(()),
+            ReadyEnd::Interrupted => Err(NotReady::Interrupted),
+            ReadyEnd::EndedEarly => Err(NotReady::Failed(format!(
+                "{} ended ({}) before it was ready; see {}{}",
+                child.label(),
+                child.describe(),
+                child.log.display(),
+                last_words_note(&child.log)
+            ))),
+            ReadyEnd::TimedOut { missing } => Err(NotReady::Failed(format!(
+                "{} is not ready after {:.1} s: service(s) {} do not exist; see {}",
+                child.label(),
+                timeout.as_secs_f64(),
+                missing.join(", "),
+                child.log.display()
+            ))),
         }
     }
 
@@ -242,7 +267,11 @@ impl StackRun<'_> {
         clippy::result_large_err,
         reason = "called once at start-up; the error carries the child to stop"
     )]
-    fn start_bridge(&self, part: &HostPart) -> Result<ChildProc, (Option<ChildProc>, Ending)> {
+    fn start_bridge(
+        &self,
+        clock: &impl Clock,
+        part: &HostPart,
+    ) -> Result<ChildProc, (Option<ChildProc>, Ending)> {
         let program = self.hil_dir.join("hil-bridge");
         if !program.is_file() {
             return Err((
@@ -260,7 +289,7 @@ impl StackRun<'_> {
             .map_err(|e| (None, Ending::Failed(format!("bridge: {e:#}"))))?;
         // The bridge itself gives up after peer_timeout_s, naming the peers it waited for.
         let timeout = Duration::from_secs_f64(self.launch.peer_timeout_s) + Duration::from_secs(5);
-        match self.wait_services(&mut child, &[ready_mark_of("bridge")], timeout) {
+        match self.wait_services(clock, &mut child, &[ready_mark_of("bridge")], timeout) {
             Ok(()) => {
                 println!(
                     "hil run: bridge ready (pid {}), peers {}",
@@ -282,6 +311,11 @@ impl StackRun<'_> {
 
     /// Start every process, supervise them until the run ends, stop what is left.
     pub fn run(&self) -> anyhow::Result<Summary> {
+        self.run_on(&MonotonicClock)
+    }
+
+    /// [`Self::run`] with the time read from `clock`.
+    fn run_on(&self, clock: &impl Clock) -> anyhow::Result<Summary> {
         let mut children: Vec<ChildProc> = Vec::new();
         let mut specs: Vec<&ProcessSpec> = Vec::new();
         let mut bridge: Option<ChildProc> = None;
@@ -291,7 +325,7 @@ impl StackRun<'_> {
         if let Some(part) = &self.part
             && !part.here.contains(&Role::Monitor)
         {
-            match self.start_bridge(part) {
+            match self.start_bridge(clock, part) {
                 Ok(b) => bridge = Some(b),
                 Err((b, e)) => {
                     bridge = b;
@@ -314,7 +348,7 @@ impl StackRun<'_> {
                     .take_while(|r| *r != spec.role)
                     .filter(|r| part.remote.contains(r))
                     .collect();
-                if let Err(e) = self.wait_remote(b, &before) {
+                if let Err(e) = self.wait_remote(clock, b, &before) {
                     stop = Some(self.ending_of(e));
                     break;
                 }
@@ -336,7 +370,7 @@ impl StackRun<'_> {
             }
             let log = self.dir.join(format!("{}.log", spec.role.as_str()));
             let mut child = self.start(spec, &program, &log)?;
-            let ready = self.wait_ready(&mut child, spec);
+            let ready = self.wait_ready(clock, &mut child, spec);
             let pid = child.pid();
             children.push(child);
             specs.push(spec);
@@ -351,7 +385,7 @@ impl StackRun<'_> {
                 && spec.role == Role::Monitor
                 && bridge.is_none()
             {
-                match self.start_bridge(part) {
+                match self.start_bridge(clock, part) {
                     Ok(b) => bridge = Some(b),
                     Err((b, e)) => {
                         bridge = b;
@@ -362,7 +396,7 @@ impl StackRun<'_> {
         }
         let ending = match stop {
             Some(e) => e,
-            None => self.supervise(&mut children, &specs, bridge.as_mut())?,
+            None => self.supervise(clock, &mut children, &specs, bridge.as_mut())?,
         };
         let signal = match ending {
             Ending::Interrupted(sig) => sig,
@@ -374,6 +408,7 @@ impl StackRun<'_> {
             // writes bridge.json and ends.
             if ending == Ending::Completed {
                 killed = stop_all(
+                    clock,
                     std::slice::from_mut(&mut b),
                     libc::SIGTERM,
                     &Ending::Failed(String::new()),
@@ -381,7 +416,7 @@ impl StackRun<'_> {
             }
             children.push(b);
         }
-        killed.extend(stop_all(&mut children, signal, &ending)?);
+        killed.extend(stop_all(clock, &mut children, signal, &ending)?);
         let lost = report_output(&mut children);
         // The run failed if any process did, even when the plant completed.
         let ending = match ending {
@@ -428,202 +463,48 @@ impl StackRun<'_> {
     ///
     /// Controller and monitor may exit 0 before the plant (they stop at its END_OF_RUN
     /// sample). From the first clean exit on, every process has [`FINISH_GRACE`] to end.
+    /// The decisions are [`Supervisor`]'s, one round every [`RUN_POLL`], over the processes
+    /// as [`LiveStack`] sees and restarts them.
     fn supervise(
         &self,
+        clock: &impl Clock,
         children: &mut [ChildProc],
         specs: &[&ProcessSpec],
-        mut bridge: Option<&mut ChildProc>,
+        bridge: Option<&mut ChildProc>,
     ) -> anyhow::Result<Ending> {
-        let mut first_exit: Option<Instant> = None;
-        let mut remote_gone: Option<Instant> = None;
-        let remote_marks: Vec<ServiceId> = self
+        let timing = Timing {
+            poll_ns: RUN_POLL.as_nanos() as u64,
+            finish_grace_ns: FINISH_GRACE.as_nanos() as u64,
+            bridge_max_restarts: BRIDGE_MAX_RESTARTS,
+            bridge_backoff_s: BRIDGE_RESTART_BACKOFF_S,
+        };
+        let policies: Vec<(Role, hil_common::launchfile::RestartPolicy)> =
+            specs.iter().map(|s| (s.role, s.restart)).collect();
+        let mut machine = Supervisor::new(timing, &policies, bridge.is_some());
+        let remote_marks = self
             .part
             .iter()
             .flat_map(|p| p.remote.iter().map(|r| ready_mark(*r)))
             .collect();
-        let n = children.len();
-        let mut restarts = vec![0u32; n];
-        let mut restart_at: Vec<Option<Instant>> = vec![None; n];
-        let mut monitor_lost = false;
-        let mut bridge_restarts = 0u32;
-        let mut bridge_restart_at: Option<Instant> = None;
-        loop {
-            if self.shutdown.is_raised() {
-                return Ok(Ending::Interrupted(self.shutdown.signal()));
-            }
-            if let Some(b) = bridge.as_deref_mut() {
-                if bridge_restart_at.is_none() && b.poll()?.is_some() {
-                    if first_exit.is_some() || bridge_restarts >= BRIDGE_MAX_RESTARTS {
-                        return Ok(Ending::Failed(format!(
-                            "the bridge ended with {}{}; see {}",
-                            b.describe(),
-                            if bridge_restarts > 0 {
-                                format!(" after {bridge_restarts} restarts")
-                            } else {
-                                String::new()
-                            },
-                            b.log.display()
-                        )));
-                    }
-                    let wait = BRIDGE_RESTART_BACKOFF_S * f64::from(1u32 << bridge_restarts);
-                    eprintln!(
-                        "hil run: the bridge (pid {}) ended with {}; restarting it ({} of {BRIDGE_MAX_RESTARTS}) in {wait:.2} s",
-                        b.pid(),
-                        b.describe(),
-                        bridge_restarts + 1
-                    );
-                    bridge_restart_at = Some(Instant::now() + Duration::from_secs_f64(wait));
-                }
-                if bridge_restart_at.is_some_and(|t| Instant::now() >= t)
-                    && let Some(part) = &self.part
-                {
-                    *b = b.respawn(
-                        &self.hil_dir.join("hil-bridge"),
-                        &part.bridge_args(self.launch, &self.dir),
-                    )?;
-                    bridge_restarts += 1;
-                    bridge_restart_at = None;
-                    println!("hil run: bridge restarted (pid {})", b.pid());
-                }
-            }
-            // A process on another host that stays gone (its host's run ended or failed,
-            // or the link is down) for FINISH_GRACE ends the run here too.
-            if !remote_marks.is_empty() {
-                let gone = !missing_services(&self.names, &remote_marks)?.is_empty();
-                match (gone, remote_gone) {
-                    (true, None) => remote_gone = Some(Instant::now()),
-                    (false, Some(_)) => remote_gone = None,
-                    _ => {}
-                }
-                if remote_gone.is_some_and(|t| t.elapsed() > FINISH_GRACE) {
-                    return Ok(Ending::Failed(format!(
-                        "the processes on the other hosts ({}) were gone for {} s while {} still ran here",
-                        self.part
-                            .as_ref()
-                            .map(|p| p
-                                .remote
-                                .iter()
-                                .map(|r| r.as_str())
-                                .collect::<Vec<_>>()
-                                .join(", "))
-                            .unwrap_or_default(),
-                        FINISH_GRACE.as_secs(),
-                        children
-                            .iter()
-                            .map(|c| c.name.clone())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )));
-                }
-            }
-            let mut running = Vec::new();
-            for (i, c) in children.iter_mut().enumerate() {
-                let spec = specs[i];
-                match c.poll()? {
-                    None => running.push(c.name.clone()),
-                    Some(status) if !status.success() => {
-                        let policy = spec.restart;
-                        // A monitor that lost output (exit 3/4) recorded to the end: done.
-                        let finished_monitor =
-                            spec.role == Role::Monitor && c.lost_output().is_some();
-                        if first_exit.is_none()
-                            && policy.on_failure
-                            && restarts[i] < policy.max_restarts
-                            && !finished_monitor
-                        {
-                            if restart_at[i].is_none() {
-                                let wait =
-                                    policy.backoff_s * f64::from(1u32 << restarts[i].min(16));
-                                eprintln!(
-                                    "hil run: {} (pid {}) ended with {}; restarting it ({} of {}) in {wait:.2} s",
-                                    c.name,
-                                    c.pid(),
-                                    c.describe(),
-                                    restarts[i] + 1,
-                                    policy.max_restarts
-                                );
-                                restart_at[i] =
-                                    Some(Instant::now() + Duration::from_secs_f64(wait));
-                            }
-                            running.push(c.name.clone());
-                        } else if spec.role == Role::Monitor {
-                            // The loop does not depend on its observer: run on, fail at the end.
-                            if let Some(code) = c.lost_output() {
-                                if !monitor_lost {
-                                    eprintln!(
-                                        "hil run: the monitor (pid {}) ended with exit {code}: some of its files could not be written (see its stderr below)",
-                                        c.pid()
-                                    );
-                                    monitor_lost = true;
-                                }
-                            } else if !monitor_lost {
-                                eprintln!(
-                                    "hil run: the monitor (pid {}) ended with {}; the loop runs on unobserved (no report for this run)",
-                                    c.pid(),
-                                    c.describe()
-                                );
-                                monitor_lost = true;
-                            }
-                        } else {
-                            return Ok(Ending::Failed(format!(
-                                "{} ended with {}{}; see {}{}",
-                                c.name,
-                                c.describe(),
-                                if restarts[i] > 0 {
-                                    format!(" after {} restarts", restarts[i])
-                                } else {
-                                    String::new()
-                                },
-                                c.log.display(),
-                                last_words_note(&c.log)
-                            )));
-                        }
-                    }
-                    Some(_) => {
-                        first_exit.get_or_insert_with(Instant::now);
-                    }
-                }
-            }
-            if first_exit.is_some() {
-                // The run is finishing: a pending restart would start a process that never
-                // sees the end of the scenario.
-                for (i, r) in restart_at.iter_mut().enumerate() {
-                    if r.take().is_some() {
-                        eprintln!(
-                            "hil run: restart of {} cancelled: the run is finishing",
-                            children[i].name
-                        );
-                    }
-                }
-            }
-            for i in 0..n {
-                if restart_at[i].is_some_and(|t| Instant::now() >= t) {
-                    let spec = specs[i];
-                    let program = spec.binary.resolve(&self.hil_dir);
-                    let mut args = self.args_of(spec)?;
-                    if spec.role == Role::Monitor {
-                        // It continues the record of the one that died (same run directory).
-                        args.push("--resume".into());
-                    }
-                    let fresh = children[i].respawn(&program, &args)?;
-                    restarts[i] += 1;
-                    restart_at[i] = None;
-                    println!("hil run: {} restarted (pid {})", fresh.name, fresh.pid());
-                    children[i] = fresh;
-                }
-            }
-            if running.is_empty() {
-                return Ok(Ending::Completed);
-            }
-            if first_exit.is_some_and(|t| t.elapsed() > FINISH_GRACE) {
-                return Ok(Ending::Failed(format!(
-                    "{} still running {} s after the first process finished",
-                    running.join(", "),
-                    FINISH_GRACE.as_secs()
-                )));
-            }
-            std::thread::sleep(RUN_POLL);
-        }
+        let mut edge = LiveStack {
+            run: self,
+            children,
+            specs,
+            bridge,
+            remote_marks,
+        };
+        let verdict = supervise(&mut machine, &mut edge, clock)?;
+        Ok(edge.ending_of(verdict))
+    }
+}
+
+impl Stoppable for ChildProc {
+    type Error = anyhow::Error;
+    fn signal(&mut self, signal: i32) -> anyhow::Result<()> {
+        ChildProc::signal(self, signal)
+    }
+    fn is_running(&mut self) -> anyhow::Result<bool> {
+        ChildProc::is_running(self)
     }
 }
 
@@ -679,8 +560,10 @@ fn report_output(children: &mut [ChildProc]) -> Option<(u8, String)> {
 }
 
 /// Ask every running child to stop with `signal`, wait up to [`STOP_GRACE`], kill the
-/// rest. Returns the names of the killed ones (and says so on stderr).
+/// rest ([`super::machine::stop`]). Returns the names of the killed ones (and says so on
+/// stderr).
 fn stop_all(
+    clock: &impl Clock,
     children: &mut [ChildProc],
     signal: i32,
     ending: &Ending,
@@ -688,22 +571,16 @@ fn stop_all(
     if *ending == Ending::Completed {
         return Ok(vec![]);
     }
-    for c in children.iter_mut() {
-        c.signal(signal)?;
-    }
-    let t0 = Instant::now();
-    while t0.elapsed() < STOP_GRACE {
-        let mut any = false;
-        for c in children.iter_mut() {
-            any |= c.is_running()?;
-        }
-        if !any {
-            return Ok(vec![]);
-        }
-        std::thread::sleep(POLL);
-    }
+    let late = stop_within(
+        clock,
+        children,
+        signal,
+        STOP_GRACE.as_nanos() as u64,
+        POLL.as_nanos() as u64,
+    )?;
     let mut killed = Vec::new();
-    for c in children.iter_mut() {
+    for i in late {
+        let c = &mut children[i];
         if c.is_running()? {
             eprintln!(
                 "hil run: {} (pid {}) did not exit within {} s of signal {signal}; killing it",
