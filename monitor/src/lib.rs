@@ -11,8 +11,8 @@
 //! - [`good_samples`]: the ticks with a good sensor sample, checked against the scenario's
 //!   `[monitor] min_good_fraction`;
 //! - [`plot`]: `trajectory.svg` and `latency.svg` (also for the offline simulator);
-//! - [`legend`]: the legends of every figure, in a strip under the axes, off the data;
-//! - [`palette`]: the colours of every figure;
+//! - [`chart`]: the figures of the project (panels, curves, ranges, legends under the axes,
+//!   colours), for the run's plots, `hil soak`, `hil identify` and `hil paper`;
 //! - [`session`]: a run directory with all of the above;
 //! - [`resume`]: a restarted monitor continuing its run's `samples.bin`;
 //! - [`already_recorded`]: the samples a restarted monitor receives again, dropped;
@@ -31,16 +31,15 @@
 //! - [`error`]: the error type of the crate, [`MonitorError`].
 
 pub mod already_recorded;
+pub mod chart;
 pub mod cli;
 pub mod csv;
 pub mod error;
 pub mod good_samples;
-pub mod legend;
 pub mod mcap_export;
 pub mod mcap_import;
 pub mod metrics;
 pub mod output;
-pub mod palette;
 pub mod plot;
 pub mod pump;
 pub mod record;

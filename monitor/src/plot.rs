@@ -1,192 +1,76 @@
-//! SVG plots of a run, from recorded data only (also used by the offline simulator).
+//! SVG plots of a run, from recorded data only (also used by the offline simulator), as
+//! figures of [`crate::chart`]:
 //!
 //! - [`plot_trajectory`]: y and y_r against t, and u against t below (like the paper's
 //!   Fig 3);
 //! - [`plot_latency`]: latency distributions as percentile curves (HDR style, x in "nines")
 //!   and as normalized histograms.
 //!
-//! Legends go under their axes ([`crate::legend`]), never over the data; colours come from
-//! [`crate::palette`].
-//!
-//! Text goes into the SVG as `<text>` elements; plotters built without its `ttf`/`ab_glyph`
-//! features only estimates label widths, so no font file or fontconfig is needed.
+//! Legends go under their axes ([`crate::chart::legend`]), never over the data; colours
+//! come from [`crate::chart::palette`].
 
-use crate::legend::{self, Entry, Mark};
-use crate::palette;
+use crate::chart::ticks::nines;
+use crate::chart::{Axis, Curve, Figure, Frame, Panel, Split, Style, Ticks};
+use crate::chart::{log_bounds, padded_range};
 use hil_common::histogram::{Bin, LatencyHistogram, Unit};
 use hil_common::trajectory::TrajectoryRow;
-use plotters::prelude::*;
-use std::error::Error;
-use std::ops::Range;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// Size of every plot without its legends, pixels (each legend strip adds its height).
-pub const SIZE: (u32, u32) = (1000, 720);
+pub use crate::chart::{PlotError, SIZE};
 
-/// A plot that could not be drawn or written.
-#[derive(Debug, thiserror::Error)]
-#[error("cannot draw {path}: {message}")]
-pub struct PlotError {
-    /// The SVG file.
-    pub path: PathBuf,
-    /// What plotters or the OS said.
-    pub message: String,
-    /// The OS error, when writing the file failed (a full disk, a removed directory).
-    pub os_error: Option<std::io::Error>,
-}
-
-/// Draw into memory with `draw`, then write the SVG to `path` in one go (so that a failed
-/// write is an OS error the caller can tell apart, e.g. a full disk).
-fn render(
-    path: &Path,
-    draw: impl FnOnce(&mut String) -> Result<(), Box<dyn Error>>,
-) -> Result<(), PlotError> {
-    let mut svg = String::new();
-    draw(&mut svg).map_err(|e| PlotError {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-        os_error: None,
-    })?;
-    std::fs::write(path, svg).map_err(|e| PlotError {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-        os_error: Some(e),
-    })
-}
-
-/// Smallest and largest finite value, padded by 5 % (a flat or empty series gets ±1).
-fn padded_range(values: impl Iterator<Item = f64>) -> Range<f64> {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    if !lo.is_finite() {
-        return 0.0..1.0;
-    }
-    let pad = if hi > lo {
-        (hi - lo) * 0.05
-    } else {
-        lo.abs().max(1.0) * 0.1
-    };
-    (lo - pad)..(hi + pad)
-}
-
-/// Bounds of a log axis over positive `values`: a factor 1.25 beyond the smallest and the
-/// largest (values <= 0 are drawn at the lower bound; no values gives 1..10).
-fn log_bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite() && *v > 0.0)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-            (lo.min(v), hi.max(v))
-        });
-    if !lo.is_finite() {
-        return (1.0, 10.0);
-    }
-    (lo / 1.25, hi * 1.25)
-}
-
-/// An axis tick label: integers without a decimal point (`100`, not `100.0`), other values
-/// with at most 6 decimals and no trailing zeros (`0.5`, `2.25`).
-pub fn axis_label(v: &f64) -> String {
-    let r = (v * 1e6).round() / 1e6;
-    if r == r.trunc() && r.abs() < 1e15 {
-        format!("{}", r as i64)
-    } else {
-        format!("{r}")
-    }
-}
-
-/// Points of a series with non-finite values left out.
-fn finite(points: impl Iterator<Item = (f64, f64)>) -> Vec<(f64, f64)> {
-    points
-        .filter(|(x, y)| x.is_finite() && y.is_finite())
-        .collect()
-}
-
-/// Left edge of a chart's plot within its area, px: the margin and the y label area (the
-/// legend under it starts there).
-const PLOT_LEFT_PX: u32 = 12 + 64;
+/// Palette index of y ([`crate::chart::palette::BLUE`]).
+const BLUE: usize = 0;
+/// Palette index of y_r ([`crate::chart::palette::RED`]).
+const RED: usize = 1;
+/// Palette index of u ([`crate::chart::palette::GREEN`]).
+const GREEN: usize = 2;
 
 /// Draw `trajectory.svg`: y(k) and y_r(k) against t (top), u(k) against t (bottom), each
 /// with its legend under its axes.
 ///
 /// `rows` in order of k (empty gives empty axes); `title` heads the figure.
 pub fn plot_trajectory(rows: &[TrajectoryRow], path: &Path, title: &str) -> Result<(), PlotError> {
-    render(path, |svg| draw_trajectory(rows, svg, title))
-}
-
-fn draw_trajectory(
-    rows: &[TrajectoryRow],
-    svg: &mut String,
-    title: &str,
-) -> Result<(), Box<dyn Error>> {
-    let out_legend = [
-        Entry::new("y_r (reference)", palette::RED, Mark::Line),
-        Entry::new("y (output)", palette::BLUE, Mark::Line),
-    ];
-    let in_legend = [Entry::new("u (control)", palette::GREEN, Mark::Line)];
-    let strip = |e: &[Entry]| legend::layout(e, SIZE.0 - PLOT_LEFT_PX).2;
-    let (out_strip, in_strip) = (strip(&out_legend), strip(&in_legend));
-    let root =
-        SVGBackend::with_string(svg, (SIZE.0, SIZE.1 + out_strip + in_strip)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let root = root.titled(title, ("sans-serif", 22))?;
-    let (top, bottom) = root.split_vertically((SIZE.1 - 40) * 3 / 5 + out_strip);
-    let (top, top_legend) = legend::split(&top, &out_legend, PLOT_LEFT_PX);
-    let (bottom, bottom_legend) = legend::split(&bottom, &in_legend, PLOT_LEFT_PX);
-
-    let t_range = match (rows.first(), rows.last()) {
-        (Some(a), Some(b)) if b.t > a.t => a.t..b.t,
-        (Some(a), _) => a.t..a.t + 1.0,
-        _ => 0.0..1.0,
+    let (t0, t1) = match (rows.first(), rows.last()) {
+        (Some(a), Some(b)) if b.t > a.t => (a.t, b.t),
+        (Some(a), _) => (a.t, a.t + 1.0),
+        _ => (0.0, 1.0),
     };
-
-    let y_range = padded_range(rows.iter().flat_map(|r| [r.y, r.y_r]));
-    let mut out = ChartBuilder::on(&top)
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(64)
-        .caption("output", ("sans-serif", 16))
-        .build_cartesian_2d(t_range.clone(), y_range)?;
-    out.configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("y")
-        .x_label_formatter(&axis_label)
-        .y_label_formatter(&axis_label)
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
-    out.draw_series(LineSeries::new(
-        finite(rows.iter().map(|r| (r.t, r.y_r))),
-        palette::RED.stroke_width(1),
-    ))?;
-    out.draw_series(LineSeries::new(
-        finite(rows.iter().map(|r| (r.t, r.y))),
-        palette::BLUE.stroke_width(2),
-    ))?;
-    legend::draw(&top_legend, &out_legend)?;
-
-    let u_range = padded_range(rows.iter().map(|r| r.u));
-    let mut inp = ChartBuilder::on(&bottom)
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(64)
-        .caption("control", ("sans-serif", 16))
-        .build_cartesian_2d(t_range, u_range)?;
-    inp.configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("u")
-        .x_label_formatter(&axis_label)
-        .y_label_formatter(&axis_label)
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
-    inp.draw_series(LineSeries::new(
-        finite(rows.iter().map(|r| (r.t, r.u))),
-        palette::GREEN.stroke_width(2),
-    ))?;
-    legend::draw(&bottom_legend, &in_legend)?;
-    root.present()?;
-    Ok(())
+    let axis = |r: std::ops::Range<f64>| Axis::Linear(r.start, r.end);
+    let curve = |label: &str, color, value: fn(&TrajectoryRow) -> f64| {
+        let points = rows.iter().map(|r| (r.t, value(r))).collect();
+        Curve::new(label, points, Style::Line, color)
+    };
+    let panels = [
+        Panel {
+            caption: "output".into(),
+            x_desc: "t (s)".into(),
+            y_desc: "y".into(),
+            curves: vec![
+                curve("y_r (reference)", RED, |r| r.y_r).with_width(1),
+                curve("y (output)", BLUE, |r| r.y),
+            ],
+            x_axis: Axis::Linear(t0, t1),
+            y_axis: axis(padded_range(rows.iter().flat_map(|r| [r.y, r.y_r]))),
+            ..Panel::default()
+        },
+        Panel {
+            caption: "control".into(),
+            x_desc: "t (s)".into(),
+            y_desc: "u".into(),
+            curves: vec![curve("u (control)", GREEN, |r| r.u)],
+            x_axis: Axis::Linear(t0, t1),
+            y_axis: axis(padded_range(rows.iter().map(|r| r.u))),
+            ..Panel::default()
+        },
+    ];
+    Figure {
+        title: Some((title, 22)),
+        size: SIZE,
+        frame: Frame::RUN,
+        split: Split::First((SIZE.1 - 40) * 3 / 5),
+        panels: &panels,
+    }
+    .write(path)
 }
 
 /// One latency distribution to plot.
@@ -215,56 +99,45 @@ impl LatencySeries {
             bins: h.log_bins(unit, bins),
         }
     }
+
+    /// Density per decade of a bin (fraction of values / decades spanned by the bin), so
+    /// that series binned over different ranges compare: the area under each outline (in
+    /// decades) is 1.
+    fn density(&self, b: &Bin) -> f64 {
+        b.count as f64 / self.count.max(1) as f64 / (b.hi / b.lo).log10().max(f64::MIN_POSITIVE)
+    }
+
+    /// The histogram as a step outline: up at each bin's lower edge, across, down at its
+    /// upper edge.
+    fn outline(&self) -> Vec<(f64, f64)> {
+        let mut pts = Vec::with_capacity(self.bins.len() * 2 + 2);
+        if let Some(first) = self.bins.first() {
+            pts.push((first.lo, 0.0));
+        }
+        for b in &self.bins {
+            pts.push((b.lo, self.density(b)));
+            pts.push((b.hi, self.density(b)));
+        }
+        if let Some(last) = self.bins.last() {
+            pts.push((last.hi, 0.0));
+        }
+        pts
+    }
 }
 
-/// x of a quantile on a "nines" axis: −log10(1 − q), the last point (q = 1) placed at
-/// log10(2·count).
-fn nines(q: f64, count: u64) -> f64 {
-    let floor = 0.5 / count.max(1) as f64;
-    -(1.0 - q).max(floor).log10()
-}
-
-/// Axis label of a "nines" position: 0 → 0%, 1 → 90%, 2 → 99%, 3 → 99.9%.
-fn percentile_label(x: f64) -> String {
-    let p = 100.0 * (1.0 - 10f64.powf(-x));
-    let digits = (x - 2.0).ceil().clamp(0.0, 6.0) as usize;
-    format!("{p:.digits$}%")
-}
+/// The frame of `latency.svg`: wider y labels, room on the right for the last percentile.
+const LATENCY_FRAME: Frame = Frame {
+    margin_right_px: Some(48),
+    y_label_px: 70,
+    ..Frame::RUN
+};
 
 /// Draw `latency.svg`: percentile curves of every series (top, the legend under their
 /// axes) and their histograms as densities, fraction of values per decade (bottom, same
 /// colours); both latency axes are logarithmic. Series without values are listed in the
 /// legend as "no data".
 pub fn plot_latency(series: &[LatencySeries], path: &Path, title: &str) -> Result<(), PlotError> {
-    render(path, |svg| draw_latency(series, svg, title))
-}
-
-fn draw_latency(
-    series: &[LatencySeries],
-    svg: &mut String,
-    title: &str,
-) -> Result<(), Box<dyn Error>> {
-    let color = |i: usize| palette::PALETTE[i % palette::PALETTE.len()];
-    let entries: Vec<Entry> = series
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            let label = if s.count == 0 {
-                format!("{} (no data)", s.label)
-            } else {
-                format!("{} (n = {})", s.label, s.count)
-            };
-            Entry::new(label, color(i), Mark::Line)
-        })
-        .collect();
-    let strip = legend::layout(&entries, SIZE.0 - PLOT_LEFT_PX).2;
-    let root = SVGBackend::with_string(svg, (SIZE.0, SIZE.1 + strip)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let root = root.titled(title, ("sans-serif", 22))?;
-    let (top, bottom) = root.split_vertically((SIZE.1 - 40) / 2 + strip);
-    let (top, top_legend) = legend::split(&top, &entries, PLOT_LEFT_PX + 6);
     let unit = series.first().map_or(Unit::Us, |s| s.unit);
-
     let max_nines = series
         .iter()
         .filter(|s| s.count > 0)
@@ -273,86 +146,70 @@ fn draw_latency(
         .ceil();
     // Log scale: tails are often orders of magnitude above the median.
     let (v_lo, v_hi) = log_bounds(series.iter().flat_map(|s| s.curve.iter().map(|p| p.1)));
-    let mut pc = ChartBuilder::on(&top)
-        .margin(12)
-        .margin_right(48)
-        .x_label_area_size(36)
-        .y_label_area_size(70)
-        .caption("percentiles", ("sans-serif", 16))
-        .build_cartesian_2d(0.0..max_nines, (v_lo..v_hi).log_scale())?;
-    pc.configure_mesh()
-        .x_desc("percentile")
-        .y_desc(format!("latency ({})", unit.symbol()))
-        .x_labels(max_nines as usize + 1)
-        .x_label_formatter(&|x| percentile_label(*x))
-        .y_label_formatter(&axis_label)
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
-    for (i, s) in series.iter().enumerate() {
-        pc.draw_series(LineSeries::new(
-            finite(
-                s.curve
-                    .iter()
-                    .map(|&(q, v)| (nines(q, s.count), v.max(v_lo))),
-            ),
-            color(i).stroke_width(2),
-        ))?;
-    }
-    legend::draw(&top_legend, &entries)?;
-
+    let percentiles = series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let label = if s.count == 0 {
+                format!("{} (no data)", s.label)
+            } else {
+                format!("{} (n = {})", s.label, s.count)
+            };
+            let points = s.curve.iter();
+            let points = points.map(|&(q, v)| (nines(q, s.count), v.max(v_lo)));
+            Curve::new(label, points.collect(), Style::Line, i)
+        })
+        .collect();
     let (x_lo, x_hi) = log_bounds(
         series
             .iter()
             .flat_map(|s| s.bins.iter().flat_map(|b| [b.lo, b.hi])),
     );
-    // Density per decade (fraction of values / decades spanned by the bin), so that series
-    // binned over different ranges compare: the area under each outline (in decades) is 1.
-    let frac = |s: &LatencySeries, b: &Bin| {
-        b.count as f64 / s.count.max(1) as f64 / (b.hi / b.lo).log10().max(f64::MIN_POSITIVE)
-    };
     let f_max = series
         .iter()
-        .flat_map(|s| s.bins.iter().map(move |b| frac(s, b)))
+        .flat_map(|s| s.bins.iter().map(move |b| s.density(b)))
         .fold(0.0, f64::max);
-    let mut hc = ChartBuilder::on(&bottom)
-        .margin(12)
-        .margin_right(48)
-        .x_label_area_size(36)
-        .y_label_area_size(70)
-        .caption("histogram (log scale)", ("sans-serif", 16))
-        .build_cartesian_2d((x_lo..x_hi).log_scale(), 0.0..(f_max * 1.1).max(1e-6))?;
-    hc.configure_mesh()
-        .x_desc(format!("latency ({})", unit.symbol()))
-        .y_desc("fraction of values per decade")
-        .x_label_formatter(&axis_label)
-        .y_label_formatter(&axis_label)
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
-    for (i, s) in series.iter().enumerate() {
-        // A step outline: up at each bin's lower edge, across, down at its upper edge.
-        let mut pts = Vec::with_capacity(s.bins.len() * 2 + 2);
-        if let Some(first) = s.bins.first() {
-            pts.push((first.lo, 0.0));
-        }
-        for b in &s.bins {
-            pts.push((b.lo, frac(s, b)));
-            pts.push((b.hi, frac(s, b)));
-        }
-        if let Some(last) = s.bins.last() {
-            pts.push((last.hi, 0.0));
-        }
-        hc.draw_series(LineSeries::new(
-            finite(pts.into_iter()),
-            color(i).stroke_width(2),
-        ))?;
+    let histograms = series
+        .iter()
+        .enumerate()
+        .map(|(i, s)| Curve::new(&s.label, s.outline(), Style::Line, i))
+        .collect();
+    let latency = format!("latency ({})", unit.symbol());
+    let panels = [
+        Panel {
+            caption: "percentiles".into(),
+            x_desc: "percentile".into(),
+            y_desc: latency.clone(),
+            curves: percentiles,
+            x_axis: Axis::Linear(0.0, max_nines),
+            y_axis: Axis::Log(v_lo, v_hi),
+            x_ticks: Ticks::Nines(max_nines as usize + 1),
+            ..Panel::default()
+        },
+        Panel {
+            caption: "histogram (log scale)".into(),
+            x_desc: latency,
+            y_desc: "fraction of values per decade".into(),
+            curves: histograms,
+            x_axis: Axis::Log(x_lo, x_hi),
+            y_axis: Axis::Linear(0.0, (f_max * 1.1).max(1e-6)),
+            legend: false,
+            ..Panel::default()
+        },
+    ];
+    Figure {
+        title: Some((title, 22)),
+        size: SIZE,
+        frame: LATENCY_FRAME,
+        split: Split::First((SIZE.1 - 40) / 2),
+        panels: &panels,
     }
-    root.present()?;
-    Ok(())
+    .write(path)
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     fn tmp(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("hil-monitor-plot-{}", std::process::id()));
@@ -424,20 +281,5 @@ mod tests {
         assert!(svg.contains("sensor to command (n = 1000)"));
         assert!(svg.contains("empty (no data)"));
         assert!(svg.contains("99%") && svg.contains("µs"));
-    }
-
-    #[test]
-    fn nines_axis() {
-        assert_eq!(nines(0.0, 10), 0.0);
-        assert!((nines(0.99, 1000) - 2.0).abs() < 1e-12);
-        assert!((nines(1.0, 1000) - 2000f64.log10()).abs() < 1e-12);
-        assert_eq!(axis_label(&100.0), "100");
-        assert_eq!(axis_label(&-4.0), "-4");
-        assert_eq!(axis_label(&0.5), "0.5");
-        assert_eq!(axis_label(&(0.1 + 0.2)), "0.3");
-        assert_eq!(percentile_label(0.0), "0%");
-        assert_eq!(percentile_label(1.0), "90%");
-        assert_eq!(percentile_label(2.0), "99%");
-        assert_eq!(percentile_label(3.0), "99.9%");
     }
 }

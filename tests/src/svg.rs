@@ -2,7 +2,7 @@
 //! attributes): where their legends are and what data they would hide.
 //!
 //! A legend's frame is the only `<rect>` of a figure with `fill="none"` and a black stroke
-//! (`hil_monitor::legend`, and plotters' own series labels before it); data are the points
+//! (`hil_monitor::chart::legend`, and plotters' own series labels before it); data are the points
 //! of polylines of 3 points or more and the centres of circles of radius 5 or more (a
 //! legend's own samples are 2-point lines and 4 px dots).
 

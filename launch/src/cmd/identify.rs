@@ -13,8 +13,8 @@ use hil_controller::ident::validate::{
 use hil_launch::ident_experiment::{
     ExcitationFlags, FAULTY_FRACTION_WARNING, IdentReport, Records, RunHealth, experiments, fit,
 };
+use hil_monitor::chart::{self, Axis, Curve, Figure, Frame, Panel, PlotError, Split, Style};
 use hil_monitor::record::{Sample, read_file};
-use plotters::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -476,7 +476,8 @@ pub fn main(a: Args) -> Result<ExitCode> {
         serde_json::to_string_pretty(&rep)? + "\n",
     )?;
     std::fs::write(a.out.join("identify.md"), markdown(&rep, &source))?;
-    plot_fit(&rep, &a.out.join("fit.svg")).map_err(|e| anyhow::anyhow!("fit.svg: {e}"))?;
+    plot_fit(&rep, &a.out.join("fit.svg"))
+        .map_err(|e| anyhow::anyhow!("fit.svg: {}", e.message))?;
     println!(
         "identified A = {:?}, B = {:?}, C = {:?}; R² = {:.4} (one-step{}), {:.4} (free run{}) on {} validation samples → {}",
         rep.a,
@@ -607,59 +608,42 @@ fn markdown(r: &IdentReport, source: &str) -> String {
     s
 }
 
-/// Draw `fit.svg`: the measured y of the validation data and the model's one-step-ahead
-/// prediction against the sample number, the legend under the axes.
-fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    use hil_monitor::legend::{self, Entry, Mark};
-    use hil_monitor::palette::{BLUE, RED};
-    use hil_monitor::plot::axis_label;
+/// Draw `fit.svg`: the measured y of the validation data (blue) and the model's one-step-ahead
+/// prediction (red) against the sample number, the legend under the axes.
+fn plot_fit(r: &IdentReport, path: &Path) -> Result<(), PlotError> {
     let (y, pred, _sim) = &r.validation;
-    let entries = [
-        Entry::new("measured y", BLUE, Mark::Line),
-        Entry::new("model, one step ahead", RED, Mark::Line),
-    ];
-    // The plot starts after the margin and the y label area.
-    let left = 12 + 60;
-    let strip = legend::layout(&entries, 1000 - left).2;
-    let root = SVGBackend::new(path, (1000, 500 + strip)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (area, strip_area) = legend::split(&root, &entries, left);
-    let lo = y.iter().chain(pred).cloned().fold(f64::INFINITY, f64::min);
-    let hi = y
-        .iter()
-        .chain(pred)
-        .cloned()
-        .fold(f64::NEG_INFINITY, f64::max);
-    let pad = 0.05 * (hi - lo).max(1e-9);
-    let mut ch = ChartBuilder::on(&area)
-        .caption(
-            format!(
-                "validation: measured vs model (R² = {:.4})",
-                r.r2_prediction
-            ),
-            ("sans-serif", 18),
-        )
-        .margin(12)
-        .x_label_area_size(36)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0f64..y.len().max(2) as f64, (lo - pad)..(hi + pad))?;
-    ch.configure_mesh()
-        .x_desc("sample k")
-        .y_desc("y")
-        .x_label_formatter(&axis_label)
-        .y_label_formatter(&axis_label)
-        .draw()?;
-    ch.draw_series(LineSeries::new(
-        y.iter().enumerate().map(|(k, v)| (k as f64, *v)),
-        BLUE.stroke_width(2),
-    ))?;
-    ch.draw_series(LineSeries::new(
-        pred.iter().enumerate().map(|(k, v)| (k as f64, *v)),
-        RED.stroke_width(1),
-    ))?;
-    legend::draw(&strip_area, &entries)?;
-    root.present()?;
-    Ok(())
+    let points = |v: &[f64]| v.iter().enumerate().map(|(k, v)| (k as f64, *v)).collect();
+    let y_range = chart::padded_range(y.iter().chain(pred).copied());
+    let panels = [Panel {
+        caption: format!(
+            "validation: measured vs model (R² = {:.4})",
+            r.r2_prediction
+        ),
+        x_desc: "sample k".into(),
+        y_desc: "y".into(),
+        curves: vec![
+            Curve::new("measured y", points(y), Style::Line, 0),
+            Curve::new("model, one step ahead", points(pred), Style::Line, 1).with_width(1),
+        ],
+        x_axis: Axis::Linear(0.0, y.len().max(2) as f64),
+        y_axis: Axis::Linear(y_range.start, y_range.end),
+        ..Panel::default()
+    }];
+    Figure {
+        title: None,
+        size: (1000, 500),
+        frame: Frame {
+            margin_px: 12,
+            margin_right_px: None,
+            x_label_px: 36,
+            y_label_px: 60,
+            caption_font: 18,
+            grid: true,
+        },
+        split: Split::Equal,
+        panels: &panels,
+    }
+    .write(path)
 }
 
 #[cfg(test)]

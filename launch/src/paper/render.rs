@@ -169,6 +169,7 @@ pub fn figure_6(dir: &Path) -> anyhow::Result<Vec<[Sensitivity; 2]>> {
                 y_desc: "|S_o|".into(),
                 curves: s_curves,
                 y_bounds: None,
+                ..Panel::default()
             },
             Panel {
                 caption: "complementary sensitivity |T_cl(e^jω)| (eq 24)".into(),
@@ -176,6 +177,7 @@ pub fn figure_6(dir: &Path) -> anyhow::Result<Vec<[Sensitivity; 2]>> {
                 y_desc: "|T_cl|".into(),
                 curves: t_curves,
                 y_bounds: None,
+                ..Panel::default()
             },
         ];
         let title = format!("Fig 6: sensitivity functions, Ny = {ny}, λ = {lambda} (GPC: Nu = Ny)");
@@ -282,6 +284,7 @@ pub fn trajectory_panels(runs: &[Run]) -> [Panel; 2] {
             y_desc: "y".into(),
             curves: y,
             y_bounds: None,
+            ..Panel::default()
         },
         Panel {
             caption: "control".into(),
@@ -289,6 +292,7 @@ pub fn trajectory_panels(runs: &[Run]) -> [Panel; 2] {
             y_desc: "u".into(),
             curves: u,
             y_bounds: bounds_of_completed(runs, |p| p.u),
+            ..Panel::default()
         },
     ]
 }
@@ -351,6 +355,7 @@ pub fn static_figure(dir: &Path) -> anyhow::Result<Vec<Branch>> {
         y_desc: "y (steady output)".into(),
         curves,
         y_bounds: None,
+        ..Panel::default()
     }];
     write_figure(dir, STATIC_FILE, "The CSTR's static curve (Fig 2)", &panels)?;
     Ok(branches)
@@ -384,6 +389,7 @@ pub fn identification_figure(dir: &Path, id: &Identification) -> anyhow::Result<
                 1,
             ),
         ],
+        ..Panel::default()
     }];
     write_figure(
         dir,

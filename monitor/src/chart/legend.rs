@@ -4,8 +4,9 @@
 //!
 //! plotters' own series labels sit inside the plotting area, where they hide whatever runs
 //! under them (a peak, a marker, a diverging trace). Every figure of the project
-//! (`trajectory.svg`, `latency.svg`, `hil paper`'s figures, `soak.svg`, `fit.svg`) takes its
-//! chart's area apart with [`split`] and draws the entries with [`draw`] instead.
+//! (`trajectory.svg`, `latency.svg`, `hil paper`'s figures, `soak.svg`, `fit.svg`) is a
+//! [`super::Figure`] whose panels take their area apart with [`split`] and draw the entries
+//! with [`draw`] instead.
 //!
 //! A legend's frame is the figure's only `<rect>` drawn with a black stroke and no fill,
 //! so a reader of the SVG (and the tests) can tell where the legends are.
