@@ -26,6 +26,7 @@ use std::time::Duration;
 use anyhow::{Context, bail};
 use hil_common::clock::{NS_PER_S, now_ns};
 use hil_common::services::StackNames;
+use hil_common::time_mode::TimeMode;
 use serde::Serialize;
 
 use crate::machine::{Machine, loadavg};
@@ -322,7 +323,9 @@ fn step(
         ramp_ms,
     } = how;
     let ramp_ms = *ramp_ms;
-    let period_s = 0.3 / time_scale;
+    let period_s = TimeMode::Scaled(time_scale)
+        .period_s(0.3)
+        .expect("a scaled mode has a period");
     let expected_ns = (samples as f64 * period_s * 1e9) as u64;
     let load_before = loadavg();
     let t0 = now_ns();

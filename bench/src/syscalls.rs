@@ -21,6 +21,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use hil_common::services::StackNames;
+use hil_common::time_mode::TimeMode;
 use serde::Serialize;
 
 use crate::machine::Machine;
@@ -141,7 +142,9 @@ pub fn main(args: SyscallsArgs) -> anyhow::Result<ExitCode> {
         None => crate::self_exe()?,
     };
     let sc = hil_common::Scenario::from_file(&args.scenario)?;
-    let period_s = sc.ts / args.time_scale;
+    let period_s = TimeMode::Scaled(args.time_scale)
+        .period_s(sc.ts)
+        .expect("a scaled mode has a period");
     let samples = ((args.window_s + 8.0) / period_s).ceil() as u64;
     let names = StackNames::new(&format!("sys{}", std::process::id()))?;
     let work = std::env::temp_dir().join(format!("hil-bench-syscalls-{}", std::process::id()));

@@ -217,12 +217,6 @@ impl Throttle {
     }
 }
 
-/// The period of a scenario sampled at `ts_s` seconds, sped up `time_scale` times, in ns
-/// (rounded to the nearest ns). `time_scale = 300` turns 0.3 s into 1 ms.
-pub fn scaled_period_ns(ts_s: f64, time_scale: f64) -> u64 {
-    (ts_s * NS_PER_S as f64 / time_scale).round() as u64
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,12 +250,6 @@ mod tests {
             live.wait_for(k);
             assert!(now_ns() >= live.deadline_ns(k));
         }
-    }
-
-    #[test]
-    fn scaled_period_of_the_paper_sampling() {
-        assert_eq!(scaled_period_ns(0.3, 1.0), 300_000_000);
-        assert_eq!(scaled_period_ns(0.3, 300.0), 1_000_000);
     }
 
     #[test]

@@ -15,7 +15,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::ConfigError;
-use crate::clock::scaled_period_ns;
+use crate::clock::NS_PER_S;
 
 /// What a time scale must be, as every message about one says it.
 pub const TIME_SCALE_LIMIT: &str = "the time scale must be a finite number > 0";
@@ -64,11 +64,7 @@ impl TimeMode {
     /// For people, with the wall-clock period of a scenario sampled every `ts_s` seconds:
     /// `real time (0.3 s period)`, `scaled ×300 (1 ms period)`, `lockstep`.
     pub fn label(&self, ts_s: f64) -> String {
-        let period = || {
-            self.time_scale()
-                .map(|s| period_text(scaled_period_ns(ts_s, s)))
-                .unwrap_or_default()
-        };
+        let period = || self.period_ns(ts_s).map(period_text).unwrap_or_default();
         match self {
             TimeMode::Realtime => format!("real time ({} period)", period()),
             TimeMode::Scaled(n) => format!("scaled ×{n} ({} period)", period()),
@@ -85,9 +81,18 @@ impl TimeMode {
         }
     }
 
-    /// Wall-clock period for a scenario period `ts_s`, s (`None` in lockstep).
+    /// The wall-clock period of a scenario sampled every `ts_s` seconds, ns: Ts / scale
+    /// rounded to the nearest ns (`time_scale = 300` turns 0.3 s into 1 ms; `None` in
+    /// lockstep). The one place a wall-clock period is derived: the plant's schedule, the
+    /// monitor's waits, `hil run`'s floor and `report.json` all take it from here.
+    pub fn period_ns(&self, ts_s: f64) -> Option<u64> {
+        self.time_scale()
+            .map(|s| (ts_s * NS_PER_S as f64 / s).round() as u64)
+    }
+
+    /// [`period_ns`](Self::period_ns) in seconds (`None` in lockstep).
     pub fn period_s(&self, ts_s: f64) -> Option<f64> {
-        self.time_scale().map(|s| ts_s / s)
+        self.period_ns(ts_s).map(|ns| ns as f64 / NS_PER_S as f64)
     }
 
     /// The command-line flags that select this mode in a child process (monitor, plant).
@@ -343,6 +348,12 @@ mod tests {
         assert_eq!(TimeMode::from_name("warp", Some(2.0)), None);
         assert_eq!(TimeMode::Scaled(300.0).period_s(0.3), Some(0.3 / 300.0));
         assert_eq!(TimeMode::Lockstep.period_s(0.3), None);
+        assert_eq!(TimeMode::Realtime.period_ns(0.3), Some(300_000_000));
+        assert_eq!(TimeMode::Scaled(300.0).period_ns(0.3), Some(1_000_000));
+        assert_eq!(TimeMode::Lockstep.period_ns(0.3), None);
+        // Rounded to the nearest ns, not truncated: 0.3 s / 7 = 42 857 142.86 ns.
+        assert_eq!(TimeMode::Scaled(7.0).period_ns(0.3), Some(42_857_143));
+        assert_eq!(TimeMode::Scaled(3.0).period_s(0.3), Some(0.1));
         assert_eq!(
             TimeMode::Scaled(300.0).flags(),
             ["--time-scale".to_string(), "300".into()]

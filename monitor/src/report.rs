@@ -178,7 +178,8 @@ pub struct Report {
     pub time_scale: Option<f64>,
     /// Scenario sampling period Ts, s.
     pub ts_s: f64,
-    /// Wall-clock period Ts / time_scale, s (null in lockstep).
+    /// Wall-clock period Ts / time_scale, s, as the plant runs it (rounded to the ns; null
+    /// in lockstep).
     pub period_s: Option<f64>,
     /// When the monitor started, UTC (RFC 3339).
     pub start_time: String,

@@ -39,7 +39,7 @@ use hil_common::Scenario;
 use hil_common::launchfile::{LaunchFile, kind_note, looks_like_launch_file};
 use hil_common::rt::RtArgs;
 use hil_common::services::StackNames;
-use hil_common::time_mode::{TimeMode, TimeModeArgs};
+use hil_common::time_mode::TimeModeArgs;
 use hil_common::transport::{
     ATTACHED_GRACE, DomainCleanup, ShutdownFlag, remove_domain, remove_domain_if_idle,
     remove_stale_nodes, wait_until_free,
@@ -252,11 +252,8 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
 
     let floor = match args.floor {
         Some(d) => {
-            let period_ns = match launch.time {
-                TimeMode::Realtime => hil_common::clock::scaled_period_ns(sc.ts, 1.0),
-                TimeMode::Scaled(n) => hil_common::clock::scaled_period_ns(sc.ts, n),
-                TimeMode::Lockstep => 1_000_000,
-            };
+            // Lockstep has no period: the floor is measured at 1 ms.
+            let period_ns = launch.time.period_ns(sc.ts).unwrap_or(1_000_000);
             let rt =
                 launch.rt_settings(hil_common::launchfile::Role::Plant, &Default::default())?;
             let exe =

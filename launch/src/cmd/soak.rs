@@ -33,10 +33,10 @@
 use anyhow::{Context, Result, bail};
 use hil_common::Scenario;
 use hil_common::duration::parse_duration;
-use hil_common::time_mode::{TimeModeArgs, check_time_scale, parse_time_scale};
+use hil_common::time_mode::{TimeMode, TimeModeArgs, check_time_scale, parse_time_scale};
 use hil_common::transport::ShutdownFlag;
 use hil_common::utc::UtcDateTime;
-use plotters::prelude::*;
+use hil_monitor::chart::{self, Axis, Curve, Figure, Frame, Panel, PlotError, Split, Style};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -321,7 +321,8 @@ pub fn main(args: Args) -> Result<ExitCode> {
         let faults = crate::chaos::plan(seed, args.duration, modbus);
         let names = hil_common::services::StackNames::new(&args.stack);
         let (stack, stop) = (args.stack.clone(), stop.clone());
-        let period = Duration::from_secs_f64(sc.ts / args.time_scale);
+        let period = TimeMode::Scaled(args.time_scale).period_ns(sc.ts);
+        let period = Duration::from_nanos(period.expect("a scaled mode has a period"));
         let mut modbus = modbus_chaos.take();
         let th = std::thread::spawn(move || match names {
             Ok(names) => {
@@ -434,7 +435,7 @@ pub fn main(args: Args) -> Result<ExitCode> {
         args.time_scale
     );
     if let Err(e) = plot(&samples, &dir.join("soak.svg"), &title) {
-        eprintln!("hil soak: cannot draw soak.svg: {e}");
+        eprintln!("hil soak: cannot draw soak.svg: {}", e.message);
     }
     for p in &summary {
         println!(
@@ -653,77 +654,61 @@ fn markdown(
 
 /// Draw `soak.svg`: resident memory (top, with the legend under its axes) and open file
 /// descriptors (bottom, same colours) of each process against t.
-fn plot(
-    samples: &[ResourceSample],
-    path: &Path,
-    title: &str,
-) -> Result<(), Box<dyn std::error::Error>> {
-    use hil_monitor::legend::{self, Entry, Mark};
-    use hil_monitor::palette::{BLUE, GREEN, RED};
-    use hil_monitor::plot::axis_label;
+fn plot(samples: &[ResourceSample], path: &Path, title: &str) -> Result<(), PlotError> {
+    // Blue, red, green: the palette's first three.
     let names = ["hil-controller", "hil-monitor", "hil-plant"];
-    let colors = [BLUE, RED, GREEN];
-    let entries: Vec<Entry> = names
-        .iter()
-        .zip(colors)
-        .map(|(n, c)| Entry::new(*n, c, Mark::Line))
-        .collect();
-    // The plot starts after the margin and the y label area.
-    let left = 10 + 70;
-    let strip = legend::layout(&entries, 1000 - left).2;
-    let root = SVGBackend::new(path, (1000, 640 + strip)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let root = root.titled(title, ("sans-serif", 20))?;
-    let (top, bottom) = root.split_vertically(300 + strip);
-    let (top, top_legend) = legend::split(&top, &entries, left);
+    let curves = |value: fn(&ResourceSample) -> u64| -> Vec<Curve> {
+        names
+            .iter()
+            .enumerate()
+            .map(|(color, n)| {
+                let of = samples.iter().filter(|s| s.process == *n);
+                let points = of.map(|s| (s.t_s, value(s) as f64)).collect();
+                Curve::new(*n, points, Style::Line, color)
+            })
+            .collect()
+    };
     let t_max = samples.iter().map(|s| s.t_s).fold(1.0, f64::max);
-    let rss_max = samples.iter().map(|s| s.rss_kib).max().unwrap_or(1) as f64 * 1.1;
-    let mut ch = ChartBuilder::on(&top)
-        .caption("resident memory", ("sans-serif", 16))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0f64..t_max, 0f64..rss_max)?;
-    ch.configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("RSS (KiB)")
-        .x_label_formatter(&axis_label)
-        .y_label_formatter(&axis_label)
-        .draw()?;
-    for (n, c) in names.iter().zip(colors) {
-        ch.draw_series(LineSeries::new(
-            samples
-                .iter()
-                .filter(|s| s.process == *n)
-                .map(|s| (s.t_s, s.rss_kib as f64)),
-            c.stroke_width(2),
-        ))?;
+    let y_axis = |value: fn(&ResourceSample) -> u64, headroom| {
+        let r = chart::from_zero(samples.iter().map(|s| value(s) as f64), headroom);
+        Axis::Linear(r.start, r.end)
+    };
+    let panels = [
+        Panel {
+            caption: "resident memory".into(),
+            x_desc: "t (s)".into(),
+            y_desc: "RSS (KiB)".into(),
+            curves: curves(|s| s.rss_kib),
+            x_axis: Axis::Linear(0.0, t_max),
+            y_axis: y_axis(|s| s.rss_kib, 1.1),
+            ..Panel::default()
+        },
+        Panel {
+            caption: "open file descriptors".into(),
+            x_desc: "t (s)".into(),
+            y_desc: "fds".into(),
+            curves: curves(|s| s.fds),
+            x_axis: Axis::Linear(0.0, t_max),
+            y_axis: y_axis(|s| s.fds, 1.2),
+            legend: false,
+            ..Panel::default()
+        },
+    ];
+    Figure {
+        title: Some((title, 20)),
+        size: (1000, 640),
+        frame: Frame {
+            margin_px: 10,
+            margin_right_px: None,
+            x_label_px: 30,
+            y_label_px: 70,
+            caption_font: 16,
+            grid: true,
+        },
+        split: Split::First(300),
+        panels: &panels,
     }
-    legend::draw(&top_legend, &entries)?;
-    let fd_max = samples.iter().map(|s| s.fds).max().unwrap_or(1) as f64 * 1.2;
-    let mut ch = ChartBuilder::on(&bottom)
-        .caption("open file descriptors", ("sans-serif", 16))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0f64..t_max, 0f64..fd_max)?;
-    ch.configure_mesh()
-        .x_desc("t (s)")
-        .y_desc("fds")
-        .x_label_formatter(&axis_label)
-        .y_label_formatter(&axis_label)
-        .draw()?;
-    for (n, c) in names.iter().zip(colors) {
-        ch.draw_series(LineSeries::new(
-            samples
-                .iter()
-                .filter(|s| s.process == *n)
-                .map(|s| (s.t_s, s.fds as f64)),
-            c.stroke_width(2),
-        ))?;
-    }
-    root.present()?;
-    Ok(())
+    .write(path)
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ use std::path::Path;
 
 use hil_common::scenario::Scenario;
 use hil_common::services::{IOX_ROOT, StackNames};
+use hil_common::time_mode::TimeMode;
 use hil_common::transport::{alive_nodes, dead_nodes, service_names};
 use serde::Serialize;
 
@@ -170,7 +171,9 @@ pub fn meta_from_cmdline(stack: &str, args: &[String]) -> StackMeta {
         stack: stack.into(),
         time_mode: time_mode.into(),
         time_scale,
-        period_s: ts_s.zip(time_scale).map(|(ts, s)| ts / s),
+        period_s: ts_s
+            .zip(time_scale)
+            .and_then(|(ts, s)| TimeMode::Scaled(s).period_s(ts)),
         ts_s,
         law: sc.as_ref().map(|s| s.controller.law.as_str().to_string()),
         ticks_expected: sc.as_ref().map(|s| s.samples),

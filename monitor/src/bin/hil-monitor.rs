@@ -24,6 +24,7 @@
 
 use clap::Parser;
 use hil_common::Scenario;
+use hil_common::clock::MonotonicClock;
 use hil_common::exit_code;
 use hil_common::services::{Depth, StackNames};
 use hil_common::transport::{ShutdownFlag, TransportError};
@@ -74,8 +75,8 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
         queue,
         history: hil_common::services::monitor_history(queue, mode.period_s(scenario.ts)),
     };
-    let period_ns = mode.period_s(scenario.ts).map(|p| (p * 1e9).round() as u64);
-    let period = mode.period_s(scenario.ts).map(Duration::from_secs_f64);
+    let period_ns = mode.period_ns(scenario.ts);
+    let period = period_ns.map(Duration::from_nanos);
     let cfg = RecorderConfig::new(scenario.ts, phi)
         .with_queue(queue)
         .with_period_ns(period_ns);
@@ -131,6 +132,7 @@ fn run(args: &Args) -> Result<ExitCode, MonitorError> {
                 &mut session,
                 &|| shutdown.is_raised(),
                 &PumpConfig::for_period(period).resumed(args.resume),
+                &MonotonicClock,
             );
             drop(source); // release the iceoryx2 node before the (slower) plotting
             drop(metrics); // the recording is over: the endpoint closes

@@ -1,6 +1,6 @@
 //! From the plant binary's timing flags and the scenario to the loop's [`Timing`], checked.
 
-use hil_common::clock::{NS_PER_S, scaled_period_ns};
+use hil_common::clock::NS_PER_S;
 use hil_common::scenario::{OverrunPolicy, PlantSpec};
 use hil_common::time_mode::{TimeMode, TimeScaleError, check_time_scale};
 
@@ -72,12 +72,11 @@ fn flag(flag: &'static str, value: impl ToString, limit: impl ToString) -> Timin
 impl TimingFlags {
     /// The loop's timing for a plant sampled every `period_s` seconds with `overrun`.
     pub fn resolve(&self, period_s: f64, overrun: OverrunPolicy) -> Result<Timing, TimingError> {
-        let scale = match self.time {
-            TimeMode::Realtime => 1.0,
-            TimeMode::Scaled(n) => check_time_scale("--time-scale", n)?,
-            TimeMode::Lockstep => return self.lockstep(),
+        let Some(scale) = self.time.time_scale() else {
+            return self.lockstep();
         };
-        let period_ns = scaled_period_ns(period_s, scale);
+        check_time_scale("--time-scale", scale)?;
+        let period_ns = self.time.period_ns(period_s).unwrap_or_default();
         if period_ns < 10_000 {
             return Err(flag(
                 "time-scale",

@@ -15,6 +15,7 @@ use std::process::ExitCode;
 use anyhow::{Context, bail};
 use hil_common::Scenario;
 use hil_common::clock::MonotonicClock;
+use hil_common::time_mode::TimeMode;
 use hil_plant::PlantBackend;
 use hil_plant::fmu::{Causality, FmuPlant, VarType, unpack};
 
@@ -114,7 +115,9 @@ pub fn main(args: Args) -> anyhow::Result<ExitCode> {
         );
     }
     let sc = scenario(&args)?;
-    let period_ns = (sc.ts / args.time_scale * 1e9).round() as u64;
+    let period_ns = TimeMode::Scaled(args.time_scale)
+        .period_ns(sc.ts)
+        .expect("a scaled mode has a period");
     let mut plant = FmuPlant::from_scenario(&sc, None, period_ns, Box::new(MonotonicClock))
         .with_context(|| "the FMU cannot be the plant")?;
     let i = plant.info().clone();

@@ -32,6 +32,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use hil_common::Scenario;
 use hil_common::services::{ServiceId, StackNames};
+use hil_common::time_mode::TimeMode;
 use hil_common::transport::missing_services;
 use serde::Serialize;
 
@@ -246,7 +247,9 @@ pub fn main(a: WatchArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("--scenario {origin}: cannot read"))?;
     let sc = Scenario::from_toml_str(&text, &origin)?;
     let base: toml::Table = toml::from_str(&text).with_context(|| origin.clone())?;
-    let period_s = sc.ts / a.time_scale;
+    let period_s = TimeMode::Scaled(a.time_scale)
+        .period_s(sc.ts)
+        .expect("a scaled mode has a period");
     let samples = (a.duration.as_secs_f64() / period_s).round().max(1.0) as u64;
     let runs_dir = a.out.join("watch-runs");
     std::fs::create_dir_all(&runs_dir)
