@@ -1,8 +1,10 @@
 //! The plant process as a library: its tick loop ([`PlantLoop`]), the loop's two edges as
 //! traits ([`CommandSource`], [`SensorSink`]) with their iceoryx2 implementations
 //! ([`stack`]), the schedule and its overrun policies ([`schedule`]), the counters, the
-//! command line ([`cli`]) and the checked timing flags. The `hil-plant` binary only parses its
-//! arguments and wires these together. Every reading of the time goes through a [`hil_common::clock::Clock`], so the
+//! command line ([`cli`]) and the checked timing flags, each plant kind's backend opened and
+//! said ([`open`]), the loop's configuration and start-up line ([`wiring`]), and the end of
+//! the run ([`exit`]). The `hil-plant` binary only parses its arguments and wires these
+//! together. Every reading of the time goes through a [`hil_common::clock::Clock`], so the
 //! unit tests drive the loop with a manual clock, without iceoryx2.
 //!
 //! ```
@@ -57,12 +59,15 @@ pub mod backend;
 pub mod cli;
 pub mod config;
 pub mod counters;
+pub mod exit;
 pub mod io;
+pub mod open;
 pub mod plant_loop;
 pub mod schedule;
 pub mod stack;
 #[cfg(test)]
 mod tests;
+pub mod wiring;
 
 pub use backend::{FinishError, ProcessBackend};
 pub use cli::PlantArgs;
