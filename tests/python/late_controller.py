@@ -1,4 +1,4 @@
-"""A controller that answers late on purpose (a test of tests/tests/python_controller.rs):
+"""A controller that answers late on purpose (a test of tests/tests/it/python_controller.rs):
 u = plant.u0 always, but ticks LATE_FROM .. LATE_FROM+3 are answered after sleeping
 `--late-periods` periods, so the plant counts them `command_late` and its watchdog trips.
 

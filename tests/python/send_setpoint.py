@@ -1,6 +1,6 @@
 """Publish one live setpoint on a running stack straight onto its `setpoint` service (no
 range check of `hil setpoint`'s own) and wait for the controller's answer (a test of
-tests/tests/setpoints.rs): prints `applied at tick K` or `refused at tick K, y_r = Y` and
+tests/tests/it/setpoints.rs): prints `applied at tick K` or `refused at tick K, y_r = Y` and
 exits 0, or exits 1 after `--timeout-s` without an answer.
 
     python send_setpoint.py --stack NAME --value V [--timeout-s 10]

@@ -1,5 +1,5 @@
 """Open a running stack's `sensor` service with a mirror of the wrong size (a test of
-tests/tests/python_controller.rs): the package must refuse it, naming the service, the
+tests/tests/it/python_controller.rs): the package must refuse it, naming the service, the
 offered and the expected type and size, and exit 2.
 
     python wrong_mirror.py --stack NAME

@@ -2,7 +2,7 @@
 //! that the test makes itself (a CA and one certificate per host); a bridge whose
 //! certificate another CA signed is never let in.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::time::{Duration, Instant};

@@ -2,7 +2,7 @@
 //! kind is dropped and counted by cause, never published locally; a good one is published
 //! with its sequence number and time stamps unchanged.
 
-mod common;
+use crate::common;
 
 use std::time::{Duration, Instant};
 

@@ -4,8 +4,7 @@
 //! or a `ConfigError` naming the file; an accepted one is written back (`to_toml`) and read
 //! again unchanged.
 
-#[path = "support/template.rs"]
-mod template;
+use crate::support::template;
 
 use std::path::Path;
 

@@ -2,8 +2,7 @@
 //! arbitrary text or on a valid map with any number, type, word order or table in any
 //! field; what it accepts satisfies the rules its validation states.
 
-#[path = "support/template.rs"]
-mod template;
+use crate::support::template;
 
 use hil_common::modbus_map::{MAX_LINK_MS, ModbusSpec, RegisterKind};
 use proptest::prelude::*;

@@ -2,8 +2,7 @@
 //! the text (arbitrary, or a valid scenario mutated, or a valid scenario with any number in
 //! any numeric field), it returns a scenario or a `ConfigError` naming the origin.
 
-#[path = "support/template.rs"]
-mod template;
+use crate::support::template;
 
 use template::{fill, slots};
 

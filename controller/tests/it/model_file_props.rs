@@ -4,7 +4,7 @@
 //! any field, or mutated), the answer is a model or an error naming the file or the field;
 //! an accepted model has finite coefficients and orders and delay within the limits.
 
-#[path = "../../common/tests/support/template.rs"]
+#[path = "../../../common/tests/it/support/template.rs"]
 mod template;
 
 use template::{fill, slots};

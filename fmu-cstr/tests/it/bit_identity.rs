@@ -4,7 +4,7 @@
 //! every function of the standards' headers is exported, instantiation checks the GUID /
 //! token and the interface type, and a diverging state is an error that is logged.
 
-mod support;
+use crate::support;
 
 use std::ffi::{CStr, c_char, c_int, c_void};
 use std::fs::File;
@@ -778,7 +778,7 @@ fn fmi3_a_non_finite_state_is_an_error_logged_as_log_status_error() {
 #[test]
 fn fmi2_a_non_finite_state_is_an_error() {
     // The FMI 2.0 logger is variadic, which stable Rust cannot define: its messages are
-    // checked through fmpy's logger (tests/fmpy.rs).
+    // checked through fmpy's logger (tests/it/fmpy.rs).
     let (_dir, lib) = packed_library(FmiVersion::Fmi2);
     let api = Fmi2::load(lib);
     let callbacks = Fmi2CallbackFunctions {

@@ -8,7 +8,7 @@
 //! fmpy runs in the Python virtual environment `<workspace>/target/py-venv`, created on
 //! first use ([`fmpy_python`]); a failing `pip install` fails the test with pip's output.
 
-mod support;
+use crate::support;
 
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};

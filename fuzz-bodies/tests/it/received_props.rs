@@ -2,7 +2,7 @@
 //! `#[repr(C)]` data a faulty or hostile publisher of the same user can fill with any bit
 //! pattern): sensor samples and setpoints fed to the controller loop and the monitor's
 //! recorder, commands offered to the plant's watchdog (the Modbus actuator guard has its
-//! own, `plant/tests/codec_props.rs`).
+//! own, `plant/tests/it/codec_props.rs`).
 //! Any value in any field (NaN, ±∞, subnormals in every float, any `k`, `seq`, time,
 //! quality and flags) is either accepted as valid or refused and counted, never applied to
 //! the actuator, never a panic (the checks are those of `hil_fuzz_bodies::received::check`).

@@ -1,7 +1,7 @@
 //! The suite on the plants that need no device: the built-in CSTR under both integrators and
 //! the CARMA model (a model file written to a scratch directory, as `hil identify` writes
 //! one). The FMU, Modbus and OPC UA runs are integration tests (`hil-tests`,
-//! `tests/tests/plant_conformance.rs`): they need the packed FMU and the test devices.
+//! `tests/tests/it/plant_conformance.rs`): they need the packed FMU and the test devices.
 
 use hil_common::Scenario;
 

@@ -3,7 +3,7 @@
 //! dead time, K = 2 K/kW, tau = 5 s, theta = 0.9 s). `hil identify --live` fits a model
 //! from two live runs on it, `hil design` makes a law of that model, `hil run` runs the law
 //! on the tank, and `hil soak` runs it again with its accounting. (The README runs the same
-//! steps on the CSTR packed as an FMU, `tests/tests/readme.rs`.)
+//! steps on the CSTR packed as an FMU, `tests/tests/it/readme.rs`.)
 //!
 //! What is asserted holds on a loaded 2-core host: the fit (R², the gain and time constant
 //! it finds), the tracking once settled, and that the soak accounts for every sample; no
@@ -54,7 +54,7 @@ fn json(p: &Path) -> Value {
 }
 
 /// The `[plant]` tables of the tank: the FMU next to the scenario, its libpython preloaded
-/// (instead of `LD_PRELOAD`, as tests/tests/fmu.rs does), u in [0, 20] kW.
+/// (instead of `LD_PRELOAD`, as tests/tests/it/fmu.rs does), u in [0, 20] kW.
 fn tank_plant(libpython: &str) -> String {
     format!(
         "[plant]\nkind = \"fmu\"\nu_range = [0.0, 20.0]\n\

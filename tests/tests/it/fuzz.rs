@@ -4,7 +4,7 @@
 //! (ten campaigns and a nightly build with sanitizers do not fit its 20 minutes, and a
 //! campaign that finds a new input is not a result a commit gives twice): run it with
 //! `-- --ignored`. Skipped, with a message, where the nightly toolchain or cargo-fuzz is
-//! missing. The kept crash inputs run on stable in `fuzz-bodies/tests/regressions.rs`
+//! missing. The kept crash inputs run on stable in `fuzz-bodies/tests/it/regressions.rs`
 //! everywhere.
 
 use std::process::{Command, Stdio};
@@ -56,7 +56,7 @@ fn missing_tool() -> Option<&'static str> {
 }
 
 #[test]
-#[ignore = "fuzz campaigns take 10+ minutes; run with `cargo test --release -p hil-tests --test fuzz -- --ignored`"]
+#[ignore = "fuzz campaigns take 10+ minutes; run with `cargo test --release -p hil-tests --test it fuzz:: -- --ignored`"]
 fn every_fuzz_target_runs_a_campaign_without_a_crash() {
     if let Some(why) = missing_tool() {
         eprintln!("skipped: the fuzz campaigns need nightly and cargo-fuzz: {why}");

@@ -37,7 +37,7 @@ fn identification_on_the_live_stack_validates_and_feeds_the_design() {
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );
-    // In a pipe: the usual lines, no progress line (tests/tests/watch.rs has the terminal).
+    // In a pipe: the usual lines, no progress line (tests/tests/it/watch.rs has the terminal).
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
         !stdout.contains("ticks ·"),

@@ -3,7 +3,7 @@
 //!
 //! Binaries: `env!("CARGO_BIN_EXE_..")` only names binaries of the test's own package, so
 //! the tests take them from the target directory of the test executable itself
-//! (`target/<profile>/deps/live_stack-*` → `target/<profile>/`). `cargo test --workspace`
+//! (`target/<profile>/deps/it-*` → `target/<profile>/`). `cargo test --workspace`
 //! (what CI runs) builds every binary of the workspace there first; with
 //! `cargo test -p hil-tests` alone, run `cargo build --bins` (same profile) before.
 //!

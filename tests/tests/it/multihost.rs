@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-#[path = "support/reentry.rs"]
-mod reentry;
+use crate::support::reentry;
 
 use hil_common::services::StackNames;
 use hil_tests::device::free_port;

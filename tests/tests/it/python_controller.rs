@@ -9,8 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-#[path = "support/reentry.rs"]
-mod reentry;
+use crate::support::reentry;
 
 use hil_tests::python::venv_python;
 use hil_tests::{StackDir, bin, find_pid, workspace};
@@ -426,7 +425,7 @@ fn a_live_setpoint_reaches_the_python_controller_and_sigint_ends_it_cleanly() {
     );
     // One outside the plant's range is refused before it is sent: hil setpoint reads the
     // range from the scenario the (Python) controller runs (the wire's refusal by either
-    // controller: tests/tests/setpoints.rs).
+    // controller: tests/tests/it/setpoints.rs).
     let bad = hil(&[
         "setpoint",
         "1e6",

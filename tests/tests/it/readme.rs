@@ -117,11 +117,18 @@ fn every_sh_block_is_under_test() {
 
 #[test]
 fn console_examples_print_what_the_readme_shows() {
+    // trycmd runs the commands of `X.md` in the directory `X.in` next to it if there is one,
+    // else in the current directory; the README's run from the repository root. Not by
+    // changing this process's current directory: the other modules' tests of the binary run
+    // at the same time. A copy of the README with `README.in` a link to the root instead.
+    let case = StackDir::new("rd", "console");
+    let md = case.dir.join("README.md");
+    std::fs::copy(workspace().join("README.md"), &md).expect("copy README.md");
+    std::os::unix::fs::symlink(workspace(), case.dir.join("README.in")).expect("README.in");
     let t = trycmd::TestCases::new();
     t.register_bin("hil", bin("hil"));
-    // trycmd runs the commands in the current directory: the README's is the repository root.
-    std::env::set_current_dir(workspace()).expect("cd to the repository root");
-    t.case(workspace().join("README.md"));
+    t.case(&md);
+    t.run();
 }
 
 /// One sh block, run as described in the module docs.
@@ -323,7 +330,7 @@ impl BlockRun {
         // A live identification at ×300 (1 ms) can be driven off its range by the misses a
         // host this busy (the suite's own tests run beside it) causes; ×100 (3 ms) keeps the
         // block's meaning with room for them. And it stops before the step to 5, where the
-        // README says the dithered loop is near its margin (tests/tests/identify_live.rs).
+        // README says the dithered loop is near its margin (tests/tests/it/identify_live.rs).
         if verb == "identify"
             && has(&args, "--live")
             && let Some(i) = args.iter().position(|a| a == "--time-scale")
@@ -664,7 +671,7 @@ fn a_law_designed_from_a_model_identified_on_an_fmu_tracks_and_soaks() {
     b.run_block(12);
     let ident = b.case.dir.join("runs/fmu-ident");
     let rep = json(&ident.join("identify.json"));
-    // The live identification test's bound (tests/tests/identify_live.rs); 0.99 measured.
+    // The live identification test's bound (tests/tests/it/identify_live.rs); 0.99 measured.
     assert!(rep["r2_prediction"].as_f64().unwrap() >= 0.95, "{rep}");
     for run in rep["runs"].as_array().expect("two live runs") {
         assert_eq!(run["expected_samples"], 900, "{run}");
@@ -876,7 +883,7 @@ fn a_controller_under_test_answers_the_recorded_demo_identically() {
 #[test]
 fn the_watchers_list_and_snapshot_a_running_stack() {
     // The block's commands against a stack of the test's own, started in the background;
-    // `hil top` without `--once` is interactive (tests/tests/watch.rs drives it in tmux).
+    // `hil top` without `--once` is interactive (tests/tests/it/watch.rs drives it in tmux).
     // At ×30 the run lasts 20 s, longer than the block however loaded the host (each
     // `hil ls` may wait 1.5 s for the stacks of other tests; at ×100 the 6 s run could end
     // before `hil top --once` looked); it is interrupted once the block is done.

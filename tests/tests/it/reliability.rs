@@ -1,8 +1,7 @@
 //! Faults survived: a killed or stopped controller, a killed monitor, a second controller,
 //! stale resources after kill -9, and a short soak.
 
-#[path = "support/reentry.rs"]
-mod reentry;
+use crate::support::reentry;
 
 use hil_tests::{StackDir, bin, find_pid, workspace};
 use serde_json::Value;

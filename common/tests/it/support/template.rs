@@ -1,7 +1,7 @@
-//! Text templates for the parsers' property tests (`#[path]`-included by the tests of
-//! `common` and `controller`): `@` marks a slot for a value, and a valid text is edited
-//! character by character into the invalid ones.
-#![allow(dead_code)] // each test file uses what it needs
+//! Text templates for the parsers' property tests (`crate::support::template` of the tests
+//! of `common`, `#[path]`-included by those of `controller`): `@` marks a slot for a value,
+//! and a valid text is edited character by character into the invalid ones.
+#![allow(dead_code)] // each test binary uses what it needs
 
 use proptest::prelude::*;
 

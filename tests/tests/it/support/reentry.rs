@@ -1,5 +1,5 @@
 //! The bumpless re-entry of a restarted controller, checked from a run's `samples.bin`:
-//! shared by the one-host and the cross-host restart tests (`#[path]`-included).
+//! shared by the one-host and the cross-host restart tests (`crate::support::reentry`).
 
 use std::collections::BTreeMap;
 use std::path::Path;
