@@ -1,5 +1,7 @@
 //! The simulator's output for every shipped scenario, pinned: `golden.txt` holds, per
-//! scenario that simulates (the built-in CSTR, the CARMA models, the shipped FMU), the
+//! scenario that simulates (the built-in CSTR, the CARMA models; not the FMU scenarios,
+//! whose `scenarios/fmu/cstr.fmu` is built by `hil fmu pack-cstr`, not shipped: the FMU
+//! tests compare lockstep with the simulation on a freshly packed one), the
 //! SHA-256 of the `trajectory.csv` and `indices.json` that `hil simulate` writes, the number
 //! of rows and how the run ended. The references were taken from the simulator of commit
 //! b1c2e60, before it became the live loops over in-memory edges; a change of the number
@@ -12,6 +14,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use hil_common::scenario::PlantKind;
 use hil_common::{Scenario, trajectory};
 use sha2::{Digest, Sha256};
 
@@ -51,7 +54,7 @@ fn hex(bytes: &[u8]) -> String {
 /// (a launch file, a hardware plant).
 fn line_for(root: &Path, path: &Path) -> Option<String> {
     let sc = Scenario::from_file(path).ok()?;
-    if !sc.plant.kind.is_emulated() {
+    if !sc.plant.kind.is_emulated() || sc.plant.kind == PlantKind::Fmu {
         return None;
     }
     let res = simulate(&sc).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -79,7 +82,7 @@ fn every_shipped_scenario_simulates_as_before() {
     tomls(&root.join("examples"), &mut files);
     let lines: Vec<String> = files.iter().filter_map(|p| line_for(&root, p)).collect();
     assert!(
-        lines.len() >= 20,
+        lines.len() >= 15,
         "only {} scenarios simulated: the scan is broken",
         lines.len()
     );
