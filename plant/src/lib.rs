@@ -14,7 +14,6 @@
 //! - [`opcua`]: the field link to an OPC UA server;
 //! - [`fmu`]: an FMI 2.0 / 3.0 co-simulation FMU as the plant;
 //! - [`carma`]: an identified linear CARMA model (a `model.toml`) as the plant;
-//! - [`software`]: the plants that run without hardware, as one backend;
 //! - [`watchdog`]: the actuator's guard (validation, clamp, safe state);
 //! - [`process`]: the plant process's tick loop, its edges and its overrun policies;
 //! - [`conformance`]: the suite every backend is held to (what the tick loop relies on).
@@ -32,7 +31,6 @@ pub mod modbus;
 pub mod noise;
 pub mod opcua;
 pub mod process;
-pub mod software;
 pub mod static_curve;
 pub mod watchdog;
 

@@ -121,8 +121,8 @@ const SIM_LOCKSTEP_TIMEOUT_NS: u64 = 1_000_000_000;
 
 /// Run a validated scenario.
 ///
-/// The plant is the built-in CSTR, the scenario's FMU or its CARMA model
-/// ([`hil_plant::software`]). A field plant (`plant.kind = "modbus"` or `"opcua"`) is
+/// The plant is the built-in CSTR, the scenario's FMU or its CARMA model, each run by
+/// the same `PlantLoop` as in the plant process. A field plant (`plant.kind = "modbus"` or `"opcua"`) is
 /// refused ([`SimError::HardwarePlant`]): it is the hardware, there is nothing to simulate
 /// offline.
 pub fn simulate(sc: &Scenario) -> Result<SimResult, SimError> {
