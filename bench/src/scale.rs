@@ -10,11 +10,13 @@
 //! For each period (1 ms = `--time-scale 300`, then 0.3 s = real time) and each N of its
 //! list, N copies of `hil run SCENARIO --time-scale S --stack <unique>` run at once (the
 //! scenario with `samples` overridden). While they run, the bench samples every process of
-//! every stack twice (at 40 % and 80 % of the expected duration) from `/proc/<pid>/stat`
-//! (CPU, user + system) and `/proc/<pid>/status` (VmRSS), and sums the `/dev/shm` files of
-//! each stack's iceoryx2 prefix (`hil_<stack>_`). After the runs: each `report.json`'s
-//! `deadline_misses`, and the CPU of each whole stack from `wait4` (the `hil run` process
-//! and its reaped children). Every N of a list runs; the count "before the first miss" is
+//! every stack twice (at 40 % and 80 % of the expected duration) from `/proc/<pid>/schedstat`
+//! (the CPU time it ran, ns), `/proc/<pid>/status` (VmRSS) and `smaps_rollup` (PSS), and
+//! sums the `/dev/shm` files of each stack's iceoryx2 prefix (`hil_<stack>_`); the CPU
+//! between the two samples, per tick of the period, is the *steady* cost of each process.
+//! After the runs: each `report.json`'s `deadline_misses`, and the CPU of each whole stack
+//! from `wait4` (the `hil run` process and its reaped children, start-up and report
+//! included). Every N of a list runs; the count "before the first miss" is
 //! the largest N below the first one that missed.
 //! Figures go to stdout and `DIR/scale.json` (default `target/bench/`).
 
@@ -111,6 +113,9 @@ pub struct ProcSample {
     pub name: String,
     /// CPU between the two samples / wall time between them (1.0 = one core).
     pub cpu_fraction: f64,
+    /// The same as CPU per tick of the run's period, µs (the steady state, without start-up
+    /// and report).
+    pub cpu_us_per_tick: f64,
     /// VmRSS at the second sample, KiB.
     pub rss_kib: u64,
     /// PSS (proportional set size, `/proc/<pid>/smaps_rollup`) at the second sample, KiB:
@@ -144,8 +149,11 @@ pub struct StackRow {
     pub sensor_to_command_p99_us: f64,
     /// CPU of the whole stack (hil run + its children, wait4), ms.
     pub cpu_ms: f64,
-    /// That CPU per tick, µs.
+    /// That CPU per tick, µs (start-up, the run and the report).
     pub cpu_us_per_tick: f64,
+    /// CPU per tick of the stack's processes between the two samples, µs (the steady
+    /// state).
+    pub steady_us_per_tick: f64,
     /// Processes sampled while running.
     pub processes: Vec<ProcSample>,
     /// Apparent size of the stack's `/dev/shm/hil_<stack>_*` files, KiB.
@@ -189,11 +197,6 @@ pub struct ScaleReport {
     /// Per period (ms): the largest N before the first step with a deadline miss (`null`:
     /// the first step already missed).
     pub max_stacks_without_miss: BTreeMap<String, Option<usize>>,
-}
-
-fn clk_tck() -> f64 {
-    // SAFETY: sysconf has no preconditions.
-    (unsafe { libc::sysconf(libc::_SC_CLK_TCK) }).max(1) as f64
 }
 
 /// (ppid, utime + stime in ticks) of a process from /proc/<pid>/stat.
@@ -251,13 +254,25 @@ pub(crate) fn family(root: i32) -> Vec<i32> {
 }
 
 /// CPU ticks per pid of the family of `root`, and the time read.
+/// The time and each process's CPU time so far, ns (`/proc/<pid>/schedstat`: the time it
+/// ran, to the nanosecond, where `stat`'s utime + stime count 10 ms clock ticks).
 fn snapshot(root: i32) -> (u64, BTreeMap<i32, u64>) {
     let t = now_ns();
     let m = family(root)
         .into_iter()
-        .filter_map(|p| stat_of(p).map(|(_, c)| (p, c)))
+        .filter_map(|p| cpu_ns(p).map(|c| (p, c)))
         .collect();
     (t, m)
+}
+
+/// CPU time a process has run, ns (first field of `/proc/<pid>/schedstat`).
+fn cpu_ns(pid: i32) -> Option<u64> {
+    std::fs::read_to_string(format!("/proc/{pid}/schedstat"))
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
 }
 
 /// (apparent KiB, allocated KiB, files) of the stack's /dev/shm files.
@@ -382,7 +397,8 @@ fn step(
                     let ca = a.get(pid).copied().unwrap_or(*cb);
                     ProcSample {
                         name: comm_of(*pid),
-                        cpu_fraction: (cb - ca) as f64 / clk_tck() / wall,
+                        cpu_fraction: cb.saturating_sub(ca) as f64 / 1e9 / wall,
+                        cpu_us_per_tick: cb.saturating_sub(ca) as f64 / 1e3 / wall * period_s,
                         rss_kib: rss_kib(*pid),
                         pss_kib: pss_kib(*pid),
                     }
@@ -448,6 +464,7 @@ fn step(
                 .unwrap_or(f64::NAN),
             cpu_ms,
             cpu_us_per_tick: cpu_ms * 1e3 / got.max(1) as f64,
+            steady_us_per_tick: procs[i].iter().map(|p| p.cpu_us_per_tick).sum(),
             processes: procs[i].clone(),
             shm_kib: shm[i].0,
             shm_allocated_kib: shm[i].1,
@@ -503,7 +520,7 @@ fn print_step(s: &Step) {
             .collect();
         let k = v.len().max(1) as f64;
         (
-            v.iter().map(|p| p.cpu_fraction).sum::<f64>() / k * 100.0,
+            v.iter().map(|p| p.cpu_us_per_tick).sum::<f64>() / k,
             v.iter().map(|p| p.rss_kib).sum::<u64>() as f64 / k / 1024.0,
             v.iter().map(|p| p.pss_kib).sum::<u64>() as f64 / k / 1024.0,
         )
@@ -513,7 +530,7 @@ fn print_step(s: &Step) {
     let (mc, mr, mp) = by_name("hil-monitor");
     let (hc, hr, hp) = by_name("hil");
     println!(
-        "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} % | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
+        "| {:.1} ms | {} | {} | {:.1} | {:.1} | {:.1} | {:.1}/{:.1}/{:.1}/{:.1} | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.1}/{:.1}/{:.1}/{:.1} MiB | {:.0} KiB | {:.0} | {} |",
         s.period_ms,
         s.stacks,
         {
@@ -543,6 +560,7 @@ fn print_step(s: &Step) {
             m
         },
         mean(&|r| r.cpu_us_per_tick),
+        mean(&|r| r.steady_us_per_tick),
         {
             let v: Vec<f64> = s
                 .rows
@@ -586,9 +604,9 @@ pub fn main(args: ScaleArgs) -> anyhow::Result<ExitCode> {
         machine.load_before
     );
     println!(
-        "\n| period | stacks | misses | CPU µs/tick/stack | s→c p99 µs | CPU plant/ctl/mon/hil | RSS plant/ctl/mon/hil | PSS plant/ctl/mon/hil | shm/stack | shm alloc KiB | load before |"
+        "\n| period | stacks | misses | CPU µs/tick/stack | steady µs/tick/stack | s→c p99 µs | steady µs/tick plant/ctl/mon/hil | RSS plant/ctl/mon/hil | PSS plant/ctl/mon/hil | shm/stack | shm alloc KiB | load before |"
     );
-    println!("|---|---:|---:|---:|---:|---|---|---|---:|---:|---|");
+    println!("|---|---:|---:|---:|---:|---:|---|---|---|---:|---:|---|");
     let how = How {
         exe: match &args.hil {
             Some(p) => p.clone(),

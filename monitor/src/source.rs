@@ -150,9 +150,15 @@ impl SampleSource for StackSource {
 /// `period` with sensor and command queues of `queue` samples: [`BATCH`], but no longer
 /// than an eighth of the queue takes to fill (51 ms at the fastest period, 0.1 ms, and the
 /// smallest queue). None in lockstep, where the loop runs as fast as the host lets it
-/// (tens of thousands of ticks a second): that monitor wakes on every notification.
+/// (tens of thousands of ticks a second): that monitor wakes on every notification. None
+/// either from a period of two batches on: a batch would not gather two ticks there, only
+/// add a wake-up (at 0.3 s, waking on the sensor sample and on its command is two per tick;
+/// sleeping a batch after each wake-up was three).
 pub fn batch_interval(period: Option<Duration>, queue: usize) -> Duration {
     period.map_or(Duration::ZERO, |p| {
+        if p >= 2 * BATCH {
+            return Duration::ZERO;
+        }
         BATCH.min(p.saturating_mul(u32::try_from(queue / 8).unwrap_or(u32::MAX)))
     })
 }
@@ -167,7 +173,9 @@ mod tests {
     fn the_batch_interval_fits_the_queue_and_lockstep_has_none() {
         let ms = Duration::from_millis;
         assert_eq!(batch_interval(None, 4096), Duration::ZERO);
-        assert_eq!(batch_interval(Some(ms(300)), 4096), BATCH);
+        assert_eq!(batch_interval(Some(ms(300)), 4096), Duration::ZERO);
+        assert_eq!(batch_interval(Some(ms(200)), 4096), Duration::ZERO);
+        assert_eq!(batch_interval(Some(ms(199)), 4096), BATCH);
         assert_eq!(batch_interval(Some(ms(1)), 4096), BATCH);
         assert_eq!(
             batch_interval(Some(Duration::from_micros(100)), 4096),

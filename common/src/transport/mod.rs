@@ -14,10 +14,13 @@
 //! Every node and every WaitSet is created with `SignalHandlingMode::Disabled`: iceoryx2
 //! installs no handler of its own (its handlers would replace ours at the first wait and
 //! make busy loops unkillable). Each process owns SIGINT and SIGTERM through
-//! [`ShutdownFlag`] (signal-hook flags): the handler only sets an atomic flag; a wait in
-//! progress returns [`Wake::Interrupted`] (epoll is interrupted by the signal) and a
-//! listener's own [`EventListener::timed_wait`] returns 0 notifications, the loop sees the
-//! flag, finishes its tick and drops its ports and node before returning from `main` (never
+//! [`ShutdownFlag`] (signal-hook flags): the handler only sets an atomic flag, then writes
+//! a byte to the flag's [`SignalPipe`]. Every wait's `ppoll` watches that pipe while the
+//! flag is down, so a wait in progress returns [`Wake::Interrupted`] at once, on whichever
+//! thread the signal landed and however long its timeout (a signal that comes just before
+//! the `ppoll` finds the pipe readable). The loops therefore sleep until their next event
+//! or deadline, not in short slices. A listener's own [`EventListener::timed_wait`] returns
+//! 0 notifications, the loop sees the flag, finishes its tick and drops its ports and node before returning from `main` (never
 //! `process::exit`, which would leave a dead node behind). An interrupted wait is never an
 //! error: on Linux a process stopped (SIGSTOP) and continued (SIGCONT) has its wait fail
 //! with EINTR though no handler ran, and carries on.
@@ -45,7 +48,7 @@
 //!   stack ([`alive_nodes`], [`remove_stale_nodes`]);
 //! - `domain.rs`: a stack's own iceoryx2 domain (`StackNames::iceoryx_config`,
 //!   [`remove_domain`]);
-//! - `signals.rs`: [`ShutdownFlag`];
+//! - `signals.rs`: [`ShutdownFlag`] and [`SignalPipe`];
 //! - `error.rs`: [`TransportError`].
 
 use std::fmt::Debug;
@@ -80,7 +83,7 @@ pub use domain::{
 pub use error::{SourceError, TransportError};
 pub use linger::{MIN_PUBLISHER_LIFE, linger_left, linger_since};
 pub use ports::{EventListener, Receiver, Sender, Sequenced};
-pub use signals::ShutdownFlag;
+pub use signals::{ShutdownFlag, SignalPipe};
 pub use waiting::{Armed, Waiter, Wake};
 
 type Result<T> = std::result::Result<T, TransportError>;

@@ -284,9 +284,19 @@ impl EventListener {
             fd: self.raw_fd(),
             events: libc::POLLIN,
             revents: 0,
-        }];
-        match super::waiting::poll(&mut fd, timeout) {
+        }; 2];
+        // The stop request's pipe too (module docs of `transport`, "Signals").
+        let watched = match super::signals::wake_fd() {
+            Some(w) => {
+                fd[1].fd = w;
+                fd[1].events = libc::POLLIN;
+                2
+            }
+            None => 1,
+        };
+        match super::waiting::poll(&mut fd[..watched], timeout) {
             Ok(0) => Ok(0),
+            Ok(_) if fd[0].revents == 0 => Ok(0),
             Ok(_) => {
                 self.fired.store(true, Ordering::Relaxed);
                 Ok(1)

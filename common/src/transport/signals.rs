@@ -1,8 +1,12 @@
-//! SIGINT and SIGTERM: the process's own handlers, which only raise a flag (see the
-//! module docs, "Signals").
+//! SIGINT and SIGTERM: the process's own handlers, which only raise a flag and wake every
+//! wait of the process (see the module docs, "Signals"); [`SignalPipe`], the self-pipe a
+//! wait polls to wake on a signal (`hil run` uses one for SIGCHLD).
 
-use std::sync::Arc;
+use std::io::Read;
+use std::os::fd::AsRawFd;
+use std::os::unix::net::UnixStream;
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::{Arc, OnceLock};
 
 use super::{Result, TransportError};
 
@@ -10,23 +14,91 @@ use super::{Result, TransportError};
 ///
 /// Installing it replaces the default "terminate" disposition of both signals for the
 /// whole process. [`ShutdownFlag::signal`] tells which one came last.
+///
+/// Each signal also writes a byte to a [`SignalPipe`] (after the flag is raised), whose read
+/// end every [`waiting`](super::waiting) `ppoll` of the process watches while the flag is
+/// down: a wait ends at once on a stop request, whichever thread the signal hit and however
+/// long its timeout, so the loops need no short wait slices to see the flag.
 #[derive(Debug, Clone)]
 pub struct ShutdownFlag {
     raised: Arc<AtomicBool>,
     last: Arc<AtomicI32>,
+    pipe: Arc<SignalPipe>,
+}
+
+/// The first installed flag's pipe and its flag, which [`wake_fd`] hands to every wait.
+static WAKE: OnceLock<(Arc<SignalPipe>, Arc<AtomicBool>)> = OnceLock::new();
+
+/// The descriptor a wait polls beside its listeners to wake on SIGINT or SIGTERM: the
+/// installed [`ShutdownFlag`]'s pipe while the flag is down (`None` once it is raised, since
+/// the pipe then stays readable, or when no flag was installed).
+pub(super) fn wake_fd() -> Option<i32> {
+    let (pipe, raised) = WAKE.get()?;
+    (!raised.load(Ordering::SeqCst)).then(|| pipe.fd())
+}
+
+/// A self-pipe: each of its signals writes a byte to it, so that a `poll` on [`Self::fd`]
+/// wakes when one arrives (signal-hook's `low_level::pipe`).
+#[derive(Debug)]
+pub struct SignalPipe {
+    read: UnixStream,
+}
+
+impl SignalPipe {
+    /// A pipe written by every one of `signals` (their handlers are added to the ones
+    /// already installed; register a flag before the pipe, so that a reader who sees the
+    /// pipe readable also sees the flag).
+    pub fn install(signals: &[i32]) -> Result<Self> {
+        let pair = UnixStream::pair();
+        let (read, write) = pair.map_err(|e| TransportError::Signal {
+            signal: signals.first().copied().unwrap_or(0),
+            source: e,
+        })?;
+        read.set_nonblocking(true)
+            .map_err(|e| TransportError::Signal {
+                signal: signals.first().copied().unwrap_or(0),
+                source: e,
+            })?;
+        for &signal in signals {
+            let w = write
+                .try_clone()
+                .map_err(|e| TransportError::Signal { signal, source: e })?;
+            signal_hook::low_level::pipe::register(signal, w)
+                .map_err(|e| TransportError::Signal { signal, source: e })?;
+        }
+        Ok(Self { read })
+    }
+
+    /// The read end, to poll for `POLLIN`.
+    pub fn fd(&self) -> i32 {
+        self.read.as_raw_fd()
+    }
+
+    /// Read every byte the handlers wrote; returns whether there was one (a signal came since
+    /// the last drain).
+    pub fn drain(&self) -> bool {
+        let mut buf = [0u8; 64];
+        let mut any = false;
+        loop {
+            match (&self.read).read(&mut buf) {
+                Ok(0) => return any,
+                Ok(_) => any = true,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(_) => return any,
+            }
+        }
+    }
 }
 
 impl ShutdownFlag {
     /// Install the handlers of SIGINT and SIGTERM.
     pub fn install() -> Result<Self> {
-        let flag = Self {
-            raised: Arc::new(AtomicBool::new(false)),
-            last: Arc::new(AtomicI32::new(0)),
-        };
+        let raised = Arc::new(AtomicBool::new(false));
+        let last = Arc::new(AtomicI32::new(0));
         for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
             let err = |e: std::io::Error| TransportError::Signal { signal, source: e };
             // Record which signal came first, then raise the flag (actions run in order).
-            let last = Arc::clone(&flag.last);
+            let last = Arc::clone(&last);
             // SAFETY: the action is a single atomic store, which is async-signal-safe.
             unsafe {
                 signal_hook::low_level::register(signal, move || {
@@ -34,14 +106,26 @@ impl ShutdownFlag {
                 })
             }
             .map_err(err)?;
-            signal_hook::flag::register(signal, Arc::clone(&flag.raised)).map_err(err)?;
+            signal_hook::flag::register(signal, Arc::clone(&raised)).map_err(err)?;
         }
-        Ok(flag)
+        // After the flag, so that the pipe is readable only once the flag is raised.
+        let pipe = Arc::new(SignalPipe::install(&[
+            signal_hook::consts::SIGINT,
+            signal_hook::consts::SIGTERM,
+        ])?);
+        let _ = WAKE.set((Arc::clone(&pipe), Arc::clone(&raised)));
+        Ok(Self { raised, last, pipe })
     }
 
     /// A signal arrived.
     pub fn is_raised(&self) -> bool {
         self.raised.load(Ordering::SeqCst)
+    }
+
+    /// The pipe its signals write to (polled by every wait of the process while the flag is
+    /// down).
+    pub fn pipe(&self) -> &SignalPipe {
+        &self.pipe
     }
 
     /// The last signal that arrived (0 if none).

@@ -376,3 +376,54 @@ fn a_signal_interrupting_a_listeners_wait_is_a_wake_up_not_an_error() {
     );
     remove_domain(&n);
 }
+
+#[test]
+fn a_stop_request_ends_a_long_wait_whichever_thread_the_signal_hits() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::time::Instant;
+    let flag = ShutdownFlag::install().unwrap();
+    let n = stack("stopwake");
+    let (tx, rx) = std::sync::mpsc::channel();
+    let waiter = {
+        let n = n.clone();
+        std::thread::spawn(move || {
+            let ctl = Transport::open(&n, "controller").unwrap();
+            let sensor = ctl.sensor_receiver().unwrap();
+            let w = ctl.waiter().unwrap();
+            tx.send(()).unwrap();
+            let t0 = Instant::now();
+            let got = w.wait(&[sensor.listener().unwrap()], Duration::from_secs(30));
+            (got.map_err(|e| e.to_string()), t0.elapsed())
+        })
+    };
+    // The signal lands on a bystander thread: only the flag's pipe can end the wait.
+    let stop = Arc::new(AtomicBool::new(false));
+    let (ptx, prx) = std::sync::mpsc::channel();
+    let bystander = {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || {
+            // SAFETY: pthread_self has no preconditions.
+            ptx.send(unsafe { libc::pthread_self() }).unwrap();
+            while !stop.load(Ordering::SeqCst) {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+        })
+    };
+    let thread = prx.recv().unwrap();
+    rx.recv().unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    // SAFETY: the bystander runs until `stop` is set, and is joined below.
+    unsafe { libc::pthread_kill(thread, libc::SIGTERM) };
+    let (got, waited) = waiter.join().unwrap();
+    stop.store(true, Ordering::SeqCst);
+    bystander.join().unwrap();
+    assert!(flag.is_raised());
+    assert_eq!(flag.signal(), libc::SIGTERM);
+    assert_eq!(got, Ok(Wake::Interrupted));
+    assert!(
+        waited < Duration::from_secs(20),
+        "the stop request ended the 30 s wait ({waited:?})"
+    );
+    remove_domain(&n);
+}

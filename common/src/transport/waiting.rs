@@ -98,8 +98,9 @@ impl Armed<'_, '_> {
     /// [`EventListener::timed_wait`] for why).
     ///
     /// The timeout has the kernel's timer resolution (`ppoll`), but a deadline that must
-    /// be met still belongs to a loop that checks the clock: a wait may end early on a
-    /// signal. With no listener it sleeps `timeout` and returns [`Wake::Timeout`] (a bridge
+    /// be met still belongs to a loop that checks the clock: a wait ends early, with
+    /// [`Wake::Interrupted`], on SIGINT or SIGTERM once a [`ShutdownFlag`](super::ShutdownFlag)
+    /// is installed (its pipe is polled too). With no listener it sleeps `timeout` and returns [`Wake::Timeout`] (a bridge
     /// that sends only setpoints, say).
     pub fn wait(&self, timeout: Duration) -> Result<Wake> {
         let mut drained = 0u64;
@@ -117,13 +118,23 @@ impl Armed<'_, '_> {
             fd: -1,
             events: 0,
             revents: 0,
-        }; MAX_LISTENERS];
+        }; MAX_LISTENERS + 1];
         for (p, l) in fds.iter_mut().zip(&self.listeners) {
             p.fd = l.raw_fd();
             p.events = libc::POLLIN;
         }
-        let ready = match poll(&mut fds[..n], timeout) {
+        // The stop request's pipe, last (see the module docs of `transport`, "Signals").
+        let watched = match super::signals::wake_fd() {
+            Some(fd) => {
+                fds[n].fd = fd;
+                fds[n].events = libc::POLLIN;
+                n + 1
+            }
+            None => n,
+        };
+        let ready = match poll(&mut fds[..watched], timeout) {
             Ok(0) => return Ok(Wake::Timeout),
+            Ok(_) if watched > n && fds[n].revents != 0 => return Ok(Wake::Interrupted),
             Ok(_) => fds[..n].iter().map(|p| p.revents != 0),
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {
                 return Ok(Wake::Interrupted);

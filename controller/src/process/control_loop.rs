@@ -15,8 +15,11 @@ use super::io::{CommandSink, SensorSource};
 use super::wake::{PlantSchedule, PredictiveStep, Wake};
 use crate::{ControlOutput, Controller};
 
-/// Longest sleep on the sensor event, so that a stop request and setpoints are seen, ns.
-pub const WAIT_SLICE_NS: u64 = 100_000_000;
+/// Longest sleep on the sensor event, ns: the stats still go out about once a second while
+/// no sample comes. A stop request ends the sleep at once (the shutdown flag's pipe is
+/// polled beside the event), and setpoints are drained on every wake-up, so before every
+/// sample's iteration.
+pub const WAIT_SLICE_NS: u64 = 1_000_000_000;
 
 /// Counters published in [`Stats`].
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]

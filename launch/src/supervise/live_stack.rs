@@ -4,9 +4,12 @@
 //! are done here, with the messages `hil run` prints, and the verdict is worded as an
 //! [`Ending`].
 
+use std::sync::OnceLock;
+
+use hil_common::clock::Clock;
 use hil_common::launchfile::{ProcessSpec, Role};
 use hil_common::services::ServiceId;
-use hil_common::transport::missing_services;
+use hil_common::transport::{SignalPipe, missing_services};
 
 use super::child::ChildProc;
 use super::machine::supervision::{Action, ChildState, Notice, Observation, StackEdge, Verdict};
@@ -215,4 +218,44 @@ impl StackEdge for LiveStack<'_, '_> {
         }
         Ok(())
     }
+
+    /// One `ppoll` on the SIGCHLD pipe and the stop request's pipe, until `until_ns`: a
+    /// child that ends, or SIGINT/SIGTERM, ends the wait at once.
+    fn wait_until<C: Clock>(&mut self, clock: &C, until_ns: u64) -> anyhow::Result<()> {
+        let exits = child_exits()?;
+        let mut fds = [libc::pollfd {
+            fd: exits.fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        }; 2];
+        let mut n = 1;
+        if !self.run.shutdown.is_raised() {
+            fds[1].fd = self.run.shutdown.pipe().fd();
+            fds[1].events = libc::POLLIN;
+            n = 2;
+        }
+        let left = until_ns.saturating_sub(clock.now_ns());
+        let ts = libc::timespec {
+            tv_sec: (left / 1_000_000_000) as libc::time_t,
+            tv_nsec: (left % 1_000_000_000) as libc::c_long,
+        };
+        // SAFETY: `fds` holds `n` valid pollfd for the call; `ts` outlives it; a null mask
+        // keeps the thread's own. EINTR is an early return like any other.
+        unsafe { libc::ppoll(fds.as_mut_ptr(), n as libc::nfds_t, &ts, std::ptr::null()) };
+        // Consumed before the round looks at the children, so an exit after the look wakes
+        // the next wait (signal-hook's order: clear the pipe, then act).
+        exits.drain();
+        Ok(())
+    }
+}
+
+/// The process's SIGCHLD pipe, installed at the first wait (an exit before it is seen by
+/// the round that precedes that wait).
+fn child_exits() -> anyhow::Result<&'static SignalPipe> {
+    static PIPE: OnceLock<SignalPipe> = OnceLock::new();
+    if let Some(p) = PIPE.get() {
+        return Ok(p);
+    }
+    let pipe = SignalPipe::install(&[libc::SIGCHLD])?;
+    Ok(PIPE.get_or_init(|| pipe))
 }

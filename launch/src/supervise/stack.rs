@@ -40,11 +40,16 @@ use super::machine::supervision::{Supervisor, Timing, supervise};
 /// Poll interval of readiness and exit checks.
 pub const POLL: Duration = Duration::from_millis(5);
 
-/// Interval at which a running stack's processes are checked, once every one is ready.
-/// A process that ends is seen at most this late; the loop never waits on the launcher.
-/// (At 5 ms the supervisor cost more CPU than the plant: 0.16 % of a core against 0.05 %
-/// per stack at 0.3 s, measured over 432 stacks by `hil bench scale`.)
+/// Interval at which a running stack's processes are checked while something has a
+/// deadline (a pending restart, the finish grace) or is polled (the marks of processes on
+/// other hosts). The loop never waits on the launcher. (At 5 ms the supervisor cost more
+/// CPU than the plant: 0.16 % of a core against 0.05 % per stack at 0.3 s, measured over
+/// 432 stacks by `hil bench scale`.)
 pub const RUN_POLL: Duration = Duration::from_millis(50);
+/// The longest wait of a running stack's supervisor while nothing is pending: SIGCHLD,
+/// SIGINT and SIGTERM end the wait at once (a self-pipe), so a process that ends is seen
+/// when it ends; this bounds only what no signal reports.
+pub const RUN_IDLE: Duration = Duration::from_secs(1);
 /// After the plant finished: time the controller and monitor have to exit on their own.
 pub const FINISH_GRACE: Duration = Duration::from_secs(30);
 /// A host's bridge that ends mid-run is started again this many times (then the run fails).
@@ -474,6 +479,7 @@ impl StackRun<'_> {
     ) -> anyhow::Result<Ending> {
         let timing = Timing {
             poll_ns: RUN_POLL.as_nanos() as u64,
+            idle_ns: RUN_IDLE.as_nanos() as u64,
             finish_grace_ns: FINISH_GRACE.as_nanos() as u64,
             bridge_max_restarts: BRIDGE_MAX_RESTARTS,
             bridge_backoff_s: BRIDGE_RESTART_BACKOFF_S,

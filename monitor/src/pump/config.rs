@@ -28,6 +28,12 @@ pub struct PumpConfig {
     pub loop_grace: Duration,
     /// How often to ask the source whether the loop is there (it lists the stack's nodes).
     pub loop_look: Duration,
+    /// Longest sleep while nothing is pending: no stop, no end of the run seen, the loop seen
+    /// and not missed. The loop's samples wake the monitor and a stop request ends the sleep
+    /// at once (the shutdown flag's pipe), so only the look at a loop that went silent needs
+    /// a bound: [`Self::loop_look`] by default. (At 0.3 s, a [`Self::poll`] of 100 ms here
+    /// cost three wake-ups per tick for nothing.)
+    pub idle: Duration,
     /// This monitor was restarted mid-run (`--resume`): a loop already gone when it starts
     /// counts as gone (a fresh monitor starts before the loop and waits for it).
     pub resumed: bool,
@@ -36,7 +42,7 @@ pub struct PumpConfig {
 impl PumpConfig {
     /// Poll 100 ms; grace 3 periods, at least 1 s (`period` is `None` in lockstep); stop
     /// grace the grace, at most [`MAX_STOP_GRACE`]; loop grace [`LOOP_GRACE`] or the grace
-    /// if that is longer.
+    /// if that is longer; a look at the loop and the idle sleep every second.
     pub fn for_period(period: Option<Duration>) -> Self {
         let grace = period.map_or(Duration::from_secs(1), |p| {
             (p * 3).max(Duration::from_secs(1))
@@ -47,6 +53,7 @@ impl PumpConfig {
             stop_grace: grace.min(MAX_STOP_GRACE),
             loop_grace: grace.max(LOOP_GRACE),
             loop_look: Duration::from_secs(1),
+            idle: Duration::from_secs(1),
             resumed: false,
         }
     }

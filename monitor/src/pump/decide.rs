@@ -128,14 +128,29 @@ impl Decider {
         }
     }
 
-    /// Right after the stop, drain what is queued at once; then wait as usual.
+    /// Right after the stop, drain what is queued at once; then wait as usual: for at most
+    /// [`PumpConfig::idle`] while nothing is pending, [`PumpConfig::poll`] otherwise.
     fn round(&mut self, stopping: bool) -> Action {
         self.stopping = stopping;
         if stopping && self.stopped_at.is_none() {
             Action::Drain
+        } else if self.idle() {
+            Action::Wait(self.cfg.idle)
         } else {
             Action::Wait(self.cfg.poll)
         }
+    }
+
+    /// Nothing has a deadline but the next look at the loop: no stop, no end of the run
+    /// seen, the loop seen (by a look) and not found gone since.
+    fn idle(&self) -> bool {
+        !self.stopping
+            && self.end_seen_at.is_none()
+            && self.complete_at.is_none()
+            && self.peers_done_at.is_none()
+            && self.loop_gone_at.is_none()
+            && self.loop_seen
+            && self.looked_at.is_some()
     }
 
     fn recorded(&mut self, p: Progress, now: u64) -> Action {
@@ -223,6 +238,7 @@ mod tests {
             stop_grace: Duration::from_millis(500),
             loop_grace: Duration::from_secs(10),
             loop_look: Duration::from_secs(1),
+            idle: Duration::from_millis(100),
             resumed: false,
         }
     }
@@ -237,6 +253,56 @@ mod tests {
             Action::Look => d.step(Event::Looked(present), now),
             other => other,
         }
+    }
+
+    #[test]
+    fn it_sleeps_long_only_while_nothing_is_pending() {
+        let cfg = PumpConfig {
+            idle: Duration::from_secs(1),
+            ..cfg()
+        };
+        let mut d = Decider::new(cfg);
+        let wait = |d: &mut Decider, stopping| d.step(Event::Round { stopping }, 0);
+        let sent = Progress {
+            loop_sent: true,
+            stats_pending: true,
+            ..Default::default()
+        };
+        assert_eq!(
+            wait(&mut d, false),
+            Action::Wait(cfg.poll),
+            "loop not seen yet"
+        );
+        assert_eq!(d.step(Event::Recorded(sent), 0), Action::Look);
+        assert_eq!(d.step(Event::Looked(Some(true)), 0), Action::Next);
+        assert_eq!(wait(&mut d, false), Action::Wait(cfg.idle), "samples flow");
+        assert_eq!(d.step(Event::Recorded(sent), 100 * MS), Action::Next);
+        assert_eq!(wait(&mut d, false), Action::Wait(cfg.idle));
+        // Silent for a look interval, then found gone: the loop grace runs on the poll.
+        let silent = Progress::default();
+        assert_eq!(d.step(Event::Recorded(silent), 1100 * MS), Action::Look);
+        assert_eq!(d.step(Event::Looked(Some(false)), 1100 * MS), Action::Next);
+        assert_eq!(wait(&mut d, false), Action::Wait(cfg.poll), "loop gone");
+        assert_eq!(d.step(Event::Recorded(sent), 1200 * MS), Action::Next);
+        assert_eq!(wait(&mut d, false), Action::Wait(cfg.idle), "back");
+        // The end of the run, and a stop, have deadlines.
+        let eor = Progress {
+            end_of_run: true,
+            ..sent
+        };
+        assert_eq!(d.step(Event::Recorded(eor), 1300 * MS), Action::Next);
+        assert_eq!(
+            wait(&mut d, false),
+            Action::Wait(cfg.poll),
+            "end of run seen"
+        );
+        let mut d = Decider::new(cfg);
+        assert_eq!(wait(&mut d, false), Action::Wait(cfg.poll));
+        assert_eq!(d.step(Event::Recorded(sent), 0), Action::Look);
+        assert_eq!(d.step(Event::Looked(Some(true)), 0), Action::Next);
+        assert_eq!(wait(&mut d, true), Action::Drain, "the stop");
+        assert_eq!(d.step(Event::Recorded(sent), 0), Action::Next);
+        assert_eq!(wait(&mut d, true), Action::Wait(cfg.poll), "stopping");
     }
 
     #[test]

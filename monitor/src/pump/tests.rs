@@ -252,6 +252,7 @@ fn fast() -> PumpConfig {
         stop_grace: Duration::from_millis(30),
         loop_grace: Duration::from_millis(40),
         loop_look: Duration::from_millis(5),
+        idle: Duration::from_millis(5),
         resumed: false,
     }
 }
@@ -782,7 +783,7 @@ fn a_stop_mid_run_drains_at_once_and_ends_with_the_final_stats() {
 }
 
 #[test]
-fn the_record_files_are_on_disk_before_every_wait_and_a_wait_is_a_poll_at_most() {
+fn the_record_files_are_on_disk_before_every_wait_and_samples_wake_every_batch() {
     // README, "What a killed monitor can lose": batches at most every 100 ms, the files
     // written after each one.
     let cfg = PumpConfig::for_period(Some(Duration::from_millis(250)));
@@ -800,13 +801,25 @@ fn the_record_files_are_on_disk_before_every_wait_and_a_wait_is_a_poll_at_most()
     src.watch = Some(d.clone());
     let end = run(&mut src, &mut s, &never, &cfg);
     assert_eq!(end.reason, EndReason::EndOfRun);
-    assert!(src.log.len() > 20, "{} waits", src.log.len());
+    assert!(
+        src.log.len() >= 8,
+        "{} waits: one per tick at least",
+        src.log.len()
+    );
     for &(t, timeout, drained, on_disk) in &src.log {
-        assert_eq!(timeout, cfg.poll, "at {t}");
+        assert!(
+            timeout == cfg.poll || timeout == cfg.idle,
+            "at {t}: {timeout:?}"
+        );
         assert_eq!(on_disk, drained, "at {t}: everything taken is on disk");
     }
+    assert!(
+        src.log.iter().any(|w| w.1 == cfg.idle),
+        "samples flowing, nothing pending: the idle sleep"
+    );
+    // The samples wake it: one batch per tick at the latest while they come.
     for w in src.log.windows(2) {
-        assert!(w[1].0 - w[0].0 <= ns(cfg.poll), "{w:?}");
+        assert!(w[1].0 - w[0].0 <= ns(cfg.poll).max(period), "{w:?}");
     }
     let csv = std::fs::read_to_string(d.join(files::TRAJECTORY_CSV)).unwrap();
     assert_eq!(hil_common::trajectory::read_csv(&csv).unwrap().len(), 8);

@@ -133,8 +133,13 @@ pub enum Action {
 /// The intervals of the supervision, ns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timing {
-    /// Interval of the poll rounds, ns.
+    /// Interval of the poll rounds while something has a deadline or must be polled (a
+    /// pending restart, the finish grace, processes on other hosts), ns.
     pub poll_ns: u64,
+    /// Longest wait of a round while nothing is pending, ns: the edge's wait ends early
+    /// when a local process ends or a stop request comes ([`StackEdge::wait_until`]), so
+    /// this only bounds how late an exit the edge cannot signal is seen.
+    pub idle_ns: u64,
     /// From the first clean exit (or processes on other hosts gone): time left to the
     /// others, ns.
     pub finish_grace_ns: u64,
@@ -202,10 +207,37 @@ impl Supervisor {
         match self.decide(obs, now_ns, &mut out) {
             Some(v) => out.push(Action::Finish(v)),
             None => out.push(Action::Wait {
-                until_ns: now_ns + self.timing.poll_ns,
+                until_ns: self.next_round_ns(obs, now_ns),
             }),
         }
         out
+    }
+
+    /// When the next round is due: [`Timing::idle_ns`] away while nothing is pending, but no
+    /// later than the earliest due restart; [`Timing::poll_ns`] away while the run is
+    /// finishing, processes on other hosts are watched (their marks are polled) or a
+    /// restart is due sooner.
+    fn next_round_ns(&self, obs: &Observation, now_ns: u64) -> u64 {
+        let polled = self.first_exit_ns.is_some()
+            || self.remote_gone_ns.is_some()
+            || obs.remote_present.is_some();
+        let step = if polled {
+            self.timing.poll_ns
+        } else {
+            self.timing.idle_ns.max(self.timing.poll_ns)
+        };
+        let due = self
+            .slots
+            .iter()
+            .map(|s| s.restarts)
+            .chain(self.bridge)
+            .filter_map(|r| r.due_ns)
+            .min();
+        let next = now_ns + step;
+        match due {
+            Some(t) => next.min(t.max(now_ns)),
+            None => next,
+        }
     }
 
     fn decide(&mut self, obs: &Observation, now: u64, out: &mut Vec<Action>) -> Option<Verdict> {
@@ -344,6 +376,13 @@ pub trait StackEdge {
     /// Say a notice, or restart the bridge or a process (never [`Action::Wait`] or
     /// [`Action::Finish`]).
     fn act(&mut self, action: &Action) -> Result<(), Self::Error>;
+    /// Sleep until `until_ns` on `clock`, or less: an edge that learns of an exit or a stop
+    /// request as it happens (SIGCHLD, SIGINT, SIGTERM) ends the wait then, so that the next
+    /// round sees it at once. By default it sleeps the whole time.
+    fn wait_until<C: Clock>(&mut self, clock: &C, until_ns: u64) -> Result<(), Self::Error> {
+        clock.sleep_until_ns(until_ns);
+        Ok(())
+    }
 }
 
 /// Poll rounds of `machine` over `edge` on `clock` until the supervision ends.
@@ -356,7 +395,7 @@ pub fn supervise<E: StackEdge, C: Clock>(
         let obs = edge.observe()?;
         for action in machine.round(&obs, clock.now_ns()) {
             match action {
-                Action::Wait { until_ns } => clock.sleep_until_ns(until_ns),
+                Action::Wait { until_ns } => edge.wait_until(clock, until_ns)?,
                 Action::Finish(v) => return Ok(v),
                 other => edge.act(&other)?,
             }

@@ -20,6 +20,7 @@ const T0: u64 = 1_000 * S;
 fn timing() -> Timing {
     Timing {
         poll_ns: 50 * MS,
+        idle_ns: 50 * MS,
         finish_grace_ns: 30 * S,
         bridge_max_restarts: 3,
         bridge_backoff_s: 0.25,
@@ -84,6 +85,13 @@ impl Script {
         self.life += 1;
         self.started_ns = now_ns;
     }
+    /// When its current life ends, if that is after `now_ns` (SIGCHLD then).
+    fn ends_after(&self, now_ns: u64) -> Option<u64> {
+        let l = self.lives[self.life.min(self.lives.len() - 1)];
+        l.after_ns
+            .map(|d| self.started_ns + d)
+            .filter(|&t| t > now_ns)
+    }
 }
 
 /// The stack's edge over scripted processes: the time of every action is recorded.
@@ -97,6 +105,10 @@ struct FakeStack {
     /// Stall the supervisor's next sleep by this much once this time is reached.
     stall: Option<(u64, u64)>,
     acted: Vec<(u64, Action)>,
+    /// Its waits end when a process ends (as the live edge's SIGCHLD pipe does).
+    wakes_on_exit: bool,
+    /// How many rounds it was observed in.
+    rounds: usize,
 }
 
 impl FakeStack {
@@ -109,6 +121,8 @@ impl FakeStack {
             signal_at_ns: None,
             stall: None,
             acted: Vec::new(),
+            wakes_on_exit: false,
+            rounds: 0,
         }
     }
     fn at(&self, action: &Action) -> Vec<u64> {
@@ -132,6 +146,7 @@ impl FakeStack {
 impl StackEdge for FakeStack {
     type Error = Infallible;
     fn observe(&mut self) -> Result<Observation, Infallible> {
+        self.rounds += 1;
         let now = self.clock.now_ns();
         if let Some((from, stall)) = self.stall
             && now >= from
@@ -160,6 +175,15 @@ impl StackEdge for FakeStack {
             _ => {}
         }
         self.acted.push((now, action.clone()));
+        Ok(())
+    }
+    fn wait_until<C: Clock>(&mut self, clock: &C, until_ns: u64) -> Result<(), Infallible> {
+        let now = clock.now_ns();
+        let exit = self
+            .wakes_on_exit
+            .then(|| self.children.iter().filter_map(|c| c.ends_after(now)).min())
+            .flatten();
+        clock.sleep_until_ns(exit.map_or(until_ns, |t| t.min(until_ns)));
         Ok(())
     }
 }
@@ -354,6 +378,71 @@ fn a_child_restarts_three_times_with_a_doubling_backoff_then_fails() {
         })
         .collect();
     assert_eq!(waits, vec![(1, 3, 0.5), (2, 3, 1.0), (3, 3, 2.0)]);
+}
+
+/// A supervisor that waits [`Timing::idle_ns`] while nothing is pending.
+fn idle_stack_of(policies: [RestartPolicy; 3]) -> Supervisor {
+    let roles = [Role::Monitor, Role::Controller, Role::Plant];
+    let children: Vec<(Role, RestartPolicy)> = roles.into_iter().zip(policies).collect();
+    let timing = Timing {
+        idle_ns: S,
+        ..timing()
+    };
+    Supervisor::new(timing, &children, false)
+}
+
+#[test]
+fn idle_rounds_see_exits_when_they_happen_and_restarts_when_they_are_due() {
+    let clock = ManualClock::new(T0);
+    let fails_after_1s = ends(S + 7 * MS, FAILED);
+    let mut stack = FakeStack::new(
+        &clock,
+        vec![
+            Script::new(vec![lives_forever()]),
+            Script::new(vec![fails_after_1s; 4]),
+            Script::new(vec![lives_forever()]),
+        ],
+    );
+    stack.wakes_on_exit = true;
+    let mut m = idle_stack_of([never(), restart(3, 0.5), never()]);
+    let (v, t) = run(&mut m, &mut stack);
+    assert_eq!(
+        v,
+        Verdict::ChildFailed {
+            index: 1,
+            restarts: 3
+        }
+    );
+    // Each failure seen the moment it happens (1.007 s into each life), each restart the
+    // moment its backoff ends, not at the next idle round.
+    assert_eq!(t, T0 + 7528 * MS);
+    assert_eq!(
+        stack.at(&Action::Restart(1)),
+        vec![T0 + 1507 * MS, T0 + 3514 * MS, T0 + 6521 * MS]
+    );
+    // About one round a second, not one per 50 ms: 7.5 s of running in at most 7 idle rounds
+    // between the eight that an exit or a due restart called.
+    assert!(stack.rounds <= 16, "{} rounds", stack.rounds);
+}
+
+#[test]
+fn idle_rounds_bound_how_late_an_unsignalled_exit_is_seen() {
+    let clock = ManualClock::new(T0);
+    let mut stack = FakeStack::new(
+        &clock,
+        vec![
+            Script::new(vec![ends(5 * S + 10 * MS, ChildState::Succeeded)]),
+            Script::new(vec![ends(5 * S, ChildState::Succeeded)]),
+            Script::new(vec![ends(5 * S, ChildState::Succeeded)]),
+        ],
+    );
+    let mut m = idle_stack_of([never(), restart(3, 0.5), never()]);
+    // Seen at the idle round at 5 s; then the finish runs on the 50 ms poll.
+    assert_eq!(
+        run(&mut m, &mut stack),
+        (Verdict::Completed, T0 + 5050 * MS)
+    );
+    assert_eq!(stack.rounds, 7, "0..5 s idle, then 5.05 s");
 }
 
 #[test]
