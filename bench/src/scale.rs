@@ -241,28 +241,42 @@ fn pss_kib(pid: i32) -> u64 {
 /// `root` and its children (one level: `hil run` starts the three processes directly).
 pub(crate) fn family(root: i32) -> Vec<i32> {
     let mut pids = vec![root];
-    if let Ok(dir) = std::fs::read_dir("/proc") {
-        for e in dir.flatten() {
-            if let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok())
-                && stat_of(pid).is_some_and(|(ppid, _)| ppid == root)
-            {
-                pids.push(pid);
-            }
-        }
-    }
+    pids.extend(children_by_parent().remove(&root).unwrap_or_default());
     pids
 }
 
-/// CPU ticks per pid of the family of `root`, and the time read.
-/// The time and each process's CPU time so far, ns (`/proc/<pid>/schedstat`: the time it
-/// ran, to the nanosecond, where `stat`'s utime + stime count 10 ms clock ticks).
-fn snapshot(root: i32) -> (u64, BTreeMap<i32, u64>) {
-    let t = now_ns();
-    let m = family(root)
-        .into_iter()
-        .filter_map(|p| cpu_ns(p).map(|c| (p, c)))
-        .collect();
-    (t, m)
+/// Every process's children, from one pass over `/proc` (a pass per stack would read
+/// every process's `stat` once per stack: minutes at 1,000 stacks).
+fn children_by_parent() -> BTreeMap<i32, Vec<i32>> {
+    let mut kids: BTreeMap<i32, Vec<i32>> = BTreeMap::new();
+    if let Ok(dir) = std::fs::read_dir("/proc") {
+        for e in dir.flatten() {
+            if let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok())
+                && let Some((ppid, _)) = stat_of(pid)
+            {
+                kids.entry(ppid).or_default().push(pid);
+            }
+        }
+    }
+    kids
+}
+
+/// For each of `roots`, the time and each process's CPU time so far, ns
+/// (`/proc/<pid>/schedstat`: the time it ran, to the nanosecond, where `stat`'s utime +
+/// stime count 10 ms clock ticks).
+fn snapshots(roots: &[i32]) -> Vec<(u64, BTreeMap<i32, u64>)> {
+    let kids = children_by_parent();
+    roots
+        .iter()
+        .map(|&root| {
+            let t = now_ns();
+            let m = std::iter::once(root)
+                .chain(kids.get(&root).into_iter().flatten().copied())
+                .filter_map(|p| cpu_ns(p).map(|c| (p, c)))
+                .collect();
+            (t, m)
+        })
+        .collect()
 }
 
 /// CPU time a process has run, ns (first field of `/proc/<pid>/schedstat`).
@@ -381,10 +395,11 @@ fn step(
             + ((t0 + expected_ns).saturating_sub(started) as f64 * frac) as u64;
         hil_common::clock::sleep_until_ns(t);
     };
+    let roots: Vec<i32> = running.iter().map(|r| r.pid).collect();
     wait_until(0.4);
-    let first: Vec<_> = running.iter().map(|r| snapshot(r.pid)).collect();
+    let first = snapshots(&roots);
     wait_until(0.8);
-    let second: Vec<_> = running.iter().map(|r| snapshot(r.pid)).collect();
+    let second = snapshots(&roots);
     let mut procs: Vec<Vec<ProcSample>> = Vec::new();
     let mut shm = Vec::new();
     for (i, r) in running.iter().enumerate() {
