@@ -136,6 +136,10 @@ pub struct JitterReport {
     /// Timer slack of the measuring thread, ns (`prctl(PR_GET_TIMERSLACK)`; not applied to
     /// SCHED_FIFO / SCHED_RR threads).
     pub timer_slack_ns: u64,
+    /// CPU time the measuring thread took per wake-up, µs (`CLOCK_THREAD_CPUTIME_ID` over
+    /// the run / count): what one bare timer wake-up costs on this host (the kernel's
+    /// share included), the floor of each wake-up a loop's tick takes.
+    pub cpu_per_wake_us: f64,
 }
 
 /// The four figures of a host's timer floor, µs: what a run report records as
@@ -154,7 +158,8 @@ pub struct HostFloor {
 
 impl JitterReport {
     /// The digest of `hist` (lateness in ns) for a run of `cfg` with `overruns` wake-ups
-    /// later than one period, on a thread with a timer slack of `timer_slack_ns`.
+    /// later than one period, on a thread with a timer slack of `timer_slack_ns` that took
+    /// `cpu_ns` of CPU time over the run.
     ///
     /// Percentiles are hdrhistogram's upper bucket bounds (within 0.1 %); they are capped
     /// at the exact maximum, so p50 ≤ p90 ≤ p99 ≤ p99.9 ≤ max always holds.
@@ -163,6 +168,7 @@ impl JitterReport {
         hist: &LatencyHistogram,
         overruns: u64,
         timer_slack_ns: u64,
+        cpu_ns: u64,
     ) -> Self {
         let s = hist.summary(Unit::Us);
         let cap = |p: f64| p.min(s.max);
@@ -180,6 +186,7 @@ impl JitterReport {
             overruns,
             saturated: hist.saturated(),
             timer_slack_ns,
+            cpu_per_wake_us: cpu_ns as f64 / 1e3 / s.count.max(1) as f64,
         }
     }
 
@@ -200,6 +207,7 @@ pub fn measure(cfg: &JitterConfig) -> JitterReport {
     let mut hist = LatencyHistogram::new(DEFAULT_MAX_NS);
     let mut overruns = 0;
     let ticker = Ticker::starting_in(cfg.period_ns, cfg.period_ns);
+    let cpu0 = thread_cpu_ns();
     for k in 0..cfg.ticks {
         let late_ns = ticker.wait_for(k);
         hist.record(late_ns);
@@ -207,7 +215,19 @@ pub fn measure(cfg: &JitterConfig) -> JitterReport {
             overruns += 1;
         }
     }
-    JitterReport::from_histogram(cfg, &hist, overruns, timer_slack_ns())
+    let cpu_ns = thread_cpu_ns().saturating_sub(cpu0);
+    JitterReport::from_histogram(cfg, &hist, overruns, timer_slack_ns(), cpu_ns)
+}
+
+/// CPU time of the calling thread so far, ns (`CLOCK_THREAD_CPUTIME_ID`).
+pub fn thread_cpu_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid out-pointer for the call.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    ts.tv_sec as u64 * NS_PER_S + ts.tv_nsec as u64
 }
 
 /// The calling thread's timer slack, ns (0 if the kernel does not say).
@@ -278,8 +298,9 @@ mod tests {
         }
         h.record(500_000);
         h.record(2_500_123);
-        let r = JitterReport::from_histogram(&cfg, &h, 1, 50_000);
+        let r = JitterReport::from_histogram(&cfg, &h, 1, 50_000, 12_000_000);
         assert_eq!(r.count, 1_000);
+        assert_eq!(r.cpu_per_wake_us, 12.0);
         assert_eq!(r.period_us, 1_000.0);
         assert_eq!(r.duration_s, 1.0);
         assert_eq!(r.max_us, 2_500.123);
@@ -305,7 +326,7 @@ mod tests {
         let mut h = LatencyHistogram::new(DEFAULT_MAX_NS);
         // Its bucket (1024 ns wide) ends at 2 500 607 ns.
         h.record(2_500_123);
-        let r = JitterReport::from_histogram(&cfg, &h, 1, 50_000);
+        let r = JitterReport::from_histogram(&cfg, &h, 1, 50_000, 0);
         assert_eq!(r.max_us, 2_500.123);
         assert_eq!([r.p50_us, r.p90_us, r.p99_us, r.p999_us], [r.max_us; 4]);
     }
@@ -316,6 +337,7 @@ mod tests {
         let r = measure(&cfg);
         assert_eq!(r.count, 20);
         assert!(r.overruns <= r.count);
+        assert!(r.cpu_per_wake_us > 0.0, "a wake-up costs CPU: {r:?}");
         assert!(r.min_us <= r.p50_us && r.p50_us <= r.max_us, "{r:?}");
     }
 }

@@ -1,12 +1,12 @@
 //! `hil bench jitter`: the host's own timer floor, measured by [`crate::jitter::measure`].
 //!
 //! ```text
-//! hil bench jitter [--period-us 1000] [--duration 10s] [--json] [--rt fifo:50] [--cpus 1] [--lock-memory]
+//! hil bench jitter [--period-us 1000] [--duration 10s] [--sleepers 1] [--json] [--rt fifo:50] [--cpus 1] [--lock-memory]
 //! ```
 //!
 //! Ticks every `--period-us` µs for `--duration` (`500ms`, `10s`, `2m`, ...) on the calling
 //! thread and prints the wake-up lateness (p50, p90, p99, p99.9, max, mean in µs, the count
-//! and the overruns), or with `--json` one JSON object ([`crate::jitter::JitterReport`]).
+//! and the overruns) and the CPU time one wake-up took, or with `--json` one JSON object ([`crate::jitter::JitterReport`]).
 //! Bad input exits with code 2 and a message naming the flag, the value and the limit.
 
 use std::process::ExitCode;
@@ -29,6 +29,11 @@ pub struct JitterArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Threads ticking at once (1 to 4,096), as the loops of many stacks do: the lateness
+    /// is the first thread's, `cpu_per_wake_us` the mean over all (a busier host wakes a
+    /// thread for less CPU than an idle one).
+    #[arg(long, default_value_t = 1)]
+    pub sleepers: u32,
     /// Real-time settings of the measuring process, as the plant's (`--rt fifo:50`,
     /// `--cpus 1`, `--lock-memory`, ...), so that the floor is measured the way the loop
     /// runs.
@@ -36,8 +41,17 @@ pub struct JitterArgs {
     pub rt: hil_common::rt::RtArgs,
 }
 
+/// Most `--sleepers`.
+pub const MAX_SLEEPERS: u32 = 4_096;
+
 /// The measurement `args` ask for, or why they are refused (naming flag, value and limit).
 pub fn config(args: &JitterArgs) -> Result<JitterConfig, String> {
+    if !(1..=MAX_SLEEPERS).contains(&args.sleepers) {
+        return Err(format!(
+            "--sleepers {}: must be 1 to {MAX_SLEEPERS}",
+            args.sleepers
+        ));
+    }
     let period = Duration::from_micros(args.period_us);
     let max_period_us = JitterConfig::MAX_PERIOD_NS / 1_000;
     JitterConfig::new(period, args.duration).map_err(|e| match e {
@@ -83,7 +97,19 @@ pub fn main(args: JitterArgs) -> anyhow::Result<ExitCode> {
     } else {
         println!("hil bench jitter: rt: {rt}");
     }
-    let report = measure(&cfg);
+    let others: Vec<_> = (1..args.sleepers)
+        .map(|_| std::thread::spawn(move || measure(&cfg).cpu_per_wake_us))
+        .collect();
+    let mut report = measure(&cfg);
+    if !others.is_empty() {
+        let mut sum = report.cpu_per_wake_us;
+        for t in others {
+            sum += t
+                .join()
+                .map_err(|_| anyhow::anyhow!("a sleeper thread panicked"))?;
+        }
+        report.cpu_per_wake_us = sum / f64::from(args.sleepers);
+    }
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -104,6 +130,7 @@ fn table(r: &JitterReport) -> String {
         r.p50_us, r.p90_us, r.p99_us, r.p999_us, r.max_us, r.mean_us
     );
     s += &format!("overruns (later than one period): {}\n", r.overruns);
+    s += &format!("CPU per wake-up: {:.1} µs\n", r.cpu_per_wake_us);
     s += &format!(
         "timer slack of the thread: {} µs\n",
         r.timer_slack_ns as f64 / 1e3
@@ -173,6 +200,18 @@ mod tests {
     }
 
     #[test]
+    fn sleepers_out_of_range_are_refused_with_the_limit() {
+        for n in ["0", "4097"] {
+            let e = refused(&["--sleepers", n]);
+            assert!(
+                e.contains(&format!("--sleepers {n}")) && e.contains("4096"),
+                "{e}"
+            );
+        }
+        assert!(config(&parse(&["--sleepers", "4096"]).unwrap()).is_ok());
+    }
+
+    #[test]
     fn a_duration_shorter_than_one_period_is_refused() {
         let e = refused(&["--period-us", "1000", "--duration", "0.5ms"]);
         assert!(
@@ -215,7 +254,7 @@ mod tests {
         let cfg = JitterConfig::new(Duration::from_millis(1), Duration::from_secs(1)).unwrap();
         let mut h = hil_common::histogram::LatencyHistogram::default();
         h.record(12_345);
-        let t = table(&JitterReport::from_histogram(&cfg, &h, 0, 50_000));
+        let t = table(&JitterReport::from_histogram(&cfg, &h, 0, 50_000, 0));
         for w in [
             "p50",
             "p90",
