@@ -50,7 +50,19 @@ pub struct StackSource {
     woke: Option<Instant>,
     /// Shortest time between two wake-ups ([`batch_interval`]).
     batch: Duration,
+    /// Sleep on the command event alone ([`wakes_on_commands_only`]).
+    commands_only: bool,
     _transport: Transport,
+}
+
+/// Whether a monitor whose loop runs at the wall-clock `period` sleeps on the command event
+/// alone: from a period of two batches on, where it takes no batches. Each command follows
+/// its sensor sample, so one wake-up per tick records both; on the sensor event too it
+/// would wake twice per tick, and the plant would send it a notification per sample. With
+/// no command coming (a controller gone), the sensor samples are taken at the wait's
+/// timeout, at the latest a second later.
+pub fn wakes_on_commands_only(period: Option<Duration>) -> bool {
+    period.is_some_and(|p| p >= 2 * BATCH)
 }
 
 impl StackSource {
@@ -87,6 +99,7 @@ impl StackSource {
             names: names.clone(),
             woke: None,
             batch: batch_interval(period, depth.queue),
+            commands_only: wakes_on_commands_only(period),
             _transport: transport,
         })
     }
@@ -95,14 +108,20 @@ impl StackSource {
 impl SampleSource for StackSource {
     type Error = TransportError;
 
-    /// Sleep on the sensor and command events (setpoints and stats carry no event; they are
-    /// drained on every wake-up, at the latest after `timeout`), at least [`BATCH`] after
-    /// the last wake-up ([`batch_interval`]).
+    /// Sleep on the sensor and command events, or the command event alone at slow periods
+    /// ([`wakes_on_commands_only`]; setpoints and stats carry no event; whatever has no
+    /// event is drained on every wake-up, at the latest after `timeout`), at least
+    /// [`BATCH`] after the last wake-up ([`batch_interval`]).
     fn wait(&mut self, timeout: Duration) -> Result<(), TransportError> {
         if let Some(rest) = self.woke.and_then(|t| self.batch.checked_sub(t.elapsed())) {
             std::thread::sleep(rest.min(timeout));
         }
-        let listeners: Vec<_> = [self.sensor.listener(), self.command.listener()]
+        let sensor = if self.commands_only {
+            None
+        } else {
+            self.sensor.listener()
+        };
+        let listeners: Vec<_> = [sensor, self.command.listener()]
             .into_iter()
             .flatten()
             .collect();
@@ -176,6 +195,10 @@ mod tests {
         assert_eq!(batch_interval(Some(ms(300)), 4096), Duration::ZERO);
         assert_eq!(batch_interval(Some(ms(200)), 4096), Duration::ZERO);
         assert_eq!(batch_interval(Some(ms(199)), 4096), BATCH);
+        assert!(wakes_on_commands_only(Some(ms(300))));
+        assert!(wakes_on_commands_only(Some(ms(200))));
+        assert!(!wakes_on_commands_only(Some(ms(199))));
+        assert!(!wakes_on_commands_only(None), "lockstep");
         assert_eq!(batch_interval(Some(ms(1)), 4096), BATCH);
         assert_eq!(
             batch_interval(Some(Duration::from_micros(100)), 4096),

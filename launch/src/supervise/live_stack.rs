@@ -241,10 +241,14 @@ impl StackEdge for LiveStack<'_, '_> {
         };
         // SAFETY: `fds` holds `n` valid pollfd for the call; `ts` outlives it; a null mask
         // keeps the thread's own. EINTR is an early return like any other.
-        unsafe { libc::ppoll(fds.as_mut_ptr(), n as libc::nfds_t, &ts, std::ptr::null()) };
+        let ready =
+            unsafe { libc::ppoll(fds.as_mut_ptr(), n as libc::nfds_t, &ts, std::ptr::null()) };
         // Consumed before the round looks at the children, so an exit after the look wakes
-        // the next wait (signal-hook's order: clear the pipe, then act).
-        exits.drain();
+        // the next wait (signal-hook's order: clear the pipe, then act); after a timeout
+        // there is nothing to read.
+        if ready > 0 && fds[0].revents != 0 {
+            exits.drain();
+        }
         Ok(())
     }
 }
