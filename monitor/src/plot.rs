@@ -9,6 +9,7 @@
 //! Legends go under their axes ([`crate::chart::legend`]), never over the data; colours
 //! come from [`crate::chart::palette`].
 
+use crate::chart::thin::thin;
 use crate::chart::ticks::nines;
 use crate::chart::{Axis, Curve, Figure, Frame, Panel, Split, Style, Ticks};
 use crate::chart::{log_bounds, padded_range};
@@ -36,8 +37,14 @@ pub fn plot_trajectory(rows: &[TrajectoryRow], path: &Path, title: &str) -> Resu
         _ => (0.0, 1.0),
     };
     let axis = |r: std::ops::Range<f64>| Axis::Linear(r.start, r.end);
+    // A long run keeps, per pixel column, the points that column shows (`chart::thin`):
+    // the same picture, without a million points in the curves and the SVG.
     let curve = |label: &str, color, value: fn(&TrajectoryRow) -> f64| {
-        let points = rows.iter().map(|r| (r.t, value(r))).collect();
+        let points = thin(
+            rows.iter().map(|r| (r.t, value(r))),
+            (t0, t1),
+            SIZE.0 as usize,
+        );
         Curve::new(label, points, Style::Line, color)
     };
     let panels = [

@@ -5,6 +5,7 @@
 //! - [`range`]: the spans of the axes from the data (padded, from zero, logarithmic);
 //! - [`ticks`]: tick labels, and the "nines" axis of percentile curves;
 //! - [`curve`]: a named series, its style, and its parts within a band ([`clip`]);
+//! - [`thin`]: a long series thinned to the points its pixel columns show;
 //! - [`panel`]: one panel's axes, curves and legend strip;
 //! - [`figure`]: a title over stacked panels, drawn into one SVG document and written in
 //!   one go;
@@ -20,6 +21,7 @@ pub mod legend;
 pub mod palette;
 pub mod panel;
 pub mod range;
+pub mod thin;
 pub mod ticks;
 
 pub use curve::{Curve, Style, clip};
