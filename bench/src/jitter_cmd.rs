@@ -97,9 +97,15 @@ pub fn main(args: JitterArgs) -> anyhow::Result<ExitCode> {
     } else {
         println!("hil bench jitter: rt: {rt}");
     }
-    let others: Vec<_> = (1..args.sleepers)
-        .map(|_| std::thread::spawn(move || measure(&cfg).cpu_per_wake_us))
-        .collect();
+    let others = (1..args.sleepers)
+        .map(|i| {
+            std::thread::Builder::new()
+                .spawn(move || measure(&cfg).cpu_per_wake_us)
+                .map_err(|e| {
+                    anyhow::anyhow!("--sleepers {}: cannot start thread {i}: {e}", args.sleepers)
+                })
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let mut report = measure(&cfg);
     if !others.is_empty() {
         let mut sum = report.cpu_per_wake_us;

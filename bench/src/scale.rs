@@ -10,8 +10,8 @@
 //! For each period (1 ms = `--time-scale 300`, then 0.3 s = real time) and each N of its
 //! list, N copies of `hil run SCENARIO --time-scale S --stack <unique>` run at once (the
 //! scenario with `samples` overridden). While they run, the bench samples every process of
-//! every stack twice (at 40 % and 80 % of the expected duration) from `/proc/<pid>/schedstat`
-//! (the CPU time it ran, ns), `/proc/<pid>/status` (VmRSS) and `smaps_rollup` (PSS), and
+//! every stack twice (at 40 % and 80 % of the expected duration) from
+//! `/proc/<pid>/task/*/schedstat` (the CPU time its threads ran, ns), `/proc/<pid>/status` (VmRSS) and `smaps_rollup` (PSS), and
 //! sums the `/dev/shm` files of each stack's iceoryx2 prefix (`hil_<stack>_`); the CPU
 //! between the two samples, per tick of the period, is the *steady* cost of each process.
 //! After the runs: each `report.json`'s `deadline_misses`, and the CPU of each whole stack
@@ -261,9 +261,9 @@ fn children_by_parent() -> BTreeMap<i32, Vec<i32>> {
     kids
 }
 
-/// For each of `roots`, the time and each process's CPU time so far, ns
-/// (`/proc/<pid>/schedstat`: the time it ran, to the nanosecond, where `stat`'s utime +
-/// stime count 10 ms clock ticks).
+/// For each of `roots`, the time and each process's CPU time so far, ns ([`cpu_ns`]: the
+/// time its threads ran, to the nanosecond, where `stat`'s utime + stime count 10 ms clock
+/// ticks).
 fn snapshots(roots: &[i32]) -> Vec<(u64, BTreeMap<i32, u64>)> {
     let kids = children_by_parent();
     roots
@@ -279,14 +279,24 @@ fn snapshots(roots: &[i32]) -> Vec<(u64, BTreeMap<i32, u64>)> {
         .collect()
 }
 
-/// CPU time a process has run, ns (first field of `/proc/<pid>/schedstat`).
+/// CPU time a process has run, ns: the first field of `/proc/<pid>/task/<tid>/schedstat`,
+/// summed over its threads (the process's own `schedstat` is its main thread's alone;
+/// `hil run` copies its children's logs on threads). `None` if unreadable, or all zero (a
+/// kernel without schedstats).
 fn cpu_ns(pid: i32) -> Option<u64> {
-    std::fs::read_to_string(format!("/proc/{pid}/schedstat"))
-        .ok()?
-        .split_whitespace()
-        .next()?
-        .parse()
-        .ok()
+    let tasks = std::fs::read_dir(format!("/proc/{pid}/task")).ok()?;
+    let sum: u64 = tasks
+        .flatten()
+        .filter_map(|t| {
+            std::fs::read_to_string(t.path().join("schedstat"))
+                .ok()?
+                .split_whitespace()
+                .next()?
+                .parse::<u64>()
+                .ok()
+        })
+        .sum();
+    (sum > 0).then_some(sum)
 }
 
 /// (apparent KiB, allocated KiB, files) of the stack's /dev/shm files.

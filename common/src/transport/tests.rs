@@ -377,13 +377,17 @@ fn a_signal_interrupting_a_listeners_wait_is_a_wake_up_not_an_error() {
     remove_domain(&n);
 }
 
+/// Run by [`a_stop_request_ends_a_long_wait_whichever_thread_the_signal_hits`] in a process
+/// of its own: it installs the process's stop flag and raises it with a real SIGTERM, which
+/// would interrupt the waits of the other tests of this binary.
 #[test]
-fn a_stop_request_ends_a_long_wait_whichever_thread_the_signal_hits() {
+#[ignore = "helper process, started by a_stop_request_ends_a_long_wait_whichever_thread_the_signal_hits"]
+fn child_is_stopped_while_it_waits() {
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};
     use std::time::Instant;
     let flag = ShutdownFlag::install().unwrap();
-    let n = stack("stopwake");
+    let n = StackNames::new(&std::env::var("HIL_TEST_STACK").unwrap()).unwrap();
     let (tx, rx) = std::sync::mpsc::channel();
     let waiter = {
         let n = n.clone();
@@ -426,4 +430,26 @@ fn a_stop_request_ends_a_long_wait_whichever_thread_the_signal_hits() {
         "the stop request ended the 30 s wait ({waited:?})"
     );
     remove_domain(&n);
+}
+
+#[test]
+fn a_stop_request_ends_a_long_wait_whichever_thread_the_signal_hits() {
+    let n = stack("stopwake");
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--include-ignored",
+            "--exact",
+            "transport::tests::child_is_stopped_while_it_waits",
+        ])
+        .env("HIL_TEST_STACK", n.stack())
+        .output()
+        .unwrap();
+    remove_domain(&n);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("1 passed"),
+        "{}\n{}",
+        text,
+        String::from_utf8_lossy(&out.stderr)
+    );
 }

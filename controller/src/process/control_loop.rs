@@ -21,6 +21,11 @@ use crate::{ControlOutput, Controller};
 /// sample's iteration.
 pub const WAIT_SLICE_NS: u64 = 1_000_000_000;
 
+/// Longest absolute sleep of `--wake predictive`, ns: that sleep is a `clock_nanosleep`,
+/// which the stop request's pipe does not end, so it stays short enough for a stop to be
+/// seen well within `hil run`'s grace.
+pub const PREDICTIVE_SLICE_NS: u64 = 100_000_000;
+
 /// Counters published in [`Stats`].
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 pub struct Counters {
@@ -123,7 +128,7 @@ impl<S: SensorSource, K: CommandSink, C: Clock> ControlLoop<S, K, C> {
             Wake::Busy => std::hint::spin_loop(),
             Wake::Predictive => {
                 let now = self.clock.now_ns();
-                match self.schedule.step(now, self.margin_ns, WAIT_SLICE_NS) {
+                match self.schedule.step(now, self.margin_ns, PREDICTIVE_SLICE_NS) {
                     PredictiveStep::SleepUntil(t) => self.clock.sleep_until_ns(t),
                     PredictiveStep::Poll => std::hint::spin_loop(),
                     PredictiveStep::Event => self.source.wait(WAIT_SLICE_NS)?,

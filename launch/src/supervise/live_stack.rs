@@ -253,9 +253,9 @@ impl StackEdge for LiveStack<'_, '_> {
     }
 }
 
-/// The process's SIGCHLD pipe, installed at the first wait (an exit before it is seen by
-/// the round that precedes that wait).
-fn child_exits() -> anyhow::Result<&'static SignalPipe> {
+/// The process's SIGCHLD pipe, installed by the first call (`StackRun::run_on` makes it
+/// before it starts any child, so that no exit goes unsignalled).
+pub(super) fn child_exits() -> anyhow::Result<&'static SignalPipe> {
     static PIPE: OnceLock<SignalPipe> = OnceLock::new();
     if let Some(p) = PIPE.get() {
         return Ok(p);

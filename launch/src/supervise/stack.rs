@@ -321,6 +321,9 @@ impl StackRun<'_> {
 
     /// [`Self::run`] with the time read from `clock`.
     fn run_on(&self, clock: &impl Clock) -> anyhow::Result<Summary> {
+        // Before the first child: an exit before the supervisor's first wait must leave
+        // its byte in the SIGCHLD pipe.
+        super::live_stack::child_exits()?;
         let mut children: Vec<ChildProc> = Vec::new();
         let mut specs: Vec<&ProcessSpec> = Vec::new();
         let mut bridge: Option<ChildProc> = None;
