@@ -199,16 +199,12 @@ pub struct ScaleReport {
     pub max_stacks_without_miss: BTreeMap<String, Option<usize>>,
 }
 
-/// (ppid, utime + stime in ticks) of a process from /proc/<pid>/stat.
-fn stat_of(pid: i32) -> Option<(i32, u64)> {
+/// The parent of a process, from /proc/<pid>/stat.
+fn ppid_of(pid: i32) -> Option<i32> {
     let s = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // Fields after the `(comm)`: state ppid ... utime(14) stime(15).
+    // Fields after the `(comm)`: state ppid ...
     let rest = &s[s.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ppid = f.get(1)?.parse().ok()?;
-    let utime: u64 = f.get(11)?.parse().ok()?;
-    let stime: u64 = f.get(12)?.parse().ok()?;
-    Some((ppid, utime + stime))
+    rest.split_whitespace().nth(1)?.parse().ok()
 }
 
 /// `comm` of a process (empty once it is gone).
@@ -252,7 +248,7 @@ fn children_by_parent() -> BTreeMap<i32, Vec<i32>> {
     if let Ok(dir) = std::fs::read_dir("/proc") {
         for e in dir.flatten() {
             if let Some(pid) = e.file_name().to_str().and_then(|s| s.parse::<i32>().ok())
-                && let Some((ppid, _)) = stat_of(pid)
+                && let Some(ppid) = ppid_of(pid)
             {
                 kids.entry(ppid).or_default().push(pid);
             }

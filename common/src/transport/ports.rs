@@ -6,6 +6,7 @@ use std::fmt::Debug;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
+use super::waiting::Polled;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -284,20 +285,10 @@ impl EventListener {
             fd: self.raw_fd(),
             events: libc::POLLIN,
             revents: 0,
-        }; 2];
-        // The stop request's pipe too (module docs of `transport`, "Signals").
-        let watched = match super::signals::wake_fd() {
-            Some(w) => {
-                fd[1].fd = w;
-                fd[1].events = libc::POLLIN;
-                2
-            }
-            None => 1,
-        };
-        match super::waiting::poll(&mut fd[..watched], timeout) {
-            Ok(0) => Ok(0),
-            Ok(_) if fd[0].revents == 0 => Ok(0),
-            Ok(_) => {
+        }];
+        match super::waiting::poll(&mut fd, timeout) {
+            Ok(Polled::Timeout | Polled::Stop) => Ok(0),
+            Ok(Polled::Ready) => {
                 self.fired.store(true, Ordering::Relaxed);
                 Ok(1)
             }

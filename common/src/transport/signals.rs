@@ -23,7 +23,8 @@ use super::{Result, TransportError};
 pub struct ShutdownFlag {
     raised: Arc<AtomicBool>,
     last: Arc<AtomicI32>,
-    pipe: Arc<SignalPipe>,
+    /// Its self-pipe (kept open for as long as a flag lives; the first one is also in WAKE).
+    _pipe: Arc<SignalPipe>,
 }
 
 /// The first installed flag's pipe and its flag, which [`wake_fd`] hands to every wait.
@@ -74,6 +75,27 @@ impl SignalPipe {
         self.read.as_raw_fd()
     }
 
+    /// Sleep until one of its signals comes, a stop request comes (the shutdown flag's pipe,
+    /// as every wait of the process) or `timeout` passes; returns whether one of its
+    /// signals came. Its bytes are read before it returns (clear the pipe, then act, so
+    /// that a signal after the caller looked wakes the next wait).
+    pub fn wait(&self, timeout: std::time::Duration) -> Result<bool> {
+        let mut fd = [libc::pollfd {
+            fd: self.fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        }];
+        match super::waiting::poll(&mut fd, timeout) {
+            Ok(super::waiting::Polled::Ready) => Ok(self.drain()),
+            Ok(_) => Ok(false),
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Ok(false),
+            Err(e) => Err(TransportError::Wait {
+                step: Some("ppoll".into()),
+                source: e.into(),
+            }),
+        }
+    }
+
     /// Read every byte the handlers wrote; returns whether there was one (a signal came since
     /// the last drain).
     pub fn drain(&self) -> bool {
@@ -114,18 +136,16 @@ impl ShutdownFlag {
             signal_hook::consts::SIGTERM,
         ])?);
         let _ = WAKE.set((Arc::clone(&pipe), Arc::clone(&raised)));
-        Ok(Self { raised, last, pipe })
+        Ok(Self {
+            raised,
+            last,
+            _pipe: pipe,
+        })
     }
 
     /// A signal arrived.
     pub fn is_raised(&self) -> bool {
         self.raised.load(Ordering::SeqCst)
-    }
-
-    /// The pipe its signals write to (polled by every wait of the process while the flag is
-    /// down).
-    pub fn pipe(&self) -> &SignalPipe {
-        &self.pipe
     }
 
     /// The last signal that arrived (0 if none).

@@ -118,24 +118,15 @@ impl Armed<'_, '_> {
             fd: -1,
             events: 0,
             revents: 0,
-        }; MAX_LISTENERS + 1];
+        }; MAX_LISTENERS];
         for (p, l) in fds.iter_mut().zip(&self.listeners) {
             p.fd = l.raw_fd();
             p.events = libc::POLLIN;
         }
-        // The stop request's pipe, last (see the module docs of `transport`, "Signals").
-        let watched = match super::signals::wake_fd() {
-            Some(fd) => {
-                fds[n].fd = fd;
-                fds[n].events = libc::POLLIN;
-                n + 1
-            }
-            None => n,
-        };
-        let ready = match poll(&mut fds[..watched], timeout) {
-            Ok(0) => return Ok(Wake::Timeout),
-            Ok(_) if watched > n && fds[n].revents != 0 => return Ok(Wake::Interrupted),
-            Ok(_) => fds[..n].iter().map(|p| p.revents != 0),
+        let ready = match poll(&mut fds[..n], timeout) {
+            Ok(Polled::Timeout) => return Ok(Wake::Timeout),
+            Ok(Polled::Stop) => return Ok(Wake::Interrupted),
+            Ok(Polled::Ready) => fds[..n].iter().map(|p| p.revents != 0),
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {
                 return Ok(Wake::Interrupted);
             }
@@ -163,27 +154,67 @@ impl Armed<'_, '_> {
     }
 }
 
-/// One `ppoll` on `fds` for at most `timeout` (none: sleep). Returns how many are ready.
-pub(super) fn poll(fds: &mut [libc::pollfd], timeout: Duration) -> std::io::Result<usize> {
+/// What [`poll`] saw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Polled {
+    /// Some of the descriptors are ready (their `revents` say which).
+    Ready,
+    /// None is, and the timeout passed.
+    Timeout,
+    /// A stop request came (the shutdown flag's pipe; see the module docs of `transport`,
+    /// "Signals").
+    Stop,
+}
+
+/// One `ppoll` for at most `timeout` on `fds` (at most [`MAX_LISTENERS`] + 1) and, while
+/// the installed shutdown flag is down, on its pipe: every wait of the process ends at once
+/// on a stop request. The `revents` of `fds` are written back.
+pub(super) fn poll(fds: &mut [libc::pollfd], timeout: Duration) -> std::io::Result<Polled> {
+    let n = fds.len();
+    assert!(
+        n <= MAX_LISTENERS + 1,
+        "at most {} descriptors",
+        MAX_LISTENERS + 1
+    );
+    let mut all = [libc::pollfd {
+        fd: -1,
+        events: 0,
+        revents: 0,
+    }; MAX_LISTENERS + 2];
+    all[..n].copy_from_slice(fds);
+    let watched = match super::signals::wake_fd() {
+        Some(fd) => {
+            all[n].fd = fd;
+            all[n].events = libc::POLLIN;
+            n + 1
+        }
+        None => n,
+    };
     let ts = libc::timespec {
         tv_sec: timeout.as_secs().min(i64::MAX as u64) as libc::time_t,
         tv_nsec: timeout.subsec_nanos() as libc::c_long,
     };
-    // SAFETY: `fds` is a valid slice of pollfd for the call's duration; `ts` outlives it;
-    // a null signal mask keeps the thread's own.
+    // SAFETY: `all[..watched]` is a valid slice of pollfd for the call's duration; `ts`
+    // outlives it; a null signal mask keeps the thread's own.
     let r = unsafe {
         libc::ppoll(
-            fds.as_mut_ptr(),
-            fds.len() as libc::nfds_t,
+            all.as_mut_ptr(),
+            watched as libc::nfds_t,
             &ts,
             std::ptr::null(),
         )
     };
     if r < 0 {
-        Err(std::io::Error::last_os_error())
-    } else {
-        Ok(r as usize)
+        return Err(std::io::Error::last_os_error());
     }
+    fds.copy_from_slice(&all[..n]);
+    Ok(if watched > n && all[n].revents != 0 {
+        Polled::Stop
+    } else if fds.iter().any(|p| p.revents != 0) {
+        Polled::Ready
+    } else {
+        Polled::Timeout
+    })
 }
 
 impl EventListener {

@@ -222,33 +222,8 @@ impl StackEdge for LiveStack<'_, '_> {
     /// One `ppoll` on the SIGCHLD pipe and the stop request's pipe, until `until_ns`: a
     /// child that ends, or SIGINT/SIGTERM, ends the wait at once.
     fn wait_until<C: Clock>(&mut self, clock: &C, until_ns: u64) -> anyhow::Result<()> {
-        let exits = child_exits()?;
-        let mut fds = [libc::pollfd {
-            fd: exits.fd(),
-            events: libc::POLLIN,
-            revents: 0,
-        }; 2];
-        let mut n = 1;
-        if !self.run.shutdown.is_raised() {
-            fds[1].fd = self.run.shutdown.pipe().fd();
-            fds[1].events = libc::POLLIN;
-            n = 2;
-        }
         let left = until_ns.saturating_sub(clock.now_ns());
-        let ts = libc::timespec {
-            tv_sec: (left / 1_000_000_000) as libc::time_t,
-            tv_nsec: (left % 1_000_000_000) as libc::c_long,
-        };
-        // SAFETY: `fds` holds `n` valid pollfd for the call; `ts` outlives it; a null mask
-        // keeps the thread's own. EINTR is an early return like any other.
-        let ready =
-            unsafe { libc::ppoll(fds.as_mut_ptr(), n as libc::nfds_t, &ts, std::ptr::null()) };
-        // Consumed before the round looks at the children, so an exit after the look wakes
-        // the next wait (signal-hook's order: clear the pipe, then act); after a timeout
-        // there is nothing to read.
-        if ready > 0 && fds[0].revents != 0 {
-            exits.drain();
-        }
+        child_exits()?.wait(std::time::Duration::from_nanos(left))?;
         Ok(())
     }
 }
